@@ -1,0 +1,80 @@
+"""The CAEQs data format, version 1 (DESIGN section 4): dataset, scenario and question models.
+
+``urgency`` and ``answer`` are annotations for the evaluator; the agent never reads them. ``meta`` is
+free-form generator output (what a question is about, in scene terms) with the same restriction.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from coneqsa.sim.spec import SceneSpec
+
+__all__ = [
+    "CATEGORIES",
+    "DATASET_FORMAT",
+    "DUMMY_CHOICE",
+    "LETTERS",
+    "Dataset",
+    "HabitatScene",
+    "InitPose",
+    "Question",
+    "Scenario",
+]
+
+DATASET_FORMAT = "caeqs"
+LETTERS: tuple[str, ...] = ("A", "B", "C", "D")
+DUMMY_CHOICE = "(Do not choose this option)"
+CATEGORIES: tuple[str, ...] = ("existence", "counting", "state", "location", "relation")
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Question(_Frozen):
+    id: str = Field(min_length=1)
+    text: str = Field(min_length=1)
+    choices: tuple[str, ...] = Field(min_length=4, max_length=4)
+    answer: Literal["A", "B", "C", "D"]
+    urgency: float = Field(ge=0.0, le=1.0)
+    arrival_s: float = Field(ge=0.0)
+    category: Literal["existence", "counting", "state", "location", "relation"]
+    meta: dict[str, Any] = Field(default_factory=dict)
+
+    @property
+    def answer_text(self) -> str:
+        return self.choices[LETTERS.index(self.answer)]
+
+
+class InitPose(_Frozen):
+    x: float
+    y: float
+    yaw: float = 0.0
+
+
+class HabitatScene(_Frozen):
+    """An HM3D scene for the Habitat backend: scene id (e.g. ``00853-5cdEh9F2hJL``) and floor index."""
+
+    hm3d: str = Field(min_length=1)
+    floor: int = 0
+
+
+class Scenario(_Frozen):
+    """One EQsA scenario: a scene (inline spec, a path to one, or an HM3D reference), budget, pose, questions."""
+
+    id: str = Field(min_length=1)
+    scene: SceneSpec | HabitatScene | str
+    max_steps: int = Field(gt=0)
+    init_pose: InitPose
+    questions: tuple[Question, ...] = Field(min_length=1)
+
+
+class Dataset(_Frozen):
+    format: Literal["caeqs"] = DATASET_FORMAT
+    version: Literal[1] = 1
+    name: str = Field(min_length=1)
+    split: str = Field(min_length=1)
+    scenarios: tuple[Scenario, ...] = ()

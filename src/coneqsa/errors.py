@@ -1,0 +1,100 @@
+"""The exception tree of coneqsa.
+
+Every error the package raises on purpose is a ``ConEQsAError``::
+
+    ConEQsAError
+    ├── ValidationError          bad input: a dataset, scene spec, question or message
+    │   ├── DatasetError         a CAEQs dataset file (carries every problem found)
+    │   ├── SceneSpecError       a built-in simulator scene spec
+    │   └── MessageError         a bus message or episode-log line
+    ├── NavigationError          no collision-free path, or a pose off the navigation grid
+    ├── DependencyCycleError     a question dependency would close a cycle in the DAG
+    ├── UnknownNameError         a method, backend or category name that does not exist
+    └── BackendUnavailableError  an optional extra (habitat, redis, openai, yolo, clip) is not installed
+
+Messages name the field and the reason so that a user can act on them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+__all__ = [
+    "BackendUnavailableError",
+    "ConEQsAError",
+    "DatasetError",
+    "DependencyCycleError",
+    "MessageError",
+    "NavigationError",
+    "Problem",
+    "SceneSpecError",
+    "UnknownNameError",
+    "ValidationError",
+]
+
+
+class ConEQsAError(Exception):
+    """Base of every error raised on purpose by coneqsa."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with an input: where it is and why it is wrong."""
+
+    where: str
+    field: str
+    reason: str
+
+    def __str__(self) -> str:
+        loc = f"{self.where}: " if self.where else ""
+        return f"{loc}{self.field}: {self.reason}"
+
+
+class ValidationError(ConEQsAError):
+    """An input was rejected; ``problems`` lists every reason, not only the first."""
+
+    def __init__(self, message: str, problems: Iterable[Problem] = ()) -> None:
+        self.problems: tuple[Problem, ...] = tuple(problems)
+        detail = "".join(f"\n  - {p}" for p in self.problems)
+        super().__init__(f"{message}{detail}")
+
+
+class DatasetError(ValidationError):
+    """A CAEQs dataset is malformed or inconsistent with its scenes."""
+
+
+class SceneSpecError(ValidationError):
+    """A scene spec for the built-in simulator is malformed."""
+
+
+class MessageError(ValidationError):
+    """A bus message or an episode-log line is malformed."""
+
+
+class NavigationError(ConEQsAError):
+    """A requested pose cannot be reached or is not on free space."""
+
+
+class DependencyCycleError(ConEQsAError):
+    """Adding a dependency edge would create a cycle in the question DAG."""
+
+
+class UnknownNameError(ConEQsAError, KeyError):
+    """A name looked up in a table of choices does not exist; the message lists those that do."""
+
+    def __init__(self, kind: str, name: str, known: Iterable[str]) -> None:
+        self.kind, self.name, self.known = kind, name, tuple(sorted(known))
+        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(self.known)}")
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0])
+
+
+class BackendUnavailableError(ConEQsAError, ImportError):
+    """An optional backend was asked for but its extra is not installed."""
+
+    def __init__(self, backend: str, extra: str, cause: str = "") -> None:
+        hint = f"pip install 'coneqsa[{extra}]'"
+        why = f" ({cause})" if cause else ""
+        super().__init__(f"the {backend} backend needs the '{extra}' extra{why}: {hint}")
