@@ -1,0 +1,236 @@
+"""Question templates of the synthetic CAEQs benchmark, grouped by the paper's urgency rubric (Fig. 4).
+
+A template fixes a question's category, what it asks (its ``kind``), the object categories it may be
+about, and its urgency level: general information is low, function medium, safety high. The urgency
+value is the template's ``base`` jittered a little, always inside its level's band, so that the
+rubric, not chance, decides the level. Phrasings use ``{obj}`` (a referring expression such as "stove"
+or "lamp in the office"), ``{objs}`` (a plural), ``{room}``, ``{anchor}`` and ``{state}``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from coneqsa.catalog import CATEGORIES, Category
+
+__all__ = [
+    "CHILD_ROOM_WORDS",
+    "LEVELS",
+    "LEVEL_BANDS",
+    "TEMPLATES",
+    "Level",
+    "Template",
+    "level_of",
+    "state_phrase",
+    "templates_for",
+]
+
+Level = Literal["low", "medium", "high"]
+LEVELS: tuple[Level, ...] = ("low", "medium", "high")
+#: Half-open urgency bands of the paper: low [0, 0.3), medium [0.3, 0.7), high [0.7, 1.0].
+LEVEL_BANDS: dict[str, tuple[float, float]] = {"low": (0.0, 0.3), "medium": (0.3, 0.7), "high": (0.7, 1.0)}
+#: A room whose name holds one of these words is a child's room: its open window is a safety matter.
+CHILD_ROOM_WORDS: tuple[str, ...] = ("child", "kid", "baby", "nursery")
+
+_JITTER = 0.05
+
+
+@dataclass(frozen=True, slots=True)
+class Template:
+    """One way of asking one kind of question, with its urgency level and the objects it suits.
+
+    ``subjects`` are the object categories it may be about. ``room_words`` (when given) restricts it to
+    rooms whose name contains one of them; ``avoid_room_words`` excludes such rooms.
+    """
+
+    id: str
+    category: str
+    kind: str
+    level: Level
+    base: float
+    phrasings: tuple[str, ...]
+    subjects: tuple[str, ...]
+    room_words: tuple[str, ...] = ()
+    avoid_room_words: tuple[str, ...] = ()
+
+    def suits(self, category_name: str, room_name: str | None = None) -> bool:
+        if category_name not in self.subjects:
+            return False
+        name = (room_name or "").lower()
+        if self.room_words and not any(w in name for w in self.room_words):
+            return False
+        return not (self.avoid_room_words and any(w in name for w in self.avoid_room_words))
+
+    def urgency(self, rng: np.random.Generator) -> float:
+        """``base`` plus a small jitter, rounded to 0.01 and kept strictly inside the level's band."""
+        lo, hi = LEVEL_BANDS[self.level]
+        top = hi if self.level == "high" else hi - 0.01
+        value = round(self.base + float(rng.uniform(-_JITTER, _JITTER)), 2)
+        return min(max(value, lo + 0.01), top)
+
+    def render(self, rng: np.random.Generator, **slots: str) -> str:
+        text = self.phrasings[int(rng.integers(len(self.phrasings)))]
+        return text.format(**slots)
+
+
+def level_of(urgency: float) -> Level:
+    """The rubric level whose band holds ``urgency``."""
+    if urgency < LEVEL_BANDS["low"][1]:
+        return "low"
+    if urgency < LEVEL_BANDS["medium"][1]:
+        return "medium"
+    return "high"
+
+
+#: Wording of a state for categories where the bare state word reads badly ("running" washing machine).
+_STATE_WORDS: dict[tuple[str, str], str] = {
+    ("washing machine", "on"): "running",
+    ("dryer", "on"): "running",
+    ("fan", "on"): "running",
+    ("shower", "on"): "running",
+    ("refrigerator", "open"): "door open",
+    ("refrigerator", "closed"): "door closed",
+    ("dishwasher", "open"): "door open",
+    ("dishwasher", "closed"): "door closed",
+    ("microwave", "open"): "door open",
+    ("microwave", "closed"): "door closed",
+}
+
+
+def state_phrase(category_name: str, state: str) -> str:
+    """How a question names ``state`` of a ``category_name`` object: "running", "door open", "on"."""
+    return _STATE_WORDS.get((category_name, state), state)
+
+
+def _names(pred) -> tuple[str, ...]:
+    return tuple(c.name for c in CATEGORIES.values() if pred(c))
+
+
+def _safety_item(c: Category) -> bool:
+    return c.urgency == "high" and not c.states
+
+
+def _hazard(c: Category) -> bool:
+    return c.urgency == "high" and bool(c.states)
+
+
+def _device(c: Category) -> bool:
+    return bool(c.states) and c.urgency in ("medium", "high")
+
+
+def _multi_colour(c: Category) -> bool:
+    return len(c.colors) >= 2
+
+
+_FUNCTIONAL_COUNT = ("chair", "armchair", "office chair", "cup", "towel", "table lamp", "floor lamp", "window")
+_FUNCTIONAL_MOVABLE = ("remote control", "laptop", "vacuum cleaner", "toolbox", "umbrella", "backpack",
+                       "suitcase")
+_CHILD = CHILD_ROOM_WORDS
+
+
+def _build() -> tuple[Template, ...]:
+    general = _names(lambda c: not _safety_item(c))
+    surfaces = _names(lambda c: c.surface)
+    supported = _names(lambda c: c.placement == "surface")
+    standing = _names(lambda c: c.placement == "floor" and c.size[2] > 0.05)
+    movable_low = _names(lambda c: c.movable and c.urgency != "high")
+    return (
+        # --- existence ---------------------------------------------------------------------------
+        Template("existence.room.low", "existence", "exists_room", "low", 0.12, (
+            "Is there a {obj} in the {room}?",
+            "Does the {room} have a {obj}?",
+            "Can you check whether there is a {obj} in the {room}?",
+            "Is a {obj} in the {room}?"), general),
+        Template("existence.house.low", "existence", "exists_house", "low", 0.1, (
+            "Is there a {obj} anywhere in the house?",
+            "Does this house have a {obj}?",
+            "Is there a {obj} somewhere in this home?"), general),
+        Template("existence.room.medium", "existence", "exists_room", "medium", 0.45, (
+            "I need to use a {obj}: is there one in the {room}?",
+            "Is there a {obj} in the {room} that I could use?",
+            "Can I use a {obj} in the {room}? Is there one?"), _names(_device)),
+        Template("existence.room.high", "existence", "exists_room", "high", 0.82, (
+            "Is there a {obj} in the {room}?",
+            "In case of an emergency, is there a {obj} in the {room}?",
+            "For safety, can you check whether the {room} has a {obj}?"), _names(_safety_item)),
+        Template("existence.house.high", "existence", "exists_house", "high", 0.78, (
+            "Is there a {obj} anywhere in the house?",
+            "In case of an emergency, does this house have a {obj}?"), _names(_safety_item)),
+        # --- counting ----------------------------------------------------------------------------
+        Template("counting.group.low", "counting", "count_group", "low", 0.15, (
+            "How many {objs} are around the {anchor}?",
+            "How many {objs} are at the {anchor}?",
+            "Can you count the {objs} around the {anchor}?"), general),
+        Template("counting.room.low", "counting", "count_room", "low", 0.12, (
+            "How many {objs} are there in the {room}?",
+            "How many {objs} does the {room} have?",
+            "Can you count the {objs} in the {room}?"), general),
+        Template("counting.house.low", "counting", "count_house", "low", 0.1, (
+            "How many {objs} are there in the house?",
+            "How many {objs} are in this home in total?"), general),
+        Template("counting.group.medium", "counting", "count_group", "medium", 0.4, (
+            "We are expecting guests: how many {objs} are around the {anchor}?",
+            "How many {objs} at the {anchor} can people use?"), _FUNCTIONAL_COUNT),
+        Template("counting.room.medium", "counting", "count_room", "medium", 0.38, (
+            "We are expecting guests: how many {objs} are there in the {room}?",
+            "How many {objs} in the {room} can we use?"), _FUNCTIONAL_COUNT),
+        # --- state (attributes included) ---------------------------------------------------------
+        Template("state.hazard.high", "state", "state", "high", 0.86, (
+            "Is the {obj} {state}?",
+            "Did someone leave the {obj} {state}?",
+            "Is the {obj} still {state}?"), _names(_hazard)),
+        Template("state.child_window.high", "state", "state", "high", 0.8, (
+            "Is the {obj} {state}?",
+            "For the child's safety, is the {obj} {state}?"), ("window",), room_words=_CHILD),
+        Template("state.device.medium", "state", "state", "medium", 0.45, (
+            "Is the {obj} {state}?",
+            "Can you check whether the {obj} is {state}?",
+            "Is the {obj} {state} at the moment?"),
+            _names(lambda c: bool(c.states) and c.urgency == "medium"), avoid_room_words=_CHILD),
+        Template("state.binary.low", "state", "state", "low", 0.15, (
+            "Is the {obj} {state}?",
+            "Could you tell me whether the {obj} is {state}?"),
+            _names(lambda c: bool(c.states) and c.urgency == "low")),
+        Template("state.color.low", "state", "color", "low", 0.1, (
+            "What color is the {obj}?",
+            "What is the colour of the {obj}?",
+            "Which color does the {obj} have?"), _names(_multi_colour)),
+        # --- location ----------------------------------------------------------------------------
+        Template("location.room.low", "location", "where", "low", 0.15, (
+            "Where is the {obj}?",
+            "In which room is the {obj}?",
+            "Which room has the {obj}?"), movable_low),
+        Template("location.room.medium", "location", "where", "medium", 0.45, (
+            "I need the {obj}. Where is it?",
+            "Where can I find the {obj}? I need to use it.",
+            "Which room should I go to for the {obj}? I need it."), _FUNCTIONAL_MOVABLE),
+        Template("location.room.high", "location", "where", "high", 0.85, (
+            "Where is the {obj}?",
+            "Someone is hurt: where is the {obj}?",
+            "Quickly, which room is the {obj} in?"), _names(lambda c: c.movable and c.urgency == "high")),
+        # --- relation ----------------------------------------------------------------------------
+        Template("relation.on.low", "relation", "on_top", "low", 0.15, (
+            "What is on the {obj}?",
+            "What is on top of the {obj}?",
+            "What can you see on the {obj}?"), surfaces),
+        Template("relation.under.low", "relation", "under", "low", 0.12, (
+            "What is the {obj} standing on?",
+            "What is the {obj} placed on?"), supported),
+        Template("relation.next.low", "relation", "next_to", "low", 0.12, (
+            "What is next to the {obj}?",
+            "What is beside the {obj}?"), standing),
+        Template("relation.on.medium", "relation", "on_top_device", "medium", 0.42, (
+            "Which appliance is on the {obj}?",
+            "What device is on the {obj}? I want to use it."), surfaces),
+    )
+
+
+TEMPLATES: tuple[Template, ...] = _build()
+
+
+def templates_for(category: str, level: str) -> tuple[Template, ...]:
+    """The templates of one (question category, urgency level) cell."""
+    return tuple(t for t in TEMPLATES if t.category == category and t.level == level)

@@ -1,0 +1,396 @@
+"""The agent's own 2D map, built only from depth, pose and intrinsics: free, occupied, frontiers, room labels.
+
+Cells are indexed ``[ix, iy]`` with ``ix`` along world x and ``iy`` along world y; ``origin`` is the world
+position of the lower-left corner of cell ``(0, 0)``. Nothing here reads simulator ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy import ndimage
+
+from coneqsa.errors import Problem, ValidationError
+from coneqsa.types import Observation, Pose, SemanticRecord
+
+__all__ = ["AgentMap", "Frontier"]
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+_FOUR = ndimage.generate_binary_structure(2, 1)
+
+
+@dataclass(frozen=True, slots=True)
+class Frontier:
+    """A connected group of free cells that touch unknown space.
+
+    ``centroid`` is the world (x, y) of the cluster cell nearest the cluster's mean, so it is always on
+    a free cell; ``size`` counts the cluster's cells; ``unexplored_gain`` is the unknown area in m² within
+    the map's ``gain_radius_m`` of the centroid.
+    """
+
+    centroid: tuple[float, float]
+    size: int
+    unexplored_gain: float
+    cell: tuple[int, int]
+
+
+@njit(cache=True)
+def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z, top_z, res, x0, y0,
+                      agent_radius, seen_free, seen_occ, stamp, stamp_id, touched):
+    """Back-projects one planar depth image and carves free space; returns how many cells it freed."""
+    n_rows, n_cols = depth.shape
+    nx, ny = seen_free.shape
+    cx = n_cols / 2.0
+    cy = n_rows / 2.0
+    cos_y = math.cos(yaw)
+    sin_y = math.sin(yaw)
+    n_touched = 0
+    # The agent stands on its own footprint, which the camera cannot see.
+    reach = math.ceil(agent_radius / res)
+    aix = math.floor((cam_x - x0) / res)
+    aiy = math.floor((cam_y - y0) / res)
+    for dx in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            ix = aix + dx
+            iy = aiy + dy
+            if 0 <= ix < nx and 0 <= iy < ny and (dx * dx + dy * dy) * res * res <= agent_radius ** 2:
+                seen_free[ix, iy] = True
+                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
+                    stamp[ix, iy] = stamp_id
+                    touched[n_touched] = ix * ny + iy
+                    n_touched += 1
+    step = 0.5 * res
+    for col in range(n_cols):
+        u = (col + 0.5 - cx) / focal
+        stretch = math.sqrt(1.0 + u * u)
+        # Ground direction of this pixel column: forward + u * right, right = (sin yaw, -cos yaw).
+        dir_x = (cos_y + u * sin_y) / stretch
+        dir_y = (sin_y - u * cos_y) / stretch
+        closest = math.inf
+        farthest_floor = 0.0
+        for row in range(n_rows):
+            d = depth[row, col]
+            if not (d > 0.0):
+                continue
+            horiz = d * stretch
+            if horiz >= max_range:
+                continue
+            z = cam_h + (cy - (row + 0.5)) / focal * d
+            if z >= top_z:
+                continue
+            ix = math.floor((cam_x + dir_x * horiz - x0) / res)
+            iy = math.floor((cam_y + dir_y * horiz - y0) / res)
+            inside = 0 <= ix < nx and 0 <= iy < ny
+            if z < floor_z:
+                if horiz > farthest_floor:
+                    farthest_floor = horiz
+                if inside:
+                    seen_free[ix, iy] = True
+                    if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
+                        stamp[ix, iy] = stamp_id
+                        touched[n_touched] = ix * ny + iy
+                        n_touched += 1
+            else:
+                if horiz < closest:
+                    closest = horiz
+                if inside:
+                    seen_occ[ix, iy] = True
+        reach_m = closest - step if closest < math.inf else farthest_floor
+        n_steps = int(reach_m / step)
+        for k in range(n_steps + 1):
+            t = k * step
+            ix = math.floor((cam_x + dir_x * t - x0) / res)
+            iy = math.floor((cam_y + dir_y * t - y0) / res)
+            if 0 <= ix < nx and 0 <= iy < ny:
+                seen_free[ix, iy] = True
+                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
+                    stamp[ix, iy] = stamp_id
+                    touched[n_touched] = ix * ny + iy
+                    n_touched += 1
+    return n_touched
+
+
+def _disc(radius_cells: int) -> np.ndarray:
+    r = np.arange(-radius_cells, radius_cells + 1)
+    return (r[:, None] ** 2 + r[None, :] ** 2) <= radius_cells**2
+
+
+class AgentMap:
+    """A 2D occupancy map in the agent's own frame of knowledge, plus a voted room label per cell.
+
+    Points below ``floor_z`` mark free cells, points between ``floor_z`` and ``top_z`` mark occupied
+    cells, and each pixel column carves free space up to its closest obstacle (or its farthest floor
+    point). Occupied wins over free. ``explored`` is free or occupied; everything else is unknown.
+    """
+
+    def __init__(
+        self,
+        resolution: float = 0.1,
+        size_m: float = 40.0,
+        origin: tuple[float, float] | None = None,
+        *,
+        floor_z: float = 0.1,
+        top_z: float = 1.9,
+        max_range_m: float | None = None,
+        agent_radius_m: float = 0.2,
+        min_frontier_cells: int = 4,
+        min_hole_cells: int = 4,
+        gain_radius_m: float = 1.5,
+        room_label_radius_m: float = 4.0,
+        frontier_split_m: float | None = 2.0,
+    ) -> None:
+        problems = []
+        if not resolution > 0:
+            problems.append(Problem("AgentMap", "resolution", f"must be > 0, got {resolution}"))
+        if not size_m > resolution:
+            problems.append(Problem("AgentMap", "size_m", f"must exceed the resolution, got {size_m}"))
+        if not top_z > floor_z:
+            problems.append(Problem("AgentMap", "top_z", f"must exceed floor_z={floor_z}, got {top_z}"))
+        if problems:
+            raise ValidationError("invalid AgentMap settings", problems)
+        self.resolution = float(resolution)
+        self.size_m = float(size_m)
+        self.shape = (round(size_m / resolution), round(size_m / resolution))
+        self.floor_z, self.top_z = float(floor_z), float(top_z)
+        self.max_range_m = max_range_m
+        self.agent_radius_m = float(agent_radius_m)
+        self.min_frontier_cells = int(min_frontier_cells)
+        self.min_hole_cells = int(min_hole_cells)
+        self.gain_radius_m = float(gain_radius_m)
+        self.room_label_radius_m = float(room_label_radius_m)
+        self.frontier_split_m = frontier_split_m
+        self._fixed_origin = origin
+        self._gain_disc = _disc(max(1, round(gain_radius_m / resolution)))
+        self._seen_free = np.zeros(self.shape, dtype=bool)
+        self._seen_occ = np.zeros(self.shape, dtype=bool)
+        self._stamp = np.zeros(self.shape, dtype=np.int32)
+        self._touched = np.zeros(self.shape[0] * self.shape[1], dtype=np.int64)
+        self.reset()
+
+    # ----------------------------------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Forgets everything in place (no reallocation of the grids)."""
+        fixed = self._fixed_origin
+        self.origin: tuple[float, float] | None = None if fixed is None else (float(fixed[0]), float(fixed[1]))
+        self._seen_free.fill(False)
+        self._seen_occ.fill(False)
+        self._stamp.fill(0)
+        self._stamp_id = 0
+        self._last_freed = np.zeros(0, dtype=np.int64)
+        self._last_step: int | None = None
+        self._last_pose: Pose | None = None
+        self._room_votes: dict[str, np.ndarray] = {}
+        self._room_cells: dict[str, np.ndarray] | None = None
+        self._frontier_cache: tuple[list[Frontier], np.ndarray] | None = None
+
+    @property
+    def free(self) -> np.ndarray:
+        return self._seen_free & ~self._seen_occ
+
+    @property
+    def occupied(self) -> np.ndarray:
+        return self._seen_occ.copy()
+
+    @property
+    def explored(self) -> np.ndarray:
+        return self._seen_free | self._seen_occ
+
+    @property
+    def explored_area_m2(self) -> float:
+        return float(np.count_nonzero(self._seen_free | self._seen_occ)) * self.resolution**2
+
+    # ------------------------------------------------------------------------------------ coordinates
+    def _require_origin(self) -> tuple[float, float]:
+        if self.origin is None:
+            raise ValidationError(
+                "the map has no origin yet",
+                [Problem("AgentMap", "origin", "not set: pass origin or integrate an observation first")],
+            )
+        return self.origin
+
+    def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
+        """The cell holding world point (x, y); it may lie outside the grid (see ``in_bounds``)."""
+        x0, y0 = self._require_origin()
+        return math.floor((x - x0) / self.resolution), math.floor((y - y0) / self.resolution)
+
+    def cell_to_world(self, ix: int, iy: int) -> tuple[float, float]:
+        """The world (x, y) of a cell's centre."""
+        x0, y0 = self._require_origin()
+        return x0 + (ix + 0.5) * self.resolution, y0 + (iy + 0.5) * self.resolution
+
+    def in_bounds(self, ix: int, iy: int) -> bool:
+        return 0 <= ix < self.shape[0] and 0 <= iy < self.shape[1]
+
+    # ------------------------------------------------------------------------------------ integration
+    def integrate(self, obs: Observation, room_label: str | None = None) -> None:
+        """Adds one observation; with ``room_label`` also votes that label on the cells it freed nearby."""
+        depth = np.asarray(obs.depth)
+        if depth.ndim != 2 or depth.shape != (obs.intrinsics.height, obs.intrinsics.width):
+            raise ValidationError(
+                "depth does not match the intrinsics",
+                [Problem(f"step {obs.step}", "depth",
+                         f"shape {depth.shape} != (height, width) "
+                         f"{(obs.intrinsics.height, obs.intrinsics.width)}")],
+            )
+        if self.origin is None:
+            half = self.size_m / 2.0
+            self.origin = (obs.pose.x - half, obs.pose.y - half)
+        intr = obs.intrinsics
+        max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
+        self._stamp_id += 1
+        n = _integrate_kernel(
+            depth.astype(np.float32, copy=False), float(obs.pose.x), float(obs.pose.y), float(obs.pose.yaw),
+            float(intr.focal_px), float(intr.height_m), float(max_range), self.floor_z, self.top_z,
+            self.resolution, self.origin[0], self.origin[1], self.agent_radius_m,
+            self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched,
+        )
+        self._last_freed = self._touched[:n].copy()
+        self._last_step, self._last_pose = obs.step, obs.pose
+        self._frontier_cache = None
+        if room_label:
+            self._vote_room(room_label, obs.pose)
+
+    def label_rooms(self, record: SemanticRecord) -> None:
+        """Votes ``record.room`` on the cells freed by the most recent ``integrate`` (same step)."""
+        if self._last_step is None or record.step != self._last_step:
+            raise ValidationError(
+                "room label for an observation that was not the last one integrated",
+                [Problem("AgentMap.label_rooms", "record.step",
+                         f"{record.step} != last integrated step {self._last_step}")],
+            )
+        if record.room:
+            self._vote_room(record.room, record.pose)
+
+    def _vote_room(self, label: str, pose: Pose) -> None:
+        cells = self._last_freed
+        ix, iy = np.divmod(cells, self.shape[1])
+        x0, y0 = self._require_origin()
+        cx = x0 + (ix + 0.5) * self.resolution - pose.x
+        cy = y0 + (iy + 0.5) * self.resolution - pose.y
+        near = cells[cx * cx + cy * cy <= self.room_label_radius_m**2]
+        votes = self._room_votes.get(label)
+        if votes is None:
+            votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.uint16)
+        flat = votes.reshape(-1)
+        flat[near] = np.minimum(flat[near].astype(np.int64) + 1, np.iinfo(np.uint16).max)
+        self._room_cells = None
+
+    # ---------------------------------------------------------------------------------------- rooms
+    def rooms_seen(self) -> set[str]:
+        return set(self._room_votes)
+
+    def room_cells(self, label: str) -> np.ndarray:
+        """Free cells whose most-voted room is ``label`` (a tie counts for every tied label)."""
+        if self._room_cells is None:
+            self._room_cells = {}
+            if self._room_votes:
+                stack = np.stack([self._room_votes[k] for k in sorted(self._room_votes)])
+                best = stack.max(axis=0)
+                for k in sorted(self._room_votes):
+                    v = self._room_votes[k]
+                    self._room_cells[k] = (v > 0) & (v >= best)
+        cells = self._room_cells.get(label)
+        return np.zeros(self.shape, dtype=bool) if cells is None else cells.copy()
+
+    def room_explored(self, label: str) -> bool:
+        """True when the room has labelled cells and no frontier cell lies within one cell of them."""
+        cells = self.room_cells(label)
+        if not cells.any():
+            return False
+        _, frontier_cells = self._frontiers()
+        return not bool((ndimage.binary_dilation(cells, structure=_EIGHT) & frontier_cells).any())
+
+    def room_at(self, x: float, y: float) -> str | None:
+        """The most-voted room label of the cell holding (x, y), or None where no label was voted."""
+        ix, iy = self.world_to_cell(x, y)
+        if not self.in_bounds(ix, iy):
+            return None
+        best, best_label = 0, None
+        for k in sorted(self._room_votes):
+            v = int(self._room_votes[k][ix, iy])
+            if v > best:
+                best, best_label = v, k
+        return best_label
+
+    # ------------------------------------------------------------------------------------ frontiers
+    def frontiers(self) -> list[Frontier]:
+        """Frontier pieces of at least ``min_frontier_cells`` cells, largest first then by cell.
+
+        Clusters (8-connected) smaller than ``min_frontier_cells`` are dropped; the rest are cut into
+        pieces by a ``frontier_split_m`` tile grid, each piece one Frontier.
+        """
+        return list(self._frontiers()[0])
+
+    def frontier_cells(self) -> np.ndarray:
+        """The cells of the kept frontier clusters as a bool grid."""
+        return self._frontiers()[1].copy()
+
+    def _frontiers(self) -> tuple[list[Frontier], np.ndarray]:
+        if self._frontier_cache is None:
+            self._frontier_cache = self._compute_frontiers()
+        return self._frontier_cache
+
+    def _compute_frontiers(self) -> tuple[list[Frontier], np.ndarray]:
+        mask = np.zeros(self.shape, dtype=bool)
+        explored = self._seen_free | self._seen_occ
+        if not explored.any():
+            return [], mask
+        r = self._gain_disc.shape[0] // 2
+        xs, ys = np.nonzero(explored)
+        x_lo, x_hi = max(0, xs.min() - r - 2), min(self.shape[0], xs.max() + r + 3)
+        y_lo, y_hi = max(0, ys.min() - r - 2), min(self.shape[1], ys.max() + r + 3)
+        window = (slice(x_lo, x_hi), slice(y_lo, y_hi))
+        free = self._seen_free[window] & ~self._seen_occ[window]
+        unknown = ~explored[window]
+        # Tiny enclosed unknown holes (gaps between sparse far floor samples) are not worth a visit.
+        holes, n_holes = ndimage.label(unknown, structure=_FOUR)
+        if n_holes:
+            small = np.bincount(holes.ravel()) < self.min_hole_cells
+            small[0] = False
+            unknown &= ~small[holes]
+        # Outside the grid cannot be explored: the padding counts as known.
+        unk = np.pad(unknown, 1, constant_values=False)
+        edge = free & (unk[:-2, 1:-1] | unk[2:, 1:-1] | unk[1:-1, :-2] | unk[1:-1, 2:])
+        labels, n = ndimage.label(edge, structure=_EIGHT)
+        if n == 0:
+            return [], mask
+        keep = np.bincount(labels.ravel()) >= self.min_frontier_cells
+        keep[0] = False
+        kept = keep[labels]
+        mask[window] = kept
+        cx, cy = np.nonzero(kept)
+        if cx.size == 0:
+            return [], mask
+        # Long clusters are cut along a tile grid so that each piece has a nearby, reachable centroid.
+        tile = max(1, round(self.frontier_split_m / self.resolution)) if self.frontier_split_m else 1 << 20
+        gx, gy = cx + x_lo, cy + y_lo
+        n_tiles = self.shape[1] // tile + 1
+        keys = labels[cx, cy].astype(np.int64) * (n_tiles * n_tiles) + (gx // tile) * n_tiles + gy // tile
+        _, piece = np.unique(keys, return_inverse=True)
+        counts = np.bincount(piece)
+        mx = np.bincount(piece, gx) / counts
+        my = np.bincount(piece, gy) / counts
+        d2 = (gx - mx[piece]) ** 2 + (gy - my[piece]) ** 2
+        order = np.lexsort((d2, piece))
+        first = order[np.r_[True, piece[order][1:] != piece[order][:-1]]]
+        unk_padded = np.pad(unknown, r, constant_values=False)
+        disc = self._gain_disc
+        out: list[Frontier] = []
+        for p, cell in zip(piece[first], first, strict=True):
+            if counts[p] < self.min_frontier_cells:
+                continue
+            wx, wy = int(cx[cell]), int(cy[cell])
+            gain_cells = int(np.count_nonzero(unk_padded[wx:wx + 2 * r + 1, wy:wy + 2 * r + 1] & disc))
+            ix, iy = int(wx + x_lo), int(wy + y_lo)
+            wxm, wym = self.cell_to_world(ix, iy)
+            out.append(Frontier(
+                centroid=(float(wxm), float(wym)),
+                size=int(counts[p]),
+                unexplored_gain=gain_cells * self.resolution**2,
+                cell=(ix, iy),
+            ))
+        out.sort(key=lambda f: (-f.size, f.cell))
+        return out, mask

@@ -1,0 +1,139 @@
+"""The priority score of the Question Pool (paper Section IV-B, DESIGN section 5).
+
+``P = w_u * Urgency + w_s * Scope + w_r * Reward + w_d * Dependency`` with
+
+- ``Urgency = -ln(1 - u)``, u clipped below 1 so that u = 1 gives a finite (large) term;
+- ``Scope = 1`` for a local question, 0 for a global one;
+- ``Reward`` = how many OTHER unresolved questions have a target set overlapping this one's;
+- ``Dependency = 1`` when the question is ready (all prerequisites answered), 0 when pending.
+
+Pure functions of their arguments: no clock, no I/O, no state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Set
+from dataclasses import dataclass, fields, replace
+from typing import Final, Literal
+
+from coneqsa.errors import Problem, UnknownNameError, ValidationError
+
+__all__ = [
+    "DEFAULT_EPS",
+    "DEFAULT_WEIGHTS",
+    "TERMS",
+    "TUNED_WEIGHTS",
+    "PriorityWeights",
+    "dependency_term",
+    "priority",
+    "reward_term",
+    "scope_term",
+    "urgency_term",
+]
+
+Scope = Literal["local", "global"]
+Status = Literal["ready", "pending"]
+
+#: Urgency is clipped to ``1 - DEFAULT_EPS`` so that u = 1 gives ``-ln(eps) = ln(1000) ~ 6.9``, finite:
+#: an annotated or estimated urgency of exactly 1 must not make every other term irrelevant.
+DEFAULT_EPS: Final[float] = 1e-3
+
+#: (w_u, w_s, w_r, w_d). Hand-set starting values, NOT yet tuned: the lead replaces this tuple with the
+#: output of the weight-tuning command on the validation split (paper: "selected once on a validation
+#: split and shared across all experiments"). Urgency dominates (u = 0.85 gives 1.9, u = 0.15 gives 0.16);
+#: scope and each overlapping question add 0.3; readiness adds 1.
+TUNED_WEIGHTS: Final[tuple[float, float, float, float]] = (1.0, 0.3, 0.3, 1.0)
+
+#: The four terms, in the order of the weights; ``PriorityWeights.without`` takes one of these names.
+TERMS: Final[tuple[str, ...]] = ("urgency", "scope", "reward", "dependency")
+
+
+@dataclass(frozen=True, slots=True)
+class PriorityWeights:
+    """The four weights of the priority score; finite and non-negative (each term is a reason to go first)."""
+
+    w_u: float = TUNED_WEIGHTS[0]
+    w_s: float = TUNED_WEIGHTS[1]
+    w_r: float = TUNED_WEIGHTS[2]
+    w_d: float = TUNED_WEIGHTS[3]
+
+    def __post_init__(self) -> None:
+        problems = [
+            Problem("PriorityWeights", f.name, f"must be a finite number >= 0, got {getattr(self, f.name)!r}")
+            for f in fields(self)
+            if not _finite_nonnegative(getattr(self, f.name))
+        ]
+        if problems:
+            raise ValidationError("invalid priority weights", problems)
+
+    def without(self, term: str) -> PriorityWeights:
+        """These weights with one term switched off (the paper's ``w/o Urgency`` etc. ablations)."""
+        if term not in TERMS:
+            raise UnknownNameError("priority term", term, TERMS)
+        return replace(self, **{f"w_{term[0]}": 0.0})
+
+
+#: The weights every method uses unless its configuration says otherwise.
+DEFAULT_WEIGHTS: Final[PriorityWeights] = PriorityWeights()
+
+
+def _finite_nonnegative(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+
+
+def urgency_term(u: float, eps: float = DEFAULT_EPS) -> float:
+    """``-ln(1 - min(u, 1 - eps))``: convex in u, 0 at u = 0, ``-ln(eps)`` for every u >= 1 - eps."""
+    if not (isinstance(u, int | float) and 0.0 <= u <= 1.0):
+        raise ValidationError("invalid urgency", [Problem("urgency_term", "u", f"must be in [0, 1], got {u!r}")])
+    if not (isinstance(eps, int | float) and 0.0 < eps < 1.0):
+        raise ValidationError("invalid eps", [Problem("urgency_term", "eps", f"must be in (0, 1), got {eps!r}")])
+    return -math.log1p(-min(float(u), 1.0 - eps))
+
+
+def scope_term(scope: str) -> int:
+    """1 for a local question (answerable from nearby observations), 0 for a global one."""
+    if scope == "local":
+        return 1
+    if scope == "global":
+        return 0
+    raise UnknownNameError("scope", scope, ("local", "global"))
+
+
+def reward_term(targets_i: Set[str], others_targets: Iterable[Set[str]]) -> int:
+    """How many of ``others_targets`` (the OTHER unresolved questions, not q_i) share a target with q_i.
+
+    An empty target set overlaps nothing. Each other question counts once, however many targets it shares.
+    """
+    if not targets_i:
+        return 0
+    return sum(1 for other in others_targets if not targets_i.isdisjoint(other))
+
+
+def dependency_term(status: str) -> int:
+    """1 when every prerequisite is answered (ready), 0 while one is still open (pending)."""
+    if status == "ready":
+        return 1
+    if status == "pending":
+        return 0
+    raise UnknownNameError("question status", status, ("ready", "pending"))
+
+
+def priority(
+    u: float,
+    scope: str,
+    reward: int,
+    status: str,
+    weights: PriorityWeights = DEFAULT_WEIGHTS,
+    *,
+    eps: float = DEFAULT_EPS,
+) -> float:
+    """The priority score P of one question from its four inputs (see the module docstring)."""
+    if isinstance(reward, bool) or not isinstance(reward, int) or reward < 0:
+        raise ValidationError("invalid reward", [Problem("priority", "reward", f"must be an int >= 0, got {reward!r}")])
+    return (
+        weights.w_u * urgency_term(u, eps)
+        + weights.w_s * scope_term(scope)
+        + weights.w_r * reward
+        + weights.w_d * dependency_term(status)
+    )

@@ -1,0 +1,249 @@
+"""The Question Pool: the active questions, their dependency DAG, status and priority (paper Fig. 3).
+
+Edges of the DAG run ``j -> i`` when question i needs what question j finds. A question is *ready*
+when it has no open prerequisite and *pending* otherwise; answering (``remove``) a question resolves
+it, so its dependants become ready once all their prerequisites are resolved. Priorities are
+recomputed for every question whenever one arrives, leaves or changes status.
+
+Selection (``top``): in priority mode the highest priority first; in FIFO mode (``fifo=True``, the
+sequential baselines and ``wo-priority``) the earliest arrival first. Ties break by arrival time, then
+qid, so the order never depends on insertion order or hashing. Readiness gates selection whenever the
+dependency weight is on (``w_d > 0``), in both modes: a pending question is never chosen while the
+question that finds its object is open. With ``w_d = 0`` (the ``wo-dependency`` ablation) the
+dependency check is off: statuses are still kept and reported, but any question may be chosen.
+(With a hard gate and ``w_d > 0`` every candidate is ready, so ``w_d`` cannot reorder candidates;
+what it switches is the gate.)
+
+Pure: no clock, no I/O; the caller says when things happen.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Set
+from dataclasses import dataclass, replace
+from typing import Literal, Protocol
+
+import networkx as nx
+
+from coneqsa.errors import DependencyCycleError, Problem, UnknownNameError, ValidationError
+from coneqsa.modules.priority import DEFAULT_WEIGHTS, PriorityWeights, priority, reward_term
+
+__all__ = ["ParsedLike", "PooledQuestion", "QuestionPool"]
+
+Status = Literal["ready", "pending"]
+
+
+class ParsedLike(Protocol):
+    """What the pool needs from a parsed question (``coneqsa.reasoning.parsing.ParsedQuestion`` fits)."""
+
+    @property
+    def urgency(self) -> float: ...
+    @property
+    def scope(self) -> str: ...
+    @property
+    def targets(self) -> Set[str]: ...
+    @property
+    def kind(self) -> str: ...
+
+
+@dataclass(frozen=True, slots=True)
+class PooledQuestion:
+    """One active question as the pool sees it.
+
+    ``urgency`` is the Parser's estimate (never the annotation). ``status`` and ``priority`` are set by
+    the pool, whatever the caller passes; ``used_steps`` and ``started`` are the Planner's bookkeeping.
+    """
+
+    qid: str
+    text: str
+    arrival_t: float
+    urgency: float
+    scope: Literal["local", "global"]
+    targets: frozenset[str]
+    kind: str
+    status: Status = "ready"
+    priority: float = 0.0
+    used_steps: int = 0
+    started: bool = False
+
+    def __post_init__(self) -> None:
+        problems = []
+        if not self.qid:
+            problems.append(Problem("PooledQuestion", "qid", "must not be empty"))
+        if not (isinstance(self.urgency, int | float) and 0.0 <= self.urgency <= 1.0):
+            problems.append(Problem(self.qid, "urgency", f"must be in [0, 1], got {self.urgency!r}"))
+        if self.scope not in ("local", "global"):
+            problems.append(Problem(self.qid, "scope", f"must be 'local' or 'global', got {self.scope!r}"))
+        if not (isinstance(self.arrival_t, int | float) and math.isfinite(self.arrival_t)):
+            problems.append(Problem(self.qid, "arrival_t", f"must be a finite number, got {self.arrival_t!r}"))
+        if problems:
+            raise ValidationError("invalid pooled question", problems)
+
+    @classmethod
+    def from_parsed(cls, qid: str, text: str, arrival_t: float, parsed: ParsedLike) -> PooledQuestion:
+        return cls(qid, text, float(arrival_t), float(parsed.urgency), parsed.scope,  # type: ignore[arg-type]
+                   frozenset(parsed.targets), parsed.kind)
+
+
+class QuestionPool:
+    """Active questions, their dependency DAG (networkx) and priorities; see the module docstring."""
+
+    def __init__(self, weights: PriorityWeights = DEFAULT_WEIGHTS, *, fifo: bool = False) -> None:
+        self._weights = weights
+        self._fifo = fifo
+        self._questions: dict[str, PooledQuestion] = {}
+        self._graph: nx.DiGraph = nx.DiGraph()
+        self._resolved: set[str] = set()
+
+    # --- reading -----------------------------------------------------------------------------------
+
+    @property
+    def weights(self) -> PriorityWeights:
+        return self._weights
+
+    @property
+    def fifo(self) -> bool:
+        return self._fifo
+
+    def __len__(self) -> int:
+        return len(self._questions)
+
+    def __contains__(self, qid: object) -> bool:
+        return qid in self._questions
+
+    def get(self, qid: str) -> PooledQuestion:
+        return self._questions[self._known(qid)]
+
+    def status(self, qid: str) -> Status:
+        return self.get(qid).status
+
+    def priorities(self) -> dict[str, float]:
+        """Priority of every active question, in ``ranked`` order."""
+        return {q.qid: q.priority for q in self.ranked()}
+
+    def prerequisites(self, qid: str) -> tuple[str, ...]:
+        """The open questions ``qid`` waits for (sorted)."""
+        return tuple(sorted(self._graph.predecessors(self._known(qid))))
+
+    def dependants(self, qid: str) -> tuple[str, ...]:
+        """The open questions that wait for ``qid`` (sorted)."""
+        return tuple(sorted(self._graph.successors(self._known(qid))))
+
+    def is_resolved(self, qid: str) -> bool:
+        """Whether ``qid`` was in the pool and has been answered."""
+        return qid in self._resolved
+
+    def ranked(self) -> list[PooledQuestion]:
+        """Every active question, best first: by priority (or arrival in FIFO mode), then arrival, then qid."""
+        if self._fifo:
+            return sorted(self._questions.values(), key=lambda q: (q.arrival_t, q.qid))
+        return sorted(self._questions.values(), key=lambda q: (-q.priority, q.arrival_t, q.qid))
+
+    def top(self) -> PooledQuestion | None:
+        """The question to explore for next (see the module docstring), or None when the pool is empty."""
+        gate = self._weights.w_d > 0
+        for q in self.ranked():
+            if not gate or q.status == "ready":
+                return q
+        return None
+
+    def should_preempt(self, current_qid: str, margin: float) -> str | None:
+        """The question to switch to, or None to keep exploring for ``current_qid``.
+
+        Switch only when the best selectable question beats the current one's priority by more than
+        ``margin`` (>= 0), so that near ties do not make the Planner thrash. FIFO mode never preempts.
+        """
+        self._known(current_qid)
+        if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
+            raise ValidationError("invalid margin", [Problem("should_preempt", "margin", f"must be >= 0, got {margin!r}")])
+        if self._fifo:
+            return None
+        best = self.top()
+        if best is None or best.qid == current_qid:
+            return None
+        if best.priority - self._questions[current_qid].priority > margin:
+            return best.qid
+        return None
+
+    # --- changing ----------------------------------------------------------------------------------
+
+    def add(self, q: PooledQuestion, depends_on: Iterable[str] = ()) -> PooledQuestion:
+        """Add ``q`` waiting for ``depends_on``; returns it with its status and priority.
+
+        A prerequisite already answered is satisfied at once; an unknown one, a duplicate qid or a
+        dependency on itself is refused and the pool is left unchanged.
+        """
+        if q.qid in self._questions or q.qid in self._resolved:
+            where = "active" if q.qid in self._questions else "already answered"
+            raise ValidationError("question not added", [Problem("QuestionPool.add", "qid", f"{q.qid!r} is {where}")])
+        deps = sorted(set(depends_on))
+        if q.qid in deps:
+            raise DependencyCycleError(f"question {q.qid!r} cannot depend on itself")
+        for dep in deps:
+            if dep not in self._questions and dep not in self._resolved:
+                raise UnknownNameError("prerequisite question", dep, set(self._questions) | self._resolved)
+        self._questions[q.qid] = q
+        self._graph.add_node(q.qid)
+        self._graph.add_edges_from((dep, q.qid) for dep in deps if dep in self._questions)
+        self.recompute()
+        return self._questions[q.qid]
+
+    def add_dependency(self, prerequisite: str, dependant: str) -> None:
+        """Record that ``dependant`` needs what ``prerequisite`` finds (edge prerequisite -> dependant).
+
+        An answered prerequisite is satisfied at once (no edge). An edge that would close a cycle raises
+        DependencyCycleError naming the cycle, and the pool is left unchanged.
+        """
+        self._known(dependant)
+        if prerequisite in self._resolved:
+            return
+        self._known(prerequisite)
+        if prerequisite == dependant or nx.has_path(self._graph, dependant, prerequisite):
+            path = [dependant] if prerequisite == dependant else nx.shortest_path(self._graph, dependant, prerequisite)
+            cycle = " -> ".join([*path, dependant])
+            raise DependencyCycleError(
+                f"dependency {prerequisite!r} -> {dependant!r} would close the cycle {cycle}; not added"
+            )
+        self._graph.add_edge(prerequisite, dependant)
+        self.recompute()
+
+    def remove(self, qid: str) -> PooledQuestion:
+        """Resolve ``qid`` (it was answered): drop it, release its dependants, recompute; returns it."""
+        q = self._questions.pop(self._known(qid))
+        self._graph.remove_node(qid)
+        self._resolved.add(qid)
+        self.recompute()
+        return q
+
+    def mark_started(self, qid: str) -> PooledQuestion:
+        """Note that exploration for ``qid`` has begun (Planner bookkeeping; priorities do not change)."""
+        q = replace(self.get(qid), started=True)
+        self._questions[qid] = q
+        return q
+
+    def add_steps(self, qid: str, n: int = 1) -> PooledQuestion:
+        """Add ``n`` exploration steps spent on ``qid`` (Planner bookkeeping; priorities do not change)."""
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise ValidationError("invalid step count", [Problem("QuestionPool.add_steps", "n", f"got {n!r}")])
+        q = self.get(qid)
+        q = replace(q, used_steps=q.used_steps + n)
+        self._questions[qid] = q
+        return q
+
+    def recompute(self) -> None:
+        """Recompute every status (from the DAG) and every priority (reward depends on the others)."""
+        current = list(self._questions.values())
+        for q in current:
+            status: Status = "pending" if self._graph.in_degree(q.qid) > 0 else "ready"
+            reward = reward_term(q.targets, (o.targets for o in current if o.qid != q.qid))
+            p = priority(q.urgency, q.scope, reward, status, self._weights)
+            self._questions[q.qid] = replace(q, status=status, priority=p)
+
+    def _known(self, qid: str) -> str:
+        if qid not in self._questions:
+            known = set(self._questions)
+            if qid in self._resolved:
+                raise UnknownNameError("active question (it was answered)", qid, known)
+            raise UnknownNameError("active question", qid, known)
+        return qid

@@ -1,0 +1,487 @@
+"""The simulated annotator: the offline stand-in for YOLOv11 detections plus a Qwen2.5-VL captioner.
+
+It reads the instance and depth images of an observation (which only a simulated annotator may
+interpret) and writes the semantic record the paper stores: the room label of the view, a caption,
+and detections with label, confidence, attributes, box and a 3D position back-projected from depth
+and pose. Every kind of error a real detector and captioner make is modelled, seeded, and set by
+``AnnotatorConfig``; ``AnnotatorConfig.perfect()`` turns them all off for the ``oracle`` method.
+
+Camera convention (shared with the built-in ray caster): the camera sits at ``intrinsics.height_m``
+above the agent's position, looks level along ``pose.yaw``; pixel ``(row, col)`` has its centre at
+``(col + 0.5, row + 0.5)``, columns grow to the right, rows downwards, and ``depth`` is planar depth
+along the optical axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, opposite_state
+from coneqsa.errors import Problem, ValidationError
+from coneqsa.sim.spec import SceneSpec
+from coneqsa.types import Box, CameraIntrinsics, Detection, Observation, Pose, SemanticRecord
+
+__all__ = [
+    "AnnotatorConfig",
+    "NullAnnotator",
+    "SimulatedAnnotator",
+    "backproject",
+    "miss_probability",
+]
+
+#: False positives are never placed on pixels nearer than this (a camera pressed against a surface).
+_MIN_FP_DEPTH_M = 0.1
+_NUMBER_WORDS = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+@dataclass(frozen=True, slots=True)
+class AnnotatorConfig:
+    """The noise model of the simulated annotator; every default is a plausible YOLO + VLM at 160x120.
+
+    Distances ``d`` are the median planar depth (m) of an instance's pixels, areas ``a`` its pixel count.
+
+    Detection and misses
+      ``min_pixels`` (8): an instance with fewer visible pixels is never detected.
+      ``max_range_m`` (8.0): an instance farther than this is never detected.
+      ``miss_max`` (0.95), ``miss_bias`` (-0.85), ``miss_per_m`` (0.45), ``miss_per_log_area`` (0.8):
+        ``p_miss = miss_max * sigmoid(miss_bias + miss_per_m * d - miss_per_log_area * ln(a / min_pixels))``,
+        so misses grow with distance and shrink with size (about 2 % for 500 px at 1 m, 18 % for
+        100 px at 3 m, 58 % for 30 px at 5 m).
+    Label confusion
+      ``confusion_base`` (0.03), ``confusion_per_m`` (0.02), ``confusion_max`` (0.5):
+        ``p_confuse = min(confusion_max, confusion_base + confusion_per_m * d)``; a confused detection
+        takes one of its category's ``similar`` labels, uniformly (categories without any never confuse).
+    Confidence
+      ``confidence_bias`` (1.5), ``confidence_per_m`` (0.3), ``confidence_per_log_area`` (0.3),
+      ``confusion_confidence_penalty`` (1.0), ``confidence_noise`` (0.6):
+        ``confidence = sigmoid(confidence_bias - confidence_per_m * d + confidence_per_log_area *
+        ln(a / min_pixels) - penalty * confused + confidence_noise * N(0, 1))``, clipped to [0.001, 1].
+        Confused labels score lower on average, but the noise makes the two overlap.
+    False positives
+      ``false_positive_rate`` (0.15): mean number per view (Poisson). Each takes a label drawn from the
+        room priors of the room the agent stands in, sits at a random non-object pixel within range,
+        and gets a box of the category's size projected at that depth.
+      ``false_positive_confidence_bias`` (-0.5): logit of their confidence before the noise above.
+    Attributes
+      ``attribute_error_max`` (0.5), ``attribute_error_mid_m`` (4.0), ``attribute_error_scale_m`` (1.0):
+        ``p_attr = attribute_error_max * sigmoid((d - mid) / scale)``, drawn separately for the colour
+        (replaced by another catalog colour) and the state (flipped to its opposite): about 2 % at
+        1 m, 25 % at 4 m, 44 % at 6 m.
+    Position
+      ``position_sigma_base_m`` (0.05), ``position_sigma_per_m`` (0.03): Gaussian noise of standard
+        deviation ``base + per_m * d`` on each world coordinate of the back-projected centre.
+    Room label and caption
+      ``room_error_rate`` (0.05): chance per view that the room label is another room type's name.
+      ``caption_max_objects`` (6): the caption names at most this many detections, largest first.
+    """
+
+    min_pixels: int = 8
+    max_range_m: float = 8.0
+    miss_max: float = 0.95
+    miss_bias: float = -0.85
+    miss_per_m: float = 0.45
+    miss_per_log_area: float = 0.8
+    confusion_base: float = 0.03
+    confusion_per_m: float = 0.02
+    confusion_max: float = 0.5
+    confidence_bias: float = 1.5
+    confidence_per_m: float = 0.3
+    confidence_per_log_area: float = 0.3
+    confusion_confidence_penalty: float = 1.0
+    confidence_noise: float = 0.6
+    false_positive_rate: float = 0.15
+    false_positive_confidence_bias: float = -0.5
+    attribute_error_max: float = 0.5
+    attribute_error_mid_m: float = 4.0
+    attribute_error_scale_m: float = 1.0
+    position_sigma_base_m: float = 0.05
+    position_sigma_per_m: float = 0.03
+    room_error_rate: float = 0.05
+    caption_max_objects: int = 6
+
+    def __post_init__(self) -> None:
+        problems = _config_problems(self)
+        if problems:
+            raise ValidationError("invalid annotator config", problems)
+
+    @classmethod
+    def perfect(cls) -> AnnotatorConfig:
+        """No noise at all: every instance of at least ``min_pixels`` pixels is detected, truthfully,
+        with confidence 1 and the unperturbed back-projected position (the ``oracle`` method's view)."""
+        return cls(
+            max_range_m=math.inf, miss_max=0.0, confusion_base=0.0, confusion_per_m=0.0,
+            confusion_max=0.0, confidence_bias=math.inf, confidence_per_m=0.0,
+            confidence_per_log_area=0.0, confusion_confidence_penalty=0.0, confidence_noise=0.0,
+            false_positive_rate=0.0, attribute_error_max=0.0, position_sigma_base_m=0.0,
+            position_sigma_per_m=0.0, room_error_rate=0.0,
+        )
+
+
+_PROBABILITIES = ("miss_max", "confusion_base", "confusion_max", "attribute_error_max", "room_error_rate")
+_NON_NEGATIVE = ("miss_per_m", "miss_per_log_area", "confusion_per_m", "confidence_per_m",
+                 "confidence_per_log_area", "confusion_confidence_penalty", "confidence_noise",
+                 "false_positive_rate", "position_sigma_base_m", "position_sigma_per_m")
+
+
+def _config_problems(cfg: AnnotatorConfig) -> list[Problem]:
+    where = "AnnotatorConfig"
+    out = []
+    for f in fields(cfg):
+        if math.isnan(getattr(cfg, f.name)):
+            out.append(Problem(where, f.name, "must be a number, not NaN"))
+    if out:
+        return out
+    for name in _PROBABILITIES:
+        if not 0.0 <= getattr(cfg, name) <= 1.0:
+            out.append(Problem(where, name, "is a probability and must lie in [0, 1]"))
+    for name in _NON_NEGATIVE:
+        if not 0.0 <= getattr(cfg, name) < math.inf:
+            out.append(Problem(where, name, "must be finite and >= 0"))
+    if cfg.min_pixels < 1:
+        out.append(Problem(where, "min_pixels", "must be at least 1"))
+    if not cfg.max_range_m > 0.0:
+        out.append(Problem(where, "max_range_m", "must be > 0"))
+    if not 0.0 < cfg.attribute_error_scale_m < math.inf:
+        out.append(Problem(where, "attribute_error_scale_m", "must be finite and > 0"))
+    if cfg.caption_max_objects < 0:
+        out.append(Problem(where, "caption_max_objects", "must be >= 0"))
+    return out
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):
+        return 1.0 / (1.0 + np.exp(-x))
+
+
+def miss_probability(cfg: AnnotatorConfig, distance_m: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """``p_miss`` of instances at planar distance ``distance_m`` covering ``pixels`` pixels (no range cut)."""
+    area = np.log(np.maximum(np.asarray(pixels, dtype=float), 1.0) / cfg.min_pixels)
+    return cfg.miss_max * _sigmoid(cfg.miss_bias + cfg.miss_per_m * np.asarray(distance_m) -
+                                   cfg.miss_per_log_area * area)
+
+
+def _rays(intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column rightward and per-row upward offsets of a pixel's ray at unit planar depth."""
+    f = intr.focal_px
+    u = (np.arange(intr.width) + 0.5 - intr.width / 2.0) / f
+    v = (intr.height / 2.0 - (np.arange(intr.height) + 0.5)) / f
+    return u, v
+
+
+def backproject(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray, pose: Pose,
+                intrinsics: CameraIntrinsics) -> np.ndarray:
+    """World points (N x 3: x, y, z) seen at pixels ``(rows, cols)`` with planar depths ``depth``."""
+    u, v = _rays(intrinsics)
+    d = np.asarray(depth, dtype=float)
+    return _to_world(pose, intrinsics.height_m, d, d * u[np.asarray(cols)], d * v[np.asarray(rows)])
+
+
+def _to_world(pose: Pose, camera_height: float, forward: np.ndarray, right: np.ndarray,
+              up: np.ndarray) -> np.ndarray:
+    """Camera-frame offsets (forward, right, up in metres) to world points (N x 3)."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    return np.stack([pose.x + forward * c + right * s, pose.y + forward * s - right * c,
+                     camera_height + up], axis=1)
+
+
+@dataclass(frozen=True, slots=True)
+class _Seen:
+    """One detection before it becomes a ``Detection``: what the caption needs beside it."""
+
+    detection: Detection
+    pixels: int
+    instance: int  # -1 for a false positive
+    support: int  # instance index of the object it stands on, or -1
+
+
+class SimulatedAnnotator:
+    """Noisy, seeded semantic records from observations of one scene (see ``AnnotatorConfig``).
+
+    Deterministic given the seed and the sequence of observations since construction or ``reset``.
+    It reads ground truth (the scene spec, instance images); only the simulator side may use it.
+    """
+
+    def __init__(self, scene: SceneSpec, config: AnnotatorConfig | None = None, *,
+                 seed: int | None = None) -> None:
+        self.scene = scene
+        self.config = config if config is not None else AnnotatorConfig()
+        self._tables = _SceneTables(scene)
+        self._rays: dict[CameraIntrinsics, tuple[np.ndarray, np.ndarray]] = {}
+        self._seed: int | None = None
+        self._rng = np.random.default_rng(0)
+        self.reset(seed=seed)
+
+    def reset(self, *, seed: int | None = None) -> None:
+        """Restart the random stream: from ``seed``, or from the last seed given (fresh entropy if none)."""
+        if seed is not None:
+            self._seed = seed
+        elif self._seed is None:
+            self._seed = int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
+        self._rng = np.random.default_rng(self._seed)
+
+    def annotate(self, obs: Observation) -> SemanticRecord:
+        cfg, tab = self.config, self._tables
+        inst, depth = np.asarray(obs.instance), np.asarray(obs.depth)
+        intr = obs.intrinsics
+        if inst.ndim != 2 or inst.shape != depth.shape or inst.shape != (intr.height, intr.width):
+            raise ValidationError("observation does not match its intrinsics", [Problem(
+                f"observation step {obs.step}", "instance/depth",
+                f"shapes {inst.shape} and {depth.shape} must both be ({intr.height}, {intr.width})")])
+        rays = self._rays.get(intr)
+        if rays is None:
+            rays = self._rays[intr] = _rays(intr)
+        room_index = tab.room_index_at(obs.pose.x, obs.pose.y)
+        room = self._room_label(room_index)
+        seen = self._detect_instances(obs, inst, depth, rays)
+        seen += self._false_positives(obs, inst, depth, rays, room_index)
+        caption = _caption(room, seen, cfg.caption_max_objects)
+        return SemanticRecord(step=obs.step, pose=obs.pose, room=room, caption=caption,
+                              detections=tuple(s.detection for s in seen))
+
+    # -- pieces of one annotation ---------------------------------------------------------------
+
+    def _room_label(self, room_index: int) -> str:
+        tab = self._tables
+        u, pick = self._rng.random(2)
+        if u < self.config.room_error_rate:
+            others = tab.other_room_types[room_index]
+            return others[min(int(pick * len(others)), len(others) - 1)]
+        return tab.room_names[room_index]
+
+    def _detect_instances(self, obs: Observation, inst: np.ndarray, depth: np.ndarray,
+                          rays: tuple[np.ndarray, np.ndarray]) -> list[_Seen]:
+        cfg, tab, rng = self.config, self._tables, self._rng
+        n_obj = len(tab.category)
+        width = inst.shape[1]
+        flat = inst.ravel()
+        obj = np.flatnonzero(flat >= 0)
+        if obj.size == 0:
+            return []
+        labels = flat[obj]
+        top = int(labels.max())
+        if top >= n_obj:
+            raise ValidationError("observation does not match the scene", [Problem(
+                f"observation step {obs.step}", "instance",
+                f"instance index {top} but scene {self.scene.id!r} has {n_obj} objects")])
+        counts = np.bincount(labels, minlength=n_obj)
+        visible = np.flatnonzero(counts >= cfg.min_pixels)
+        if visible.size == 0:
+            return []
+        # Group the object pixels by instance (stable, so rows stay increasing within each group).
+        order = np.argsort(labels.astype(np.int16) if n_obj < 32767 else labels, kind="stable")
+        pix = obj[order]
+        rows, cols = np.divmod(pix, width)
+        d = depth.ravel()[pix].astype(np.float64)
+        ends = np.cumsum(counts)
+        starts = ends - counts
+        nonempty = np.flatnonzero(counts)
+        col_min = np.minimum.reduceat(cols, starts[nonempty])
+        col_max = np.maximum.reduceat(cols, starts[nonempty])
+        slot = np.searchsorted(nonempty, visible)
+        s, e = starts[visible], ends[visible]
+        npx = counts[visible]
+        dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
+        u, v = rays
+        k = visible.size
+        groups = starts[nonempty]
+        sum_d = np.add.reduceat(d, groups)[slot]
+        sum_r = np.add.reduceat(d * u[cols], groups)[slot]
+        sum_u = np.add.reduceat(d * v[rows], groups)[slot]
+        pos = _to_world(obs.pose, obs.intrinsics.height_m, sum_d / npx, sum_r / npx, sum_u / npx)
+
+        # One block of draws per view, whatever the config, so the stream depends on the views only.
+        draws = rng.random((7, k))
+        gauss = rng.standard_normal((4, k))
+        p_miss = miss_probability(cfg, dist, npx)
+        detected = (draws[0] >= p_miss) & (dist <= cfg.max_range_m)
+        p_conf = np.minimum(cfg.confusion_max, cfg.confusion_base + cfg.confusion_per_m * dist)
+        confused = (draws[1] < p_conf) & tab.has_similar[visible]
+        p_attr = cfg.attribute_error_max * _sigmoid((dist - cfg.attribute_error_mid_m) /
+                                                    cfg.attribute_error_scale_m)
+        colour_wrong, state_wrong = draws[3] < p_attr, draws[4] < p_attr
+        area = np.log(npx / cfg.min_pixels)
+        logit = (cfg.confidence_bias - cfg.confidence_per_m * dist + cfg.confidence_per_log_area * area
+                 - cfg.confusion_confidence_penalty * confused + cfg.confidence_noise * gauss[3])
+        confidence = np.clip(_sigmoid(logit), 1e-3, 1.0)
+        sigma = cfg.position_sigma_base_m + cfg.position_sigma_per_m * dist
+        pos = pos + gauss[:3].T * sigma[:, None]
+
+        out = []
+        for j in np.flatnonzero(detected):
+            i = int(visible[j])
+            spec = self.scene.objects[i]
+            label = spec.category
+            if confused[j]:
+                sim = tab.similar[i]
+                label = sim[min(int(draws[2, j] * len(sim)), len(sim) - 1)]
+            attrs = self._attributes(spec.category, label, spec.color, spec.state,
+                                     bool(colour_wrong[j]), bool(state_wrong[j]), draws[5:, j])
+            box = Box(int(rows[s[j]]), int(col_min[slot[j]]), int(rows[e[j] - 1]) + 1,
+                      int(col_max[slot[j]]) + 1)
+            det = Detection(label=label, confidence=float(confidence[j]),
+                            position=(float(pos[j, 0]), float(pos[j, 1]), float(pos[j, 2])),
+                            box=box, attributes=attrs, distance_m=float(dist[j]))
+            out.append(_Seen(det, int(npx[j]), i, int(tab.support[i])))
+        return out
+
+    def _attributes(self, true_cat: str, label: str, color: str | None, state: str | None,
+                    colour_wrong: bool, state_wrong: bool, picks: np.ndarray) -> dict[str, str]:
+        """What the captioner says about the crop, in the catalog's words and valid for ``label``."""
+        attrs: dict[str, str] = {}
+        if color is not None:
+            if colour_wrong:
+                pool = self._tables.other_colors[(true_cat, color)]
+                color = pool[min(int(picks[0] * len(pool)), len(pool) - 1)]
+            attrs["color"] = color
+        states = CATEGORIES[label].states
+        if state is not None and states:
+            if state_wrong:
+                state = opposite_state(state)
+            if state not in states:  # a confused label whose states are another pair
+                state = states[min(int(picks[1] * len(states)), len(states) - 1)]
+            attrs["state"] = state
+        return attrs
+
+    def _false_positives(self, obs: Observation, inst: np.ndarray, depth: np.ndarray,
+                         rays: tuple[np.ndarray, np.ndarray], room_index: int) -> list[_Seen]:
+        cfg, rng, tab = self.config, self._rng, self._tables
+        n = int(rng.poisson(cfg.false_positive_rate)) if cfg.false_positive_rate > 0 else 0
+        if n == 0:
+            return []
+        labels, cum = tab.fp_labels[room_index]
+        in_range = min(cfg.max_range_m, obs.intrinsics.max_depth_m)
+        flat_depth = depth.ravel()
+        ok = (inst.ravel() < 0) & (flat_depth < in_range) & (flat_depth > _MIN_FP_DEPTH_M)
+        candidates = np.flatnonzero(ok)
+        if candidates.size == 0 or not labels:
+            return []
+        intr, (u, v) = obs.intrinsics, rays
+        n_labels = len(labels)
+        out = []
+        for _ in range(n):
+            pick_px, pick_label, pick_col, pick_state = rng.random(4)
+            noise, conf_noise = rng.standard_normal(3), rng.standard_normal()
+            p = int(candidates[min(int(pick_px * candidates.size), candidates.size - 1)])
+            r, c = divmod(p, intr.width)
+            dist = float(depth[r, c])
+            label = labels[min(int(np.searchsorted(cum, pick_label * cum[-1], side="right")), n_labels - 1)]
+            cat = CATEGORIES[label]
+            half_w = max(1, round(max(cat.size[0], cat.size[1]) / dist * intr.focal_px / 2))
+            half_h = max(1, round(cat.size[2] / dist * intr.focal_px / 2))
+            box = Box(max(0, r - half_h), max(0, c - half_w), min(intr.height, r + half_h),
+                      min(intr.width, c + half_w))
+            pos = _to_world(obs.pose, intr.height_m, np.array([dist]), np.array([dist * u[c]]),
+                            np.array([dist * v[r]]))[0]
+            pos = pos + noise * (cfg.position_sigma_base_m + cfg.position_sigma_per_m * dist)
+            attrs: dict[str, str] = {}
+            if cat.colors:
+                attrs["color"] = cat.colors[min(int(pick_col * len(cat.colors)), len(cat.colors) - 1)]
+            if cat.states:
+                attrs["state"] = cat.states[min(int(pick_state * len(cat.states)), len(cat.states) - 1)]
+            logit = cfg.false_positive_confidence_bias + cfg.confidence_noise * conf_noise
+            conf = float(np.clip(_sigmoid(np.float64(logit)), 1e-3, 1.0))
+            det = Detection(label=label, confidence=conf, position=(float(pos[0]), float(pos[1]),
+                            float(pos[2])), box=box, attributes=attrs, distance_m=dist)
+            out.append(_Seen(det, box.area, -1, -1))
+        return out
+
+
+def _median(a: np.ndarray) -> float:
+    n = a.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(a, k)[k])
+    part = np.partition(a, (k - 1, k))
+    return float(0.5 * (part[k - 1] + part[k]))
+
+
+class _SceneTables:
+    """Per-scene lookups computed once: categories, supports, rooms and false-positive label priors."""
+
+    def __init__(self, scene: SceneSpec) -> None:
+        objects = scene.objects
+        index = {o.id: i for i, o in enumerate(objects)}
+        self.category = [o.category for o in objects]
+        self.similar = [tuple(s for s in CATEGORIES[o.category].similar if s in CATEGORIES)
+                        if o.category in CATEGORIES else () for o in objects]
+        self.has_similar = np.array([bool(s) for s in self.similar], dtype=bool)
+        self.support = np.array([index.get(o.on, -1) if o.on else -1 for o in objects], dtype=np.int64)
+        self.other_colors: dict[tuple[str, str], tuple[str, ...]] = {}
+        for o in objects:
+            if o.color is not None and o.category in CATEGORIES:
+                own = tuple(c for c in CATEGORIES[o.category].colors if c != o.color)
+                self.other_colors[(o.category, o.color)] = own or tuple(c for c in COLORS if c != o.color)
+        rooms = scene.rooms
+        self.room_names = [r.name for r in rooms]
+        self.other_room_types = [tuple(t for t in ROOM_TYPES if t != r.type) for r in rooms]
+        self.rects = np.array([r.rect for r in rooms], dtype=float)
+        self.fp_labels = [_fp_prior(r.type, r.name) for r in rooms]
+
+    def room_index_at(self, x: float, y: float) -> int:
+        """The room the agent stands in (first listed on a shared edge); the nearest one if none."""
+        x0, y0, x1, y1 = self.rects.T
+        inside = np.flatnonzero((x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1))
+        if inside.size:
+            return int(inside[0])
+        dx = np.maximum(np.maximum(x0 - x, 0.0), x - x1)
+        dy = np.maximum(np.maximum(y0 - y, 0.0), y - y1)
+        return int(np.argmin(dx * dx + dy * dy))
+
+
+def _fp_prior(room_type: str, room_name: str) -> tuple[tuple[str, ...], np.ndarray]:
+    """Labels a detector might hallucinate in a room, with cumulative weights from the room priors."""
+    labels, weights = [], []
+    for name, cat in CATEGORIES.items():
+        w = cat.rooms.get(room_type, 0.0)
+        if cat.extra.get("room_name") == room_name:
+            w = max(w, 0.5)
+        if w > 0:
+            labels.append(name)
+            weights.append(w)
+    return tuple(labels), np.cumsum(np.array(weights, dtype=float))
+
+
+def _article(phrase: str) -> str:
+    return ("an " if phrase[:1] in "aeiou" else "a ") + phrase
+
+
+def _caption(room: str, seen: list[_Seen], max_objects: int) -> str:
+    """'A view of the kitchen with a white refrigerator, two chairs and a red kettle on the counter.'"""
+    listed = sorted(seen, key=lambda s: -s.pixels)[:max_objects]
+    label_of = {s.instance: s.detection.label for s in listed if s.instance >= 0}
+    supports = {s.support for s in listed if s.support in label_of}
+    groups: dict[tuple[str, str, str, str], int] = {}
+    for s in listed:
+        if s.instance in supports:
+            continue  # named as the thing another object stands on
+        a = s.detection.attributes
+        key = (s.detection.label, a.get("color", ""), a.get("state", ""), label_of.get(s.support, ""))
+        groups[key] = groups.get(key, 0) + 1
+    phrases = []
+    for (label, color, state, on), n in groups.items():
+        noun = label if n == 1 else CATEGORIES[label].plural_name
+        words = f"{color} {noun}" if color else noun
+        count = _NUMBER_WORDS[n] if n < len(_NUMBER_WORDS) else str(n)
+        words = _article(words) if n == 1 else f"{count} {words}"
+        if state:
+            words += f" ({state})"
+        if on:
+            words += f" on the {on}"
+        phrases.append(words)
+    if not phrases:
+        return f"A view of the {room}."
+    listing = phrases[0] if len(phrases) == 1 else ", ".join(phrases[:-1]) + " and " + phrases[-1]
+    return f"A view of the {room} with {listing}."
+
+
+class NullAnnotator:
+    """Sees nothing: room "unknown", no caption, no detections (proves that answers need perception)."""
+
+    def reset(self, *, seed: int | None = None) -> None:
+        return None
+
+    def annotate(self, obs: Observation) -> SemanticRecord:
+        return SemanticRecord(step=obs.step, pose=obs.pose, room="unknown", caption="", detections=())

@@ -1,0 +1,263 @@
+"""Urgency from the question text alone (the paper's Fig. 4 rubric: general information low, function
+medium, safety high). The annotated urgency is never an input.
+
+Two estimators behind one Protocol, ``UrgencyEstimator.estimate(text) -> u in [0, 1]``:
+
+- ``UrgencyClassifier``: multinomial naive Bayes over word unigrams and bigrams, written with numpy,
+  trained in closed form (so deterministically) on hand-written household questions that ship with
+  the package (``coneqsa/data/urgency_examples.jsonl``). ``estimate`` is the expected level centre
+  under the class posterior, ``sum_c p(c | text) * CENTRES[c]``: smooth in the evidence, and equal to a
+  level's centre when the classifier is sure. ``level`` is the posterior's argmax.
+- ``RubricUrgency``: an explicit keyword rubric, for comparison and as a fallback needing no data.
+
+Levels and their ranges follow the CAEQs annotation: low [0, 0.3), medium [0.3, 0.7), high [0.7, 1].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Final, Literal, Protocol
+
+import numpy as np
+
+from coneqsa.errors import Problem, UnknownNameError, ValidationError
+
+__all__ = [
+    "CENTRES",
+    "LEVELS",
+    "RubricUrgency",
+    "UrgencyClassifier",
+    "UrgencyEstimator",
+    "UrgencyExample",
+    "estimator",
+    "features",
+    "level_of",
+    "load_examples",
+    "tokenize",
+]
+
+Level = Literal["low", "medium", "high"]
+LEVELS: Final[tuple[Level, ...]] = ("low", "medium", "high")
+#: The value reported for a level: the middle of its annotated range, rounded.
+CENTRES: Final[dict[str, float]] = {"low": 0.15, "medium": 0.5, "high": 0.85}
+
+_TOKEN = re.compile(r"[a-z0-9]+(?:'[a-z]*)?")
+
+
+class UrgencyEstimator(Protocol):
+    """Anything that turns a question's text into an urgency in [0, 1]."""
+
+    def estimate(self, text: str) -> float: ...
+
+
+def level_of(u: float) -> Level:
+    """The CAEQs level of an urgency value: low [0, 0.3), medium [0.3, 0.7), high [0.7, 1]."""
+    if not (isinstance(u, int | float) and 0.0 <= u <= 1.0):
+        raise ValidationError("invalid urgency", [Problem("level_of", "u", f"must be in [0, 1], got {u!r}")])
+    return "low" if u < 0.3 else "medium" if u < 0.7 else "high"
+
+
+def tokenize(text: str) -> list[str]:
+    """Lower-case word tokens; curly apostrophes become straight, hyphens split words ("first-aid")."""
+    return _TOKEN.findall(text.lower().replace("\u2019", "'").replace("\u2018", "'"))
+
+
+def _words(text: str) -> list[str]:
+    return [t[:-2] if t.endswith("'s") else t.rstrip("'") for t in tokenize(text)]
+
+
+def features(text: str) -> list[str]:
+    """The bag-of-words features of a text: unigrams (possessive ``'s`` dropped) and adjacent bigrams."""
+    words = _words(text)
+    return words + [f"{a} {b}" for a, b in zip(words, words[1:], strict=False)]
+
+
+@dataclass(frozen=True, slots=True)
+class UrgencyExample:
+    text: str
+    level: Level
+
+
+def _default_examples_path() -> Path:
+    return Path(str(resources.files("coneqsa") / "data" / "urgency_examples.jsonl"))
+
+
+def load_examples(path: str | Path | None = None) -> list[UrgencyExample]:
+    """Read ``{"text", "level"}`` lines (default: the file shipped with the package); every bad line is reported."""
+    where = Path(path) if path is not None else _default_examples_path()
+    examples: list[UrgencyExample] = []
+    problems: list[Problem] = []
+    for n, line in enumerate(where.read_text(encoding="utf-8").splitlines(), start=1):
+        if not line.strip():
+            continue
+        loc = f"{where.name}:{n}"
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError as e:
+            problems.append(Problem(loc, "line", f"not JSON ({e.msg})"))
+            continue
+        if not isinstance(row, dict):
+            problems.append(Problem(loc, "line", "must be a JSON object"))
+            continue
+        text, level = row.get("text"), row.get("level")
+        if not isinstance(text, str) or not text.strip():
+            problems.append(Problem(loc, "text", "must be a non-empty string"))
+        if level not in LEVELS:
+            problems.append(Problem(loc, "level", f"must be one of {', '.join(LEVELS)}, got {level!r}"))
+        if isinstance(text, str) and text.strip() and level in LEVELS:
+            examples.append(UrgencyExample(text, level))
+    if problems:
+        raise ValidationError(f"bad urgency examples in {where}", problems)
+    if not examples:
+        raise ValidationError("no urgency examples", [Problem(str(where), "file", "holds no examples")])
+    return examples
+
+
+class UrgencyClassifier:
+    """Multinomial naive Bayes over ``features(text)``; build it once and keep it (training reads a file).
+
+    ``alpha`` is the additive (Laplace) smoothing of word counts. Class priors are the example frequencies.
+    """
+
+    def __init__(self, vocab: dict[str, int], log_prior: np.ndarray, log_likelihood: np.ndarray) -> None:
+        self._vocab = vocab
+        self._log_prior = log_prior
+        self._log_likelihood = log_likelihood
+
+    @classmethod
+    def fit(cls, examples: Iterable[UrgencyExample], *, alpha: float = 1.0) -> UrgencyClassifier:
+        rows = list(examples)
+        if not (math.isfinite(alpha) and alpha > 0):
+            raise ValidationError("invalid smoothing", [Problem("UrgencyClassifier.fit", "alpha", f"got {alpha!r}")])
+        missing = [lvl for lvl in LEVELS if not any(r.level == lvl for r in rows)]
+        if missing:
+            raise ValidationError(
+                "cannot train the urgency classifier",
+                [Problem("UrgencyClassifier.fit", "examples", f"no example of level {lvl!r}") for lvl in missing],
+            )
+        vocab: dict[str, int] = {}
+        for r in rows:
+            for f in features(r.text):
+                vocab.setdefault(f, len(vocab))
+        counts = np.zeros((len(LEVELS), len(vocab)), dtype=np.float64)
+        docs = np.zeros(len(LEVELS), dtype=np.float64)
+        for r in rows:
+            c = LEVELS.index(r.level)
+            docs[c] += 1
+            for f in features(r.text):
+                counts[c, vocab[f]] += 1
+        smoothed = counts + alpha
+        log_likelihood = np.log(smoothed) - np.log(smoothed.sum(axis=1, keepdims=True))
+        log_prior = np.log(docs / docs.sum())
+        return cls(vocab, log_prior, log_likelihood)
+
+    @classmethod
+    def from_examples(cls, path: str | Path | None = None, *, alpha: float = 1.0) -> UrgencyClassifier:
+        """Train on the examples at ``path`` (default: the file shipped with the package)."""
+        return cls.fit(load_examples(path), alpha=alpha)
+
+    def proba(self, text: str) -> dict[str, float]:
+        """Posterior probability of each level given the text (words never seen in training are ignored)."""
+        x = np.zeros(self._log_likelihood.shape[1])
+        for f in features(text):
+            i = self._vocab.get(f)
+            if i is not None:
+                x[i] += 1
+        scores = self._log_prior + self._log_likelihood @ x
+        p = np.exp(scores - scores.max())
+        p /= p.sum()
+        return {lvl: float(v) for lvl, v in zip(LEVELS, p, strict=True)}
+
+    def level(self, text: str) -> Level:
+        """The most probable level (ties go to the lower level)."""
+        p = self.proba(text)
+        return max(LEVELS, key=lambda lvl: (p[lvl], -LEVELS.index(lvl)))
+
+    def estimate(self, text: str) -> float:
+        """Expected level centre under the posterior, in [0.15, 0.85]."""
+        p = self.proba(text)
+        return float(sum(p[lvl] * CENTRES[lvl] for lvl in LEVELS))
+
+    def accuracy(self, examples: Sequence[UrgencyExample]) -> float:
+        """Fraction of ``examples`` whose level ``level`` predicts (for evaluation scripts)."""
+        if not examples:
+            raise ValidationError("no examples", [Problem("UrgencyClassifier.accuracy", "examples", "is empty")])
+        return sum(self.level(e.text) == e.level for e in examples) / len(examples)
+
+
+# --- the keyword rubric ----------------------------------------------------------------------------
+
+_SAFETY_ITEMS: Final = ("fire extinguisher", "extinguisher", "first aid", "smoke detector", "smoke alarm",
+                        "smoke", "fire", "gas", "burning", "knife", "knives")
+_HAZARDS: Final = ("stove", "oven", "cooktop", "hob", "burner", "burners", "cooker", "iron", "heater",
+                   "candle", "candles", "kettle", "toaster")
+_CHILD: Final = ("child", "children", "kid", "kids", "baby", "nursery", "crib", "toddler")
+_STATE_WORDS: Final = ("off", "open", "closed", "shut", "running", "working", "lit", "boiling", "heating",
+                       "hot", "plugged", "unplugged", "charging", "locked", "dripping", "spinning")
+_FUNCTION_WORDS: Final = ("work", "meeting", "charger", "finished", "done", "stopped")
+_NOT_STATE_AFTER_ON: Final = frozenset(("the", "a", "an", "top", "my", "your", "our", "his", "her", "their",
+                                        "this", "that", "it", "each", "any", "its"))
+
+
+def _has_state_on(words: Sequence[str]) -> bool:
+    """Whether some "on" means switched on rather than placed on ("Is the TV on?" vs "on the desk")."""
+    for i, w in enumerate(words):
+        if w != "on":
+            continue
+        before = words[i - 1] if i else ""
+        after = words[i + 1] if i + 1 < len(words) else ""
+        if before in ("turned", "switched", "left", "still") or after not in _NOT_STATE_AFTER_ON:
+            if words and words[0] in ("what", "which") and not after and before not in ("turned", "switched"):
+                continue  # "What is the laptop sitting on?"
+            return True
+    return False
+
+
+@dataclass(frozen=True, slots=True)
+class RubricUrgency:
+    """The paper's rubric as keyword rules, returning a level centre.
+
+    high: a safety item (fire extinguisher, first aid kit, smoke detector, fire, gas, knives) is named,
+    a heat or flame hazard (stove, oven, iron, heater, candle, kettle, toaster) is asked about in a
+    state ("on", "lit", "hot", ...), or a child's room window or door is asked open.
+    medium: any other state or working question, or a function need ("for work").
+    low: everything else (colours, counts, where things are, existence).
+    """
+
+    def level(self, text: str) -> Level:
+        words = _words(text)
+        has = set(words)
+        stateful = _has_state_on(words) or any(w in has for w in _STATE_WORDS)
+        if any(_phrase_in(item, words) for item in _SAFETY_ITEMS):
+            return "high"
+        if stateful and any(h in has for h in _HAZARDS):
+            return "high"
+        if stateful and any(c in has for c in _CHILD) and ({"window", "door"} & has):
+            return "high"
+        if stateful or any(w in has for w in _FUNCTION_WORDS):
+            return "medium"
+        return "low"
+
+    def estimate(self, text: str) -> float:
+        return CENTRES[self.level(text)]
+
+
+def _phrase_in(phrase: str, words: Sequence[str]) -> bool:
+    parts = phrase.split(" ")
+    n = len(parts)
+    return any(list(words[i : i + n]) == parts for i in range(len(words) - n + 1))
+
+
+def estimator(name: str) -> UrgencyEstimator:
+    """Build an estimator by name: ``"classifier"`` (trained on the shipped examples) or ``"rubric"``."""
+    if name == "classifier":
+        return UrgencyClassifier.from_examples()
+    if name == "rubric":
+        return RubricUrgency()
+    raise UnknownNameError("urgency estimator", name, ("classifier", "rubric"))
