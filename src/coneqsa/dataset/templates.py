@@ -125,7 +125,8 @@ def _multi_colour(c: Category) -> bool:
     return len(c.colors) >= 2
 
 
-_FUNCTIONAL_COUNT = ("chair", "armchair", "office chair", "cup", "towel", "table lamp", "floor lamp", "window")
+_FUNCTIONAL_COUNT = ("chair", "armchair", "office chair", "cup", "towel", "table lamp", "floor lamp",
+                     "window")
 _FUNCTIONAL_MOVABLE = ("remote control", "laptop", "vacuum cleaner", "toolbox", "umbrella", "backpack",
                        "suitcase")
 _CHILD = CHILD_ROOM_WORDS
@@ -189,7 +190,10 @@ def _build() -> tuple[Template, ...]:
             "Is the {obj} {state}?",
             "Can you check whether the {obj} is {state}?",
             "Is the {obj} {state} at the moment?"),
-            _names(lambda c: bool(c.states) and c.urgency == "medium"), avoid_room_words=_CHILD),
+            _names(lambda c: bool(c.states) and c.urgency == "medium" and c.name != "window")),
+        Template("state.window.medium", "state", "state", "medium", 0.4, (
+            "Is the {obj} {state}?",
+            "Can you check whether the {obj} is {state}?"), ("window",), avoid_room_words=_CHILD),
         Template("state.binary.low", "state", "state", "low", 0.15, (
             "Is the {obj} {state}?",
             "Could you tell me whether the {obj} is {state}?"),

@@ -174,7 +174,8 @@ class AgentMap:
     def reset(self) -> None:
         """Forgets everything in place (no reallocation of the grids)."""
         fixed = self._fixed_origin
-        self.origin: tuple[float, float] | None = None if fixed is None else (float(fixed[0]), float(fixed[1]))
+        self.origin: tuple[float, float] | None
+        self.origin = None if fixed is None else (float(fixed[0]), float(fixed[1]))
         self._seen_free.fill(False)
         self._seen_occ.fill(False)
         self._stamp.fill(0)

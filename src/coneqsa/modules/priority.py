@@ -49,6 +49,10 @@ TUNED_WEIGHTS: Final[tuple[float, float, float, float]] = (1.0, 0.3, 0.3, 1.0)
 TERMS: Final[tuple[str, ...]] = ("urgency", "scope", "reward", "dependency")
 
 
+def _finite_nonnegative(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+
+
 @dataclass(frozen=True, slots=True)
 class PriorityWeights:
     """The four weights of the priority score; finite and non-negative (each term is a reason to go first)."""
@@ -78,16 +82,16 @@ class PriorityWeights:
 DEFAULT_WEIGHTS: Final[PriorityWeights] = PriorityWeights()
 
 
-def _finite_nonnegative(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+def _invalid(field: str, reason: str) -> ValidationError:
+    return ValidationError(f"invalid {field}", [Problem("priority", field, reason)])
 
 
 def urgency_term(u: float, eps: float = DEFAULT_EPS) -> float:
     """``-ln(1 - min(u, 1 - eps))``: convex in u, 0 at u = 0, ``-ln(eps)`` for every u >= 1 - eps."""
     if not (isinstance(u, int | float) and 0.0 <= u <= 1.0):
-        raise ValidationError("invalid urgency", [Problem("urgency_term", "u", f"must be in [0, 1], got {u!r}")])
+        raise _invalid("u", f"must be in [0, 1], got {u!r}")
     if not (isinstance(eps, int | float) and 0.0 < eps < 1.0):
-        raise ValidationError("invalid eps", [Problem("urgency_term", "eps", f"must be in (0, 1), got {eps!r}")])
+        raise _invalid("eps", f"must be in (0, 1), got {eps!r}")
     return -math.log1p(-min(float(u), 1.0 - eps))
 
 
@@ -130,7 +134,7 @@ def priority(
 ) -> float:
     """The priority score P of one question from its four inputs (see the module docstring)."""
     if isinstance(reward, bool) or not isinstance(reward, int) or reward < 0:
-        raise ValidationError("invalid reward", [Problem("priority", "reward", f"must be an int >= 0, got {reward!r}")])
+        raise _invalid("reward", f"must be an int >= 0, got {reward!r}")
     return (
         weights.w_u * urgency_term(u, eps)
         + weights.w_s * scope_term(scope)

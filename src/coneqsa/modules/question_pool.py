@@ -76,7 +76,7 @@ class PooledQuestion:
         if self.scope not in ("local", "global"):
             problems.append(Problem(self.qid, "scope", f"must be 'local' or 'global', got {self.scope!r}"))
         if not (isinstance(self.arrival_t, int | float) and math.isfinite(self.arrival_t)):
-            problems.append(Problem(self.qid, "arrival_t", f"must be a finite number, got {self.arrival_t!r}"))
+            problems.append(Problem(self.qid, "arrival_t", f"must be finite, got {self.arrival_t!r}"))
         if problems:
             raise ValidationError("invalid pooled question", problems)
 
@@ -84,6 +84,10 @@ class PooledQuestion:
     def from_parsed(cls, qid: str, text: str, arrival_t: float, parsed: ParsedLike) -> PooledQuestion:
         return cls(qid, text, float(arrival_t), float(parsed.urgency), parsed.scope,  # type: ignore[arg-type]
                    frozenset(parsed.targets), parsed.kind)
+
+
+def _invalid(where: str, field: str, reason: str) -> ValidationError:
+    return ValidationError(f"invalid {field}", [Problem(where, field, reason)])
 
 
 class QuestionPool:
@@ -135,7 +139,7 @@ class QuestionPool:
         return qid in self._resolved
 
     def ranked(self) -> list[PooledQuestion]:
-        """Every active question, best first: by priority (or arrival in FIFO mode), then arrival, then qid."""
+        """Every active question, best first: priority (arrival in FIFO mode), then arrival, then qid."""
         if self._fifo:
             return sorted(self._questions.values(), key=lambda q: (q.arrival_t, q.qid))
         return sorted(self._questions.values(), key=lambda q: (-q.priority, q.arrival_t, q.qid))
@@ -156,7 +160,7 @@ class QuestionPool:
         """
         self._known(current_qid)
         if not (isinstance(margin, int | float) and math.isfinite(margin) and margin >= 0):
-            raise ValidationError("invalid margin", [Problem("should_preempt", "margin", f"must be >= 0, got {margin!r}")])
+            raise _invalid("should_preempt", "margin", f"must be a finite number >= 0, got {margin!r}")
         if self._fifo:
             return None
         best = self.top()
@@ -176,7 +180,7 @@ class QuestionPool:
         """
         if q.qid in self._questions or q.qid in self._resolved:
             where = "active" if q.qid in self._questions else "already answered"
-            raise ValidationError("question not added", [Problem("QuestionPool.add", "qid", f"{q.qid!r} is {where}")])
+            raise _invalid("QuestionPool.add", "qid", f"{q.qid!r} is {where}")
         deps = sorted(set(depends_on))
         if q.qid in deps:
             raise DependencyCycleError(f"question {q.qid!r} cannot depend on itself")
@@ -200,7 +204,9 @@ class QuestionPool:
             return
         self._known(prerequisite)
         if prerequisite == dependant or nx.has_path(self._graph, dependant, prerequisite):
-            path = [dependant] if prerequisite == dependant else nx.shortest_path(self._graph, dependant, prerequisite)
+            path = [dependant]
+            if prerequisite != dependant:
+                path = nx.shortest_path(self._graph, dependant, prerequisite)
             cycle = " -> ".join([*path, dependant])
             raise DependencyCycleError(
                 f"dependency {prerequisite!r} -> {dependant!r} would close the cycle {cycle}; not added"
@@ -225,7 +231,7 @@ class QuestionPool:
     def add_steps(self, qid: str, n: int = 1) -> PooledQuestion:
         """Add ``n`` exploration steps spent on ``qid`` (Planner bookkeeping; priorities do not change)."""
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-            raise ValidationError("invalid step count", [Problem("QuestionPool.add_steps", "n", f"got {n!r}")])
+            raise _invalid("QuestionPool.add_steps", "n", f"must be an int >= 0, got {n!r}")
         q = self.get(qid)
         q = replace(q, used_steps=q.used_steps + n)
         self._questions[qid] = q

@@ -15,6 +15,7 @@ Levels and their ranges follow the CAEQs annotation: low [0, 0.3), medium [0.3, 
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
@@ -75,7 +76,7 @@ def _words(text: str) -> list[str]:
 def features(text: str) -> list[str]:
     """The bag-of-words features of a text: unigrams (possessive ``'s`` dropped) and adjacent bigrams."""
     words = _words(text)
-    return words + [f"{a} {b}" for a, b in zip(words, words[1:], strict=False)]
+    return words + [f"{a} {b}" for a, b in itertools.pairwise(words)]
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,7 +90,7 @@ def _default_examples_path() -> Path:
 
 
 def load_examples(path: str | Path | None = None) -> list[UrgencyExample]:
-    """Read ``{"text", "level"}`` lines (default: the file shipped with the package); every bad line is reported."""
+    """Read ``{"text", "level"}`` lines (default: the shipped file); every bad line is reported."""
     where = Path(path) if path is not None else _default_examples_path()
     examples: list[UrgencyExample] = []
     problems: list[Problem] = []
@@ -134,12 +135,12 @@ class UrgencyClassifier:
     def fit(cls, examples: Iterable[UrgencyExample], *, alpha: float = 1.0) -> UrgencyClassifier:
         rows = list(examples)
         if not (math.isfinite(alpha) and alpha > 0):
-            raise ValidationError("invalid smoothing", [Problem("UrgencyClassifier.fit", "alpha", f"got {alpha!r}")])
+            raise ValidationError("invalid smoothing", [Problem("fit", "alpha", f"must be > 0: {alpha!r}")])
         missing = [lvl for lvl in LEVELS if not any(r.level == lvl for r in rows)]
         if missing:
             raise ValidationError(
                 "cannot train the urgency classifier",
-                [Problem("UrgencyClassifier.fit", "examples", f"no example of level {lvl!r}") for lvl in missing],
+                [Problem("fit", "examples", f"no example of level {lvl!r}") for lvl in missing],
             )
         vocab: dict[str, int] = {}
         for r in rows:
@@ -187,7 +188,7 @@ class UrgencyClassifier:
     def accuracy(self, examples: Sequence[UrgencyExample]) -> float:
         """Fraction of ``examples`` whose level ``level`` predicts (for evaluation scripts)."""
         if not examples:
-            raise ValidationError("no examples", [Problem("UrgencyClassifier.accuracy", "examples", "is empty")])
+            raise ValidationError("no examples", [Problem("accuracy", "examples", "is empty")])
         return sum(self.level(e.text) == e.level for e in examples) / len(examples)
 
 
@@ -212,8 +213,9 @@ def _has_state_on(words: Sequence[str]) -> bool:
             continue
         before = words[i - 1] if i else ""
         after = words[i + 1] if i + 1 < len(words) else ""
-        if before in ("turned", "switched", "left", "still") or after not in _NOT_STATE_AFTER_ON:
-            if words and words[0] in ("what", "which") and not after and before not in ("turned", "switched"):
+        verb = before in ("turned", "switched", "left")
+        if verb or before == "still" or after not in _NOT_STATE_AFTER_ON:
+            if words[0] in ("what", "which") and not after and not verb:
                 continue  # "What is the laptop sitting on?"
             return True
     return False

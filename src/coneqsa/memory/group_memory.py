@@ -1,0 +1,147 @@
+"""Group Memory: the memory items of every observation, the agent's map, the object map and a retriever.
+
+One GroupMemory is shared by all questions of a scenario (ConEQsA, Memory-EQA) or reset for each
+question (Explore-EQA); ``reset`` reuses the map's buffers so that it stays cheap. It is written from the
+observation's depth, pose and intrinsics and from the semantic record only, never from instance images.
+
+Retrieval rule (``retrieve`` / ``search``): every item gets its cosine score against the query; an item
+that *saw a target* gets ``target_bonus`` added. An item saw a target when the target, normalised
+(lowercase, plurals stripped), equals the item's room or one of its detection labels, or is the
+trailing words of one ("table" matches "dining table"). With the default bonus of 1.0 every item that
+saw a target ranks above every item that did not; ties go to the lower item id. Without targets this
+is the plain FAISS top-k.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from coneqsa.errors import Problem, ValidationError
+from coneqsa.memory.agent_map import AgentMap
+from coneqsa.memory.object_map import ObjectMap
+from coneqsa.memory.retriever import FaissRetriever, TextEmbedder, normalize_label
+from coneqsa.types import Observation, Pose, SemanticRecord
+
+__all__ = ["GroupMemory", "MemoryItem", "item_text"]
+
+
+@dataclass(frozen=True, slots=True)
+class MemoryItem:
+    """One observation as remembered: where and when, a reference to its image, and its semantic record.
+
+    ``observation_ref`` names where an image could be stored ("scope/step"); no image is kept.
+    ``track_ids`` are the object tracks its detections were merged into, in detection order.
+    """
+
+    item_id: int
+    step: int
+    pose: Pose
+    observation_ref: str
+    record: SemanticRecord
+    text: str
+    track_ids: tuple[int, ...] = ()
+
+
+def item_text(record: SemanticRecord) -> str:
+    """The text embedded for a record: room, caption, then its distinct detection labels."""
+    labels = ", ".join(sorted({d.label for d in record.detections if d.label}))
+    return ". ".join(part for part in (record.room, record.caption, labels) if part)
+
+
+def _matches(target: str, names: Iterable[str]) -> bool:
+    t = target.split()
+    return any(n.split()[-len(t):] == t for n in names if n)
+
+
+class GroupMemory:
+    """Memory items plus the AgentMap (``map``), the ObjectMap (``objects``) and a FAISS retriever."""
+
+    def __init__(
+        self,
+        agent_map_resolution: float = 0.1,
+        embedder: TextEmbedder | None = None,
+        merge_radius_m: float = 0.3,
+        *,
+        map_size_m: float = 40.0,
+        scope: str = "memory",
+        target_bonus: float = 1.0,
+    ) -> None:
+        self.map = AgentMap(resolution=agent_map_resolution, size_m=map_size_m)
+        self.objects = ObjectMap(merge_radius_m=merge_radius_m)
+        self.retriever = FaissRetriever(embedder)
+        self.target_bonus = float(target_bonus)
+        self.scope = scope
+        self._items: list[MemoryItem] = []
+        self._names: list[frozenset[str]] = []
+
+    def reset(self, scope: str | None = None) -> None:
+        """Forgets everything; the map's grids are cleared in place, not reallocated."""
+        self.map.reset()
+        self.objects.reset()
+        self.retriever.reset()
+        self._items.clear()
+        self._names.clear()
+        if scope is not None:
+            self.scope = scope
+
+    @property
+    def items(self) -> tuple[MemoryItem, ...]:
+        return tuple(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def item(self, item_id: int) -> MemoryItem:
+        if not 0 <= item_id < len(self._items):
+            why = f"{item_id} not in [0, {len(self._items)})"
+            raise ValidationError("no such memory item", [Problem("GroupMemory.item", "item_id", why)])
+        return self._items[item_id]
+
+    def add(self, obs: Observation, record: SemanticRecord, *, ref: str | None = None) -> MemoryItem:
+        """Writes one annotated observation: map (depth and room label), object map, retriever."""
+        if record.step != obs.step:
+            raise ValidationError("record and observation disagree", [Problem(
+                "GroupMemory.add", "record.step", f"{record.step} != observation step {obs.step}")])
+        item_id = len(self._items)
+        self.map.integrate(obs, record.room or None)
+        track_ids = self.objects.add(record, item_id)
+        text = item_text(record)
+        self.retriever.add(item_id, text)
+        item = MemoryItem(
+            item_id=item_id,
+            step=obs.step,
+            pose=obs.pose,
+            observation_ref=ref if ref is not None else f"{self.scope}/{obs.step}",
+            record=record,
+            text=text,
+            track_ids=tuple(track_ids),
+        )
+        self._items.append(item)
+        names = {normalize_label(d.label) for d in record.detections if d.label}
+        if record.room:
+            names.add(normalize_label(record.room))
+        self._names.append(frozenset(names))
+        return item
+
+    def saw_target(self, item_id: int, targets: Iterable[str]) -> bool:
+        """Whether the item's room or a detection label matches one of the targets (see the module doc)."""
+        names = self._names[item_id]
+        return any(_matches(t, names) for t in (normalize_label(t) for t in targets) if t)
+
+    def search(self, query: str, k: int = 5, targets: Iterable[str] = ()) -> list[tuple[MemoryItem, float]]:
+        """The ``k`` best items with their scores, by the retrieval rule of the module docstring."""
+        wanted = [t for t in (normalize_label(t) for t in targets) if t]
+        if not wanted:
+            return [(self._items[i], s) for i, s in self.retriever.search(query, k)]
+        scored = []
+        for item_id, score in self.retriever.search(query, len(self.retriever)):
+            names = self._names[item_id]
+            bonus = self.target_bonus if any(_matches(t, names) for t in wanted) else 0.0
+            scored.append((score + bonus, item_id))
+        scored.sort(key=lambda s: (-s[0], s[1]))
+        return [(self._items[i], s) for s, i in scored[:k]]
+
+    def retrieve(self, query: str, k: int = 5, targets: Iterable[str] = ()) -> list[MemoryItem]:
+        """The ``k`` best items for ``query``; items that saw a target are boosted (module docstring)."""
+        return [item for item, _ in self.search(query, k, targets)]

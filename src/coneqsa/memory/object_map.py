@@ -1,0 +1,310 @@
+"""The object-level map: one track per object instance, merged from its detections across views.
+
+Counting questions depend on the merge rule, so it is explicit. A detection joins an existing track
+when the labels are compatible and the estimated centres are close. "Close" is a gate on the floor-plane
+distance (and the same bound on the height difference) that grows with the detection's distance from
+the camera, because depth-based positions get noisier with range, and with the catalog size of the
+label, because a large object's visible-surface centre moves with the viewpoint:
+
+    gate(d, label) = min(max_merge_radius_m,
+                         merge_radius_m + merge_radius_per_m * d + size_gain * half_extent(label))
+
+Compatible labels: the same label, or one the track has already been voted as; or, inside
+``similar_gate_scale`` times the gate and at a cost penalty, a label the catalog lists as confusable
+with the track's label. Within one record the detections are assigned to tracks jointly (minimum total
+of distance / gate, each track at most once), so two instances seen together never merge.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator, Mapping
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from coneqsa.catalog import CATEGORIES
+from coneqsa.errors import Problem, ValidationError
+from coneqsa.types import Detection, SemanticRecord
+
+__all__ = ["ObjectMap", "ObjectTrack", "catalog_similar_labels"]
+
+_MAX_CONF = 0.999
+_MIN_WEIGHT = 1e-3
+_INFEASIBLE = 1e6
+
+
+def _argmax(votes: Mapping[str, float]) -> str | None:
+    """The key with the largest vote; ties go to the alphabetically first key."""
+    if not votes:
+        return None
+    return min(votes, key=lambda k: (-votes[k], k))
+
+
+def _view_weight(det: Detection) -> float:
+    """Evidence weight of one detection: its confidence, discounted by its distance from the camera."""
+    return max(float(det.confidence), _MIN_WEIGHT) / (1.0 + max(float(det.distance_m), 0.0))
+
+
+def catalog_similar_labels() -> dict[str, frozenset[str]]:
+    """The catalog's confusable labels, made symmetric."""
+    out: dict[str, set[str]] = {}
+    for cat in CATEGORIES.values():
+        for other in cat.similar:
+            out.setdefault(cat.name, set()).add(other)
+            out.setdefault(other, set()).add(cat.name)
+    return {k: frozenset(v) for k, v in out.items()}
+
+
+class ObjectTrack:
+    """One object instance as the agent believes it to be, accumulated from every view of it.
+
+    Read-only to callers; only ObjectMap feeds it. ``confidence`` is the noisy-OR of the confidences of
+    the views that voted for the winning label, times that label's share of the label votes: it grows
+    with repeated consistent views and shrinks when views disagree on what the object is.
+    """
+
+    __slots__ = (
+        "_attr_votes", "_label_miss_log", "_label_votes", "_pos_sum", "_pos_weight", "_room_votes",
+        "first_step", "item_ids", "last_step", "max_confidence", "n_views", "track_id",
+    )
+
+    def __init__(self, track_id: int) -> None:
+        self.track_id = track_id
+        self._label_votes: dict[str, float] = {}
+        self._label_miss_log: dict[str, float] = {}
+        self._attr_votes: dict[str, dict[str, float]] = {}
+        self._room_votes: dict[str, float] = {}
+        self._pos_sum = np.zeros(3, dtype=np.float64)
+        self._pos_weight = 0.0
+        self.n_views = 0
+        self.max_confidence = 0.0
+        self.item_ids: list[int] = []
+        self.first_step: int | None = None
+        self.last_step: int | None = None
+
+    def _absorb(self, det: Detection, position: np.ndarray, record: SemanticRecord, item_id: int) -> None:
+        conf = min(max(float(det.confidence), 0.0), _MAX_CONF)
+        self._label_votes[det.label] = self._label_votes.get(det.label, 0.0) + max(conf, _MIN_WEIGHT)
+        self._label_miss_log[det.label] = self._label_miss_log.get(det.label, 0.0) + math.log1p(-conf)
+        w = _view_weight(det)
+        for key, value in det.attributes.items():
+            votes = self._attr_votes.setdefault(key, {})
+            votes[value] = votes.get(value, 0.0) + w
+        if record.room:
+            self._room_votes[record.room] = self._room_votes.get(record.room, 0.0) + w
+        self._pos_sum += w * position
+        self._pos_weight += w
+        self.n_views += 1
+        self.max_confidence = max(self.max_confidence, conf)
+        if not self.item_ids or self.item_ids[-1] != item_id:
+            self.item_ids.append(item_id)
+        if self.first_step is None:
+            self.first_step = record.step
+        self.last_step = record.step
+
+    @property
+    def label(self) -> str:
+        return _argmax(self._label_votes) or ""
+
+    @property
+    def label_votes(self) -> dict[str, float]:
+        return dict(self._label_votes)
+
+    @property
+    def confidence(self) -> float:
+        label = self.label
+        total = sum(self._label_votes.values())
+        if not label or total <= 0:
+            return 0.0
+        return (1.0 - math.exp(self._label_miss_log[label])) * self._label_votes[label] / total
+
+    @property
+    def position(self) -> tuple[float, float, float]:
+        """Weighted mean of the detections' estimated positions (weights: confidence / (1 + distance))."""
+        p = self._pos_sum / self._pos_weight
+        return float(p[0]), float(p[1]), float(p[2])
+
+    @property
+    def room(self) -> str | None:
+        return _argmax(self._room_votes)
+
+    def attribute(self, key: str) -> tuple[str | None, float]:
+        """The best-supported value of an attribute and its share of that attribute's votes, in [0, 1].
+
+        Votes are weighted by detection confidence and inversely by distance, so close, confident views
+        dominate. ``(None, 0.0)`` when no view reported the attribute.
+        """
+        votes = self._attr_votes.get(key)
+        if not votes:
+            return None, 0.0
+        best = _argmax(votes)
+        return best, votes[best] / sum(votes.values())
+
+    def attribute_votes(self, key: str) -> dict[str, float]:
+        return dict(self._attr_votes.get(key, {}))
+
+    def attribute_keys(self) -> tuple[str, ...]:
+        return tuple(sorted(self._attr_votes))
+
+    def __repr__(self) -> str:
+        x, y, z = self.position
+        return (f"ObjectTrack(id={self.track_id}, label={self.label!r}, conf={self.confidence:.2f}, "
+                f"pos=({x:.2f}, {y:.2f}, {z:.2f}), views={self.n_views}, room={self.room!r})")
+
+
+class ObjectMap:
+    """All object tracks of one memory, with the merge rule of the module docstring and simple queries."""
+
+    def __init__(
+        self,
+        merge_radius_m: float = 0.3,
+        *,
+        merge_radius_per_m: float = 0.05,
+        size_gain: float = 0.5,
+        max_merge_radius_m: float = 1.0,
+        depth_bias_gain: float = 0.25,
+        similar: Mapping[str, Iterable[str]] | None = None,
+        similar_gate_scale: float = 0.5,
+        similar_penalty: float = 0.5,
+    ) -> None:
+        problems = []
+        if not merge_radius_m > 0:
+            problems.append(Problem("ObjectMap", "merge_radius_m", f"must be > 0, got {merge_radius_m}"))
+        if merge_radius_per_m < 0:
+            problems.append(Problem("ObjectMap", "merge_radius_per_m",
+                                    f"must be >= 0, got {merge_radius_per_m}"))
+        if max_merge_radius_m < merge_radius_m:
+            problems.append(Problem("ObjectMap", "max_merge_radius_m",
+                                    f"must be >= merge_radius_m={merge_radius_m}, got {max_merge_radius_m}"))
+        if problems:
+            raise ValidationError("invalid ObjectMap settings", problems)
+        self.merge_radius_m = float(merge_radius_m)
+        self.merge_radius_per_m = float(merge_radius_per_m)
+        self.max_merge_radius_m = float(max_merge_radius_m)
+        self.size_gain = float(size_gain)
+        self.depth_bias_gain = float(depth_bias_gain)
+        self._extent = {c.name: max(c.size[0], c.size[1]) for c in CATEGORIES.values()}
+        self._mean_side = {c.name: 0.5 * (c.size[0] + c.size[1]) for c in CATEGORIES.values()}
+        self._height = {c.name: c.size[2] for c in CATEGORIES.values()}
+        source = catalog_similar_labels() if similar is None else similar
+        self._similar = {k: frozenset(v) for k, v in source.items()}
+        self.similar_gate_scale = float(similar_gate_scale)
+        self.similar_penalty = float(similar_penalty)
+        self.reset()
+
+    def reset(self) -> None:
+        self._tracks: list[ObjectTrack] = []
+        self._positions = np.zeros((0, 3), dtype=np.float64)
+
+    def gate(self, distance_m: float, label: str = "") -> float:
+        """The merge radius for a ``label`` detection made ``distance_m`` metres from the camera."""
+        grown = (self.merge_radius_m + self.merge_radius_per_m * max(distance_m, 0.0)
+                 + self.size_gain * self._extent.get(label, 0.0))
+        return min(self.max_merge_radius_m, grown)
+
+    # ------------------------------------------------------------------------------------------ add
+    def add(self, record: SemanticRecord, item_id: int) -> list[int]:
+        """Merges a record's detections into the map; returns the track id given to each detection."""
+        dets = [d for d in record.detections if d.label]
+        if not dets:
+            return []
+        pos = self._centres(dets, record)
+        cost = self._cost(dets, pos)
+        assigned: list[int | None] = [None] * len(dets)
+        if cost.size:
+            rows, cols = linear_sum_assignment(cost)
+            for r, c in zip(rows, cols, strict=True):
+                if cost[r, c] < _INFEASIBLE:
+                    assigned[r] = int(c)
+        out: list[int] = []
+        for i, (det, tid) in enumerate(zip(dets, assigned, strict=True)):
+            if tid is None:
+                tid = len(self._tracks)
+                self._tracks.append(ObjectTrack(tid))
+                self._positions = np.vstack([self._positions, np.zeros((1, 3))])
+            track = self._tracks[tid]
+            track._absorb(det, pos[i], record, item_id)
+            self._positions[tid] = track.position
+            out.append(tid)
+        return out
+
+    def _centres(self, dets: list[Detection], record: SemanticRecord) -> np.ndarray:
+        """Detection centres pushed away from the camera by ``depth_bias_gain`` times the label's mean
+        footprint side: depth sees an object's near surface, so its pixel centroid falls short."""
+        pos = np.array([d.position for d in dets], dtype=np.float64)
+        ray = pos[:, :2] - np.array([record.pose.x, record.pose.y])
+        norm = np.linalg.norm(ray, axis=1, keepdims=True)
+        shift = np.array([self.depth_bias_gain * self._mean_side.get(d.label, 0.0) for d in dets])
+        np.divide(ray, norm, out=ray, where=norm > 1e-9)
+        pos[:, :2] += ray * np.where(norm[:, 0] > 1e-9, shift, 0.0)[:, None]
+        return pos
+
+    def _cost(self, dets: list[Detection], pos: np.ndarray) -> np.ndarray:
+        """Floor-plane distance / gate (plus a penalty for a merely similar label), or infeasible.
+
+        The height difference must stay within the gate plus half the label's height, since a partly
+        seen object's centroid moves up and down with what is visible."""
+        n_t = len(self._tracks)
+        cost = np.full((len(dets), n_t), _INFEASIBLE)
+        if n_t == 0:
+            return cost
+        delta = pos[:, None, :] - self._positions[None, :, :]
+        dist = np.hypot(delta[..., 0], delta[..., 1])
+        rise = np.abs(delta[..., 2])
+        for i, det in enumerate(dets):
+            gate = self.gate(det.distance_m, det.label)
+            z_gate = gate + 0.5 * self._height.get(det.label, 0.0)
+            for j in np.flatnonzero((dist[i] <= gate) & (rise[i] <= z_gate)):
+                track = self._tracks[j]
+                if det.label in track._label_votes:
+                    cost[i, j] = dist[i, j] / gate
+                elif (det.label in self._similar.get(track.label, ())
+                      and dist[i, j] <= gate * self.similar_gate_scale):
+                    cost[i, j] = dist[i, j] / gate + self.similar_penalty
+        return cost
+
+    # -------------------------------------------------------------------------------------- queries
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def __iter__(self) -> Iterator[ObjectTrack]:
+        return iter(self._tracks)
+
+    def track(self, track_id: int) -> ObjectTrack:
+        if not 0 <= track_id < len(self._tracks):
+            raise ValidationError("no such track", [Problem("ObjectMap.track", "track_id",
+                                                            f"{track_id} not in [0, {len(self._tracks)})")])
+        return self._tracks[track_id]
+
+    def tracks(self, label: str | None = None, room: str | None = None,
+               min_confidence: float = 0.0) -> list[ObjectTrack]:
+        """Tracks whose winning label (and room, when given) match, in creation order."""
+        return [t for t in self._tracks
+                if (label is None or t.label == label)
+                and (room is None or t.room == room)
+                and t.confidence >= min_confidence]
+
+    def count(self, label: str, room: str | None = None, min_confidence: float = 0.5) -> int:
+        return len(self.tracks(label, room, min_confidence))
+
+    def nearby(self, position: tuple[float, ...], radius: float, *, above: bool = False,
+               exclude: int | None = None, min_confidence: float = 0.0) -> list[ObjectTrack]:
+        """Tracks whose centre lies within ``radius`` of ``position`` in the floor plane, nearest first.
+
+        With ``above`` only tracks higher than the position's z are kept (what stands on an object).
+        """
+        if not self._tracks:
+            return []
+        px, py = float(position[0]), float(position[1])
+        pz = float(position[2]) if len(position) > 2 else 0.0
+        d = np.hypot(self._positions[:, 0] - px, self._positions[:, 1] - py)
+        hits = []
+        for j in np.flatnonzero(d <= radius):
+            t = self._tracks[j]
+            if j == exclude or t.confidence < min_confidence:
+                continue
+            if above and self._positions[j, 2] <= pz:
+                continue
+            hits.append((float(d[j]), int(j)))
+        return [self._tracks[j] for _, j in sorted(hits)]

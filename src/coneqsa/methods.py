@@ -1,0 +1,120 @@
+"""The methods of DESIGN section 7: baselines, ConEQsA, its ablations and an oracle, as plain configurations.
+
+Every method is the same agent; a method only says whether memory is shared across questions,
+whether the Finishing Module may answer from memory, how the pool orders questions and with which
+priority weights. Exploration, stopping, answering and the step budget are shared (``AgentConfig``),
+so comparisons are of scheduling and memory only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+from coneqsa.errors import UnknownNameError
+from coneqsa.modules.priority import DEFAULT_WEIGHTS, PriorityWeights
+
+__all__ = ["METHODS", "TABLE_I", "TABLE_II", "AgentConfig", "MethodConfig", "method", "method_names"]
+
+
+@dataclass(frozen=True, slots=True)
+class AgentConfig:
+    """What every method shares: exploration, stopping and answering settings.
+
+    ``tau_direct``: the Finishing Module answers from memory at or above this confidence.
+    ``tau_stop``: the Stopping Module stops exploring at or above this confidence; checked every
+    ``stop_every`` steps. ``frontier_*``: weights of the frontier score (unexplored gain, question
+    relevance, path distance). ``step_seconds``: clock cost of one exploration step.
+    """
+
+    tau_direct: float = 0.8
+    tau_stop: float = 0.8
+    stop_every: int = 1
+    retrieve_k: int = 8
+    frontier_gain: float = 1.0
+    frontier_relevance: float = 3.0
+    frontier_distance: float = 0.25
+    step_seconds: float = 10.0
+    max_step_m: float = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class MethodConfig:
+    """A named method. ``oracle`` methods may read ground truth and are reported as bounds only."""
+
+    name: str
+    description: str
+    shared_memory: bool = True
+    finishing: bool = True
+    scheduling: Literal["priority", "fifo"] = "priority"
+    weights: PriorityWeights = DEFAULT_WEIGHTS
+    preempt_margin: float = 0.25
+    min_one_step: bool = False
+    oracle: bool = False
+    agent: AgentConfig = field(default_factory=AgentConfig)
+
+    @property
+    def preemptive(self) -> bool:
+        return self.scheduling == "priority"
+
+
+def _ablation(term: str) -> MethodConfig:
+    return MethodConfig(
+        name=f"wo-{term}",
+        description=f"ConEQsA with the {term} term of the priority switched off (w = 0)",
+        weights=DEFAULT_WEIGHTS.without(term),
+    )
+
+
+_ALL: tuple[MethodConfig, ...] = (
+    MethodConfig(
+        name="coneqsa",
+        description="shared Group Memory, Finishing Module, preemptive priority with all four terms",
+    ),
+    MethodConfig(
+        name="explore-eqa",
+        description="sequential FIFO; each question starts with empty memory; no Finishing Module",
+        shared_memory=False,
+        finishing=False,
+        scheduling="fifo",
+        min_one_step=True,
+    ),
+    MethodConfig(
+        name="memory-eqa",
+        description="sequential FIFO over a shared memory; no Finishing Module (explores at least one step)",
+        finishing=False,
+        scheduling="fifo",
+        min_one_step=True,
+    ),
+    MethodConfig(
+        name="wo-priority",
+        description="ConEQsA with FIFO scheduling instead of the priority score",
+        scheduling="fifo",
+    ),
+    _ablation("urgency"),
+    _ablation("scope"),
+    _ablation("reward"),
+    _ablation("dependency"),
+    MethodConfig(
+        name="oracle",
+        description="bound, not a method: perfect perception, true urgency, urgency-weighted shortest job first",
+        oracle=True,
+    ),
+)
+
+METHODS: dict[str, MethodConfig] = {m.name: m for m in _ALL}
+TABLE_I: tuple[str, ...] = ("coneqsa", "explore-eqa", "memory-eqa")
+TABLE_II: tuple[str, ...] = ("coneqsa", "wo-priority", "wo-urgency", "wo-scope", "wo-reward", "wo-dependency")
+
+
+def method(name: str, **overrides: object) -> MethodConfig:
+    """The method called ``name``, optionally with fields replaced; an unknown name lists the known ones."""
+    try:
+        m = METHODS[name]
+    except KeyError:
+        raise UnknownNameError("method", name, METHODS) from None
+    return replace(m, **overrides) if overrides else m  # type: ignore[arg-type]
+
+
+def method_names() -> tuple[str, ...]:
+    return tuple(METHODS)

@@ -1,0 +1,141 @@
+"""The Planner: which question to serve, and where to go next for it (question-conditioned exploration).
+
+Selection follows the Question Pool (highest priority, or FIFO), with preemption when another ready
+question beats the current one by more than a margin. Exploration follows Explore-EQA: a
+semantic-value map over the agent's own map scores frontier clusters by the unexplored area they
+open, their relevance to the question (the room they lie in and the objects seen near them) and
+their distance. When the question's object is already remembered but not yet seen well enough,
+the Planner first walks up to it. Everything here reads the agent's own map and memory only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from coneqsa.memory.group_memory import GroupMemory
+from coneqsa.methods import AgentConfig
+from coneqsa.modules.messages import QuestionParsed
+from coneqsa.reasoning.symbolic import SymbolicReasoner
+from coneqsa.types import Pose
+
+__all__ = ["ExplorationTarget", "Planner"]
+
+
+@dataclass(frozen=True, slots=True)
+class ExplorationTarget:
+    pose: Pose
+    reason: str
+
+
+class Planner:
+    """Chooses exploration targets for the question being served; see the module docstring."""
+
+    def __init__(self, reasoner: SymbolicReasoner, memory: GroupMemory, config: AgentConfig) -> None:
+        self.reasoner, self.memory, self.config = reasoner, memory, config
+        self._blocked: list[tuple[float, float]] = []
+        self._approached: set[int] = set()
+        self._last_target: tuple[float, float] | None = None
+        self._last_pose: Pose | None = None
+
+    def reset(self) -> None:
+        self._blocked.clear()
+        self._approached.clear()
+        self._last_target = None
+        self._last_pose = None
+
+    def note_moved(self, before: Pose, after: Pose) -> None:
+        """Blacklist the last target when a step towards it did not move the agent (unreachable)."""
+        if self._last_target is not None and before.distance_to(after) < 0.05:
+            self._blocked.append(self._last_target)
+
+    def next_target(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
+        """The next pose to step towards, or None when nothing is left to explore or approach."""
+        target = self._approach(q, pose) or self._frontier(q, pose)
+        self._last_target = None if target is None else (target.pose.x, target.pose.y)
+        return target
+
+    # ------------------------------------------------------------------------------------ approach
+    def _approach(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
+        """Walk up to a remembered track of the question's object (or landmark) to see it closely."""
+        wanted = [n for n in (q.parsed.object, q.parsed.landmark) if n is not None]
+        if not wanted or q.parsed.kind == "existence":
+            return None
+        tracks = [t for name in wanted for t in self.memory.objects.tracks(label=name, min_confidence=0.3)]
+        tracks = [t for t in tracks if t.track_id not in self._approached]
+        if not tracks:
+            return None
+        track = min(tracks, key=lambda t: (math.hypot(t.position[0] - pose.x, t.position[1] - pose.y), t.track_id))
+        ox, oy, _ = track.position
+        if math.hypot(ox - pose.x, oy - pose.y) <= 1.8:
+            self._approached.add(track.track_id)
+            return None
+        spot = self._free_cell_near(ox, oy, pose, 0.7, 1.5)
+        if spot is None or self._is_blocked(spot):
+            self._approached.add(track.track_id)
+            return None
+        yaw = math.atan2(oy - spot[1], ox - spot[0])
+        return ExplorationTarget(Pose(spot[0], spot[1], yaw), f"approach {track.label}")
+
+    def _free_cell_near(self, x: float, y: float, pose: Pose, r_in: float, r_out: float):
+        amap = self.memory.map
+        ix, iy = amap.world_to_cell(x, y)
+        r = math.ceil(r_out / amap.resolution)
+        x0, x1 = max(0, ix - r), min(amap.shape[0], ix + r + 1)
+        y0, y1 = max(0, iy - r), min(amap.shape[1], iy + r + 1)
+        if x0 >= x1 or y0 >= y1:
+            return None
+        free = amap.free[x0:x1, y0:y1]
+        gx, gy = np.nonzero(free)
+        if gx.size == 0:
+            return None
+        wx = amap.origin[0] + (gx + x0 + 0.5) * amap.resolution
+        wy = amap.origin[1] + (gy + y0 + 0.5) * amap.resolution
+        d_obj = np.hypot(wx - x, wy - y)
+        ok = (d_obj >= r_in) & (d_obj <= r_out)
+        if not ok.any():
+            return None
+        d_agent = np.hypot(wx - pose.x, wy - pose.y)
+        d_agent[~ok] = np.inf
+        k = int(np.argmin(d_agent))
+        return float(wx[k]), float(wy[k])
+
+    # ----------------------------------------------------------------------------------- frontiers
+    def _frontier(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
+        frontiers = [f for f in self.memory.map.frontiers() if not self._is_blocked(f.centroid)]
+        if not frontiers:
+            return None
+        cfg = self.config
+        max_gain = max(f.unexplored_gain for f in frontiers) or 1.0
+        tracks = [t for t in self.memory.objects.tracks(min_confidence=0.4)
+                  if self.reasoner.label_relevance(q.parsed, t.label) > 0]
+        best, best_score = None, -math.inf
+        for f in frontiers:
+            fx, fy = f.centroid
+            rel = self.reasoner.room_relevance(q.parsed, self._room_near(fx, fy))
+            for t in tracks:
+                if math.hypot(t.position[0] - fx, t.position[1] - fy) <= 2.5:
+                    rel = max(rel, self.reasoner.label_relevance(q.parsed, t.label))
+            dist = math.hypot(fx - pose.x, fy - pose.y)
+            score = (cfg.frontier_gain * f.unexplored_gain / max_gain + cfg.frontier_relevance * rel
+                     - cfg.frontier_distance * dist)
+            if score > best_score + 1e-9:
+                best, best_score = f, score
+        if best is None:
+            return None
+        fx, fy = best.centroid
+        yaw = math.atan2(fy - pose.y, fx - pose.x)
+        return ExplorationTarget(Pose(fx, fy, yaw), "frontier")
+
+    def _room_near(self, x: float, y: float) -> str | None:
+        amap = self.memory.map
+        for dx, dy in ((0.0, 0.0), (0.3, 0.0), (-0.3, 0.0), (0.0, 0.3), (0.0, -0.3)):
+            lab = amap.room_at(x + dx, y + dy)
+            if lab is not None:
+                return lab
+        return None
+
+    def _is_blocked(self, xy: tuple[float, float]) -> bool:
+        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.5 for bx, by in self._blocked)

@@ -1,0 +1,306 @@
+"""The embedded symbolic reasoner: the offline stand-in for the paper's LLM/VLM calls.
+
+It reads only what the agent knows: Group Memory (object tracks merged from noisy detections, the
+room labels of its own map, which rooms still have frontiers) and the question's text and choices.
+It answers four questions for the modules:
+
+- ``assess``: the best answer now and how confident it is (Finishing and Stopping Modules);
+- ``answer``: the letter to give (Answering Module);
+- ``room_relevance`` / ``label_relevance``: how promising a room or a seen object is for a question
+  (the Planner's semantic-value map); commonsense room priors come from the catalog, which
+  describes kinds of things, never this scene.
+
+Confidence rules (what makes a "yes", a "no" or a count trustworthy) are spelled out in ``assess``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from coneqsa.catalog import CATEGORIES, ROOM_TYPES
+from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
+from coneqsa.memory.group_memory import GroupMemory
+from coneqsa.memory.object_map import ObjectTrack
+from coneqsa.reasoning.parsing import ParsedQuestion
+
+__all__ = ["Assessment", "ReasonerConfig", "SymbolicReasoner", "room_type_of"]
+
+_NUMBER_WORDS = {w: i for i, w in enumerate(
+    ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve"))}
+_STATE_WORDS = {"on": "on", "off": "off", "open": "open", "closed": "closed", "running": "on",
+                "door open": "open", "door closed": "closed", "shut": "closed", "lit": "on", "working": "on"}
+
+
+@dataclass(frozen=True, slots=True)
+class Assessment:
+    """The reasoner's current best answer and its confidence that the evidence supports it."""
+
+    letter: str
+    confidence: float
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class ReasonerConfig:
+    """Evidence thresholds.
+
+    ``min_track_conf``: a track counts as seen when its confidence reaches this. ``yes_conf``: the
+    confidence given to a positive sighting is the track's own, capped here. ``no_conf``: the
+    confidence of a "no" (or of a count) once the relevant rooms are explored; ``unexplored_conf``
+    the same before that. ``attr_support``: share of attribute votes needed to trust a state or colour.
+    """
+
+    min_track_conf: float = 0.6
+    yes_conf: float = 0.95
+    no_conf: float = 0.9
+    unexplored_conf: float = 0.2
+    attr_support: float = 0.6
+    near_radius_m: float = 1.6
+    on_radius_m: float = 0.9
+
+
+def room_type_of(label: str) -> str | None:
+    """The room type a room label names: "master bedroom" -> "bedroom", "kitchen" -> "kitchen"."""
+    low = label.lower()
+    for t in sorted(ROOM_TYPES, key=len, reverse=True):
+        if t in low:
+            return t
+    return None
+
+
+def _room_matches(label: str | None, wanted: str) -> bool:
+    if not label:
+        return False
+    a, b = label.lower(), wanted.lower()
+    return a == b or (b in ROOM_TYPES and room_type_of(a) == b and not _is_other_named(a, b))
+
+
+def _is_other_named(label: str, wanted_type: str) -> bool:
+    """A named room ("guest bathroom") only answers for its bare type when the question says the type."""
+    return label != wanted_type and label.endswith(wanted_type) and label.split()[0] in ("guest", "second")
+
+
+class _Choices:
+    """The four choices, read as values: yes/no, numbers, rooms, categories, colours or states."""
+
+    def __init__(self, choices: Sequence[str]) -> None:
+        self.raw = tuple(choices)
+        self.valid = [i for i, c in enumerate(self.raw) if c.strip() != DUMMY_CHOICE]
+
+    def index_of(self, pred) -> int | None:
+        for i in self.valid:
+            if pred(self.raw[i].strip().lower()):
+                return i
+        return None
+
+    def yes(self) -> int | None:
+        return self.index_of(lambda c: c in ("yes", "yes.") or c.startswith("yes"))
+
+    def no(self) -> int | None:
+        return self.index_of(lambda c: c in ("no", "no.") or c.startswith("no"))
+
+    def number(self, i: int) -> int | None:
+        c = self.raw[i].strip().lower()
+        m = re.search(r"\d+", c)
+        if m:
+            return int(m.group())
+        return _NUMBER_WORDS.get(c.split()[0]) if c else None
+
+    def nearest_number(self, n: int) -> int | None:
+        vals = [(abs(v - n), v, i) for i in self.valid if (v := self.number(i)) is not None]
+        return min(vals)[2] if vals else None
+
+    def containing(self, word: str) -> int | None:
+        w = word.lower()
+        exact = self.index_of(lambda c: c == w or c == f"the {w}")
+        return exact if exact is not None else self.index_of(lambda c: re.search(rf"\b{re.escape(w)}\b", c))
+
+    def first(self) -> int:
+        return self.valid[0] if self.valid else 0
+
+
+class SymbolicReasoner:
+    """Answerability, answers and relevance from Group Memory; see the module docstring."""
+
+    def __init__(self, config: ReasonerConfig | None = None) -> None:
+        self.config = config or ReasonerConfig()
+
+    # ------------------------------------------------------------------------------------- queries
+    def answer(self, q: ParsedQuestion, choices: Sequence[str], memory: GroupMemory) -> str:
+        return self.assess(q, choices, memory).letter
+
+    def assess(self, q: ParsedQuestion, choices: Sequence[str], memory: GroupMemory) -> Assessment:
+        """The best letter now and its confidence.
+
+        - existence: a seen track of the object (in the room, when one is named) is a "yes" with the
+          track's confidence; otherwise "no", confident only once the room (or, for the whole house,
+          every known room) has no frontier left.
+        - counting: the number of seen tracks (around the landmark, in the room or in the house),
+          confident once that area is explored.
+        - state / color: the best-supported attribute of the object's best track; confident when the
+          track is and the attribute's vote share reaches ``attr_support``.
+        - location: the room of the object's best track, confident with the track.
+        - relation: what stands on (or next to) the landmark's track, among the choices.
+        """
+        ch = _Choices(choices)
+        kind = q.kind
+        if kind == "existence":
+            i, conf, why = self._existence(q, ch, memory)
+        elif kind == "counting":
+            i, conf, why = self._counting(q, ch, memory)
+        elif kind in ("state", "color"):
+            i, conf, why = self._attribute(q, ch, memory)
+        elif kind == "location":
+            i, conf, why = self._location(q, ch, memory)
+        else:
+            i, conf, why = self._relation(q, ch, memory)
+        if i is None:
+            i, conf = ch.first(), 0.0
+        return Assessment(LETTERS[i], float(min(max(conf, 0.0), 1.0)), why)
+
+    def room_relevance(self, q: ParsedQuestion, room_label: str | None) -> float:
+        """How likely exploring a room labelled so helps the question, in [0, 1] (unknown room: 0.3)."""
+        if room_label is None:
+            return 0.3
+        if q.room is not None:
+            return 1.0 if _room_matches(room_label, q.room) else 0.05
+        rtype = room_type_of(room_label)
+        obj = q.object or q.landmark
+        if obj is None or obj not in CATEGORIES or rtype is None:
+            return 0.3
+        cat = CATEGORIES[obj]
+        prior = cat.rooms.get(rtype, 0.0)
+        if cat.extra.get("room_name") and cat.extra["room_name"] == room_label:
+            prior = 1.0
+        return max(0.05, prior)
+
+    def label_relevance(self, q: ParsedQuestion, label: str) -> float:
+        """How much a seen object labelled so points towards the answer, in [0, 1]."""
+        if label in (q.object, q.landmark):
+            return 1.0
+        obj = q.object
+        if obj in CATEGORIES and label in CATEGORIES[obj].on:
+            return 0.6
+        return 0.0
+
+    # ------------------------------------------------------------------------------------ helpers
+    def _seen(self, memory: GroupMemory, label: str | None) -> list[ObjectTrack]:
+        if label is None:
+            return []
+        tracks = memory.objects.tracks(label=label, min_confidence=self.config.min_track_conf)
+        return sorted(tracks, key=lambda t: (-t.confidence, t.track_id))
+
+    def object_room(self, track: ObjectTrack, memory: GroupMemory) -> str | None:
+        """The room an object is in: the map's room label around its position, else its views' label."""
+        x, y, _ = track.position
+        votes: dict[str, int] = {}
+        for dx in (-0.4, 0.0, 0.4):
+            for dy in (-0.4, 0.0, 0.4):
+                lab = memory.map.room_at(x + dx, y + dy)
+                if lab is not None:
+                    votes[lab] = votes.get(lab, 0) + (2 if dx == dy == 0 else 1)
+        if votes:
+            return min(votes, key=lambda k: (-votes[k], k))
+        return track.room
+
+    def _in_room(self, tracks: list[ObjectTrack], room: str | None, memory: GroupMemory) -> list[ObjectTrack]:
+        if room is None:
+            return tracks
+        return [t for t in tracks if _room_matches(self.object_room(t, memory), room)]
+
+    def _area_explored(self, room: str | None, memory: GroupMemory) -> bool:
+        """A named room with no frontier bordering it; the whole house when no frontier is left."""
+        amap = memory.map
+        if room is None:
+            return len(amap.frontiers()) == 0
+        labels = [lab for lab in amap.rooms_seen() if _room_matches(lab, room)]
+        return bool(labels) and all(amap.room_explored(lab) for lab in labels)
+
+    def _explored_conf(self, room: str | None, memory: GroupMemory) -> float:
+        return self.config.no_conf if self._area_explored(room, memory) else self.config.unexplored_conf
+
+    # --------------------------------------------------------------------------------------- kinds
+    def _existence(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
+        tracks = self._in_room(self._seen(memory, q.object), q.room, memory)
+        if tracks:
+            return ch.yes(), min(self.config.yes_conf, tracks[0].confidence), f"saw {tracks[0]!r}"
+        return ch.no(), self._explored_conf(q.room, memory), "not seen"
+
+    def _counting(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
+        tracks = self._seen(memory, q.object)
+        region: str | None = q.room
+        if q.landmark is not None and q.landmark != q.object:
+            anchors = self._in_room(self._seen(memory, q.landmark), q.room, memory)
+            if not anchors:
+                return ch.nearest_number(0), self.config.unexplored_conf * 0.5, "landmark not seen"
+            ax, ay, _ = anchors[0].position
+            tracks = [t for t in tracks if _dist(t, ax, ay) <= self.config.near_radius_m + 0.4]
+            region = self.object_room(anchors[0], memory)
+            conf = self._explored_conf(region, memory) if region else self.config.unexplored_conf
+        else:
+            tracks = self._in_room(tracks, q.room, memory)
+            conf = self._explored_conf(region, memory)
+        return ch.nearest_number(len(tracks)), conf, f"counted {len(tracks)}"
+
+    def _best_object(self, q: ParsedQuestion, memory: GroupMemory) -> ObjectTrack | None:
+        tracks = self._in_room(self._seen(memory, q.object), q.room, memory)
+        return tracks[0] if tracks else None
+
+    def _attribute(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
+        track = self._best_object(q, memory)
+        key = "color" if q.kind == "color" else "state"
+        if track is None:
+            return self._attribute_prior(q, ch), 0.0, "object not seen"
+        value, support = track.attribute(key)
+        if value is None:
+            return self._attribute_prior(q, ch), 0.0, "attribute not seen"
+        conf = min(track.confidence, support / max(self.config.attr_support, 1e-6) * self.config.no_conf)
+        if key == "color":
+            return ch.containing(value), conf, f"colour {value}"
+        asked = _STATE_WORDS.get(q.attribute or "", q.attribute)
+        if asked is None:
+            return ch.containing(value), conf, f"state {value}"
+        i = ch.yes() if value == asked else ch.no()
+        if i is None:
+            i = ch.containing(value)
+        return i, conf, f"state {value}"
+
+    def _attribute_prior(self, q: ParsedQuestion, ch: _Choices) -> int | None:
+        return ch.no() if q.kind == "state" else None
+
+    def _location(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
+        track = self._best_object(q, memory)
+        if track is None:
+            return None, 0.0, "object not seen"
+        room = self.object_room(track, memory)
+        if room is None:
+            return None, 0.0, "room unknown"
+        i = ch.index_of(lambda c: c == room.lower() or c == f"the {room.lower()}")
+        if i is None:
+            rtype = room_type_of(room)
+            i = ch.containing(room) or (ch.containing(rtype) if rtype else None)
+        return i, (track.confidence if i is not None else 0.0), f"in {room}"
+
+    def _relation(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
+        anchor_label = q.landmark or q.object
+        anchors = self._in_room(self._seen(memory, anchor_label), q.room, memory)
+        if not anchors:
+            return None, 0.0, "landmark not seen"
+        anchor = anchors[0]
+        above = (q.relation or "on") in ("on", "on top of", "above")
+        radius = self.config.on_radius_m if above else self.config.near_radius_m
+        near = memory.objects.nearby(anchor.position, radius, above=above, exclude=anchor.track_id,
+                                     min_confidence=self.config.min_track_conf * 0.8)
+        for t in near:
+            i = ch.containing(t.label)
+            if i is not None:
+                return i, min(t.confidence, anchor.confidence), f"{t.label} {q.relation or 'on'} {anchor.label}"
+        return None, 0.3 * anchor.confidence, "nothing among the choices near the landmark"
+
+
+def _dist(t: ObjectTrack, x: float, y: float) -> float:
+    px, py, _ = t.position
+    return ((px - x) ** 2 + (py - y) ** 2) ** 0.5
+
