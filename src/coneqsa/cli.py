@@ -102,6 +102,108 @@ def scene(
     _out().print(f"wrote {out} (scene {s.id}: {len(s.rooms)} rooms, {len(s.objects)} objects)")
 
 
+def _load(dataset: Path | None, scenes: int, seed: int):
+    """The dataset at ``dataset`` or, when None, the default test split generated in memory."""
+    from coneqsa.dataset.generator import generate_dataset
+    from coneqsa.dataset.io import load_dataset
+
+    if dataset is None:
+        return generate_dataset(split="test", n_scenes=scenes, seed=seed), None
+    return load_dataset(dataset), dataset.parent
+
+
+def _progress(total: int, label: str):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=_err(), disable=_state.quiet, transient=False)
+
+
+def _run_and_score(ds, base_dir, names: list[str], workers: int, seed: int, label: str):
+    from coneqsa.bench.runner import run_episodes
+    from coneqsa.bench.tables import score_run
+
+    total = len(names) * len(ds.scenarios)
+    with _progress(total, label) as bar:
+        task = bar.add_task(label, total=total)
+        run = run_episodes(ds, names, workers=workers, seed=seed, base_dir=base_dir,
+                           on_done=lambda _e: bar.advance(task))
+    return run, score_run(run, names)
+
+
+@app.command()
+def run(
+    dataset: Annotated[Path, typer.Option("--dataset", "-d", help="CAEQs dataset JSON file.")],
+    method: Annotated[str, typer.Option("--method", "-m", help="Method name (see `coneqsa methods`).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
+    workers: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
+    seed: Annotated[int, typer.Option(help="Seed of the perception noise.")] = 0,
+) -> None:
+    """Run one method on a dataset: episode logs, per-question results and the summary."""
+    from coneqsa.bench.tables import print_tables, write_outputs
+
+    ds, base = _load(dataset, 0, 0)
+    run_, scores = _run_and_score(ds, base, [method], workers, seed, f"running {method}")
+    write_outputs(run_, scores, out)
+    print_tables(scores, _out())
+    _out().print(f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
+
+
+@app.command()
+def bench(
+    dataset: Annotated[Path | None, typer.Option("--dataset", "-d",
+                       help="CAEQs dataset; default: the test split (40 scenes, seed 0) generated in memory.")] = None,
+    methods: Annotated[str, typer.Option(help="'all' or a comma-separated list of method names.")] = "all",
+    workers: Annotated[int, typer.Option(min=1, help="Worker processes; results do not depend on it.")] = 1,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/bench"),
+    seed: Annotated[int, typer.Option(help="Seed of the perception noise.")] = 0,
+    scenes: Annotated[int, typer.Option(min=1, help="Scenes of the generated default split.")] = 40,
+) -> None:
+    """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
+    from coneqsa.bench.tables import print_tables, write_outputs
+    from coneqsa.methods import method_names
+
+    names = list(method_names()) if methods == "all" else [m.strip() for m in methods.split(",") if m.strip()]
+    ds, base = _load(dataset, scenes, 0)
+    run_, scores = _run_and_score(ds, base, names, workers, seed, "episodes")
+    write_outputs(run_, scores, out)
+    print_tables(scores, _out())
+    n_ep = len(run_.episodes)
+    steps = sum(e.steps for e in run_.episodes)
+    cpu = sum(e.wall_s for e in run_.episodes)
+    _out().print(f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s); "
+                 f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
+    _out().print(f"wrote {out}/summary.json, intervals.json, questions.csv and logs/")
+
+
+@app.command()
+def tune(
+    split: Annotated[str, typer.Option(help="Split to tune on; the test split is refused.")] = "val",
+    scenes: Annotated[int, typer.Option(min=1, help="Scenes of the generated split.")] = 20,
+    seed: Annotated[int, typer.Option(help="Dataset seed.")] = 0,
+    workers: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
+) -> None:
+    """Pick the priority weights on the validation split by grid search; prints the best weights."""
+    from coneqsa.bench.tune import tune_weights
+
+    if split == "test":
+        raise typer.BadParameter("weights are never chosen on the test split; use --split val", param_hint="--split")
+    best, table = tune_weights(split=split, n_scenes=scenes, seed=seed, workers=workers,
+                               console=_err() if not _state.quiet else None)
+    for row in table[:5]:
+        _out().print(row)
+    _out().print(f"best weights (w_u, w_s, w_r, w_d) = {best}")
+
+
+@app.command()
+def methods() -> None:
+    """List the named methods."""
+    from coneqsa.methods import METHODS
+
+    for m in METHODS.values():
+        _out().print(f"{m.name:14s} {m.description}")
+
+
 class _null:
     def __enter__(self) -> None:
         return None

@@ -378,7 +378,7 @@ def _question_problems(names: _Names, i: int, questions: Any) -> Iterator[tuple[
 def _scene_problems(here: _Loc, sc: dict, scenes: _SceneCache) -> Iterator[tuple[tuple[int, int], Problem]]:
     raw_scene = sc.get("scene")
     try:
-        spec, problems = scenes.get(raw_scene, here.where)
+        spec, problems, path = scenes.get(raw_scene, here.where)
     except _NotBuiltIn:
         return
     for p in problems:
@@ -389,7 +389,7 @@ def _scene_problems(here: _Loc, sc: dict, scenes: _SceneCache) -> Iterator[tuple
         pose = InitPose.model_validate(sc.get("init_pose"))
     except PydanticValidationError:
         return  # reported by the structural pass
-    grid = scenes.grid(spec)
+    grid = scenes.grid(spec, path)
     if grid is None:
         return
     if not grid.is_free(pose.x, pose.y):
@@ -419,22 +419,24 @@ class _SceneCache:
     def __init__(self, base_dir: Path) -> None:
         self.base_dir = base_dir
         self._files: dict[Path, tuple[SceneSpec | None, list[Problem]]] = {}
-        self._grids: dict[int, NavGrid | None] = {}
+        self._grids: dict[Path, NavGrid | None] = {}
 
-    def get(self, raw_scene: Any, where: str) -> tuple[SceneSpec | None, list[Problem]]:
+    def get(self, raw_scene: Any, where: str) -> tuple[SceneSpec | None, list[Problem], Path | None]:
+        """(spec, its problems, the file it came from: None for an inline spec)."""
         if isinstance(raw_scene, dict) and "hm3d" not in raw_scene:
             try:
                 spec = SceneSpec.model_validate(raw_scene)
             except PydanticValidationError:
                 raise _NotBuiltIn from None  # reported by the structural pass
-            return spec, [Problem(where, f"scene.{p.field}", p.reason) for p in scene_problems(spec, where)]
+            problems = [Problem(where, f"scene.{p.field}", p.reason) for p in scene_problems(spec, where)]
+            return spec, problems, None
         if not isinstance(raw_scene, str) or not raw_scene:
             raise _NotBuiltIn
         path = _scene_path(raw_scene, self.base_dir)
         if path not in self._files:
             self._files[path] = self._load(path)
         spec, problems = self._files[path]
-        return spec, [Problem(where, p.field, p.reason) for p in problems]
+        return spec, [Problem(where, p.field, p.reason) for p in problems], path
 
     @staticmethod
     def _load(path: Path) -> tuple[SceneSpec | None, list[Problem]]:
@@ -447,14 +449,17 @@ class _SceneCache:
         except (OSError, UnicodeDecodeError) as exc:
             return None, [Problem("", "scene", f"cannot read scene file {str(path)!r}: {exc}")]
 
-    def grid(self, spec: SceneSpec) -> NavGrid | None:
-        key = id(spec)
-        if key not in self._grids:
-            try:
-                self._grids[key] = NavGrid.from_scene(spec)
-            except ConEQsAError:
-                self._grids[key] = None
-        return self._grids[key]
+    def grid(self, spec: SceneSpec, path: Path | None) -> NavGrid | None:
+        """The navigation grid of a spec, built once per scene file (inline specs are each their own)."""
+        if path is not None and path in self._grids:
+            return self._grids[path]
+        try:
+            grid: NavGrid | None = NavGrid.from_scene(spec)
+        except ConEQsAError:
+            grid = None
+        if path is not None:
+            self._grids[path] = grid
+        return grid
 
 
 def _scene_field(field_name: str) -> str:

@@ -164,6 +164,7 @@ class ObjectMap:
         size_gain: float = 0.5,
         max_merge_radius_m: float = 1.0,
         depth_bias_gain: float = 0.25,
+        size_power: float = 1.0,
         similar: Mapping[str, Iterable[str]] | None = None,
         similar_gate_scale: float = 0.5,
         similar_penalty: float = 0.5,
@@ -184,6 +185,7 @@ class ObjectMap:
         self.max_merge_radius_m = float(max_merge_radius_m)
         self.size_gain = float(size_gain)
         self.depth_bias_gain = float(depth_bias_gain)
+        self.size_power = float(size_power)
         self._extent = {c.name: max(c.size[0], c.size[1]) for c in CATEGORIES.values()}
         self._mean_side = {c.name: 0.5 * (c.size[0] + c.size[1]) for c in CATEGORIES.values()}
         self._height = {c.name: c.size[2] for c in CATEGORIES.values()}
@@ -200,7 +202,7 @@ class ObjectMap:
     def gate(self, distance_m: float, label: str = "") -> float:
         """The merge radius for a ``label`` detection made ``distance_m`` metres from the camera."""
         grown = (self.merge_radius_m + self.merge_radius_per_m * max(distance_m, 0.0)
-                 + self.size_gain * self._extent.get(label, 0.0))
+                 + self.size_gain * self._extent.get(label, 0.0) ** self.size_power)
         return min(self.max_merge_radius_m, grown)
 
     # ------------------------------------------------------------------------------------------ add

@@ -284,20 +284,25 @@ class SymbolicReasoner:
         return i, (track.confidence if i is not None else 0.0), f"in {room}"
 
     def _relation(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
+        """What stands on / next to the anchor, or (``asks == "reference"``) what the anchor stands on."""
         anchor_label = q.landmark or q.object
         anchors = self._in_room(self._seen(memory, anchor_label), q.room, memory)
         if not anchors:
-            return None, 0.0, "landmark not seen"
+            return None, 0.0, "anchor not seen"
         anchor = anchors[0]
-        above = (q.relation or "on") in ("on", "on top of", "above")
-        radius = self.config.on_radius_m if above else self.config.near_radius_m
-        near = memory.objects.nearby(anchor.position, radius, above=above, exclude=anchor.track_id,
-                                     min_confidence=self.config.min_track_conf * 0.8)
+        rel = q.relation or "on"
+        below = q.asks == "reference"
+        on_like = rel in ("on", "on top of", "above") or below
+        radius = self.config.on_radius_m if on_like else self.config.near_radius_m
+        near = memory.objects.nearby(anchor.position, radius, above=on_like and not below,
+                                     exclude=anchor.track_id, min_confidence=self.config.min_track_conf * 0.8)
+        if below:
+            near = [t for t in near if t.position[2] < anchor.position[2]]
         for t in near:
             i = ch.containing(t.label)
             if i is not None:
-                return i, min(t.confidence, anchor.confidence), f"{t.label} {q.relation or 'on'} {anchor.label}"
-        return None, 0.3 * anchor.confidence, "nothing among the choices near the landmark"
+                return i, min(t.confidence, anchor.confidence), f"{t.label} {rel} {anchor.label}"
+        return None, 0.3 * anchor.confidence, "nothing among the choices by the anchor"
 
 
 def _dist(t: ObjectTrack, x: float, y: float) -> float:

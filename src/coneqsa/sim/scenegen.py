@@ -143,12 +143,12 @@ class _Planned:
 
 #: Preferred width range (m) along the hallway, by room name first, then by room type.
 _WIDTH: dict[str, tuple[float, float]] = {
-    "living room": (4.0, 5.5), "kitchen": (3.0, 4.2), "dining room": (3.0, 4.2),
+    "living room": (4.0, 5.5), "kitchen": (3.0, 4.2), "dining room": (3.4, 4.4),
     "master bedroom": (3.4, 4.5), "bedroom": (3.0, 3.8), "bathroom": (2.5, 3.0),
     "office": (2.6, 3.4), "laundry room": (2.5, 3.0),
 }
 #: Narrowest a room of this type may be squeezed (still at least ``min_room_side``).
-_MIN_WIDTH: dict[str, float] = {"living room": 3.5, "kitchen": 3.0, "dining room": 3.0,
+_MIN_WIDTH: dict[str, float] = {"living room": 3.5, "kitchen": 3.0, "dining room": 3.2,
                                 "master bedroom": 3.2, "bedroom": 3.0}
 #: West-to-east order along a row: public rooms first, private ones last.
 _ROW_RANK: dict[str, int] = {"living room": 0, "dining room": 1, "kitchen": 1, "laundry room": 2,
@@ -203,14 +203,22 @@ def _layout(rng: np.random.Generator, cfg: SceneGenConfig,
     low = {n: max(cfg.min_room_side, _MIN_WIDTH.get(n, _MIN_WIDTH.get(by_name[n].type, 0.0))) for n in pref}
     rows = _balance_rows(rng, in_rows, pref)
 
-    depth_a, depth_b = (_dm(rng.uniform(*cfg.row_depth)) for _ in range(2))
-    hall_w = _dm(rng.uniform(*cfg.hallway_width))
-    depth = depth_a + hall_w + depth_b
-    n_rooms = len(plan)
-    target_area = float(np.clip(n_rooms * rng.uniform(*cfg.area_per_room),
-                                cfg.area_range[0] + 5, cfg.area_range[1] - 5))
-    target_len = target_area / (depth / 10)
     col_names = [p.name for p in column]
+    narrowest = _fit_widths(pref, low, rows, col_names, 0.0)
+    min_len = max((narrowest[n] for n in col_names), default=0) + \
+        max(sum(narrowest[p.name] for p in row) for row in rows) + 1  # + 1 dm for row equalizing
+    target_area = float(np.clip(len(plan) * rng.uniform(*cfg.area_per_room),
+                                cfg.area_range[0] + 5, cfg.area_range[1] - 5))
+    depths = [_dm(rng.uniform(*cfg.row_depth)) for _ in range(2)] + [_dm(rng.uniform(*cfg.hallway_width))]
+    floors = [math.ceil(cfg.row_depth[0] * 10 - 1e-9)] * 2 + [math.ceil(cfg.hallway_width[0] * 10 - 1e-9)]
+    while sum(depths) * min_len > target_area * 100:  # too long even with the narrowest rooms: shallower
+        k = max(range(3), key=lambda i: depths[i] - floors[i])
+        if depths[k] <= floors[k]:
+            break
+        depths[k] -= 1
+    depth_a, depth_b, hall_w = depths
+    depth = depth_a + hall_w + depth_b
+    target_len = target_area / (depth / 10)
     widths = _fit_widths(pref, low, rows, col_names, target_len)
     col_w = max((widths[n] for n in col_names), default=0)
     _equalize_rows(rows, widths)
@@ -679,7 +687,7 @@ class _Furnisher:
         slack = (hi - lo) / 2 - half
         if slack < 0:
             return None
-        return (lo + hi) / 2 + float(self.rng.uniform(-1, 1)) * slack * 0.6
+        return (lo + hi) / 2 + float(self.rng.uniform(-1, 1)) * slack * 0.9
 
     def _dining(self, table: Category, chairs: list[Category]) -> list[Category]:
         """Dining table near the middle with as many of ``chairs`` round it as fit; chairs that find no
@@ -787,8 +795,8 @@ class _Furnisher:
                 if sx > s.sx - 2 * m or sy > s.sy - 2 * m:
                     continue
             x0, y0, x1, y1 = s.rect
-            cx = self.rng.uniform(x0 + m + sx / 2, x1 - m - sx / 2)
-            cy = self.rng.uniform(y0 + m + sy / 2, y1 - m - sy / 2)
+            cx = self.rng.uniform(x0 + m + sx / 2, max(x0 + m + sx / 2, x1 - m - sx / 2))
+            cy = self.rng.uniform(y0 + m + sy / 2, max(y0 + m + sy / 2, y1 - m - sy / 2))
             box = self._box(cat.name, cx, cy, sx, sy, h, elevation=_r2(s.top), on=sid)
             if (_inside(box.rect, s.rect) and box.top <= self.cfg.wall_height + _TOL
                     and self._clear_3d(box, support=sid)):

@@ -1,0 +1,97 @@
+"""Run many (method, scenario) episodes, in parallel over worker processes, with results independent of N.
+
+Each job is one episode; its result is keyed by (method, scenario index) and assembled in that order,
+so the output does not depend on how many workers ran or in which order they finished.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from coneqsa.dataset.schema import Dataset
+from coneqsa.events import Event
+from coneqsa.methods import method as get_method
+
+__all__ = ["BenchRun", "Episode", "run_episodes"]
+
+
+@dataclass(frozen=True, slots=True)
+class Episode:
+    method: str
+    scenario_index: int
+    scenario: str
+    events: tuple[Event, ...]
+    steps: int
+    wall_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class BenchRun:
+    episodes: tuple[Episode, ...]
+    wall_s: float
+    workers: int
+
+    def by_method(self, name: str) -> list[Episode]:
+        return [e for e in self.episodes if e.method == name]
+
+
+# Worker-process state: set once by the pool initializer, read by each job in that process.
+_WORKER: dict[str, object] = {}
+
+
+def _init_worker(dataset: Dataset, base_dir: str | None, seed: int) -> None:
+    from coneqsa.runtime.embedded import Toolkit
+
+    _WORKER.update(dataset=dataset, base_dir=base_dir, seed=seed, toolkit=Toolkit())
+
+
+def _run_job(job: tuple[str, int]) -> Episode:
+    from coneqsa.runtime.embedded import run_scenario
+
+    name, idx = job
+    dataset: Dataset = _WORKER["dataset"]  # type: ignore[assignment]
+    sc = dataset.scenarios[idx]
+    r = run_scenario(sc, get_method(name), seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
+                     toolkit=_WORKER["toolkit"], base_dir=_WORKER["base_dir"])  # type: ignore[arg-type]
+    return Episode(name, idx, sc.id, r.events, r.steps, r.wall_s)
+
+
+def run_episodes(
+    dataset: Dataset,
+    methods: Sequence[str],
+    *,
+    workers: int = 1,
+    seed: int = 0,
+    base_dir: str | Path | None = None,
+    on_done: Callable[[Episode], None] | None = None,
+) -> BenchRun:
+    """Every method on every scenario; ``on_done`` is called once per finished episode (progress)."""
+    for name in methods:
+        get_method(name)  # fail early with the list of known names
+    jobs = [(name, i) for name in methods for i in range(len(dataset.scenarios))]
+    t0 = time.perf_counter()
+    results: dict[tuple[str, int], Episode] = {}
+    bdir = None if base_dir is None else str(base_dir)
+    if workers <= 1:
+        _init_worker(dataset, bdir, seed)
+        for job in jobs:
+            ep = _run_job(job)
+            results[job] = ep
+            if on_done:
+                on_done(ep)
+    else:
+        ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
+        # Interleave scenarios so that long episodes are spread over the workers.
+        order = sorted(jobs, key=lambda j: (j[1], methods.index(j[0])))
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(dataset, bdir, seed)) as pool:
+            for ep in pool.imap_unordered(_run_job, order, chunksize=2):
+                results[(ep.method, ep.scenario_index)] = ep
+                if on_done:
+                    on_done(ep)
+    episodes = tuple(results[j] for j in jobs)
+    return BenchRun(episodes, time.perf_counter() - t0, max(1, workers))

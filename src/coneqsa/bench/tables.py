@@ -1,0 +1,97 @@
+"""Score a bench run and write it out: Tables I and II with bootstrap intervals, summary.json, questions.csv.
+
+Everything is computed from the episode logs through ``coneqsa.metrics``; the logs are written too
+(``DIR/logs/<method>/<scenario>.jsonl``) so that any number here can be recomputed from them.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from coneqsa.bench.runner import BenchRun
+from coneqsa.events import write_log
+from coneqsa.methods import TABLE_I, TABLE_II
+from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, question_results, summarize
+
+__all__ = ["MethodScore", "print_tables", "score_run", "write_outputs"]
+
+_SHOWN = (("acc", "Acc ↑"), ("dar", "DAR ↑"), ("ns", "NS ↓"), ("nuwl", "NUWL ↓"), ("nuwl_exact", "NUWL-exact ↓"))
+
+
+@dataclass(frozen=True, slots=True)
+class MethodScore:
+    method: str
+    summary: Summary
+    intervals: dict[str, tuple[float, float]]
+    results: tuple[QuestionResult, ...]
+    steps: int
+    wall_s: float
+
+
+def score_run(run: BenchRun, methods: list[str], *, n_resamples: int = 1000, seed: int = 0) -> list[MethodScore]:
+    """Per-method summary and 95% bootstrap intervals over scenarios, in the order of ``methods``."""
+    out = []
+    for name in methods:
+        eps = run.by_method(name)
+        results = [r for e in eps for r in question_results(list(e.events), scenario=e.scenario)]
+        cis = {k: bootstrap_ci(results, k, n_resamples=n_resamples, seed=seed) for k, _ in _SHOWN}
+        cis["nuwl_printed"] = bootstrap_ci(results, "nuwl_printed", n_resamples=n_resamples, seed=seed)
+        out.append(MethodScore(name, summarize(results), cis, tuple(results), sum(e.steps for e in eps),
+                               sum(e.wall_s for e in eps)))
+    return out
+
+
+def _table(title: str, scores: list[MethodScore], names: tuple[str, ...]) -> Table | None:
+    rows = [s for n in names for s in scores if s.method == n]
+    if not rows:
+        return None
+    t = Table(title=title, title_justify="left")
+    t.add_column("Method")
+    for _, head in _SHOWN:
+        t.add_column(head, justify="right")
+    for s in rows:
+        d = s.summary.as_dict()
+        t.add_row(s.method, *(f"{d[k]:.3f} [{s.intervals[k][0]:.3f}, {s.intervals[k][1]:.3f}]" for k, _ in _SHOWN))
+    return t
+
+
+def print_tables(scores: list[MethodScore], console: Console) -> None:
+    """Table I (ConEQsA vs sequential baselines), Table II (ablations), then the oracle bound."""
+    for title, names in (
+        ("Table I: ConEQsA vs sequential baselines (95% bootstrap CI over scenarios)", TABLE_I),
+        ("Table II: ablations of the priority score", TABLE_II),
+        ("Bound (reads ground truth; not a method)", ("oracle",)),
+    ):
+        t = _table(title, scores, names)
+        if t is not None:
+            console.print(t)
+    rest = [s.method for s in scores if s.method not in (*TABLE_I, *TABLE_II, "oracle")]
+    if rest:
+        t = _table("Other methods", scores, tuple(rest))
+        if t is not None:
+            console.print(t)
+
+
+def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path) -> None:
+    """``summary.json`` (deterministic bytes), ``intervals.json``, ``questions.csv`` and every episode log."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary = {s.method: s.summary.as_dict() for s in scores}
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    intervals = {s.method: {k: list(v) for k, v in sorted(s.intervals.items())} for s in scores}
+    (out_dir / "intervals.json").write_text(json.dumps(intervals, indent=2) + "\n")
+    with (out_dir / "questions.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["method", *ROW_FIELDS])
+        w.writeheader()
+        for s in scores:
+            for r in s.results:
+                w.writerow({"method": s.method, **r.as_row()})
+    for ep in run.episodes:
+        d = out_dir / "logs" / ep.method
+        d.mkdir(parents=True, exist_ok=True)
+        write_log(ep.events, d / f"{ep.scenario}.jsonl")

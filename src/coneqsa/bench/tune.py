@@ -1,0 +1,55 @@
+"""Choose the priority weights on a validation split (the paper: "selected once on a validation split").
+
+A small grid over (w_u, w_s, w_r) with the readiness gate on (w_d = 1); the objective is
+NUWL + NS of the ``coneqsa`` method, lower is better, ties broken by the grid order. The test split
+is never used here, and the shipped defaults in ``coneqsa.modules.priority`` are this command's output.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+
+from rich.console import Console
+
+from coneqsa.dataset.generator import generate_dataset
+from coneqsa.metrics import question_results, summarize
+from coneqsa.methods import METHODS
+from coneqsa.modules.priority import PriorityWeights
+
+__all__ = ["GRID", "tune_weights"]
+
+GRID: dict[str, tuple[float, ...]] = {
+    "w_u": (0.5, 1.0, 2.0),
+    "w_s": (0.0, 0.3, 0.6),
+    "w_r": (0.0, 0.3, 0.6),
+}
+
+
+def tune_weights(*, split: str = "val", n_scenes: int = 20, seed: int = 0, workers: int = 1,
+                 console: Console | None = None) -> tuple[tuple[float, float, float, float], list[str]]:
+    """The best (w_u, w_s, w_r, w_d) on the split, and a ranked text table of every candidate."""
+    from coneqsa.bench import runner
+
+    if split == "test":
+        raise ValueError("the test split is never used to choose weights")
+    ds = generate_dataset(split=split, n_scenes=n_scenes, seed=seed)
+    scored = []
+    combos = list(itertools.product(GRID["w_u"], GRID["w_s"], GRID["w_r"]))
+    for n, (wu, ws, wr) in enumerate(combos):
+        name = f"tune-{n}"
+        weights = PriorityWeights(wu, ws, wr, 1.0)
+        METHODS[name] = replace(METHODS["coneqsa"], name=name, weights=weights)
+        try:
+            run = runner.run_episodes(ds, [name], workers=workers, seed=seed)
+        finally:
+            del METHODS[name]
+        res = [r for e in run.episodes for r in question_results(list(e.events), scenario=e.scenario)]
+        s = summarize(res)
+        scored.append((s.nuwl + s.ns, n, (wu, ws, wr, 1.0), s))
+        if console is not None:
+            console.print(f"[{n + 1}/{len(combos)}] w=({wu}, {ws}, {wr}, 1.0): NUWL {s.nuwl:.3f} NS {s.ns:.3f} "
+                          f"Acc {s.acc:.3f}", markup=False)
+    scored.sort(key=lambda r: (r[0], r[1]))
+    table = [f"{obj:.4f}  w={w}  nuwl={s.nuwl:.3f} ns={s.ns:.3f} acc={s.acc:.3f}" for obj, _, w, s in scored]
+    return scored[0][2], table
