@@ -57,12 +57,14 @@ def _table(title: str, scores: list[MethodScore], names: tuple[str, ...]) -> Tab
         t.add_column(head, justify="right")
     for s in rows:
         d = s.summary.as_dict()
-        t.add_row(s.method, *(f"{d[k]:.3f} [{s.intervals[k][0]:.3f}, {s.intervals[k][1]:.3f}]" for k, _ in _SHOWN))
+        t.add_row(s.method, *(f"{d[k]:.3f} [{s.intervals[k][0]:.2f}, {s.intervals[k][1]:.2f}]" for k, _ in _SHOWN))
     return t
 
 
 def print_tables(scores: list[MethodScore], console: Console) -> None:
     """Table I (ConEQsA vs sequential baselines), Table II (ablations), then the oracle bound."""
+    if console.width < 128:
+        console.width = 128  # the intervals need the room; a pipe or a CI log has no terminal width
     for title, names in (
         ("Table I: ConEQsA vs sequential baselines (95% bootstrap CI over scenarios)", TABLE_I),
         ("Table II: ablations of the priority score", TABLE_II),

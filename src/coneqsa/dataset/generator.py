@@ -25,7 +25,7 @@ import numpy as np
 
 from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, STATE_PAIRS
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
-from coneqsa.dataset.templates import LEVELS, Template, state_phrase, templates_for
+from coneqsa.dataset.templates import LEVELS, Template, state_phrase, state_subject, templates_for
 from coneqsa.errors import ConEQsAError, Problem, UnknownNameError, ValidationError
 from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.scenegen import generate_scene
@@ -64,7 +64,8 @@ JOINT_TABLE: dict[str, dict[str, int]] = {
 
 _MAX_SCENES = 100_000
 _MAX_ATTEMPTS = 1_000
-_P_DEPENDENT_PAIR = 0.5
+_MAX_REDRAWS = 50
+_P_DEPENDENT_PAIR = 0.6
 _P_RELATED = 0.8
 _NEXT_TO_GAP = 0.5
 _NEAR_GAP = 1.5
@@ -281,10 +282,15 @@ def _count_weight(n: int) -> float:
     return 3.0 if n >= 2 else 1.0
 
 
+def _countable(category: str, n: int) -> bool:
+    """Worth counting: several are here, or the category comes in numbers (chairs, cups, books)."""
+    return n >= 2 or CATEGORIES[category].count[1] >= 2
+
+
 def _count_room(facts: _Facts, t: Template, rng: np.random.Generator) -> Iterator[_Draft]:
     for (room_id, cat), objs in facts.by_room_cat.items():
         room = facts.rooms[room_id]
-        if t.suits(cat, room.name):
+        if t.suits(cat, room.name) and _countable(cat, len(objs)):
             yield _Draft(t, {"objs": CATEGORIES[cat].plural_name, "room": room.name}, str(len(objs)), "count",
                          (cat,), (room_id,), tuple(o.id for o in objs), ("count", cat),
                          weight=_count_weight(len(objs)), scope=(cat, room_id))
@@ -292,7 +298,7 @@ def _count_room(facts: _Facts, t: Template, rng: np.random.Generator) -> Iterato
 
 def _count_house(facts: _Facts, t: Template, rng: np.random.Generator) -> Iterator[_Draft]:
     for cat, objs in facts.by_cat.items():
-        if t.suits(cat):
+        if t.suits(cat) and _countable(cat, len(objs)):
             yield _Draft(t, {"objs": CATEGORIES[cat].plural_name}, str(len(objs)), "count", (cat,),
                          tuple(sorted({o.room for o in objs})), tuple(o.id for o in objs), ("count", cat),
                          weight=_count_weight(len(objs)))
@@ -332,7 +338,8 @@ def _state(facts: _Facts, t: Template, rng: np.random.Generator) -> Iterator[_Dr
             asked = _active_state(o.state)
         else:
             asked = _other_state(_active_state(o.state))
-        yield _Draft(t, {"obj": ref, "state": state_phrase(o.category, asked)}, _yes_no(o.state == asked),
+        slots = {"obj": state_subject(o.category, ref, asked), "state": state_phrase(o.category, asked)}
+        yield _Draft(t, slots, _yes_no(o.state == asked),
                      "yes_no", (o.category,), (o.room,), (o.id,), ("state", o.id), subject=o.id)
 
 
@@ -494,31 +501,48 @@ class _Builder:
 
     def __init__(self, split: str, seed: int, n_scenes: int, rng: np.random.Generator) -> None:
         self.split, self.seed, self.n, self.rng = split, seed, n_scenes, rng
-        self.cells = list(slot_table(QUESTIONS_PER_SCENE * n_scenes))
+        self.table = slot_table(QUESTIONS_PER_SCENE * n_scenes)
+        self.cells = list(self.table)
         self.yes_no_tally = Counter({"yes": 0, "no": 0})
 
     def build(self) -> tuple[Scenario, ...]:
-        table = slot_table(QUESTIONS_PER_SCENE * self.n)
-        slots = [cell for cell, k in table.items() for _ in range(k)]
+        slots = [cell for cell, k in self.table.items() for _ in range(k)]
         order = self.rng.permutation(len(slots))
         slots = [slots[i] for i in order]
-        letters = [LETTERS[i % 4] for i in range(len(slots))]
-        letters = [letters[i] for i in self.rng.permutation(len(letters))]
         scenes = [self._scene(i, 0, slots[QUESTIONS_PER_SCENE * i: QUESTIONS_PER_SCENE * (i + 1)])
                   for i in range(self.n)]
         for s in range(self.n):
             while not self._repair(scenes, s):
                 scenes[s] = self._redraw(scenes[s])
-        out = []
+        chosen = []
         for s, state in enumerate(scenes):
             picked = self._select(state)
             while picked is None:
                 state = self._redraw(state, keep_slots=True)
                 scenes[s] = state
                 picked = self._select(state)
-            mine = letters[QUESTIONS_PER_SCENE * s: QUESTIONS_PER_SCENE * (s + 1)]
-            out.append(self._scenario(state, picked, mine))
-        return tuple(out)
+            chosen.append(picked)
+        letters = self._letters([d for picked in chosen for d, _ in picked])
+        per = QUESTIONS_PER_SCENE
+        return tuple(self._scenario(state, picked, letters[per * s: per * (s + 1)])
+                     for s, (state, picked) in enumerate(zip(scenes, chosen, strict=True)))
+
+    def _letters(self, drafts: Sequence[_Draft]) -> list[str]:
+        """Correct letters, each used for a quarter of the questions, in a random order.
+
+        A counting question whose true count is ``c`` takes one of the first ``c + 1`` letters when it
+        can, so that its four counts can stand in ascending order (no count is below zero).
+        """
+        left = Counter(LETTERS[i % 4] for i in range(len(drafts)))
+        allowed = [LETTERS[: int(d.answer) + 1] if d.choice_kind == "count" else LETTERS for d in drafts]
+        order = sorted((int(i) for i in self.rng.permutation(len(drafts))), key=lambda i: len(allowed[i]))
+        out = [""] * len(drafts)
+        for i in order:
+            options = [x for x in allowed[i] if left[x] > 0] or [x for x in LETTERS if left[x] > 0]
+            weights = np.array([left[x] for x in options], dtype=float)
+            out[i] = options[int(self.rng.choice(len(options), p=weights / weights.sum()))]
+            left[out[i]] -= 1
+        return out
 
     # ---------------------------------------------------------------------------- scenes
     def _scene(self, index: int, attempt: int, slots: list[Cell]) -> _SceneState:
@@ -534,8 +558,9 @@ class _Builder:
         """The next house for this scenario; with ``keep_slots`` only one that hosts its slots as they are."""
         attempt = state.attempt + 1
         while True:
-            if attempt >= _MAX_ATTEMPTS:
-                raise ConEQsAError(f"scene {state.index}: no generated house can host its questions")
+            if attempt > _MAX_REDRAWS:
+                raise ConEQsAError(f"scene {state.index}: none of {_MAX_REDRAWS + 1} generated houses "
+                                   "can host its questions")
             new = self._scene(state.index, attempt, state.slots)
             if not keep_slots or all(new.can_host(c) for c in set(new.slots)):
                 return new

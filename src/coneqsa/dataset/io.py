@@ -430,8 +430,10 @@ class _SceneCache:
                 raise _NotBuiltIn from None  # reported by the structural pass
             problems = [Problem(where, f"scene.{p.field}", p.reason) for p in scene_problems(spec, where)]
             return spec, problems, None
-        if not isinstance(raw_scene, str) or not raw_scene:
+        if not isinstance(raw_scene, str):
             raise _NotBuiltIn
+        if not raw_scene.strip():
+            return None, [Problem(where, "scene", "the scene path is empty")], None
         path = _scene_path(raw_scene, self.base_dir)
         if path not in self._files:
             self._files[path] = self._load(path)

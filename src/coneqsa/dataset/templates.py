@@ -25,6 +25,7 @@ __all__ = [
     "Template",
     "level_of",
     "state_phrase",
+    "state_subject",
     "templates_for",
 ]
 
@@ -91,18 +92,25 @@ _STATE_WORDS: dict[tuple[str, str], str] = {
     ("dryer", "on"): "running",
     ("fan", "on"): "running",
     ("shower", "on"): "running",
-    ("refrigerator", "open"): "door open",
-    ("refrigerator", "closed"): "door closed",
-    ("dishwasher", "open"): "door open",
-    ("dishwasher", "closed"): "door closed",
-    ("microwave", "open"): "door open",
-    ("microwave", "closed"): "door closed",
 }
+#: Appliances whose open or closed state is that of their door ("Is the refrigerator door open?").
+_DOOR_APPLIANCES: frozenset[str] = frozenset({"refrigerator", "dishwasher", "microwave", "oven"})
 
 
 def state_phrase(category_name: str, state: str) -> str:
-    """How a question names ``state`` of a ``category_name`` object: "running", "door open", "on"."""
+    """How a question names ``state`` of a ``category_name`` object: "running", "open", "on"."""
     return _STATE_WORDS.get((category_name, state), state)
+
+
+def state_subject(category_name: str, ref: str, state: str) -> str:
+    """The thing whose ``state`` a question asks about: the object's phrase ``ref``, or its door.
+
+    "refrigerator" becomes "refrigerator door" and "refrigerator in the kitchen" becomes "refrigerator
+    door in the kitchen" when the state is open or closed.
+    """
+    if category_name not in _DOOR_APPLIANCES or state not in ("open", "closed"):
+        return ref
+    return category_name + " door" + ref[len(category_name):]
 
 
 def _names(pred) -> tuple[str, ...]:

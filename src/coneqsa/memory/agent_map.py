@@ -99,6 +99,11 @@ def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z
                 if inside:
                     seen_occ[ix, iy] = True
         reach_m = closest - step if closest < math.inf else farthest_floor
+        d = depth[n_rows - 1, col]
+        if d > 0.0 and d * stretch < max_range and cam_h + (cy - (n_rows - 0.5)) / focal * d >= floor_z:
+            # The lowest pixel sees an obstacle that goes on below the image: its near edge is hidden,
+            # so nothing between the camera and the hit is known to be free.
+            reach_m = 0.0
         n_steps = int(reach_m / step)
         for k in range(n_steps + 1):
             t = k * step
@@ -123,7 +128,8 @@ class AgentMap:
 
     Points below ``floor_z`` mark free cells, points between ``floor_z`` and ``top_z`` mark occupied
     cells, and each pixel column carves free space up to its closest obstacle (or its farthest floor
-    point). Occupied wins over free. ``explored`` is free or occupied; everything else is unknown.
+    point), unless its lowest pixel sees an obstacle that the image cuts off. The agent's own footprint
+    is free. Occupied wins over free. ``explored`` is free or occupied; everything else is unknown.
     """
 
     def __init__(
@@ -137,9 +143,10 @@ class AgentMap:
         max_range_m: float | None = None,
         agent_radius_m: float = 0.2,
         min_frontier_cells: int = 4,
-        min_hole_cells: int = 4,
+        max_hole_m2: float = 1.0,
         gain_radius_m: float = 1.5,
         room_label_radius_m: float = 4.0,
+        room_label_scale_m: float = 0.75,
         frontier_split_m: float | None = 2.0,
     ) -> None:
         problems = []
@@ -158,9 +165,10 @@ class AgentMap:
         self.max_range_m = max_range_m
         self.agent_radius_m = float(agent_radius_m)
         self.min_frontier_cells = int(min_frontier_cells)
-        self.min_hole_cells = int(min_hole_cells)
+        self.max_hole_cells = int(max_hole_m2 / resolution**2)
         self.gain_radius_m = float(gain_radius_m)
         self.room_label_radius_m = float(room_label_radius_m)
+        self.room_label_scale_m = float(room_label_scale_m)
         self.frontier_split_m = frontier_split_m
         self._fixed_origin = origin
         self._gain_disc = _disc(max(1, round(gain_radius_m / resolution)))
@@ -251,6 +259,7 @@ class AgentMap:
         self._last_freed = self._touched[:n].copy()
         self._last_step, self._last_pose = obs.step, obs.pose
         self._frontier_cache = None
+        self._room_cells = None
         if room_label:
             self._vote_room(room_label, obs.pose)
 
@@ -266,17 +275,18 @@ class AgentMap:
             self._vote_room(record.room, record.pose)
 
     def _vote_room(self, label: str, pose: Pose) -> None:
+        # A vote fades with distance from the agent, so a room seen through a door from outside is
+        # outvoted as soon as the agent has stood inside it.
         cells = self._last_freed
         ix, iy = np.divmod(cells, self.shape[1])
         x0, y0 = self._require_origin()
-        cx = x0 + (ix + 0.5) * self.resolution - pose.x
-        cy = y0 + (iy + 0.5) * self.resolution - pose.y
-        near = cells[cx * cx + cy * cy <= self.room_label_radius_m**2]
+        res = self.resolution
+        dist = np.hypot(x0 + (ix + 0.5) * res - pose.x, y0 + (iy + 0.5) * res - pose.y)
+        near = dist <= self.room_label_radius_m
         votes = self._room_votes.get(label)
         if votes is None:
-            votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.uint16)
-        flat = votes.reshape(-1)
-        flat[near] = np.minimum(flat[near].astype(np.int64) + 1, np.iinfo(np.uint16).max)
+            votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.float32)
+        votes.reshape(-1)[cells[near]] += np.exp(-dist[near] / self.room_label_scale_m).astype(np.float32)
         self._room_cells = None
 
     # ---------------------------------------------------------------------------------------- rooms
@@ -284,15 +294,19 @@ class AgentMap:
         return set(self._room_votes)
 
     def room_cells(self, label: str) -> np.ndarray:
-        """Free cells whose most-voted room is ``label`` (a tie counts for every tied label)."""
+        """Free cells whose most-voted room is ``label`` (a tie counts for every tied label).
+
+        A vote is ``exp(-distance / room_label_scale_m)`` from each view labelled ``label`` that freed
+        the cell within ``room_label_radius_m`` of the agent."""
         if self._room_cells is None:
             self._room_cells = {}
             if self._room_votes:
                 stack = np.stack([self._room_votes[k] for k in sorted(self._room_votes)])
                 best = stack.max(axis=0)
+                free = self.free
                 for k in sorted(self._room_votes):
                     v = self._room_votes[k]
-                    self._room_cells[k] = (v > 0) & (v >= best)
+                    self._room_cells[k] = (v > 0) & (v >= best) & free
         cells = self._room_cells.get(label)
         return np.zeros(self.shape, dtype=bool) if cells is None else cells.copy()
 
@@ -309,9 +323,9 @@ class AgentMap:
         ix, iy = self.world_to_cell(x, y)
         if not self.in_bounds(ix, iy):
             return None
-        best, best_label = 0, None
+        best, best_label = 0.0, None
         for k in sorted(self._room_votes):
-            v = int(self._room_votes[k][ix, iy])
+            v = float(self._room_votes[k][ix, iy])
             if v > best:
                 best, best_label = v, k
         return best_label
@@ -346,11 +360,13 @@ class AgentMap:
         window = (slice(x_lo, x_hi), slice(y_lo, y_hi))
         free = self._seen_free[window] & ~self._seen_occ[window]
         unknown = ~explored[window]
-        # Tiny enclosed unknown holes (gaps between sparse far floor samples) are not worth a visit.
+        # Small unknown pockets enclosed by seen space (gaps between far floor samples, the inside of
+        # furniture, the gap behind it) cannot be seen into and are not worth a visit.
         holes, n_holes = ndimage.label(unknown, structure=_FOUR)
         if n_holes:
-            small = np.bincount(holes.ravel()) < self.min_hole_cells
+            small = np.bincount(holes.ravel()) <= self.max_hole_cells
             small[0] = False
+            small[np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))] = False
             unknown &= ~small[holes]
         # Outside the grid cannot be explored: the padding counts as known.
         unk = np.pad(unknown, 1, constant_values=False)

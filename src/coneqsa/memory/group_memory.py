@@ -61,7 +61,7 @@ class GroupMemory:
         self,
         agent_map_resolution: float = 0.1,
         embedder: TextEmbedder | None = None,
-        merge_radius_m: float = 0.3,
+        merge_radius_m: float = 0.25,
         *,
         map_size_m: float = 40.0,
         scope: str = "memory",

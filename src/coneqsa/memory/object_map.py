@@ -1,18 +1,24 @@
 """The object-level map: one track per object instance, merged from its detections across views.
 
-Counting questions depend on the merge rule, so it is explicit. A detection joins an existing track
-when the labels are compatible and the estimated centres are close. "Close" is a gate on the floor-plane
-distance (and the same bound on the height difference) that grows with the detection's distance from
-the camera, because depth-based positions get noisier with range, and with the catalog size of the
-label, because a large object's visible-surface centre moves with the viewpoint:
+Counting questions depend on the merge rule, so it is explicit.
 
-    gate(d, label) = min(max_merge_radius_m,
-                         merge_radius_m + merge_radius_per_m * d + size_gain * half_extent(label))
+1. A detection may join a track when the floor-plane distance between the two centres is within
 
-Compatible labels: the same label, or one the track has already been voted as; or, inside
-``similar_gate_scale`` times the gate and at a cost penalty, a label the catalog lists as confusable
-with the track's label. Within one record the detections are assigned to tracks jointly (minimum total
-of distance / gate, each track at most once), so two instances seen together never merge.
+       gate(d, label) = min(max_merge_radius_m,
+                            merge_radius_m + merge_radius_per_m * d + size_gain * extent(label))
+
+   where ``d`` is the detection's distance from the camera (position noise grows with range) and
+   ``extent`` the label's largest footprint side (a partly seen object's centroid moves with what is
+   visible); the height difference must be within the gate plus half the label's height.
+2. Labels must be compatible: the same label, or one the track has already been voted as; or, inside
+   ``similar_gate_scale`` times the gate and at a cost of ``similar_penalty``, a label the catalog lists
+   as confusable with the track's winning label.
+3. All detections of one record are assigned at once (minimum total of distance / gate over feasible
+   pairs, each track used at most once); unassigned ones start new tracks. Two instances seen together
+   therefore never merge, while two same-label objects closer than the gate that are only ever seen in
+   separate views do.
+
+The defaults were chosen on simulated houses: they gave the smallest total counting error there.
 """
 
 from __future__ import annotations
@@ -158,13 +164,11 @@ class ObjectMap:
 
     def __init__(
         self,
-        merge_radius_m: float = 0.3,
+        merge_radius_m: float = 0.25,
         *,
-        merge_radius_per_m: float = 0.05,
-        size_gain: float = 0.5,
-        max_merge_radius_m: float = 1.0,
-        depth_bias_gain: float = 0.25,
-        size_power: float = 1.0,
+        merge_radius_per_m: float = 0.04,
+        size_gain: float = 1.0,
+        max_merge_radius_m: float = 2.0,
         similar: Mapping[str, Iterable[str]] | None = None,
         similar_gate_scale: float = 0.5,
         similar_penalty: float = 0.5,
@@ -184,10 +188,7 @@ class ObjectMap:
         self.merge_radius_per_m = float(merge_radius_per_m)
         self.max_merge_radius_m = float(max_merge_radius_m)
         self.size_gain = float(size_gain)
-        self.depth_bias_gain = float(depth_bias_gain)
-        self.size_power = float(size_power)
         self._extent = {c.name: max(c.size[0], c.size[1]) for c in CATEGORIES.values()}
-        self._mean_side = {c.name: 0.5 * (c.size[0] + c.size[1]) for c in CATEGORIES.values()}
         self._height = {c.name: c.size[2] for c in CATEGORIES.values()}
         source = catalog_similar_labels() if similar is None else similar
         self._similar = {k: frozenset(v) for k, v in source.items()}
@@ -202,7 +203,7 @@ class ObjectMap:
     def gate(self, distance_m: float, label: str = "") -> float:
         """The merge radius for a ``label`` detection made ``distance_m`` metres from the camera."""
         grown = (self.merge_radius_m + self.merge_radius_per_m * max(distance_m, 0.0)
-                 + self.size_gain * self._extent.get(label, 0.0) ** self.size_power)
+                 + self.size_gain * self._extent.get(label, 0.0))
         return min(self.max_merge_radius_m, grown)
 
     # ------------------------------------------------------------------------------------------ add
@@ -211,7 +212,7 @@ class ObjectMap:
         dets = [d for d in record.detections if d.label]
         if not dets:
             return []
-        pos = self._centres(dets, record)
+        pos = np.array([d.position for d in dets], dtype=np.float64)
         cost = self._cost(dets, pos)
         assigned: list[int | None] = [None] * len(dets)
         if cost.size:
@@ -230,17 +231,6 @@ class ObjectMap:
             self._positions[tid] = track.position
             out.append(tid)
         return out
-
-    def _centres(self, dets: list[Detection], record: SemanticRecord) -> np.ndarray:
-        """Detection centres pushed away from the camera by ``depth_bias_gain`` times the label's mean
-        footprint side: depth sees an object's near surface, so its pixel centroid falls short."""
-        pos = np.array([d.position for d in dets], dtype=np.float64)
-        ray = pos[:, :2] - np.array([record.pose.x, record.pose.y])
-        norm = np.linalg.norm(ray, axis=1, keepdims=True)
-        shift = np.array([self.depth_bias_gain * self._mean_side.get(d.label, 0.0) for d in dets])
-        np.divide(ray, norm, out=ray, where=norm > 1e-9)
-        pos[:, :2] += ray * np.where(norm[:, 0] > 1e-9, shift, 0.0)[:, None]
-        return pos
 
     def _cost(self, dets: list[Detection], pos: np.ndarray) -> np.ndarray:
         """Floor-plane distance / gate (plus a penalty for a merely similar label), or infeasible.
@@ -287,7 +277,8 @@ class ObjectMap:
                 and (room is None or t.room == room)
                 and t.confidence >= min_confidence]
 
-    def count(self, label: str, room: str | None = None, min_confidence: float = 0.5) -> int:
+    def count(self, label: str, room: str | None = None, min_confidence: float = 0.6) -> int:
+        """How many tracks of ``label`` (optionally in ``room``) reach ``min_confidence``."""
         return len(self.tracks(label, room, min_confidence))
 
     def nearby(self, position: tuple[float, ...], radius: float, *, above: bool = False,

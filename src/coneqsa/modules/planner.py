@@ -57,6 +57,10 @@ class Planner:
         self._last_target = None if target is None else (target.pose.x, target.pose.y)
         return target
 
+    def look_around(self, pose: Pose) -> ExplorationTarget:
+        """Turn in place to face the other way: a step that moves nothing but the view."""
+        return ExplorationTarget(Pose(pose.x, pose.y, pose.yaw + math.pi), "look around")
+
     # ------------------------------------------------------------------------------------ approach
     def _approach(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
         """Walk up to a remembered track of the question's object (or landmark) to see it closely."""

@@ -201,6 +201,8 @@ class _Episode:
         q = self.questions[qid]
         pose = self.env.pose
         target = self.planner.next_target(q, pose)
+        if target is None and self.used[qid] == 0 and self.m.min_one_step:
+            target = self.planner.look_around(pose)
         if target is None:
             conf = self.reasoner.assess(q.parsed, q.choices, self.memory).confidence
             self.log(StopChecked(t=self.clock, qid=qid, confidence=round(conf, 6), stop=True))

@@ -6,13 +6,14 @@ each side, the living room either in a row or across the whole west end (sometim
 with the dining room). Every row room has a door to the hallway, so the room graph is connected;
 a few open-plan and ensuite doors join neighbours too.
 
-Objects follow the catalog's room priors. Floor objects never overlap, stay ``door_clearance`` away
-from every door and leave the room's free floor in one piece reachable from its doors (checked on a
-grid of ``nav_cell`` for a robot of ``robot_radius``); arranged groups keep together (chairs round
-the dining table, nightstands beside the bed, coffee table before the sofa, office chair at the
-desk). Surface objects stand inside the footprint of a support of an allowed category, wall objects
-hang on a wall outside every door opening, ceiling objects stay below the ceiling. All lengths are
-rounded to centimetres (room edges to decimetres) so that ``dump_scene`` round-trips byte for byte.
+Objects follow the catalog's room priors. Floor objects never overlap, keep the floor in front of
+every door clear (``door_clearance`` deep, ``door_radius`` round its centre) and leave the room's
+free floor in one piece reachable from its doors (checked on a grid of ``nav_cell`` for a robot of
+``robot_radius``); arranged groups keep together (chairs round the dining table, nightstands beside
+the bed, coffee table before the sofa, office chair at the desk). Surface objects stand inside the
+footprint of a support of an allowed category, wall objects hang on a wall outside every door
+opening, ceiling objects stay below the ceiling. All lengths are rounded to centimetres (room edges
+to decimetres) so that ``dump_scene`` round-trips byte for byte.
 """
 
 from __future__ import annotations
@@ -65,14 +66,17 @@ class SceneGenConfig:
     p_door_near_corner: float = 0.7
     #: A door centre keeps this far from the ends of the wall segment the two rooms share.
     door_end_margin: float = 0.75
-    #: No floor object comes closer than this to a door centre.
+    #: The floor in front of a door stays clear this deep (and 0.1 m wider than the door each side) ...
     door_clearance: float = 1.0
+    #: ... and no floor object comes closer than this to a door centre (beside it, along the wall).
+    door_radius: float = 0.85
     robot_radius: float = 0.2
     nav_cell: float = 0.1
     #: Extra clearance added to ``robot_radius`` in the generator's own navigability check.
     nav_margin: float = 0.05
     size_jitter: float = 0.15
-    #: Floor objects cover at most this fraction of a room.
+    #: Optional floor objects stop once this fraction of a room is covered (those every room of its
+    #: type has, such as a bed or a toilet, are placed whatever the cover).
     max_floor_cover: float = 0.4
     placement_tries: int = 40
     wall_height: float = 2.6
@@ -97,7 +101,7 @@ class SceneGenConfig:
             problems.append(Problem("SceneGenConfig", "door_width", "must be > 0 and fit its end margins"))
         if self.min_room_side < 2 * self.door_end_margin:
             problems.append(Problem("SceneGenConfig", "door_end_margin", "leaves no room for a door"))
-        for name in ("robot_radius", "nav_margin", "door_clearance"):
+        for name in ("robot_radius", "nav_margin", "door_clearance", "door_radius"):
             if getattr(self, name) < 0:
                 problems.append(Problem("SceneGenConfig", name, "must be >= 0"))
         for name in ("nav_cell", "wall_height", "wall_thickness", "max_floor_cover"):
@@ -378,8 +382,11 @@ def _doors(rng: np.random.Generator, cfg: SceneGenConfig, rooms: list[RoomSpec],
 #: Floor categories placed free-standing near the room centre rather than against a wall.
 _CENTRED = frozenset({"dining table", "rug", "coffee table"})
 #: Chance that a wall-standing object is pushed into a corner.
-_CORNER_P: dict[str, float] = {"shower": 0.9, "bathtub": 0.8, "toilet": 0.3, "refrigerator": 0.5,
-                               "wardrobe": 0.5, "bookshelf": 0.4}
+_CORNER_P: dict[str, float] = {
+    "shower": 0.9, "bathtub": 0.8, "toilet": 0.5, "sink": 0.6, "refrigerator": 0.6, "kitchen counter": 0.8,
+    "stove": 0.6, "oven": 0.7, "dishwasher": 0.7, "cabinet": 0.5, "washing machine": 0.6, "dryer": 0.7,
+    "wardrobe": 0.5, "bookshelf": 0.4,
+}
 _SMALL_CORNER_P = 0.4
 #: Objects no taller than this are driven over (rugs), as the navigation grid does.
 _FLAT = 0.05
@@ -495,7 +502,9 @@ class _Furnisher:
             for a, b in _cut((w.lo, w.hi), w.openings):
                 self.blocked |= self._near(self._edge_rect(w.side, a, b), wall_clear)
         self.seeds = [self._seed_cell(d) for d in self.doors]
+        self.door_zones = [self._door_zone(w.side, lo, hi) for w in self.walls for lo, hi in w.openings]
         self.cover = 0.0
+        self.cover_limit = cfg.max_floor_cover
 
     # ---------------------------------------------------------------------------- geometry
     def _walls(self) -> list[_Wall]:
@@ -523,15 +532,21 @@ class _Furnisher:
         dy = np.maximum(np.maximum(r[1] - self.ys, self.ys - r[3]), 0.0)
         return dy[:, None] ** 2 + dx[None, :] ** 2 < dist**2
 
+    def _door_zone(self, side: int, lo: float, hi: float) -> Rect:
+        """The floor kept clear in front of a door opening ``lo..hi`` in wall ``side``."""
+        x0, y0, x1, y1 = self.room.rect
+        a, b, c = lo - 0.1, hi + 0.1, self.cfg.door_clearance
+        return ((a, y0, b, y0 + c), (a, y1 - c, b, y1), (x0, a, x0 + c, b), (x1 - c, a, x1, b))[side]
+
     def _seed_cell(self, door: DoorSpec) -> tuple[int, int]:
         col = int(np.argmin(np.abs(self.xs - np.clip(door.center[0], self.xs[0], self.xs[-1]))))
         row = int(np.argmin(np.abs(self.ys - np.clip(door.center[1], self.ys[0], self.ys[-1]))))
         return row, col
 
     # ---------------------------------------------------------------------------- checks
-    def _floor_ok(self, boxes: Sequence[_Box]) -> bool:
-        """Candidate floor boxes fit: inside, clear of each other, of placed floor objects and of doors,
-        under the cover limit, and the room's free floor stays in one piece that reaches every door."""
+    def _fits(self, boxes: Sequence[_Box]) -> bool:
+        """Candidate floor boxes lie inside the room, clear of each other, of placed floor objects and
+        of the doors, under the cover limit."""
         rect = self.room.rect
         floor = [b for _, b in self.placed if b.elevation == 0.0]
         area = self.cover
@@ -541,11 +556,15 @@ class _Furnisher:
                 return False
             if any(_overlap_2d(r, o.rect) for o in floor) or any(_overlap_2d(r, o.rect) for o in boxes[:i]):
                 return False
-            if any(_point_rect_distance(*d.center, r) < self.cfg.door_clearance for d in self.doors):
+            if any(_point_rect_distance(*d.center, r) < self.cfg.door_radius for d in self.doors):
+                return False
+            if any(_overlap_2d(r, z) for z in self.door_zones):
                 return False
             area += b.sx * b.sy
-        if area > self.cfg.max_floor_cover * self.room.area + _TOL:
-            return False
+        return area <= self.cover_limit * self.room.area + _TOL
+
+    def _navigable(self, boxes: Sequence[_Box]) -> bool:
+        """With ``boxes`` added, the room's free floor stays in one piece that reaches every door."""
         blocked = self.blocked.copy()
         for b in boxes:
             if b.height > _FLAT:
@@ -594,19 +613,18 @@ class _Furnisher:
 
     def _free_spans(self, wall: _Wall, along: float, depth: float) -> list[tuple[float, float]]:
         """Centre positions along ``wall`` where an ``along`` x ``depth`` box against it overlaps no floor
-        object and keeps ``door_clearance`` from every door (the navigability check comes later)."""
+        object and keeps the doors clear (the navigability check comes later)."""
         lo, hi = wall.lo + self.gap + along / 2, wall.hi - self.gap - along / 2
         near, far = self.gap, self.gap + depth
         room_depth = self._perp_along(wall.side, self.room.rect)[1]
         if hi < lo or far + self.gap > room_depth + _TOL:
             return []
         holes = []
-        for _, o in self.placed:
-            if o.elevation == 0.0:
-                p0, p1, a0, a1 = self._perp_along(wall.side, o.rect)
-                if min(p1, far) - max(p0, near) > _TOL:
-                    holes.append((a0 - along / 2 - 0.01, a1 + along / 2 + 0.01))
-        clear = self.cfg.door_clearance
+        for r in [o.rect for _, o in self.placed if o.elevation == 0.0] + self.door_zones:
+            p0, p1, a0, a1 = self._perp_along(wall.side, r)
+            if min(p1, far) - max(p0, near) > _TOL:
+                holes.append((a0 - along / 2 - 0.01, a1 + along / 2 + 0.01))
+        clear = self.cfg.door_radius
         for d in self.doors:
             q, _, p, _ = self._perp_along(wall.side, (*d.center, *d.center))
             dp = max(0.0, near - q, q - far)
@@ -616,28 +634,27 @@ class _Furnisher:
         spans = _cut((lo, hi), sorted(holes), keep_points=True)
         return [(_ceil2(a), _floor2(b)) for a, b in spans if _floor2(b) >= _ceil2(a)]
 
-    def _wall_spot(self, along: float, depth: float, corner_p: float) -> tuple[_Wall, float] | None:
-        """A wall and a centre position on it for a box standing against it; None when none is free.
+    def _wall_spans(self, along: float, depth: float) -> list[tuple[_Wall, float, float]]:
+        """Every free stretch of centre positions, on every wall, for a box standing against it."""
+        return [(w, a, b) for w in self.walls for a, b in self._free_spans(w, along, depth)]
+
+    def _wall_spot(self, spans: list[tuple[_Wall, float, float]], corner_p: float) -> tuple[_Wall, float]:
+        """A wall and a centre position on it drawn from ``spans`` (not empty), longer stretches likelier.
 
         With ``corner_p`` the box is pushed to the end of a free stretch: into a corner or up against
         a neighbour, as kitchen units and cupboards stand in a row."""
-        spans = [(w, a, b) for w in self.walls for a, b in self._free_spans(w, along, depth)]
-        if not spans:
-            return None
         weights = np.array([b - a + 0.05 for _, a, b in spans])
         wall, a, b = spans[int(self.rng.choice(len(spans), p=weights / weights.sum()))]
         if self.rng.random() < corner_p:
             return wall, (a if self.rng.random() < 0.5 else b)
         return wall, min(max(_r2(self.rng.uniform(a, b)), a), b)
 
-    def _along(self, wall: _Wall, along: float, corner_p: float,
-               span: tuple[float, float] | None = None) -> float:
-        """A centre position along ``wall`` (within ``span`` if given), to the centimetre, that keeps an
-        object ``along`` long clear of the walls at both ends; with ``corner_p`` it is pushed to an end."""
-        lo, hi = span or (wall.lo, wall.hi)
+    def _along(self, lo: float, hi: float, along: float) -> float | None:
+        """A centre position, to the centimetre, for an object ``along`` long on the stretch ``lo..hi``
+        of a wall, clear of the walls at both ends; None when it does not fit."""
         lo, hi = _ceil2(lo + self.gap + along / 2), _floor2(hi - self.gap - along / 2)
-        if self.rng.random() < corner_p:
-            return lo if self.rng.random() < 0.5 else hi
+        if hi < lo:
+            return None
         return min(max(_r2(self.rng.uniform(lo, hi)), lo), hi)
 
     def _box(self, cat: str, cx: float, cy: float, sx: float, sy: float, h: float, **kw: object) -> _Box:
@@ -649,25 +666,39 @@ class _Furnisher:
         return self._box(cat, cx, cy, sx, sy, size[2], **kw)
 
     def _try(self, make: Callable[[], list[_Box] | None]) -> list[str] | None:
-        """Up to ``placement_tries`` candidates from ``make``; the first that fits is placed."""
-        for _ in range(self.cfg.placement_tries):
+        """Candidates from ``make`` until one fits and keeps the room navigable, which is placed.
+
+        Gives up after ``placement_tries`` candidates that fit but block the floor, or eight times as
+        many that do not fit (those are cheap to reject)."""
+        tries = self.cfg.placement_tries
+        blocking = 0
+        for _ in range(8 * tries):
             boxes = make()
-            if boxes and self._floor_ok(boxes):
+            if not boxes or not self._fits(boxes):
+                continue
+            if self._navigable(boxes):
                 return self._accept(boxes)
+            blocking += 1
+            if blocking >= tries:
+                break
         return None
 
     # ---------------------------------------------------------------------------- floor objects
     def _against_wall(self, cat: Category) -> bool:
         size = self._size(cat)
         corner_p = _CORNER_P.get(cat.name, _SMALL_CORNER_P if size[0] * size[1] < 0.3 else 0.15)
+        spans = self._wall_spans(size[0], size[1])
+        if not spans or not self._room_for(size[0] * size[1]):
+            return False
 
         def make() -> list[_Box] | None:
-            spot = self._wall_spot(size[0], size[1], corner_p)
-            if spot is None:
-                return None
-            return [self._wall_box(cat.name, spot[0], spot[1], self.gap, size)]
+            wall, t = self._wall_spot(spans, corner_p)
+            return [self._wall_box(cat.name, wall, t, self.gap, size)]
 
         return self._try(make) is not None
+
+    def _room_for(self, area: float) -> bool:
+        return self.cover + area <= self.cover_limit * self.room.area + _TOL
 
     def _centred(self, cat: Category, size: tuple[float, float, float] | None = None) -> bool:
         a, d, h = size or self._size(cat)
@@ -689,17 +720,18 @@ class _Furnisher:
             return None
         return (lo + hi) / 2 + float(self.rng.uniform(-1, 1)) * slack * 0.9
 
-    def _dining(self, table: Category, chairs: list[Category]) -> list[Category]:
+    def _dining(self, table: Category, chairs: list[Category], alone: bool) -> list[Category]:
         """Dining table near the middle with as many of ``chairs`` round it as fit; chairs that find no
         seat are left out of the house (a spare chair against the wall would belong to no group), so
-        nothing is returned for later placement."""
+        nothing is returned for later placement. Unless ``alone``, a table that cannot have two chairs
+        is left out too (a kitchen table squeezed in without chairs would look odd)."""
         x0, y0, x1, y1 = self.room.rect
         tsize = self._size(table)
         csize = self._size(chairs[0]) if chairs else (0.0, 0.0, 0.0)
         long_x = (x1 - x0) >= (y1 - y0)
         gap = _r2(self.rng.uniform(0.04, 0.12))
         chair = chairs[0].name if chairs else ""
-        for k in range(len(chairs), -1, -1):
+        for k in range(len(chairs), -1 if alone else min(1, len(chairs) - 1), -1):
             def make(k: int = k) -> list[_Box] | None:
                 return self._dining_set(table.name, tsize, chair, csize, k, gap, long_x)
 
@@ -749,13 +781,13 @@ class _Furnisher:
         gap_front = {"coffee table": 0.4, "office chair": 0.08}
         group = f"{anchor.name.replace(' ', '_')}_{self.counters.get(anchor.name, 0) + 1}"
         beside_sides = list(self.rng.permutation([-1, 1]))
+        spans = self._wall_spans(size[0], size[1])
+        if not spans:
+            return [c for c, _ in satellites]
 
         def make(members: list[int]) -> Callable[[], list[_Box] | None]:
             def inner() -> list[_Box] | None:
-                spot = self._wall_spot(size[0], size[1], 0.1)
-                if spot is None:
-                    return None
-                wall, t = spot
+                wall, t = self._wall_spot(spans, 0.1)
                 boxes = [self._wall_box(anchor.name, wall, t, self.gap, size)]
                 n_beside = 0
                 for i in members:
@@ -818,7 +850,9 @@ class _Furnisher:
         lengths = np.array([hi - lo for _, lo, hi in spans])
         for _ in range(self.cfg.placement_tries):
             w, lo, hi = spans[int(self.rng.choice(len(spans), p=lengths / lengths.sum()))]
-            t = self._along(w, a, 0.0, (lo, hi))
+            t = self._along(lo, hi, a)
+            if t is None:
+                continue
             box = self._wall_box(cat.name, w, t, self.gap, (a, d, h), elevation=elevation)
             if _inside(box.rect, self.room.rect) and self._clear_3d(box):
                 self._accept([box])
@@ -877,7 +911,7 @@ class _Furnisher:
         groups: list[tuple[Category, Callable[[], list[Category]]]] = []
         for table in take("dining table", 1):
             chairs = take("chair", 99)
-            groups.append((table, lambda t=table, c=chairs: self._dining(t, c)))
+            groups.append((table, lambda t=table, c=chairs: self._dining(t, c, essential(t))))
         for bed in take("bed", 1):
             sats = [(c, "beside") for c in take("nightstand", 2)]
             groups.append((bed, lambda a=bed, s=sats: self._anchored(a, s)))
@@ -894,10 +928,12 @@ class _Furnisher:
 
         loose = sorted((c for c in todo if c.placement == "floor"), key=area)
         leftovers: list[Category] = []
+        self.cover_limit = math.inf  # what every such room has may fill it; navigability still rules
         for place_group in [g for a, g in groups if essential(a)]:
             leftovers += place_group()
         for cat in [c for c in loose if essential(c)]:
             self._floor_piece(cat)
+        self.cover_limit = self.cfg.max_floor_cover
         for place_group in [g for a, g in groups if not essential(a)]:
             leftovers += place_group()
         for cat in sorted(leftovers + [c for c in loose if not essential(c)], key=area):
