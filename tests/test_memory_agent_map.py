@@ -246,6 +246,7 @@ def test_reset_forgets_everything() -> None:
 
 # ---------------------------------------------------------------------------------- real renderings
 def test_real_rendered_views_respect_the_scene() -> None:
+    """The built-in simulator's views: the map never frees a tall object's footprint, tracks are real."""
     household = pytest.importorskip("coneqsa.sim.household")
     scenegen = pytest.importorskip("coneqsa.sim.scenegen")
     navgrid = pytest.importorskip("coneqsa.sim.navgrid")
@@ -257,12 +258,13 @@ def test_real_rendered_views_respect_the_scene() -> None:
     start = ((room.rect[0] + room.rect[2]) / 2, (room.rect[1] + room.rect[3]) / 2)
     grid = navgrid.NavGrid.from_scene(scene, resolution=env.resolution, robot_radius=env.robot_radius)
     obs = env.reset(scene, Pose(*grid.nearest_free(*start), 0.0))
+    simulated = pytest.importorskip("coneqsa.perception.simulated")
+    annotator = simulated.SimulatedAnnotator(scene, seed=5)
     mem = GroupMemory()
     poses = []
     for step in range(8):
         poses.append(obs.pose)
-        record = SemanticRecord(step=obs.step, pose=obs.pose, room=room.name, caption="")
-        mem.add(obs, record)
+        mem.add(obs, annotator.annotate(obs))
         frontiers = mem.map.frontiers()
         if not frontiers:
             break
@@ -281,3 +283,13 @@ def test_real_rendered_views_respect_the_scene() -> None:
         inside = ((free_xy[:, 0] > x0 + 0.1) & (free_xy[:, 0] < x1 - 0.1)
                   & (free_xy[:, 1] > y0 + 0.1) & (free_xy[:, 1] < y1 - 0.1))
         assert not inside.any(), o.id
+    # Confident tracks sit near a true object of their label or of a label it is confused with.
+    from coneqsa.catalog import category
+
+    confident = mem.objects.tracks(min_confidence=0.8)
+    assert confident
+    for t in confident:
+        names = {t.label, *category(t.label).similar}
+        near = [o for o in scene.objects if o.category in names
+                and math.dist(o.position, t.position[:2]) < 0.5 + max(o.size)]
+        assert near, t

@@ -24,7 +24,9 @@ class AgentConfig:
     ``tau_direct``: the Finishing Module answers from memory at or above this confidence.
     ``tau_stop``: the Stopping Module stops exploring at or above this confidence; checked every
     ``stop_every`` steps. ``frontier_*``: weights of the frontier score (unexplored gain, question
-    relevance, path distance). ``step_seconds``: clock cost of one exploration step.
+    relevance, path distance); frontiers opening less than ``frontier_min_gain_m2`` of unknown area are
+    not visited; the committed frontier is kept unless another scores ``frontier_switch`` more; a
+    frontier opening ``frontier_opening_m2`` of unknown area is worth as much as an unseen room. ``step_seconds``: clock cost of one exploration step.
     """
 
     tau_direct: float = 0.8
@@ -34,6 +36,9 @@ class AgentConfig:
     frontier_gain: float = 1.0
     frontier_relevance: float = 3.0
     frontier_distance: float = 0.25
+    frontier_min_gain_m2: float = 0.5
+    frontier_switch: float = 0.5
+    frontier_opening_m2: float = 3.0
     step_seconds: float = 10.0
     max_step_m: float = 3.0
 

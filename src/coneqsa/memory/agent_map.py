@@ -24,11 +24,11 @@ _FOUR = ndimage.generate_binary_structure(2, 1)
 
 @dataclass(frozen=True, slots=True)
 class Frontier:
-    """A connected group of free cells that touch unknown space.
+    """Free cells that touch unknown space: one piece of a connected frontier cluster.
 
-    ``centroid`` is the world (x, y) of the cluster cell nearest the cluster's mean, so it is always on
-    a free cell; ``size`` counts the cluster's cells; ``unexplored_gain`` is the unknown area in m² within
-    the map's ``gain_radius_m`` of the centroid.
+    ``centroid`` is the world (x, y) of the piece's cell nearest the piece's mean (``cell``), so it is
+    always on a free cell; ``size`` counts the piece's cells; ``unexplored_gain`` is the unknown area in
+    m² within the map's ``gain_radius_m`` of the centroid.
     """
 
     centroid: tuple[float, float]
@@ -190,7 +190,6 @@ class AgentMap:
         self._stamp_id = 0
         self._last_freed = np.zeros(0, dtype=np.int64)
         self._last_step: int | None = None
-        self._last_pose: Pose | None = None
         self._room_votes: dict[str, np.ndarray] = {}
         self._room_cells: dict[str, np.ndarray] | None = None
         self._frontier_cache: tuple[list[Frontier], np.ndarray] | None = None
@@ -257,7 +256,7 @@ class AgentMap:
             self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched,
         )
         self._last_freed = self._touched[:n].copy()
-        self._last_step, self._last_pose = obs.step, obs.pose
+        self._last_step = obs.step
         self._frontier_cache = None
         self._room_cells = None
         if room_label:

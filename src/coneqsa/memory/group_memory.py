@@ -46,7 +46,8 @@ class MemoryItem:
 def item_text(record: SemanticRecord) -> str:
     """The text embedded for a record: room, caption, then its distinct detection labels."""
     labels = ", ".join(sorted({d.label for d in record.detections if d.label}))
-    return ". ".join(part for part in (record.room, record.caption, labels) if part)
+    parts = (p.strip().rstrip(".").strip() for p in (record.room, record.caption, labels))
+    return ". ".join(p for p in parts if p)
 
 
 def _matches(target: str, names: Iterable[str]) -> bool:

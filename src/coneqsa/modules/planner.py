@@ -39,16 +39,25 @@ class Planner:
         self._approached: set[int] = set()
         self._last_target: tuple[float, float] | None = None
         self._last_pose: Pose | None = None
+        self._committed: tuple[str, tuple[float, float]] | None = None
 
     def reset(self) -> None:
         self._blocked.clear()
         self._approached.clear()
         self._last_target = None
         self._last_pose = None
+        self._committed = None
 
     def note_moved(self, before: Pose, after: Pose) -> None:
-        """Blacklist the last target when a step towards it did not move the agent (unreachable)."""
-        if self._last_target is not None and before.distance_to(after) < 0.05:
+        """Blacklist the last target once reached, or when a step towards it did not move the agent.
+
+        A frontier that is still there after the agent stood on it cannot be opened from there (a
+        sliver behind furniture), so it is not worth another visit.
+        """
+        if self._last_target is None:
+            return
+        tx, ty = self._last_target
+        if before.distance_to(after) < 0.05 or math.hypot(after.x - tx, after.y - ty) < 0.3:
             self._blocked.append(self._last_target)
 
     def next_target(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
@@ -108,27 +117,45 @@ class Planner:
 
     # ----------------------------------------------------------------------------------- frontiers
     def _frontier(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
-        frontiers = [f for f in self.memory.map.frontiers() if not self._is_blocked(f.centroid)]
+        """The best frontier by gain, relevance and distance; the last one is kept while it is still open.
+
+        Keeping the committed frontier (unless another scores ``frontier_switch`` higher) stops the
+        agent from zig-zagging between equally good frontiers on opposite sides.
+        """
+        frontiers = [f for f in self.memory.map.frontiers()
+                     if not self._is_blocked(f.centroid) and f.unexplored_gain >= self.config.frontier_min_gain_m2]
         if not frontiers:
             return None
         cfg = self.config
         max_gain = max(f.unexplored_gain for f in frontiers) or 1.0
-        tracks = [t for t in self.memory.objects.tracks(min_confidence=0.4)
-                  if self.reasoner.label_relevance(q.parsed, t.label) > 0]
-        best, best_score = None, -math.inf
+        tracks = [(t, r) for t in self.memory.objects.tracks(min_confidence=0.4)
+                  if (r := self.reasoner.label_relevance(q.parsed, t.label)) > 0]
+        scored = []
         for f in frontiers:
             fx, fy = f.centroid
-            rel = self.reasoner.room_relevance(q.parsed, self._room_near(fx, fy))
-            for t in tracks:
-                if math.hypot(t.position[0] - fx, t.position[1] - fy) <= 2.5:
-                    rel = max(rel, self.reasoner.label_relevance(q.parsed, t.label))
+            # A frontier opens unknown space, which may be a room not seen yet: the larger the opening,
+            # the more it is worth the prior of an unknown room, whatever the room it is seen from.
+            opening = min(1.0, f.unexplored_gain / cfg.frontier_opening_m2)
+            rel = max(self.reasoner.room_relevance(q.parsed, self._room_near(fx, fy)),
+                      opening * self.reasoner.room_relevance(q.parsed, None))
+            for t, r in tracks:
+                d = math.hypot(t.position[0] - fx, t.position[1] - fy)
+                if d <= 4.0:
+                    rel = max(rel, r * math.exp(-d / 2.5))
             dist = math.hypot(fx - pose.x, fy - pose.y)
             score = (cfg.frontier_gain * f.unexplored_gain / max_gain + cfg.frontier_relevance * rel
                      - cfg.frontier_distance * dist)
-            if score > best_score + 1e-9:
-                best, best_score = f, score
-        if best is None:
-            return None
+            scored.append((score, f.cell, f))
+        scored.sort(key=lambda s: (-s[0], s[1]))
+        best_score, _, best = scored[0]
+        if self._committed is not None and self._committed[0] == q.qid:
+            cx, cy = self._committed[1]
+            for score, _, f in scored:
+                if math.hypot(f.centroid[0] - cx, f.centroid[1] - cy) < 1.0:
+                    if score + cfg.frontier_switch >= best_score:
+                        best = f
+                    break
+        self._committed = (q.qid, best.centroid)
         fx, fy = best.centroid
         yaw = math.atan2(fy - pose.y, fx - pose.x)
         return ExplorationTarget(Pose(fx, fy, yaw), "frontier")

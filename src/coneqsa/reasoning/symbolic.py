@@ -50,6 +50,7 @@ class ReasonerConfig:
     confidence given to a positive sighting is the track's own, capped here. ``no_conf``: the
     confidence of a "no" (or of a count) once the relevant rooms are explored; ``unexplored_conf``
     the same before that. ``attr_support``: share of attribute votes needed to trust a state or colour.
+    ``min_frontier_gain_m2``: frontiers opening less unknown area than this do not keep an area unexplored.
     """
 
     min_track_conf: float = 0.6
@@ -59,6 +60,7 @@ class ReasonerConfig:
     attr_support: float = 0.6
     near_radius_m: float = 1.6
     on_radius_m: float = 0.9
+    min_frontier_gain_m2: float = 1.0
 
 
 def room_type_of(label: str) -> str | None:
@@ -177,13 +179,25 @@ class SymbolicReasoner:
         return max(0.05, prior)
 
     def label_relevance(self, q: ParsedQuestion, label: str) -> float:
-        """How much a seen object labelled so points towards the answer, in [0, 1]."""
+        """How much a seen object labelled so points towards the answer, in [0, 1].
+
+        The target itself scores 1 and its usual supports 0.6. Any other object scores by how much
+        its room priors overlap the target's (a refrigerator seen through a door suggests the room
+        where a microwave would be), or by its prior for the room the question names.
+        """
         if label in (q.object, q.landmark):
             return 1.0
-        obj = q.object
+        obj = q.object or q.landmark
         if obj in CATEGORIES and label in CATEGORIES[obj].on:
             return 0.6
-        return 0.0
+        if label not in CATEGORIES:
+            return 0.0
+        rel = 0.0
+        if obj in CATEGORIES:
+            rel = 0.8 * _cooccurrence(obj, label)
+        if q.room_type is not None:
+            rel = max(rel, 0.8 * CATEGORIES[label].rooms.get(q.room_type, 0.0))
+        return rel
 
     # ------------------------------------------------------------------------------------ helpers
     def _seen(self, memory: GroupMemory, label: str | None) -> list[ObjectTrack]:
@@ -211,12 +225,24 @@ class SymbolicReasoner:
         return [t for t in tracks if _room_matches(self.object_room(t, memory), room)]
 
     def _area_explored(self, room: str | None, memory: GroupMemory) -> bool:
-        """A named room with no frontier bordering it; the whole house when no frontier is left."""
+        """No significant frontier left in a named room (or, for the whole house, anywhere).
+
+        A frontier is significant when it opens at least ``min_frontier_gain_m2`` of unknown area;
+        smaller ones are the slivers behind furniture that no step would reveal. A frontier belongs
+        to a room when the map labels the cells around its centroid with that room.
+        """
         amap = memory.map
+        frontiers = [f for f in amap.frontiers() if f.unexplored_gain >= self.config.min_frontier_gain_m2]
         if room is None:
-            return len(amap.frontiers()) == 0
-        labels = [lab for lab in amap.rooms_seen() if _room_matches(lab, room)]
-        return bool(labels) and all(amap.room_explored(lab) for lab in labels)
+            return not frontiers
+        if not any(_room_matches(lab, room) for lab in amap.rooms_seen()):
+            return False
+        for f in frontiers:
+            fx, fy = f.centroid
+            for dx, dy in ((0.0, 0.0), (0.4, 0.0), (-0.4, 0.0), (0.0, 0.4), (0.0, -0.4)):
+                if _room_matches(amap.room_at(fx + dx, fy + dy), room):
+                    return False
+        return True
 
     def _explored_conf(self, room: str | None, memory: GroupMemory) -> float:
         return self.config.no_conf if self._area_explored(room, memory) else self.config.unexplored_conf
@@ -303,6 +329,15 @@ class SymbolicReasoner:
             if i is not None:
                 return i, min(t.confidence, anchor.confidence), f"{t.label} {rel} {anchor.label}"
         return None, 0.3 * anchor.confidence, "nothing among the choices by the anchor"
+
+
+def _cooccurrence(a: str, b: str) -> float:
+    """Cosine similarity of two categories' room-prior vectors (commonsense, not this scene)."""
+    pa, pb = CATEGORIES[a].rooms, CATEGORIES[b].rooms
+    dot = sum(pa[k] * pb.get(k, 0.0) for k in pa)
+    na = sum(v * v for v in pa.values()) ** 0.5
+    nb = sum(v * v for v in pb.values()) ** 0.5
+    return dot / (na * nb) if na > 0 and nb > 0 else 0.0
 
 
 def _dist(t: ObjectTrack, x: float, y: float) -> float:

@@ -2,8 +2,8 @@
 
 ``generate_scene(seed)`` draws everything from ``numpy.random.default_rng(seed)``, so a seed names a
 house. Rooms are axis-aligned rectangles tiling one floor: a hallway spine with a row of rooms on
-each side, the living room either in a row or across the whole west end (sometimes sharing that end
-with the dining room). Every row room has a door to the hallway, so the room graph is connected;
+each side, the living room either in a row or across one end of the house (sometimes sharing that
+end with the dining room). Every row room has a door to the hallway, so the room graph is connected;
 a few open-plan and ensuite doors join neighbours too.
 
 Objects follow the catalog's room priors. Floor objects never overlap, keep the floor in front of
@@ -57,7 +57,7 @@ class SceneGenConfig:
     p_second_bathroom: float = 0.45
     p_living_room_at_end: float = 0.5
     p_dining_beside_living: float = 0.5
-    p_open_plan_door: float = 0.6
+    p_open_plan_door: float = 0.4
     p_ensuite_door: float = 0.5
     #: Chance of each child's-bedroom item (crib, teddy bear); a child's bedroom gets at least one.
     p_child_item: float = 0.75
@@ -72,8 +72,9 @@ class SceneGenConfig:
     door_radius: float = 0.85
     robot_radius: float = 0.2
     nav_cell: float = 0.1
-    #: Extra clearance added to ``robot_radius`` in the generator's own navigability check.
-    nav_margin: float = 0.05
+    #: Extra clearance added to ``robot_radius`` in the generator's own navigability check; with 0 the
+    #: check blocks the cells a ``NavGrid`` of the same resolution and radius blocks.
+    nav_margin: float = 0.0
     size_jitter: float = 0.15
     #: Optional floor objects stop once this fraction of a room is covered (those every room of its
     #: type has, such as a bed or a toilet, are placed whatever the cover).
@@ -381,7 +382,8 @@ def _doors(rng: np.random.Generator, cfg: SceneGenConfig, rooms: list[RoomSpec],
 # ========================================================================================== objects
 #: Floor categories placed free-standing near the room centre rather than against a wall.
 _CENTRED = frozenset({"dining table", "rug", "coffee table"})
-#: Chance that a wall-standing object is pushed into a corner.
+#: Chance that an object standing against a wall is pushed to the end of its free stretch of wall
+#: (into a corner or up to a neighbour); other big objects 0.15, small ones ``_SMALL_CORNER_P``.
 _CORNER_P: dict[str, float] = {
     "shower": 0.9, "bathtub": 0.8, "toilet": 0.5, "sink": 0.6, "refrigerator": 0.6, "kitchen counter": 0.8,
     "stove": 0.6, "oven": 0.7, "dishwasher": 0.7, "cabinet": 0.5, "washing machine": 0.6, "dryer": 0.7,
@@ -497,14 +499,14 @@ class _Furnisher:
         self.ys = y0 + (np.arange(max(1, math.ceil((y1 - y0) / c - 1e-9))) + 0.5) * c
         self.walls = self._walls()
         self.blocked = np.zeros((len(self.ys), len(self.xs)), dtype=bool)
-        wall_clear = self.gap + self.inflate
-        for w in self.walls:
+        for w in self.walls:  # wall boxes wall_thickness thick, centred on the edge, doors cut out
             for a, b in _cut((w.lo, w.hi), w.openings):
-                self.blocked |= self._near(self._edge_rect(w.side, a, b), wall_clear)
+                self.blocked |= self._near(self._wall_rect(w.side, a, b), self.inflate)
         self.seeds = [self._seed_cell(d) for d in self.doors]
         self.door_zones = [self._door_zone(w.side, lo, hi) for w in self.walls for lo, hi in w.openings]
         self.cover = 0.0
         self.cover_limit = cfg.max_floor_cover
+        self.shrink = False
 
     # ---------------------------------------------------------------------------- geometry
     def _walls(self) -> list[_Wall]:
@@ -522,15 +524,20 @@ class _Furnisher:
             out.append(_Wall(side, lo, hi, ext, tuple(sorted(openings))))
         return out
 
-    def _edge_rect(self, side: int, a: float, b: float) -> Rect:
+    def _wall_rect(self, side: int, a: float, b: float) -> Rect:
         x0, y0, x1, y1 = self.room.rect
-        return ((a, y0, b, y0), (a, y1, b, y1), (x0, a, x0, b), (x1, a, x1, b))[side]
+        g = self.gap
+        if side < 2:
+            y = (y0, y1)[side]
+            return (a, y - g, b, y + g)
+        x = (x0, x1)[side - 2]
+        return (x - g, a, x + g, b)
 
     def _near(self, r: Rect, dist: float) -> np.ndarray:
-        """Cells whose centre is closer than ``dist`` to rectangle ``r``."""
+        """Cells whose centre is closer than ``dist`` to rectangle ``r`` (the test NavGrid makes)."""
         dx = np.maximum(np.maximum(r[0] - self.xs, self.xs - r[2]), 0.0)
         dy = np.maximum(np.maximum(r[1] - self.ys, self.ys - r[3]), 0.0)
-        return dy[:, None] ** 2 + dx[None, :] ** 2 < dist**2
+        return dy[:, None] ** 2 + dx[None, :] ** 2 < dist**2 - 1e-9
 
     def _door_zone(self, side: int, lo: float, hi: float) -> Rect:
         """The floor kept clear in front of a door opening ``lo..hi`` in wall ``side``."""
@@ -596,9 +603,12 @@ class _Furnisher:
 
     # ---------------------------------------------------------------------------- candidates
     def _size(self, cat: Category) -> tuple[float, float, float]:
-        """(along, depth, height) jittered by up to ``size_jitter`` and rounded to centimetres."""
+        """(along, depth, height) jittered by up to ``size_jitter`` (never up while ``shrink``), rounded
+        to centimetres."""
         j = self.cfg.size_jitter
-        return tuple(max(0.01, _r2(v * self.rng.uniform(1 - j, 1 + j))) for v in cat.size)  # type: ignore[return-value]
+        hi = 1.0 if self.shrink else 1 + j
+        a, d, h = (max(0.01, _r2(v * self.rng.uniform(1 - j, hi))) for v in cat.size)
+        return a, d, h
 
     def _perp_along(self, side: int, r: Rect) -> tuple[float, float, float, float]:
         """Rectangle ``r`` seen from wall ``side``: (distance range from the wall, extent along it)."""
@@ -657,13 +667,15 @@ class _Furnisher:
             return None
         return min(max(_r2(self.rng.uniform(lo, hi)), lo), hi)
 
-    def _box(self, cat: str, cx: float, cy: float, sx: float, sy: float, h: float, **kw: object) -> _Box:
-        return _Box(cat, _r2(cx), _r2(cy), sx, sy, h, **kw)  # type: ignore[arg-type]
+    def _box(self, cat: str, cx: float, cy: float, sx: float, sy: float, h: float, elevation: float = 0.0,
+             on: str | None = None, group: str | None = None) -> _Box:
+        return _Box(cat, _r2(cx), _r2(cy), sx, sy, h, elevation, on, group)
 
     def _wall_box(self, cat: str, wall: _Wall, t: float, offset: float, size: tuple[float, float, float],
-                  **kw: object) -> _Box:
+                  elevation: float = 0.0, group: str | None = None) -> _Box:
+        """A box of ``size`` (along, depth, height), its back ``offset`` from ``wall``, centred at ``t``."""
         cx, cy, sx, sy = _against(self.room.rect, wall.side, t, offset, size[0], size[1])
-        return self._box(cat, cx, cy, sx, sy, size[2], **kw)
+        return self._box(cat, cx, cy, sx, sy, size[2], elevation=elevation, group=group)
 
     def _try(self, make: Callable[[], list[_Box] | None]) -> list[str] | None:
         """Candidates from ``make`` until one fits and keeps the room navigable, which is placed.
@@ -700,8 +712,9 @@ class _Furnisher:
     def _room_for(self, area: float) -> bool:
         return self.cover + area <= self.cover_limit * self.room.area + _TOL
 
-    def _centred(self, cat: Category, size: tuple[float, float, float] | None = None) -> bool:
-        a, d, h = size or self._size(cat)
+    def _centred(self, cat: Category) -> bool:
+        """A free-standing object near the middle, its long side mostly along the room's."""
+        a, d, h = self._size(cat)
         x0, y0, x1, y1 = self.room.rect
         long_x = (x1 - x0) >= (y1 - y0)
 
@@ -736,7 +749,7 @@ class _Furnisher:
                 return self._dining_set(table.name, tsize, chair, csize, k, gap, long_x)
 
             if self._try(make) is not None:
-                return []
+                break
         return []
 
     def _dining_set(self, table: str, tsize: tuple[float, float, float], chair: str,
@@ -905,8 +918,8 @@ class _Furnisher:
                 todo.remove(c)
             return got
 
-        def essential(cat: Category) -> bool:
-            return cat.rooms.get(self.room.type, 0.0) >= 1.0
+        def essential(cat: Category) -> bool:  # what every room of its type, or of its name, has
+            return cat.rooms.get(self.room.type, 0.0) >= 1.0 or cat.extra.get("room_name") == self.room.name
 
         groups: list[tuple[Category, Callable[[], list[Category]]]] = []
         for table in take("dining table", 1):
@@ -928,11 +941,22 @@ class _Furnisher:
 
         loose = sorted((c for c in todo if c.placement == "floor"), key=area)
         leftovers: list[Category] = []
-        self.cover_limit = math.inf  # what every such room has may fill it; navigability still rules
+        # What every room of this type has may fill it (navigability still rules); what does not fit
+        # gets a second try at a size jittered only downwards.
+        self.cover_limit = math.inf
         for place_group in [g for a, g in groups if essential(a)]:
-            leftovers += place_group()
+            before = len(self.placed)
+            left = place_group()
+            if len(self.placed) == before:
+                self.shrink = True
+                left = place_group()
+                self.shrink = False
+            leftovers += left
         for cat in [c for c in loose if essential(c)]:
-            self._floor_piece(cat)
+            if not self._floor_piece(cat):
+                self.shrink = True
+                self._floor_piece(cat)
+                self.shrink = False
         self.cover_limit = self.cfg.max_floor_cover
         for place_group in [g for a, g in groups if not essential(a)]:
             leftovers += place_group()

@@ -79,8 +79,9 @@ def draw_scene(spec: SceneSpec, ax: Axes | None = None, *, show_labels: bool = T
         rx0, ry0, rx1, ry1 = room.rect
         fill = ROOM_COLORS.get(room.type, _ROOM_DEFAULT)
         ax.add_patch(Rectangle((rx0, ry0), rx1 - rx0, ry1 - ry0, facecolor=fill, edgecolor="none", zorder=0))
+    supports = {o.on for o in spec.objects if o.on}
     for obj in sorted(spec.objects, key=_layer):
-        _draw_object(ax, obj, show_labels)
+        _draw_object(ax, obj, show_labels, carries=obj.id in supports)
     for w in wall_boxes(spec):
         ax.add_patch(Rectangle((w.x0, w.y0), w.x1 - w.x0, w.y1 - w.y0, facecolor=_WALL_COLOR,
                                edgecolor="none", zorder=5))
@@ -137,7 +138,8 @@ def _layer(obj: ObjectSpec) -> int:
     return 4 if obj.category == "smoke detector" or obj.elevation >= 2.0 else 3
 
 
-def _draw_object(ax: Axes, obj: ObjectSpec, show_labels: bool) -> None:
+def _draw_object(ax: Axes, obj: ObjectSpec, show_labels: bool, carries: bool) -> None:
+    """Footprint and label; the label of a support (``carries``) goes to its edge, off what stands on it."""
     fx0, fy0, fx1, fy1 = obj.footprint
     color = _color(obj.category)
     layer = _layer(obj)
@@ -160,7 +162,13 @@ def _draw_object(ax: Axes, obj: ObjectSpec, show_labels: bool) -> None:
         ax.text(x, y, obj.category, fontsize=3.5, ha="center", va="center", color="#0b4f75",
                 rotation=rotation, zorder=8)
         return
-    ax.text(*obj.position, label, fontsize=4 if layer != 2 else 3.5, ha="center", va="center",
+    x, y = obj.position
+    if carries:  # the long edge nearest the bottom or left
+        label = obj.category
+        x, y, va, ha = (fx0 + 0.04, y, "center", "left") if rotation else (x, fy0 + 0.04, "bottom", "center")
+    else:
+        va, ha = "center", "center"
+    ax.text(x, y, label, fontsize=4 if layer != 2 else 3.5, ha=ha, va=va,
             color="white" if layer == 1 and color in _DARK else "black", rotation=rotation,
             zorder=8 if layer == 2 else 7, linespacing=0.9)
 
@@ -196,7 +204,7 @@ def _label_spot(spec: SceneSpec, room_id: str) -> tuple[float, float]:
     rx0, ry0, rx1, ry1 = room.rect
     half_w, half_h = 0.04 * len(room.name) + 0.1, 0.16
     cx, cy = (rx0 + rx1) / 2, (ry0 + ry1) / 2
-    blockers = [o.footprint for o in spec.objects if o.room == room_id and o.elevation < 2.0]
+    blockers = [o.footprint for o in spec.objects if o.room == room_id]
     for d in spec.doors:
         if room_id in d.rooms:
             x, y = d.center
