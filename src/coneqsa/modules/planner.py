@@ -57,7 +57,8 @@ class Planner:
         if self._last_target is None:
             return
         tx, ty = self._last_target
-        if before.distance_to(after) < 0.05 or math.hypot(after.x - tx, after.y - ty) < 0.3:
+        if math.hypot(after.x - tx, after.y - ty) < 0.3 or (
+                before.distance_to(after) < 0.05 and abs(before.yaw - after.yaw) < 1e-3):
             self._blocked.append(self._last_target)
 
     def next_target(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
@@ -157,8 +158,23 @@ class Planner:
                     break
         self._committed = (q.qid, best.centroid)
         fx, fy = best.centroid
-        yaw = math.atan2(fy - pose.y, fx - pose.x)
-        return ExplorationTarget(Pose(fx, fy, yaw), "frontier")
+        return ExplorationTarget(Pose(fx, fy, self._facing_unknown(fx, fy, pose)), "frontier")
+
+    def _facing_unknown(self, fx: float, fy: float, pose: Pose) -> float:
+        """The heading from a frontier towards the unknown cells around it (else the travel direction)."""
+        amap = self.memory.map
+        ix, iy = amap.world_to_cell(fx, fy)
+        r = max(1, round(1.5 / amap.resolution))
+        x0, x1 = max(0, ix - r), min(amap.shape[0], ix + r + 1)
+        y0, y1 = max(0, iy - r), min(amap.shape[1], iy + r + 1)
+        gx, gy = np.nonzero(~amap.explored[x0:x1, y0:y1])
+        if gx.size == 0:
+            return math.atan2(fy - pose.y, fx - pose.x)
+        ux = float(np.mean(gx)) + x0 - ix
+        uy = float(np.mean(gy)) + y0 - iy
+        if abs(ux) + abs(uy) < 1e-6:
+            return math.atan2(fy - pose.y, fx - pose.x)
+        return math.atan2(uy, ux)
 
     def _room_near(self, x: float, y: float) -> str | None:
         amap = self.memory.map
@@ -169,4 +185,4 @@ class Planner:
         return None
 
     def _is_blocked(self, xy: tuple[float, float]) -> bool:
-        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.5 for bx, by in self._blocked)
+        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.3 for bx, by in self._blocked)

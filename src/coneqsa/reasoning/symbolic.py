@@ -299,7 +299,7 @@ class SymbolicReasoner:
     def _location(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
         track = self._best_object(q, memory)
         if track is None:
-            return None, 0.0, "object not seen"
+            return self._likely_room(q, ch), 0.0, "object not seen"
         room = self.object_room(track, memory)
         if room is None:
             return None, 0.0, "room unknown"
@@ -308,6 +308,18 @@ class SymbolicReasoner:
             rtype = room_type_of(room)
             i = ch.containing(room) or (ch.containing(rtype) if rtype else None)
         return i, (track.confidence if i is not None else 0.0), f"in {room}"
+
+    def _likely_room(self, q: ParsedQuestion, ch: _Choices) -> int | None:
+        """Best guess for an unseen object: the choice whose room type usually holds it (commonsense)."""
+        cat = CATEGORIES.get(q.object or "")
+        if cat is None:
+            return None
+        scored = []
+        for i in ch.valid:
+            name = ch.raw[i].strip().lower()
+            prior = 1.0 if cat.extra.get("room_name") == name else cat.rooms.get(room_type_of(name) or "", 0.0)
+            scored.append((-prior, i))
+        return min(scored)[1] if scored else None
 
     def _relation(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
         """What stands on / next to the anchor, or (``asks == "reference"``) what the anchor stands on."""

@@ -108,6 +108,7 @@ class _Episode:
         self.clock = 0.0
         self.steps = 0
         self.current: str | None = None
+        self.looked_around = False
         obs = self.env.reset(scene, Pose(scenario.init_pose.x, scenario.init_pose.y, scenario.init_pose.yaw),
                              seed=seed)
         self.annotator.reset(seed=seed)
@@ -201,8 +202,8 @@ class _Episode:
         q = self.questions[qid]
         pose = self.env.pose
         target = self.planner.next_target(q, pose)
-        if target is None and self.used[qid] == 0 and self.m.min_one_step:
-            target = self.planner.look_around(pose)
+        if target is None and (not self.looked_around or (self.used[qid] == 0 and self.m.min_one_step)):
+            target = self.planner.look_around(pose)  # nothing in view to go to: turn before giving up
         if target is None:
             conf = self.reasoner.assess(q.parsed, q.choices, self.memory).confidence
             self.log(StopChecked(t=self.clock, qid=qid, confidence=round(conf, 6), stop=True))
@@ -215,6 +216,7 @@ class _Episode:
         record: SemanticRecord = self.annotator.annotate(obs)
         self.memory.add(obs, record)
         self.planner.note_moved(pose, obs.pose)
+        self.looked_around = target.reason == "look around"
         self.last_obs, self.last_record = obs, record
         self.used[qid] += 1
         self.pool.add_steps(qid)
