@@ -33,6 +33,12 @@ _state = _State()
 
 
 def _out() -> Console:
+    """Results (tables, figures written): printed even with --quiet."""
+    return Console(highlight=False)
+
+
+def _info() -> Console:
+    """Chatter for people (what was written where, timings): silenced by --quiet."""
     return Console(quiet=_state.quiet, highlight=False)
 
 
@@ -64,7 +70,7 @@ def generate(
     out.parent.mkdir(parents=True, exist_ok=True)
     save_dataset(ds, out)
     n_q = sum(len(s.questions) for s in ds.scenarios)
-    _out().print(f"wrote {out}: {len(ds.scenarios)} scenarios, {n_q} questions (split {split}, seed {seed})")
+    _info().print(f"wrote {out}: {len(ds.scenarios)} scenarios, {n_q} questions (split {split}, seed {seed})")
 
 
 @app.command()
@@ -79,7 +85,7 @@ def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.
             err.print(str(p), markup=False)
         err.print(f"{path}: {len(problems)} problem(s)", markup=False)
         raise typer.Exit(1)
-    _out().print(f"{path}: valid")
+    _info().print(f"{path}: valid")
 
 
 @app.command()
@@ -99,7 +105,7 @@ def scene(
     save_scene_image(s, out)
     if save_spec is not None:
         write_scene(s, save_spec)
-    _out().print(f"wrote {out} (scene {s.id}: {len(s.rooms)} rooms, {len(s.objects)} objects)")
+    _info().print(f"wrote {out} (scene {s.id}: {len(s.rooms)} rooms, {len(s.objects)} objects)")
 
 
 def _load(dataset: Path | None, scenes: int, seed: int):
@@ -146,7 +152,7 @@ def run(
     run_, scores = _run_and_score(ds, base, [method], workers, seed, f"running {method}")
     write_outputs(run_, scores, out)
     print_tables(scores, _out())
-    _out().print(f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
+    _info().print(f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
 
 
 @app.command()
@@ -171,9 +177,9 @@ def bench(
     n_ep = len(run_.episodes)
     steps = sum(e.steps for e in run_.episodes)
     cpu = sum(e.wall_s for e in run_.episodes)
-    _out().print(f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s); "
+    _info().print(f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s); "
                  f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
-    _out().print(f"wrote {out}/summary.json, intervals.json, questions.csv and logs/")
+    _info().print(f"wrote {out}/summary.json, intervals.json, questions.csv and logs/")
 
 
 @app.command()

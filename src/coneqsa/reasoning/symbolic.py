@@ -207,17 +207,19 @@ class SymbolicReasoner:
         return sorted(tracks, key=lambda t: (-t.confidence, t.track_id))
 
     def object_room(self, track: ObjectTrack, memory: GroupMemory) -> str | None:
-        """The room an object is in: the map's room label around its position, else its views' label."""
+        """The room an object is in: the room label of the views that saw it, closest views counting most.
+
+        The map's label of the free cells right at the object breaks ties only: a wider neighbourhood
+        would reach across the wall into the next room.
+        """
+        if track.room is not None:
+            return track.room
         x, y, _ = track.position
-        votes: dict[str, int] = {}
-        for dx in (-0.4, 0.0, 0.4):
-            for dy in (-0.4, 0.0, 0.4):
-                lab = memory.map.room_at(x + dx, y + dy)
-                if lab is not None:
-                    votes[lab] = votes.get(lab, 0) + (2 if dx == dy == 0 else 1)
-        if votes:
-            return min(votes, key=lambda k: (-votes[k], k))
-        return track.room
+        for dx, dy in ((0.0, 0.0), (0.2, 0.0), (-0.2, 0.0), (0.0, 0.2), (0.0, -0.2)):
+            lab = memory.map.room_at(x + dx, y + dy)
+            if lab is not None:
+                return lab
+        return None
 
     def _in_room(self, tracks: list[ObjectTrack], room: str | None, memory: GroupMemory) -> list[ObjectTrack]:
         if room is None:

@@ -1,0 +1,119 @@
+"""The command line as a user runs it: generate, validate, scene, run, bench; errors as readable lines."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from coneqsa.methods import TABLE_I, TABLE_II, method_names
+
+
+def coneqsa(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "coneqsa.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("data") / "caeqs_small.json"
+    r = coneqsa("--quiet", "generate", "--split", "test", "--scenes", "3", "--seed", "0", "--out", str(path))
+    assert r.returncode == 0, r.stderr
+    return path
+
+
+def test_generate_then_validate_exits_zero(small_dataset):
+    r = coneqsa("validate", str(small_dataset))
+    assert r.returncode == 0 and "valid" in r.stdout
+
+
+def test_generate_is_byte_identical_for_a_seed(tmp_path, small_dataset):
+    again = tmp_path / "again.json"
+    other = tmp_path / "other.json"
+    assert coneqsa("-q", "generate", "--scenes", "3", "--seed", "0", "--out", str(again)).returncode == 0
+    assert coneqsa("-q", "generate", "--scenes", "3", "--seed", "1", "--out", str(other)).returncode == 0
+    assert again.read_bytes() == small_dataset.read_bytes()
+    assert other.read_bytes() != small_dataset.read_bytes()
+
+
+def test_validate_lists_every_problem_and_exits_one(tmp_path, small_dataset):
+    data = json.loads(small_dataset.read_text())
+    q = data["scenarios"][0]["questions"][0]
+    q["answer"] = "E"
+    q["urgency"] = 1.5
+    data["scenarios"][1]["questions"][2]["choices"] = ["Yes", "No"]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    r = coneqsa("validate", str(bad))
+    assert r.returncode == 1
+    sid, qid = data["scenarios"][0]["id"], q["id"]
+    lines = r.stderr.splitlines()
+    assert any(sid in ln and qid in ln and "answer" in ln for ln in lines)
+    assert any(qid in ln and "urgency" in ln for ln in lines)
+    assert any(data["scenarios"][1]["id"] in ln and "choices" in ln for ln in lines)
+    assert "Traceback" not in r.stderr
+
+
+def test_validate_not_json_is_one_readable_line(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    r = coneqsa("validate", str(bad))
+    assert r.returncode == 1 and "JSON" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_scene_command_writes_a_png(tmp_path):
+    out = tmp_path / "scene.png"
+    spec = tmp_path / "scene.json"
+    r = coneqsa("-q", "scene", "--seed", "4", "--out", str(out), "--save-spec", str(spec))
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    again = tmp_path / "again.png"
+    assert coneqsa("-q", "scene", "--spec", str(spec), "--out", str(again)).returncode == 0
+
+
+def test_unknown_method_is_one_line_listing_the_known(small_dataset, tmp_path):
+    r = coneqsa("run", "--dataset", str(small_dataset), "--method", "magic", "--out", str(tmp_path / "o"))
+    assert r.returncode == 1
+    assert "unknown method 'magic'" in r.stderr and "coneqsa" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bench_twice_gives_identical_summary_and_workers_do_not_matter(small_dataset, tmp_path):
+    outs = []
+    for n, workers in enumerate(("1", "2", "2")):
+        out = tmp_path / f"b{n}"
+        r = coneqsa("-q", "bench", "--dataset", str(small_dataset), "--workers", workers, "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        outs.append(out)
+    first = (outs[0] / "summary.json").read_bytes()
+    assert all((o / "summary.json").read_bytes() == first for o in outs[1:])
+    summary = json.loads(first)
+    assert list(summary) == list(method_names())
+    for row in summary.values():
+        assert set(row) == {"acc", "dar", "ns", "nuwl", "nuwl_printed", "nuwl_exact", "n_questions"}
+        assert row["n_questions"] == 15
+    assert summary["explore-eqa"]["dar"] == 0.0 and summary["memory-eqa"]["dar"] == 0.0
+    with (outs[0] / "questions.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 15 * len(summary)
+    text = r.stdout
+    assert "Table I" in text and "Table II" in text
+    for name in (*TABLE_I, *TABLE_II):
+        assert name in text
+    logs = sorted((outs[0] / "logs" / "coneqsa").glob("*.jsonl"))
+    assert len(logs) == 3
+
+
+def test_run_writes_logs_and_results(small_dataset, tmp_path):
+    out = tmp_path / "run"
+    r = coneqsa("-q", "run", "--dataset", str(small_dataset), "--method", "explore-eqa", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary) == ["explore-eqa"] and summary["explore-eqa"]["n_questions"] == 15
+    from coneqsa.metrics import results_from_log_file
+
+    for log in (out / "logs" / "explore-eqa").glob("*.jsonl"):
+        assert len(results_from_log_file(log)) == 5
