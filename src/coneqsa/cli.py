@@ -118,6 +118,12 @@ def _load(dataset: Path | None, scenes: int, seed: int):
     return load_dataset(dataset), dataset.parent
 
 
+def _inline(ds, base):
+    from coneqsa.dataset.io import with_inline_scenes
+
+    return with_inline_scenes(ds, base)
+
+
 def _progress(total: int, label: str):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -150,7 +156,7 @@ def run(
 
     ds, base = _load(dataset, 0, 0)
     run_, scores = _run_and_score(ds, base, [method], workers, seed, f"running {method}")
-    write_outputs(run_, scores, out)
+    write_outputs(run_, scores, out, _inline(ds, base))
     print_tables(scores, _out())
     _info().print(f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
 
@@ -172,7 +178,7 @@ def bench(
     names = list(method_names()) if methods == "all" else [m.strip() for m in methods.split(",") if m.strip()]
     ds, base = _load(dataset, scenes, 0)
     run_, scores = _run_and_score(ds, base, names, workers, seed, "episodes")
-    write_outputs(run_, scores, out)
+    write_outputs(run_, scores, out, _inline(ds, base))
     print_tables(scores, _out())
     n_ep = len(run_.episodes)
     steps = sum(e.steps for e in run_.episodes)

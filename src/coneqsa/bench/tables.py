@@ -15,6 +15,8 @@ from rich.console import Console
 from rich.table import Table
 
 from coneqsa.bench.runner import BenchRun
+from coneqsa.dataset.io import dump_dataset
+from coneqsa.dataset.schema import Dataset
 from coneqsa.events import write_log
 from coneqsa.methods import TABLE_I, TABLE_II
 from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, question_results, summarize
@@ -80,9 +82,12 @@ def print_tables(scores: list[MethodScore], console: Console) -> None:
             console.print(t)
 
 
-def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path) -> None:
-    """``summary.json`` (deterministic bytes), ``intervals.json``, ``questions.csv`` and every episode log."""
+def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, dataset: Dataset | None = None) -> None:
+    """``summary.json`` (deterministic bytes), ``intervals.json``, ``questions.csv``, every episode log,
+    and ``dataset.json`` (scenes inline) so that figures can draw each episode's floor plan."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    if dataset is not None:
+        (out_dir / "dataset.json").write_text(dump_dataset(dataset))
     summary = {s.method: s.summary.as_dict() for s in scores}
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     intervals = {s.method: {k: list(v) for k, v in sorted(s.intervals.items())} for s in scores}

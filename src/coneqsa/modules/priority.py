@@ -39,11 +39,12 @@ Status = Literal["ready", "pending"]
 #: an annotated or estimated urgency of exactly 1 must not make every other term irrelevant.
 DEFAULT_EPS: Final[float] = 1e-3
 
-#: (w_u, w_s, w_r, w_d). Hand-set starting values, NOT yet tuned: the lead replaces this tuple with the
-#: output of the weight-tuning command on the validation split (paper: "selected once on a validation
-#: split and shared across all experiments"). Urgency dominates (u = 0.85 gives 1.9, u = 0.15 gives 0.16);
-#: scope and each overlapping question add 0.3; readiness adds 1.
-TUNED_WEIGHTS: Final[tuple[float, float, float, float]] = (1.0, 0.3, 0.3, 1.0)
+#: (w_u, w_s, w_r, w_d): the output of ``coneqsa tune --split val --scenes 40`` (grid of
+#: ``coneqsa.bench.tune.GRID``, objective NUWL + NS on the validation split; the paper: "selected once on
+#: a validation split and shared across all experiments"). On that split the scope and reward terms did
+#: not lower the objective (differences of about 0.01, within noise), so the tuning switched them off;
+#: w_d = 1 turns the readiness gate on. Re-run the command after any change to exploration or stopping.
+TUNED_WEIGHTS: Final[tuple[float, float, float, float]] = (0.5, 0.0, 0.0, 1.0)
 
 #: The four terms, in the order of the weights; ``PriorityWeights.without`` takes one of these names.
 TERMS: Final[tuple[str, ...]] = ("urgency", "scope", "reward", "dependency")
