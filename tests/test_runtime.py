@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -95,9 +96,9 @@ def test_answering_module_never_answers_a_question_twice(kit, test_split):
     assert sorted(answered) == sorted(q.id for q in sc.questions)
     # A second request for an answered question is refused at the module.
     from coneqsa.memory.group_memory import GroupMemory
+    from coneqsa.modules.messages import QuestionAsked
     from coneqsa.modules.parser import ParserModule
     from coneqsa.reasoning.symbolic import SymbolicReasoner
-    from coneqsa.modules.messages import QuestionAsked
 
     parsed = ParserModule(kit.parser).handle(QuestionAsked(0.0, "x", "Is the stove on?", ("Yes", "No", "C", "D")))
     module = AnsweringModule(SymbolicReasoner(), GroupMemory())
@@ -115,7 +116,7 @@ def test_exploration_never_leaves_free_space(kit, test_split, name):
         assert steps and len(poses) == len(steps) + 1
         for p in poses:
             assert grid.is_free(p.x, p.y), (sc.id, p)
-        for a, b in zip(poses, poses[1:], strict=False):
+        for a, b in itertools.pairwise(poses):
             assert math.hypot(b.x - a.x, b.y - a.y) <= method(name).agent.max_step_m + 1e-6
 
 

@@ -26,7 +26,8 @@ class AgentConfig:
     ``stop_every`` steps. ``frontier_*``: weights of the frontier score (unexplored gain, question
     relevance, path distance); frontiers opening less than ``frontier_min_gain_m2`` of unknown area are
     not visited; the committed frontier is kept unless another scores ``frontier_switch`` more; a
-    frontier opening ``frontier_opening_m2`` of unknown area is worth as much as an unseen room. ``step_seconds``: clock cost of one exploration step.
+    frontier opening ``frontier_opening_m2`` of unknown area is worth as much as an unseen room.
+    ``step_seconds``: clock cost of one exploration step.
     """
 
     tau_direct: float = 0.8

@@ -13,8 +13,8 @@ from dataclasses import replace
 from rich.console import Console
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.metrics import question_results, summarize
 from coneqsa.methods import METHODS
+from coneqsa.metrics import question_results, summarize
 from coneqsa.modules.priority import PriorityWeights
 
 __all__ = ["GRID", "tune_weights"]

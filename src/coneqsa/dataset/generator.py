@@ -334,10 +334,7 @@ def _state(facts: _Facts, t: Template, rng: np.random.Generator) -> Iterator[_Dr
         ref = facts.ref(o)
         if o.state is None or ref is None or not t.suits(o.category, facts.room_name(o)):
             continue
-        if always_active or rng.random() < 0.5:
-            asked = _active_state(o.state)
-        else:
-            asked = _other_state(_active_state(o.state))
+        asked = _active_state(o.state) if always_active or rng.random() < 0.5 else _other_state(_active_state(o.state))
         slots = {"obj": state_subject(o.category, ref, asked), "state": state_phrase(o.category, asked)}
         yield _Draft(t, slots, _yes_no(o.state == asked),
                      "yes_no", (o.category,), (o.room,), (o.id,), ("state", o.id), subject=o.id)

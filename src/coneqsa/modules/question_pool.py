@@ -20,7 +20,7 @@ Pure: no clock, no I/O; the caller says when things happen.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Set
+from collections.abc import Callable, Iterable, Set
 from dataclasses import dataclass, replace
 from typing import Literal, Protocol
 
@@ -93,9 +93,12 @@ def _invalid(where: str, field: str, reason: str) -> ValidationError:
 class QuestionPool:
     """Active questions, their dependency DAG (networkx) and priorities; see the module docstring."""
 
-    def __init__(self, weights: PriorityWeights = DEFAULT_WEIGHTS, *, fifo: bool = False) -> None:
+    def __init__(self, weights: PriorityWeights = DEFAULT_WEIGHTS, *, fifo: bool = False,
+                 score: Callable[[PooledQuestion, Status], float] | None = None) -> None:
+        """``score`` replaces the four-term priority (the ``oracle`` bound's own rule); None keeps it."""
         self._weights = weights
         self._fifo = fifo
+        self._score = score
         self._questions: dict[str, PooledQuestion] = {}
         self._graph: nx.DiGraph = nx.DiGraph()
         self._resolved: set[str] = set()
@@ -242,8 +245,11 @@ class QuestionPool:
         current = list(self._questions.values())
         for q in current:
             status: Status = "pending" if self._graph.in_degree(q.qid) > 0 else "ready"
-            reward = reward_term(q.targets, (o.targets for o in current if o.qid != q.qid))
-            p = priority(q.urgency, q.scope, reward, status, self._weights)
+            if self._score is not None:
+                p = self._score(q, status)
+            else:
+                reward = reward_term(q.targets, (o.targets for o in current if o.qid != q.qid))
+                p = priority(q.urgency, q.scope, reward, status, self._weights)
             self._questions[q.qid] = replace(q, status=status, priority=p)
 
     def _known(self, qid: str) -> str:

@@ -22,13 +22,13 @@ from coneqsa.events import (
     Enqueued,
     Event,
     Preempted,
-    QuestionParsed as ParsedEvent,
     ScenarioFinished,
     ScenarioStarted,
     Selected,
     StepTaken,
     StopChecked,
 )
+from coneqsa.events import QuestionParsed as ParsedEvent
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.methods import MethodConfig
 from coneqsa.modules.answering import AnsweringModule
@@ -44,6 +44,7 @@ from coneqsa.perception.simulated import AnnotatorConfig, SimulatedAnnotator
 from coneqsa.reasoning.parsing import Parser
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.reasoning.urgency import UrgencyClassifier
+from coneqsa.runtime.oracle import OracleScheduler
 from coneqsa.sim.household import HouseholdEnv
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import Observation, Pose, SemanticRecord
@@ -98,7 +99,8 @@ class _Episode:
         self.generator = Generator(scenario)
         self.parser = ParserModule(toolkit.parser)
         self.finishing = FinishingModule(self.reasoner, self.memory, cfg.tau_direct, enabled=method.finishing)
-        self.pool = QuestionPool(method.weights, fifo=method.scheduling == "fifo")
+        self.pool = QuestionPool(method.weights, fifo=method.scheduling == "fifo",
+                                 score=OracleScheduler(scenario, scene, self.env).score if method.oracle else None)
         self.planner = Planner(self.reasoner, self.memory, cfg)
         self.stopping = StoppingModule(self.reasoner, self.memory, cfg.tau_stop, cfg.stop_every)
         self.answering = AnsweringModule(self.reasoner, self.memory)
