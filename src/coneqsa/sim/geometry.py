@@ -8,6 +8,7 @@ grid and the ray caster both work from these boxes and nothing else.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,8 +62,10 @@ def _union(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
     return out
 
 
-def _cut(span: tuple[float, float], holes: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """The parts of ``span`` outside every hole, longer than the tolerance."""
+def cut_span(span: tuple[float, float], holes: Sequence[tuple[float, float]],
+             keep_points: bool = False) -> list[tuple[float, float]]:
+    """The parts of ``span`` outside every hole, longer than the tolerance (single points too when
+    ``keep_points``)."""
     pieces = [span]
     for h0, h1 in holes:
         nxt = []
@@ -75,7 +78,7 @@ def _cut(span: tuple[float, float], holes: list[tuple[float, float]]) -> list[tu
             if h1 < p1:
                 nxt.append((h1, p1))
         pieces = nxt
-    return [(a, b) for a, b in pieces if b - a > _TOL]
+    return [(a, b) for a, b in pieces if b - a > (-_TOL if keep_points else _TOL)]
 
 
 def _edges(spec: SceneSpec) -> dict[tuple[str, float], list[tuple[float, float]]]:
@@ -105,7 +108,7 @@ def wall_boxes(spec: SceneSpec) -> tuple[SolidBox, ...]:
                 along, across = (door.center[1], door.center[0]) if axis == "x" else door.center
                 if abs(across - c) < _TOL and run[0] - _TOL <= along <= run[1] + _TOL:
                     holes.append((along - door.width / 2.0, along + door.width / 2.0))
-            for a, b in _cut(run, holes):
+            for a, b in cut_span(run, holes):
                 a_ext = a - half if abs(a - run[0]) < _TOL else a
                 b_ext = b + half if abs(b - run[1]) < _TOL else b
                 if axis == "x":

@@ -27,6 +27,7 @@ from scipy import ndimage
 
 from coneqsa.catalog import CATEGORIES, Category
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.sim.geometry import cut_span
 from coneqsa.sim.spec import DoorSpec, ObjectSpec, RoomSpec, SceneSpec
 
 __all__ = ["SceneGenConfig", "generate_scene"]
@@ -500,7 +501,7 @@ class _Furnisher:
         self.walls = self._walls()
         self.blocked = np.zeros((len(self.ys), len(self.xs)), dtype=bool)
         for w in self.walls:  # wall boxes wall_thickness thick, centred on the edge, doors cut out
-            for a, b in _cut((w.lo, w.hi), w.openings):
+            for a, b in cut_span((w.lo, w.hi), w.openings):
                 self.blocked |= self._near(self._wall_rect(w.side, a, b), self.inflate)
         self.seeds = [self._seed_cell(d) for d in self.doors]
         self.door_zones = [self._door_zone(w.side, lo, hi) for w in self.walls for lo, hi in w.openings]
@@ -641,7 +642,7 @@ class _Furnisher:
             if dp < clear:
                 half = along / 2 + math.sqrt(clear**2 - dp**2) + 0.01
                 holes.append((p - half, p + half))
-        spans = _cut((lo, hi), sorted(holes), keep_points=True)
+        spans = cut_span((lo, hi), sorted(holes), keep_points=True)
         return [(_ceil2(a), _floor2(b)) for a, b in spans if _floor2(b) >= _ceil2(a)]
 
     def _wall_spans(self, along: float, depth: float) -> list[tuple[_Wall, float, float]]:
@@ -857,7 +858,7 @@ class _Furnisher:
             if cat.name == "window" and not w.exterior:
                 continue
             holes = [(lo - 0.1, hi + 0.1) for lo, hi in w.openings]
-            spans.extend((w, lo, hi) for lo, hi in _cut((w.lo, w.hi), holes) if hi - lo >= a + 2 * self.gap)
+            spans.extend((w, lo, hi) for lo, hi in cut_span((w.lo, w.hi), holes) if hi - lo >= a + 2 * self.gap)
         if not spans:
             return False
         lengths = np.array([hi - lo for _, lo, hi in spans])
@@ -983,19 +984,3 @@ class _Furnisher:
                           color=color, on=b.on, group=b.group)
 
 
-def _cut(span: tuple[float, float], holes: Sequence[tuple[float, float]],
-         keep_points: bool = False) -> list[tuple[float, float]]:
-    """The parts of ``span`` outside every hole (single points too when ``keep_points``)."""
-    pieces = [span]
-    for h0, h1 in holes:
-        nxt = []
-        for p0, p1 in pieces:
-            if h1 <= p0 or h0 >= p1:
-                nxt.append((p0, p1))
-                continue
-            if h0 > p0:
-                nxt.append((p0, h0))
-            if h1 < p1:
-                nxt.append((h1, p1))
-        pieces = nxt
-    return [(a, b) for a, b in pieces if b - a > (-_TOL if keep_points else _TOL)]
