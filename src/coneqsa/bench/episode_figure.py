@@ -24,6 +24,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.path import Path as MplPath
 
+from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import MessageError
 from coneqsa.events import (
     Answered,
@@ -50,9 +51,12 @@ __all__ = [
     "episode_figure",
     "explored_mask",
     "find_scene",
+    "frame_steps",
+    "pool_at",
     "read_episode",
     "save_episode_animation",
     "save_episode_figure",
+    "scene_context",
 ]
 
 #: One colour per question (in order of arrival), strong enough to read over the pastel room fills.
@@ -106,7 +110,10 @@ class QuestionTimeline:
 
 @dataclass(frozen=True, slots=True)
 class EpisodeLog:
-    """One scenario's log, digested for drawing; ``summary`` holds its Acc, NS and NUWL."""
+    """One scenario's log, digested for drawing; ``summary`` holds its Acc, NS and NUWL.
+
+    ``scheduling`` is the named method's ("priority" or "fifo"), None for a method not in the table.
+    """
 
     path: Path
     scenario: str
@@ -118,6 +125,7 @@ class EpisodeLog:
     questions: tuple[QuestionTimeline, ...]
     summary: Summary
     complete: bool
+    scheduling: str | None = None
 
     def label(self, qid: str) -> str:
         return _short_label(qid, self.scenario)
@@ -160,8 +168,12 @@ def read_episode(path: str | Path) -> EpisodeLog:
     end_t = max(e.t for e in group)
     questions = tuple(_timeline(group, q, header.scenario, steps, header.step_seconds)
                       for q in group if isinstance(q, QuestionArrived))
+    from coneqsa.methods import METHODS
+
+    known = METHODS.get(header.method)
     return EpisodeLog(path, header.scenario, header.method, header.step_seconds, end_t, tuple(group), steps,
-                      questions, summarize(results), all(q.answer is not None for q in questions))
+                      questions, summarize(results), all(q.answer is not None for q in questions),
+                      known.scheduling if known else None)
 
 
 def _one_line(exc: MessageError, prefix: str = "") -> MessageError:
@@ -237,24 +249,30 @@ def find_scene(log_path: str | Path, scenario: str, dataset: str | Path | None =
     An explicit ``dataset`` that cannot be read raises; a missing implicit one gives an empty context
     whose ``note`` says so, and the figure draws on a blank plan.
     """
-    from coneqsa.dataset.io import load_dataset, resolve_scene
-    from coneqsa.errors import DatasetError
+    from coneqsa.dataset.io import load_dataset
 
-    log_path = Path(log_path)
     if dataset is None:
-        parents = log_path.resolve().parents
+        parents = Path(log_path).resolve().parents
         guess = parents[2] / "dataset.json" if len(parents) > 2 else None
         if guess is None or not guess.is_file():
             return SceneContext(None, None, "no dataset.json beside the logs; pass --dataset")
         dataset = guess
     dataset = Path(dataset)
-    ds = load_dataset(dataset, check_scenes=False)
+    return scene_context(load_dataset(dataset, check_scenes=False), scenario, dataset.parent, dataset.name)
+
+
+def scene_context(ds: Dataset, scenario: str, base_dir: str | Path | None = None,
+                  name: str = "the dataset") -> SceneContext:
+    """The built-in scene and start pose of ``scenario`` in a loaded dataset (empty, with a note, if none)."""
+    from coneqsa.dataset.io import resolve_scene
+    from coneqsa.errors import DatasetError
+
     sc = next((s for s in ds.scenarios if s.id == scenario), None)
     if sc is None:
-        return SceneContext(None, None, f"scenario {scenario} is not in {dataset.name}")
+        return SceneContext(None, None, f"scenario {scenario} is not in {name}")
     init = Pose(sc.init_pose.x, sc.init_pose.y, sc.init_pose.yaw)
     try:
-        return SceneContext(resolve_scene(sc, dataset.parent), init)
+        return SceneContext(resolve_scene(sc, base_dir), init)
     except DatasetError:
         return SceneContext(None, init, "not a built-in scene")
 
@@ -280,10 +298,11 @@ def _grid(ep: EpisodeLog, ctx: SceneContext, poses: Sequence[Pose]) -> tuple[flo
 
 def explored_mask(spec: SceneSpec | None, poses: Sequence[Pose], origin: tuple[float, float],
                   shape: tuple[int, int], intrinsics: CameraIntrinsics | None = None) -> np.ndarray:
-    """Cumulative seen-floor masks, one (ny, nx) bool image per pose, for display only.
+    """Cumulative seen masks, one (ny, nx) bool image per pose, for display only.
 
-    With a scene each pose's depth is re-rendered and the farthest floor seen in each image column
-    closes a fan around the camera; without one a field-of-view wedge of 2.5 m stands in.
+    With a scene each pose's view is re-rendered: the farthest floor seen in each image column closes
+    a fan around the camera, and the footprint of every object filling 30 pixels or more counts as
+    seen. Without a scene a field-of-view wedge of 2.5 m stands in.
     """
     k = intrinsics or CameraIntrinsics()
     nx, ny = shape
@@ -299,22 +318,39 @@ def explored_mask(spec: SceneSpec | None, poses: Sequence[Pose], origin: tuple[f
     out = np.zeros((len(poses), ny, nx), dtype=bool)
     acc = np.zeros(ny * nx, dtype=bool)
     for i, pose in enumerate(poses):
-        fan = _fan(caster, pose, k)
-        lo, hi = fan.min(axis=0), fan.max(axis=0)
-        near = ((centres[:, 0] >= lo[0]) & (centres[:, 0] <= hi[0]) & (centres[:, 1] >= lo[1])
-                & (centres[:, 1] <= hi[1]))
-        if near.any():
-            inside = MplPath(fan).contains_points(centres[near])
-            acc[np.flatnonzero(near)[inside]] = True
-        out[i] = acc.reshape(ny, nx)
+        fan, seen = _view(caster, pose, k)
+        _fill(acc, centres, fan)
+        for j in seen:
+            fx0, fy0, fx1, fy1 = spec.objects[j].footprint  # type: ignore[union-attr]
+            _fill(acc, centres, np.array([[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1], [fx0, fy0]]))
+        out[i] = _smooth(acc.reshape(ny, nx))
     return out
 
 
-def _fan(caster, pose: Pose, k: CameraIntrinsics) -> np.ndarray:
-    """Polygon (camera, then one point per image column) bounding the floor seen from ``pose``."""
+def _fill(acc: np.ndarray, centres: np.ndarray, polygon: np.ndarray) -> None:
+    """Set the cells of ``acc`` whose centres lie inside ``polygon`` (tested only within its bounding box)."""
+    lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+    near = ((centres[:, 0] >= lo[0]) & (centres[:, 0] <= hi[0]) & (centres[:, 1] >= lo[1])
+            & (centres[:, 1] <= hi[1]))
+    if near.any():
+        inside = MplPath(polygon).contains_points(centres[near])
+        acc[np.flatnonzero(near)[inside]] = True
+
+
+def _smooth(mask: np.ndarray) -> np.ndarray:
+    """Close the slivers between neighbouring fans and grow 0.1 m into what they border."""
+    from scipy.ndimage import binary_closing, binary_dilation
+
+    return binary_dilation(binary_closing(mask, iterations=2), iterations=1)
+
+
+def _view(caster, pose: Pose, k: CameraIntrinsics, min_pixels: int = 30) -> tuple[np.ndarray, list[int]]:
+    """Polygon (camera, then one point per image column) bounding the floor seen from ``pose``, and the
+    indices of the objects that fill at least ``min_pixels`` of the view."""
     xcam = (np.arange(k.width) + 0.5 - k.width / 2.0) / k.focal_px
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     dx, dy = c + xcam * s, s - xcam * c
+    seen: list[int] = []
     if caster is None:
         reach = np.full(k.width, _BLANK_VIEW_M / np.sqrt(1.0 + xcam**2))
     else:
@@ -322,20 +358,10 @@ def _fan(caster, pose: Pose, k: CameraIntrinsics) -> np.ndarray:
         ycam = (k.height / 2.0 - (np.arange(k.height) + 0.5)) / k.focal_px
         floor = (inst == NO_INSTANCE) & (ycam < 0.0)[:, None]
         reach = np.where(floor, depth, 0.0).max(axis=0)
-    pts = np.column_stack([pose.x + reach * dx, pose.y + reach * dy])
-    return np.vstack([[pose.x, pose.y], pts, [pose.x, pose.y]])
-
-
-def _seen_objects(spec: SceneSpec, poses: Sequence[Pose], min_pixels: int = 30) -> set[int]:
-    """Indices of the scene objects that fill at least ``min_pixels`` of some logged view."""
-    from coneqsa.sim.camera import Raycaster
-
-    caster, seen = Raycaster(spec), set()
-    for pose in poses:
-        _, inst = caster.render(pose)
         ids, counts = np.unique(inst[inst >= 0], return_counts=True)
-        seen.update(int(i) for i, c in zip(ids, counts, strict=True) if c >= min_pixels)
-    return seen
+        seen = [int(i) for i, n in zip(ids, counts, strict=True) if n >= min_pixels]
+    pts = np.column_stack([pose.x + reach * dx, pose.y + reach * dy])
+    return np.vstack([[pose.x, pose.y], pts, [pose.x, pose.y]]), seen
 
 
 # ------------------------------------------------------------------------------------------ plan
@@ -370,8 +396,6 @@ def _draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], m
         ax.set_axis_off()
     fog = ax.imshow(_fog(masks[n]), extent=(x0, x0 + masks.shape[2] * _CELL_M, y0, y0 + masks.shape[1] * _CELL_M),
                     origin="lower", interpolation="nearest", zorder=9.5)
-    if ctx.spec is not None and upto is None:
-        _mark_seen_objects(ax, ctx.spec, poses)
     xy = np.array([[p.x, p.y] for p in poses])
     segs = np.stack([xy[:-1], xy[1:]], axis=1) if len(xy) > 1 else np.zeros((0, 2, 2))
     trail = LineCollection(segs[:n], colors=[ep.color(s.qid) for s in ep.steps[:n]], linewidths=2.2,
@@ -406,13 +430,6 @@ def _fog(mask: np.ndarray) -> np.ndarray:
     return rgba
 
 
-def _mark_seen_objects(ax: Axes, spec: SceneSpec, poses: Sequence[Pose]) -> None:
-    for i in sorted(_seen_objects(spec, poses)):
-        fx0, fy0, fx1, fy1 = spec.objects[i].footprint
-        ax.add_patch(Rectangle((fx0, fy0), fx1 - fx0, fy1 - fy0, facecolor="none", edgecolor="#0a6b2a",
-                               linewidth=0.7, alpha=0.7, zorder=9.7))
-
-
 def _mark_answers(ax: Axes, ep: EpisodeLog, xy: np.ndarray) -> None:
     """A marker at the pose where each question was answered; labels at one pose are stacked."""
     stacked: dict[int, int] = {}
@@ -444,8 +461,7 @@ def _plan_legend(ax: Axes, ep: EpisodeLog, has_scene: bool) -> None:
                label="answered directly"),
     ]
     if has_scene:
-        handles += [Patch(facecolor="white", edgecolor="#bbbbbb", label="faded: never seen"),
-                    Patch(facecolor="none", edgecolor="#0a6b2a", label="object seen")]
+        handles.append(Patch(facecolor="white", edgecolor="#bbbbbb", label="faded: never in view"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=4, fontsize=6.5,
               frameon=False, handlelength=1.6, columnspacing=1.0)
 
@@ -493,27 +509,50 @@ def _timeline_row(ax: Axes, ep: EpisodeLog, q: QuestionTimeline, row: int, norm:
         label = _wait_label(ep, q, w)
         if label:
             wide = (w.t1 - w.t0) > 0.16 * span
-            ax.text((w.t0 + w.t1) / 2 if wide else w.t0, y + 0.2, label, fontsize=6.3, color="#333333",
-                    ha="center" if wide else "left", va="top", zorder=7)
+            ax.text((w.t0 + w.t1) / 2 if wide else w.t0, y + 0.2, label, fontsize=6.3,
+                    color="#a00000" if w.after_preemption_by else "#333333", ha="center" if wide else "left",
+                    va="top", zorder=7)
     for a, b in q.runs:
         ax.add_patch(Rectangle((a, y - 0.2), b - a, 0.4, facecolor=URGENCY_CMAP(norm(q.urgency)), edgecolor=color,
                                linewidth=1.4, zorder=4))
-    for t, by in q.preemptions:
-        ax.plot([t], [y], marker="X", color="#c00000", markersize=8, markeredgecolor="white", zorder=8)
-        ax.annotate(f"preempted by {ep.label(by)}", (t, y), xytext=(0, -13), textcoords="offset points",
-                    fontsize=6.3, color="#c00000", ha="center", fontweight="bold", zorder=8)
+    for t, _ in q.preemptions:
+        ax.plot([t, t], [y - 0.3, y + 0.3], color="#c00000", linewidth=2.6, solid_capstyle="butt", zorder=8)
     if q.t_answer is not None:
         _answer_mark(ax, q, y, color)
 
 
 def _wait_label(ep: EpisodeLog, q: QuestionTimeline, w: Wait) -> str:
+    """"waits for q1, q4" and, on a second line, why: a dependency, FIFO order or the priorities."""
     if w.t1 - w.t0 < 1e-9:
         return ""
-    who = ", ".join(ep.label(s) for s in w.served) if w.served else "nobody (idle)"
-    why = ""
+    if not w.served:
+        return "in the pool (no step taken)"
+    who = ", ".join(ep.label(s) for s in w.served)
+    why = _wait_reason(ep, q, w)
+    head = f"preempted by {ep.label(w.after_preemption_by)}, " if w.after_preemption_by else ""
+    return f"{head}waits for {who}" + (f"\n{why}" if why else "")
+
+
+def _wait_reason(ep: EpisodeLog, q: QuestionTimeline, w: Wait) -> str:
     if q.pending and q.depends_on and w.t0 <= q.t_arrived + 1e-9:
-        why = f" (needs {', '.join(ep.label(d) for d in q.depends_on)} first)"
-    return f"waits for {who}{why}"
+        return f"needs {', '.join(ep.label(d) for d in q.depends_on)}'s answer first"
+    if ep.scheduling == "fifo":
+        return "FIFO order"
+    rival = w.served[0]
+    snap = next((e for e in reversed(ep.events) if isinstance(e, Selected) and e.qid == rival
+                 and e.t <= w.t1 + 1e-9), None)
+    if snap is None or rival not in snap.priorities:
+        return ""
+    theirs = snap.priorities[rival]
+    mine = snap.priorities.get(q.qid)
+    if mine is None:
+        mine = next((e.priority for e in reversed(ep.events) if isinstance(e, Enqueued) and e.qid == q.qid
+                     and e.t <= w.t0 + 1e-9), None)
+    if mine is None:
+        return ""
+    if mine < theirs:
+        return f"lower priority ({mine:.2f} < {ep.label(rival)}'s {theirs:.2f})"
+    return f"priority {mine:.2f} ≥ {ep.label(rival)}'s {theirs:.2f}, under the preemption margin"
 
 
 def _answer_mark(ax: Axes, q: QuestionTimeline, y: float, color: str) -> None:
@@ -536,17 +575,18 @@ def _timeline_legend(ax: Axes, fig: Figure) -> None:
         Line2D([], [], marker="v", linestyle="none", color="black", label="arrives"),
         Patch(facecolor="#f2f2f2", edgecolor="#9a9a9a", hatch="////", label="waits in the pool"),
         Patch(facecolor=URGENCY_CMAP(0.5), edgecolor="#444444", label="explored for (fill: urgency)"),
-        Line2D([], [], marker="X", linestyle="none", color="#c00000", label="preempted"),
+        Line2D([], [], marker="|", linestyle="none", color="#c00000", markersize=10, markeredgewidth=2.6,
+               label="preempted"),
         Line2D([], [], marker="o", linestyle="none", color="#1a9641", markeredgecolor="black", label="right"),
         Line2D([], [], marker="X", linestyle="none", color="#c00000", markeredgecolor="black", label="wrong"),
         Line2D([], [], marker="*", linestyle="none", color="#1a9641", markeredgecolor="black", markersize=10,
                label="direct answer"),
     ]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4, fontsize=6.5,
-              frameon=False, columnspacing=1.0)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.075), ncol=7, fontsize=6.5,
+              frameon=False, columnspacing=0.9, handletextpad=0.3)
     from matplotlib.cm import ScalarMappable
 
-    bar = fig.colorbar(ScalarMappable(Normalize(0, 1), URGENCY_CMAP), ax=ax, fraction=0.025, pad=0.01)
+    bar = fig.colorbar(ScalarMappable(Normalize(0, 1), URGENCY_CMAP), ax=ax, fraction=0.02, pad=0.01, shrink=0.5)
     bar.set_label("annotated urgency", fontsize=7)
     bar.ax.tick_params(labelsize=6)
 
@@ -629,7 +669,7 @@ def pool_at(ep: EpisodeLog, t: float) -> dict[str, float]:
 
 
 def save_episode_animation(log: str | Path, out: str | Path, *, dataset: str | Path | None = None,
-                           max_frames: int = 60, dpi: int = 60, fps: int = 4,
+                           max_frames: int = 60, dpi: int = 72, fps: int = 4,
                            on_frame: Callable[[int, int], None] | None = None) -> Path:
     """Write the episode step by step as a GIF: plan so far, the current view, the pool's priorities and
     the timeline up to now. ``on_frame(done, total)`` is called after each frame (progress)."""
@@ -718,13 +758,14 @@ class _AnimPanels:
 
 def _animation_figure(ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], masks: np.ndarray,
                       origin: tuple[float, float]) -> tuple[Figure, _AnimPanels]:
-    fig = Figure(figsize=(13.0, 7.6))
+    fig = Figure(figsize=(12.0, 8.6))
     FigureCanvasAgg(fig)
-    grid = fig.add_gridspec(2, 3, width_ratios=[1.5, 1.0, 1.0], height_ratios=[1.0, 1.15], left=0.02, right=0.98,
-                            top=0.92, bottom=0.08, wspace=0.25, hspace=0.3)
-    plan_ax = fig.add_subplot(grid[:, 0])
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.75, 1.0], height_ratios=[1.45, 1.0], left=0.07, right=0.97,
+                            top=0.94, bottom=0.06, wspace=0.08, hspace=0.12)
+    plan_ax = fig.add_subplot(grid[0, 0])
     plan = _draw_plan(plan_ax, ep, ctx, poses, masks, origin, upto=0, labels=True)
-    view_ax = fig.add_subplot(grid[0, 1])
+    side = grid[0, 1].subgridspec(2, 1, height_ratios=[1.0, 1.0], hspace=0.35)
+    view_ax = fig.add_subplot(side[0, 0])
     view_ax.set_axis_off()
     caster = None
     k = CameraIntrinsics()
@@ -737,8 +778,8 @@ def _animation_figure(ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], mask
         view_img = view_ax.imshow(np.full((k.height, k.width, 3), 240, dtype=np.uint8))
         view_ax.text(0.5, 0.5, f"no view:\n{ctx.note}", transform=view_ax.transAxes, ha="center", va="center",
                      fontsize=7, color="#777777")
-    pool_ax = fig.add_subplot(grid[0, 2])
-    tl = fig.add_subplot(grid[1, 1:])
+    pool_ax = fig.add_subplot(side[1, 0])
+    tl = fig.add_subplot(grid[1, :])
     veil = draw_timeline(tl, ep, now=0.0)
     now_line = tl.axvline(0.0, color="black", linewidth=1.0, zorder=21)
     priorities = [p for e in ep.events if isinstance(e, Selected) for p in e.priorities.values()]
