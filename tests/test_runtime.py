@@ -150,3 +150,16 @@ def test_episode_is_deterministic_and_same_across_worker_counts(test_split):
     one = run_episodes(ds, ["coneqsa", "explore-eqa"], workers=1)
     two = run_episodes(ds, ["coneqsa", "explore-eqa"], workers=2)
     assert [e.events for e in one.episodes] == [e.events for e in two.episodes]
+
+
+def test_waiting_question_is_answered_when_another_question_finds_its_evidence(kit):
+    """Serving "Is the stove on?" in the kitchen shows the refrigerator: the waiting question is settled
+    at once, with no step of its own and without ever being selected."""
+    stove = _yes_no("q1", "Is the stove on?", _stove_state(3), 0.9, 0.0, "state")
+    fridge = _yes_no("q2", "Is there a refrigerator in the kitchen?", True, 0.1, 0.0, "existence")
+    r = run_scenario(_scenario([stove, fridge]), method("coneqsa"), toolkit=kit)
+    res = {x.qid: x for x in question_results(list(r.events))}
+    assert res["q2"].used_steps == 0 and res["q2"].correct
+    answered_at = next(e.t for e in r.events if isinstance(e, Answered) and e.qid == "q2")
+    assert answered_at > 0.0  # not known at arrival: it took the exploration for q1
+    assert not any(isinstance(e, Selected) and e.qid == "q2" for e in r.events)

@@ -63,7 +63,7 @@ class Planner:
 
     def next_target(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
         """The next pose to step towards, or None when nothing is left to explore or approach."""
-        target = self._approach(q, pose) or self._frontier(q, pose)
+        target = self._approach(q, pose) or self._frontier(q, pose) or self._visit_room(q, pose)
         self._last_target = None if target is None else (target.pose.x, target.pose.y)
         return target
 
@@ -115,6 +115,27 @@ class Planner:
         d_agent[~ok] = np.inf
         k = int(np.argmin(d_agent))
         return float(wx[k]), float(wy[k])
+
+    def _visit_room(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
+        """Walk into the question's room when it is mapped but small things in it need a closer look."""
+        room = q.parsed.room
+        if room is None or not self.reasoner.needs_visit(q.parsed.object, room, self.memory):
+            return None
+        amap = self.memory.map
+        labels = [lab for lab in sorted(amap.rooms_seen()) if self.reasoner.room_matches(lab, room)]
+        cells = np.zeros(amap.shape, dtype=bool)
+        for lab in labels:
+            cells |= amap.room_cells(lab)
+        cells &= amap.free
+        gx, gy = np.nonzero(cells)
+        if gx.size == 0:
+            return None
+        mx, my = gx.mean(), gy.mean()
+        k = int(np.argmin((gx - mx) ** 2 + (gy - my) ** 2))
+        x, y = amap.cell_to_world(int(gx[k]), int(gy[k]))
+        if self._is_blocked((x, y)):
+            return None
+        return ExplorationTarget(Pose(x, y, math.atan2(y - pose.y, x - pose.x)), f"visit {room}")
 
     # ----------------------------------------------------------------------------------- frontiers
     def _frontier(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:

@@ -51,6 +51,8 @@ class ReasonerConfig:
     confidence of a "no" (or of a count) once the relevant rooms are explored; ``unexplored_conf``
     the same before that. ``attr_support``: share of attribute votes needed to trust a state or colour.
     ``min_frontier_gain_m2``: frontiers opening less unknown area than this do not keep an area unexplored.
+    Objects no larger than ``small_object_m`` are only seen from nearby: a "no" or a count for them needs
+    ``min_room_views`` views taken inside the room, else its confidence is ``unvisited_conf``.
     """
 
     min_track_conf: float = 0.6
@@ -61,6 +63,9 @@ class ReasonerConfig:
     near_radius_m: float = 1.6
     on_radius_m: float = 0.9
     min_frontier_gain_m2: float = 1.0
+    small_object_m: float = 0.35
+    min_room_views: int = 2
+    unvisited_conf: float = 0.6
 
 
 def room_type_of(label: str) -> str | None:
@@ -199,6 +204,11 @@ class SymbolicReasoner:
             rel = max(rel, 0.8 * CATEGORIES[label].rooms.get(q.room_type, 0.0))
         return rel
 
+    @staticmethod
+    def room_matches(label: str | None, wanted: str) -> bool:
+        """Whether a room label of the map names the room a question asks about."""
+        return _room_matches(label, wanted)
+
     # ------------------------------------------------------------------------------------ helpers
     def _seen(self, memory: GroupMemory, label: str | None) -> list[ObjectTrack]:
         if label is None:
@@ -246,15 +256,31 @@ class SymbolicReasoner:
                     return False
         return True
 
-    def _explored_conf(self, room: str | None, memory: GroupMemory) -> float:
-        return self.config.no_conf if self._area_explored(room, memory) else self.config.unexplored_conf
+    def _explored_conf(self, room: str | None, memory: GroupMemory, obj: str | None = None) -> float:
+        """Confidence that nothing more is to be found: the area is explored and, for an object too
+        small to be seen from afar, the agent has also stood in the room (``needs_visit``)."""
+        if not self._area_explored(room, memory):
+            return self.config.unexplored_conf
+        if room is not None and self.needs_visit(obj, room, memory):
+            return self.config.unvisited_conf
+        return self.config.no_conf
+
+    def needs_visit(self, obj: str | None, room: str | None, memory: GroupMemory) -> bool:
+        """True when ``obj`` is small and the agent has not taken ``min_room_views`` views inside ``room``."""
+        if obj not in CATEGORIES or room is None:
+            return False
+        sx, sy, h = CATEGORIES[obj].size
+        if max(sx, sy, h) > self.config.small_object_m:
+            return False
+        views = sum(1 for item in memory.items if _room_matches(item.record.room, room))
+        return views < self.config.min_room_views
 
     # --------------------------------------------------------------------------------------- kinds
     def _existence(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
         tracks = self._in_room(self._seen(memory, q.object), q.room, memory)
         if tracks:
             return ch.yes(), min(self.config.yes_conf, tracks[0].confidence), f"saw {tracks[0]!r}"
-        return ch.no(), self._explored_conf(q.room, memory), "not seen"
+        return ch.no(), self._explored_conf(q.room, memory, q.object), "not seen"
 
     def _counting(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
         tracks = self._seen(memory, q.object)
@@ -266,10 +292,10 @@ class SymbolicReasoner:
             ax, ay, _ = anchors[0].position
             tracks = [t for t in tracks if _dist(t, ax, ay) <= self.config.near_radius_m + 0.4]
             region = self.object_room(anchors[0], memory)
-            conf = self._explored_conf(region, memory) if region else self.config.unexplored_conf
+            conf = self._explored_conf(region, memory, q.object) if region else self.config.unexplored_conf
         else:
             tracks = self._in_room(tracks, q.room, memory)
-            conf = self._explored_conf(region, memory)
+            conf = self._explored_conf(region, memory, q.object)
         return ch.nearest_number(len(tracks)), conf, f"counted {len(tracks)}"
 
     def _best_object(self, q: ParsedQuestion, memory: GroupMemory) -> ObjectTrack | None:

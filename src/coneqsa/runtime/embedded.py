@@ -230,7 +230,22 @@ class _Episode:
             self.log(StopChecked(t=self.clock, qid=qid, confidence=round(d.confidence, 6), stop=d.stop))
         if d.stop:
             self.answer(AnswerRequested(self.clock, qid, d.confidence, budget_spent=d.budget_spent))
+        self.recheck_pool()
         self.process(asked)
+
+    def recheck_pool(self) -> None:
+        """Answer any waiting question that the step's new evidence now settles (Finishing Module)."""
+        if not self.m.finishing:
+            return
+        for pooled in self.pool.ranked():
+            if pooled.qid == self.current:
+                continue
+            found = self.finishing.check(self.questions[pooled.qid])
+            if found is not None:
+                if self.used[pooled.qid] == 0:
+                    self.log(DirectlyAnswered(t=self.clock, qid=pooled.qid, confidence=found.confidence))
+                self.answer(AnswerRequested(self.clock, pooled.qid, found.confidence,
+                                            direct=self.used[pooled.qid] == 0))
 
     def run(self) -> None:
         self.log(ScenarioStarted(t=0.0, scenario=self.sc.id, method=self.m.name, max_steps=self.sc.max_steps,
