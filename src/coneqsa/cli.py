@@ -216,6 +216,63 @@ def methods() -> None:
         _out().print(f"{m.name:14s} {m.description}")
 
 
+_FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+@app.command()
+def show(
+    log: Annotated[Path, typer.Argument(help="Episode log, e.g. DIR/logs/<method>/<scenario>.jsonl.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Figure to write (.png; .gif with --animate).")],
+    dataset: Annotated[Path | None, typer.Option("--dataset", "-d",
+                       help="Dataset holding the scene; default: dataset.json of the bench folder of LOG.")] = None,
+    animate: Annotated[bool, typer.Option("--animate", help="Write a step-by-step GIF instead.")] = False,
+    frames: Annotated[int, typer.Option(min=2, help="Most GIF frames; steps are subsampled to fit.")] = 60,
+) -> None:
+    """Draw one episode: floor plan with the trajectory by question, and a timeline of the questions."""
+    if animate and out.suffix.lower() != ".gif":
+        raise typer.BadParameter(f"--animate writes a GIF; got {out.name!r}", param_hint="--out")
+    if not animate and out.suffix.lower() not in _FIGURE_SUFFIXES:
+        raise typer.BadParameter(f"{out.name!r}: use one of {', '.join(_FIGURE_SUFFIXES)} (or --animate "
+                                 "with .gif)", param_hint="--out")
+    if animate:
+        from coneqsa.bench.episode_figure import save_episode_animation
+
+        with _progress(frames, "frames") as bar:
+            task = bar.add_task("frames", total=None)
+            path = save_episode_animation(log, out, dataset=dataset, max_frames=frames,
+                                          on_frame=lambda i, n: bar.update(task, completed=i, total=n))
+    else:
+        from coneqsa.bench.episode_figure import save_episode_figure
+
+        with _err().status(f"drawing {log.name}", spinner="dots") if not _state.quiet else _null():
+            path = save_episode_figure(log, out, dataset=dataset)
+    _out().print(f"wrote {path}", markup=False)
+
+
+@app.command()
+def report(
+    bench_dir: Annotated[Path, typer.Argument(help="Bench output folder (summary.json, questions.csv, logs/).")],
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="HTML file; default: DIR/report.html.")] = None,
+    episodes: Annotated[str, typer.Option(help="Methods with an episode figure per scenario: a comma-separated "
+                                          "list, 'all' or 'none'.")] = "coneqsa,explore-eqa",
+    max_scenarios: Annotated[int | None, typer.Option(min=0, help="Episode figures for the first N scenarios "
+                                                      "only (default: all).")] = None,
+) -> None:
+    """Write a self-contained HTML report of a bench run: tables, charts and episode figures."""
+    from coneqsa.bench.report import build_report, read_bench
+
+    bench_ = read_bench(bench_dir)
+    names = None if episodes == "all" else [m.strip() for m in episodes.split(",") if m.strip() and m != "none"]
+    target = out if out is not None else bench_dir / "report.html"
+    with _progress(0, "episode figures") as bar:
+        task = bar.add_task("episode figures", total=None)
+        text = build_report(bench_, episode_methods=names, max_scenarios=max_scenarios,
+                            on_progress=lambda i, n, _w: bar.update(task, completed=i, total=n))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(text, encoding="utf-8")
+    _out().print(f"wrote {target} ({len(text.encode('utf-8')) / 1e6:.1f} MB)", markup=False)
+
+
 class _null:
     def __enter__(self) -> None:
         return None

@@ -25,7 +25,7 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.path import Path as MplPath
 
 from coneqsa.dataset.schema import Dataset
-from coneqsa.errors import MessageError
+from coneqsa.errors import MessageError, Problem
 from coneqsa.events import (
     Answered,
     Enqueued,
@@ -60,8 +60,9 @@ __all__ = [
 ]
 
 #: One colour per question (in order of arrival), strong enough to read over the pastel room fills.
-QUESTION_COLORS: tuple[str, ...] = ("#1f5fbf", "#d62728", "#2ca02c", "#8e44ad", "#ff7f0e", "#17a2b8",
-                                    "#8c564b", "#e377c2", "#555555", "#b5b51e")
+#: Neither red nor green, which the timeline keeps for wrong and right answers.
+QUESTION_COLORS: tuple[str, ...] = ("#1f5fbf", "#ff7f0e", "#8e44ad", "#00897b", "#8c564b", "#e377c2",
+                                    "#1b2a6b", "#b8860b", "#555555", "#6b8e23")
 #: Annotated urgency 0 -> 1: pale yellow (low) to dark red (high).
 URGENCY_CMAP: Colormap = LinearSegmentedColormap.from_list("urgency", ["#fff1a8", "#fdae61", "#d7301f",
                                                                         "#67000d"])
@@ -149,6 +150,8 @@ class SceneContext:
 def read_episode(path: str | Path) -> EpisodeLog:
     """Digest one episode log; a missing or malformed file raises a one-line ``MessageError`` naming it."""
     path = Path(path)
+    if not path.is_file():
+        raise MessageError(f"{path}: episode log not found")
     try:
         events = read_log(path)
         groups = split_scenarios(events)
@@ -179,9 +182,14 @@ def read_episode(path: str | Path) -> EpisodeLog:
 def _one_line(exc: MessageError, prefix: str = "") -> MessageError:
     """The same error with its problems folded into one line (the CLI prints errors as one line)."""
     head = str(exc.args[0]).split("\n", 1)[0] if exc.args else "malformed episode log"
-    detail = "; ".join(f"{p.field}: {p.reason}" if p.where in head else str(p) for p in exc.problems[:3])
+    detail = "; ".join(_problem_text(p, head) for p in exc.problems[:3])
     more = f" (and {len(exc.problems) - 3} more)" if len(exc.problems) > 3 else ""
     return MessageError(f"{prefix}{head}{': ' + detail if detail else ''}{more}")
+
+
+def _problem_text(p: Problem, head: str) -> str:
+    field = "" if p.field.startswith("(") else f"{p.field}: "
+    return f"{field}{p.reason}" if p.where and p.where in head else f"{p.where}: {field}{p.reason}"
 
 
 def _short_label(qid: str, scenario: str) -> str:
@@ -431,23 +439,28 @@ def _fog(mask: np.ndarray) -> np.ndarray:
 
 
 def _mark_answers(ax: Axes, ep: EpisodeLog, xy: np.ndarray) -> None:
-    """A marker at the pose where each question was answered; labels at one pose are stacked."""
-    stacked: dict[int, int] = {}
+    """A marker at the pose where each question was answered (one white marker where several were), with
+    the labels of one pose stacked beside it."""
+    at: dict[int, list[QuestionTimeline]] = {}
     for q in ep.questions:
-        if q.t_answer is None:
-            continue
-        k = sum(1 for s in ep.steps if s.t <= q.t_answer + 1e-9)
-        j = stacked.get(k, 0)
-        stacked[k] = j + 1
+        if q.t_answer is not None:
+            at.setdefault(sum(1 for s in ep.steps if s.t <= q.t_answer + 1e-9), []).append(q)
+    for k, group in at.items():
         x, y = xy[k]
-        color = ep.color(q.qid)
-        ax.plot([x], [y], marker="*" if q.direct else "o", markersize=13 if q.direct else 8, color=color,
-                markeredgecolor="black", markeredgewidth=0.8, zorder=16)
-        mark = "✓" if q.correct else "✗"
-        text = f"{q.label} {mark}{' direct' if q.direct else ''} t={q.t_answer:g}s"
-        ax.annotate(text, (x, y), xytext=(9, 7 + 11 * j), textcoords="offset points", fontsize=7, color=color,
-                    fontweight="bold", zorder=17,
-                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.85, "ec": color, "lw": 0.6})
+        first = group[0]
+        if len(group) == 1:
+            ax.plot([x], [y], marker="*" if first.direct else "o", markersize=13 if first.direct else 8,
+                    color=ep.color(first.qid), markeredgecolor="black", markeredgewidth=0.8, zorder=16)
+        else:
+            ax.plot([x], [y], marker="o", markersize=9, color="white", markeredgecolor="black",
+                    markeredgewidth=1.2, zorder=16)
+        for j, q in enumerate(group):
+            color = ep.color(q.qid)
+            mark = "✓" if q.correct else "✗"
+            text = f"{q.label} {mark}{' direct' if q.direct else ''} t={q.t_answer:g}s"
+            ax.annotate(text, (x, y), xytext=(9, 7 + 11 * j), textcoords="offset points", fontsize=7,
+                        color=color, fontweight="bold", zorder=17,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.85, "ec": color, "lw": 0.6})
 
 
 def _plan_legend(ax: Axes, ep: EpisodeLog, has_scene: bool) -> None:
@@ -456,7 +469,7 @@ def _plan_legend(ax: Axes, ep: EpisodeLog, has_scene: bool) -> None:
     handles += [
         Line2D([], [], marker="x", linestyle="none", color="#444444", label="step target"),
         Line2D([], [], marker="o", linestyle="none", color="#999999", markeredgecolor="black",
-               label="answered here"),
+               label="answered here (white: several)"),
         Line2D([], [], marker="*", linestyle="none", color="#999999", markeredgecolor="black", markersize=10,
                label="answered directly"),
     ]
@@ -477,7 +490,7 @@ def draw_timeline(ax: Axes, ep: EpisodeLog, *, now: float | None = None) -> Rect
         _timeline_row(ax, ep, q, row, norm, span)
     n = len(ep.questions)
     ax.set_ylim(n - 0.35, -0.85)
-    ax.set_xlim(-0.02 * span, span * 1.22)
+    ax.set_xlim(-0.02 * span, span * 1.25)
     ax.set_yticks(range(n))
     ax.set_yticklabels([f"{q.label}\n{q.category}\nu={q.urgency:.2f}" for q in ep.questions], fontsize=7)
     for tick, q in zip(ax.get_yticklabels(), ep.questions, strict=True):
@@ -565,7 +578,7 @@ def _answer_mark(ax: Axes, q: QuestionTimeline, y: float, color: str) -> None:
         ax.plot([q.t_answer], [y], marker="o" if ok else "X", markersize=8, color=mark_color,
                 markeredgecolor="black", markeredgewidth=0.6, zorder=9)
     verdict = f"✓ {q.answer}" if ok else f"✗ {q.answer} (true {q.truth})"
-    extra = " direct" if q.direct else (" budget spent" if q.budget_spent else "")
+    extra = " direct" if q.direct else ("\nbudget spent" if q.budget_spent else "")
     ax.annotate(f"{verdict}{extra}", (q.t_answer, y), xytext=(8, 0), textcoords="offset points", fontsize=7,
                 va="center", color=mark_color, fontweight="bold", zorder=9)
 

@@ -4,7 +4,10 @@ The clock is the environment's (DESIGN section 3): a step costs ``step_seconds``
 nothing; when no question is active the clock jumps to the next arrival. Questions are delivered
 between steps; the log records each arrival at its true time. The order of work at each moment is
 fixed: arrivals (Parser, Finishing Module, Question Pool), then selection or preemption, then one
-step (Planner, annotation, Group Memory), then the Stopping Module.
+step (Planner, annotation, Group Memory), then the Stopping Module, then the Finishing Module again
+on every waiting question: evidence gathered for one question settles the others as soon as it is
+in memory (they count as direct answers when they took no step of their own). This goes a little
+past the paper, which runs the Finishing Module only at arrival.
 """
 
 from __future__ import annotations
