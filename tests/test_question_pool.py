@@ -147,3 +147,23 @@ def test_bookkeeping_and_validation():
     with pytest.raises(ValidationError, match="scope"):
         q("bad", scope="near")
     assert QuestionPool(W).top() is None
+
+
+def test_prerequisite_inherits_the_priority_of_an_urgent_dependant():
+    """Priority inheritance: finding the kettle is as urgent as "is the kettle on?", so a medium
+    question arriving meanwhile does not jump ahead of the prerequisite (no priority inversion)."""
+    W0 = PriorityWeights(w_u=1.0, w_s=0.0, w_r=0.0, w_d=1.0)
+    pool = QuestionPool(W0)
+    pool.add(q("find", u=0.1, kind="existence"))
+    pool.add(q("hazard", u=0.9, kind="state"), depends_on=["find"])
+    pool.add(q("medium", u=0.5, kind="state"))
+    hazard_if_ready = priority(0.9, "global", 0, "ready", W0)
+    assert pool.get("find").priority == pytest.approx(hazard_if_ready)
+    assert pool.get("medium").priority < pool.get("find").priority
+    assert pool.top().qid == "find"
+    # With the dependency check off there is no gate, hence nothing to inherit.
+    off = QuestionPool(PriorityWeights(w_u=1.0, w_s=0.0, w_r=0.0, w_d=0.0))
+    off.add(q("find", u=0.1))
+    off.add(q("hazard", u=0.9), depends_on=["find"])
+    assert off.get("find").priority == pytest.approx(priority(0.1, "global", 0, "ready", off.weights))
+    assert off.top().qid == "hazard"

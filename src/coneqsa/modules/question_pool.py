@@ -251,6 +251,23 @@ class QuestionPool:
                 reward = reward_term(q.targets, (o.targets for o in current if o.qid != q.qid))
                 p = priority(q.urgency, q.scope, reward, status, self._weights)
             self._questions[q.qid] = replace(q, status=status, priority=p)
+        if self._weights.w_d > 0 and self._score is None:
+            self._inherit()
+
+    def _inherit(self) -> None:
+        """Priority inheritance: a prerequisite is at least as urgent as any question waiting for it.
+
+        With the readiness gate on, an urgent question that waits for a less urgent one would
+        otherwise be stuck behind anything that outranks its prerequisite (a priority inversion);
+        exploring for the prerequisite is exploring for the urgent question too.
+        """
+        base = {qid: q.priority for qid, q in self._questions.items()}
+        if_ready = {qid: q.priority + (self._weights.w_d if q.status == "pending" else 0.0)
+                    for qid, q in self._questions.items()}
+        for qid, q in self._questions.items():
+            waiting = [if_ready[d] for d in nx.descendants(self._graph, qid)]
+            if waiting and max(waiting) > base[qid]:
+                self._questions[qid] = replace(q, priority=max(waiting))
 
     def _known(self, qid: str) -> str:
         if qid not in self._questions:
