@@ -82,7 +82,7 @@ def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.
     if problems:
         err = _err()
         for p in problems:
-            err.print(str(p), markup=False)
+            err.print(str(p), markup=False, soft_wrap=True)
         err.print(f"{path}: {len(problems)} problem(s)", markup=False)
         raise typer.Exit(1)
     _info().print(f"{path}: valid")
@@ -288,12 +288,12 @@ def main() -> None:
     except ValidationError as exc:
         if _state.debug:
             raise
-        _err().print(str(exc), markup=False)
+        _err().print(str(exc), markup=False, soft_wrap=True)
         sys.exit(1)
     except ConEQsAError as exc:
         if _state.debug:
             raise
-        _err().print(f"error: {exc}", markup=False)
+        _err().print(f"error: {exc}", markup=False, soft_wrap=True)
         sys.exit(1)
 
 

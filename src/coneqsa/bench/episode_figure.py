@@ -13,16 +13,19 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection
+from matplotlib.collections import LineCollection, PathCollection
 from matplotlib.colors import Colormap, LinearSegmentedColormap, Normalize
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.path import Path as MplPath
+from matplotlib.text import Text
 
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import MessageError, Problem
@@ -41,6 +44,9 @@ from coneqsa.events import (
 from coneqsa.metrics import Summary, question_results, split_scenarios, summarize
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import NO_INSTANCE, CameraIntrinsics, Pose
+
+if TYPE_CHECKING:
+    from coneqsa.sim.camera import Raycaster
 
 __all__ = [
     "EpisodeLog",
@@ -266,6 +272,10 @@ def find_scene(log_path: str | Path, scenario: str, dataset: str | Path | None =
             return SceneContext(None, None, "no dataset.json beside the logs; pass --dataset")
         dataset = guess
     dataset = Path(dataset)
+    if not dataset.is_file():
+        from coneqsa.errors import DatasetError
+
+        raise DatasetError(f"{dataset}: dataset not found")
     return scene_context(load_dataset(dataset, check_scenes=False), scenario, dataset.parent, dataset.name)
 
 
@@ -352,7 +362,8 @@ def _smooth(mask: np.ndarray) -> np.ndarray:
     return binary_dilation(binary_closing(mask, iterations=2), iterations=1)
 
 
-def _view(caster, pose: Pose, k: CameraIntrinsics, min_pixels: int = 30) -> tuple[np.ndarray, list[int]]:
+def _view(caster: Raycaster | None, pose: Pose, k: CameraIntrinsics,
+          min_pixels: int = 30) -> tuple[np.ndarray, list[int]]:
     """Polygon (camera, then one point per image column) bounding the floor seen from ``pose``, and the
     indices of the objects that fill at least ``min_pixels`` of the view."""
     xcam = (np.arange(k.width) + 0.5 - k.width / 2.0) / k.focal_px
@@ -378,7 +389,8 @@ class _PlanArtists:
     """What an animation frame updates on the plan."""
 
     trail: LineCollection
-    fog: object
+    targets: PathCollection
+    fog: AxesImage
     here: Line2D
     heading: Line2D
 
@@ -402,8 +414,9 @@ def _draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], m
         ax.set_ylim(y0 - 1.0, y1 + 0.3)
         ax.set_aspect("equal")
         ax.set_axis_off()
-    fog = ax.imshow(_fog(masks[n]), extent=(x0, x0 + masks.shape[2] * _CELL_M, y0, y0 + masks.shape[1] * _CELL_M),
-                    origin="lower", interpolation="nearest", zorder=9.5)
+    extent = (x0, x0 + masks.shape[2] * _CELL_M, y0, y0 + masks.shape[1] * _CELL_M)
+    fog = ax.imshow(_fog(masks[n], ctx.spec is None), extent=extent, origin="lower", interpolation="nearest",
+                    zorder=9.5)
     xy = np.array([[p.x, p.y] for p in poses])
     segs = np.stack([xy[:-1], xy[1:]], axis=1) if len(xy) > 1 else np.zeros((0, 2, 2))
     trail = LineCollection(segs[:n], colors=[ep.color(s.qid) for s in ep.steps[:n]], linewidths=2.2,
@@ -411,10 +424,9 @@ def _draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], m
     ax.add_collection(trail)
     if upto is None and len(xy) > 1:
         ax.scatter(xy[1:, 0], xy[1:, 1], s=6, c=[ep.color(s.qid) for s in ep.steps], zorder=12.5, linewidths=0)
-    targets = [(s.target, ep.color(s.qid)) for s in ep.steps[: n] if s.target is not None]
-    if targets:
-        ax.scatter([t[0][0] for t in targets], [t[0][1] for t in targets], marker="x", s=14, linewidths=0.8,
-                   c=[t[1] for t in targets], alpha=0.75, zorder=11)
+    where, colors = _targets(ep, n)
+    targets = ax.scatter(where[:, 0], where[:, 1], marker="x", s=14, linewidths=0.8, c=colors or None, alpha=0.75,
+                         zorder=11)
     ax.plot([xy[0, 0]], [xy[0, 1]], marker="s", color="black", markersize=6, zorder=14)
     ax.annotate("start", (xy[0, 0], xy[0, 1]), xytext=(-6, -9), textcoords="offset points", fontsize=6.5,
                 ha="right", zorder=14, bbox={"boxstyle": "round,pad=0.1", "fc": "white", "alpha": 0.8, "lw": 0})
@@ -427,14 +439,24 @@ def _draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], m
     ax.add_line(heading)
     if upto is None:
         _mark_answers(ax, ep, xy)
-    return _PlanArtists(trail, fog, here, heading)
+    return _PlanArtists(trail, targets, fog, here, heading)
 
 
-def _fog(mask: np.ndarray) -> np.ndarray:
-    """RGBA veil: white over floor never seen, clear where seen."""
+def _targets(ep: EpisodeLog, n: int) -> tuple[np.ndarray, list[str]]:
+    """The targets of the first ``n`` steps (an (m, 2) array) and the colour of the question each served."""
+    shown = [s for s in ep.steps[:n] if s.target is not None]
+    return np.array([s.target for s in shown], dtype=float).reshape(-1, 2), [ep.color(s.qid) for s in shown]
+
+
+def _fog(mask: np.ndarray, blank: bool = False) -> np.ndarray:
+    """RGBA veil: white over floor never seen, clear where seen; on a blank plan, a blue tint where seen."""
     rgba = np.zeros((*mask.shape, 4), dtype=np.float32)
-    rgba[..., :3] = 1.0
-    rgba[..., 3] = np.where(mask, 0.0, 0.6)
+    if blank:
+        rgba[..., :3] = (0.55, 0.7, 0.95)
+        rgba[..., 3] = np.where(mask, 0.35, 0.0)
+    else:
+        rgba[..., :3] = 1.0
+        rgba[..., 3] = np.where(mask, 0.0, 0.6)
     return rgba
 
 
@@ -475,6 +497,9 @@ def _plan_legend(ax: Axes, ep: EpisodeLog, has_scene: bool) -> None:
     ]
     if has_scene:
         handles.append(Patch(facecolor="white", edgecolor="#bbbbbb", label="faded: never in view"))
+    else:
+        handles.append(Patch(facecolor=(0.55, 0.7, 0.95, 0.35), edgecolor="none",
+                             label=f"within {_BLANK_VIEW_M:g} m of a view"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=4, fontsize=6.5,
               frameon=False, handlelength=1.6, columnspacing=1.0)
 
@@ -712,18 +737,21 @@ def save_episode_animation(log: str | Path, out: str | Path, *, dataset: str | P
 
 @dataclass
 class _AnimPanels:
+    """The artists of the animation figure and how one frame (``k`` steps done) updates them."""
+
     ep: EpisodeLog
     poses: list[Pose]
     masks: np.ndarray
     plan: _PlanArtists
     view_ax: Axes
-    view_img: object
-    caster: object | None
+    view_img: AxesImage
+    caster: Raycaster | None
     pool_ax: Axes
     pool_max: float
     timeline_veil: Rectangle | None
     now_line: Line2D
-    title: object
+    title: Text
+    blank: bool
 
     def update(self, k: int) -> None:
         ep, pose = self.ep, self.poses[k]
@@ -734,7 +762,11 @@ class _AnimPanels:
                                                                   strict=True)]).reshape(-1, 2, 2)
         self.plan.trail.set_segments(list(segs))
         self.plan.trail.set_colors([ep.color(s.qid) for s in ep.steps[:k]])
-        self.plan.fog.set_data(_fog(self.masks[k]))
+        self.plan.fog.set_data(_fog(self.masks[k], self.blank))
+        where, colors = _targets(ep, k)
+        self.plan.targets.set_offsets(where)
+        if colors:
+            self.plan.targets.set_color(colors)
         self.plan.here.set_data([pose.x], [pose.y])
         self.plan.heading.set_data([pose.x, pose.x + 0.7 * math.cos(pose.yaw)],
                                    [pose.y, pose.y + 0.7 * math.sin(pose.yaw)])
@@ -799,5 +831,5 @@ def _animation_figure(ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], mask
     priorities += [e.priority for e in ep.events if isinstance(e, Enqueued)]
     title = fig.suptitle("", fontsize=10, fontweight="bold")
     panels = _AnimPanels(ep, poses, masks, plan, view_ax, view_img, caster, pool_ax,
-                         max(priorities, default=1.0), veil, now_line, title)
+                         max(priorities, default=1.0), veil, now_line, title, ctx.spec is None)
     return fig, panels

@@ -1,0 +1,487 @@
+"""A self-contained HTML report of a bench output folder: tables, charts and episode figures.
+
+The file needs nothing but itself: images are base64 data URIs, the CSS is inline, there are no
+scripts and no network references, and links only point inside the page. Table numbers are those of
+summary.json and intervals.json, formatted to three decimals; the per-category and per-urgency
+breakdowns come from questions.csv; the episode figures from the logs (``episode_figure``).
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from coneqsa.dataset.templates import LEVEL_BANDS, level_of
+from coneqsa.errors import ValidationError
+from coneqsa.methods import TABLE_I, TABLE_II
+from coneqsa.metrics import METRICS
+
+__all__ = [
+    "LEVELS",
+    "BenchOutput",
+    "QuestionRow",
+    "accuracy_by_category",
+    "build_report",
+    "grouped_chart",
+    "latency_by_level",
+    "metric_chart",
+    "read_bench",
+    "write_report",
+]
+
+#: Column heads of the metric tables, in order; arrows say which way is better.
+METRIC_HEADS: dict[str, str] = {"acc": "Acc ↑", "dar": "DAR ↑", "ns": "NS ↓", "nuwl": "NUWL ↓",
+                                "nuwl_printed": "NUWL-printed ↓", "nuwl_exact": "NUWL-exact ↓"}
+#: Urgency levels of the paper, (name, low, high): low [0, 0.3), medium [0.3, 0.7), high [0.7, 1].
+LEVELS: tuple[tuple[str, float, float], ...] = tuple((name, lo, hi) for name, (lo, hi) in LEVEL_BANDS.items())
+_CATEGORIES = ("existence", "counting", "state", "location", "relation")
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass(frozen=True, slots=True)
+class QuestionRow:
+    """The columns of questions.csv the report uses."""
+
+    method: str
+    scenario: str
+    qid: str
+    category: str
+    urgency: float
+    correct: bool
+    t_req: float
+    t_answer: float
+    nuwl_term: float
+
+
+@dataclass(frozen=True, slots=True)
+class BenchOutput:
+    """What a bench run wrote into its folder; ``logs`` maps (method, scenario) to its episode log."""
+
+    root: Path
+    summary: dict[str, dict[str, float]]
+    intervals: dict[str, dict[str, tuple[float, float]]]
+    questions: tuple[QuestionRow, ...]
+    logs: dict[tuple[str, str], Path]
+
+    @property
+    def methods(self) -> list[str]:
+        return list(self.summary)
+
+    @property
+    def scenarios(self) -> list[str]:
+        return list(dict.fromkeys(q.scenario for q in self.questions))
+
+
+# ------------------------------------------------------------------------------------------ reading
+def read_bench(root: str | Path) -> BenchOutput:
+    """Read summary.json, intervals.json, questions.csv and the log index of a bench folder.
+
+    A missing or malformed file raises ``ValidationError`` with a one-line message naming the file
+    (and the line, for a malformed one).
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise ValidationError(f"{root}: not a folder (expected a bench output folder)")
+    summary = _read_json(root / "summary.json")
+    intervals = _read_json(root / "intervals.json")
+    _check_summary(root / "summary.json", summary)
+    cis = {m: {k: (float(v[0]), float(v[1])) for k, v in d.items()} for m, d in _mapping(
+        root / "intervals.json", intervals).items()}
+    logs = {(p.parent.name, p.stem): p for p in sorted((root / "logs").glob("*/*.jsonl"))}
+    return BenchOutput(root, summary, cis, tuple(_read_questions(root / "questions.csv")), logs)
+
+
+def _read_json(path: Path) -> Any:
+    if not path.is_file():
+        raise ValidationError(f"{path}: not found (is {path.parent} a bench output folder?)")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValidationError(f"{path}:{exc.lineno}: malformed JSON: {exc.msg}") from None
+
+
+def _mapping(path: Path, data: Any) -> dict[str, dict[str, Any]]:
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise ValidationError(f"{path}: expected an object of objects keyed by method name")
+    return data
+
+
+def _check_summary(path: Path, data: Any) -> None:
+    for method, row in _mapping(path, data).items():
+        for key in (*METRICS, "n_questions"):
+            if not isinstance(row.get(key), int | float) or isinstance(row.get(key), bool):
+                raise ValidationError(f"{path}: method {method!r}: field {key!r} is missing or not a number")
+
+
+def _read_questions(path: Path) -> list[QuestionRow]:
+    if not path.is_file():
+        raise ValidationError(f"{path}: not found (is {path.parent} a bench output folder?)")
+    rows = []
+    with path.open(newline="", encoding="utf-8") as fh:
+        for n, raw in enumerate(csv.DictReader(fh), start=2):
+            rows.append(_question_row(path, n, raw))
+    return rows
+
+
+def _question_row(path: Path, n: int, raw: dict[str, str]) -> QuestionRow:
+    def num(key: str) -> float:
+        try:
+            return float(raw[key])
+        except (KeyError, TypeError, ValueError):
+            raise ValidationError(f"{path}:{n}: column {key!r}: expected a number, got {raw.get(key)!r}") from None
+
+    correct = raw.get("correct")
+    if correct not in ("True", "False"):
+        raise ValidationError(f"{path}:{n}: column 'correct': expected True or False, got {correct!r}")
+    return QuestionRow(raw.get("method", ""), raw.get("scenario", ""), raw.get("qid", ""), raw.get("category", ""),
+                       num("urgency"), correct == "True", num("t_req"), num("t_answer"), num("nuwl_term"))
+
+
+# ------------------------------------------------------------------------------------------ breakdowns
+def accuracy_by_category(rows: Sequence[QuestionRow],
+                         methods: Sequence[str]) -> dict[str, dict[str, tuple[float, int]]]:
+    """method -> category -> (accuracy, number of questions); categories with no question are left out."""
+    out: dict[str, dict[str, tuple[float, int]]] = {}
+    for m in methods:
+        mine = [r for r in rows if r.method == m]
+        cats = [c for c in _CATEGORIES if any(r.category == c for r in mine)]
+        cats += sorted({r.category for r in mine} - set(cats))
+        out[m] = {c: _mean([float(r.correct) for r in mine if r.category == c]) for c in cats}
+    return out
+
+
+def latency_by_level(rows: Sequence[QuestionRow],
+                     methods: Sequence[str]) -> dict[str, dict[str, tuple[float, float, int]]]:
+    """method -> level -> (mean t_answer - t_req in s, mean NUWL term, number of questions)."""
+    out: dict[str, dict[str, tuple[float, float, int]]] = {}
+    for m in methods:
+        out[m] = {}
+        for name, _, _ in LEVELS:
+            sel = [r for r in rows if r.method == m and level_of(r.urgency) == name]
+            lat, n = _mean([r.t_answer - r.t_req for r in sel])
+            out[m][name] = (lat, _mean([r.nuwl_term for r in sel])[0], n)
+    return out
+
+
+def _mean(values: Sequence[float]) -> tuple[float, int]:
+    return (math.fsum(values) / len(values) if values else math.nan, len(values))
+
+
+# ------------------------------------------------------------------------------------------ charts
+def _png(fig: Figure, dpi: int = 90) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+_ABLATION_SHADES = ("#54278f", "#756bb1", "#9e9ac8", "#bcbddc", "#d5d4e8")
+
+
+def _method_colors(methods: Sequence[str]) -> list[str]:
+    """ConEQsA red, the sequential baselines blue and green, ablations in shades of purple, oracle grey."""
+    fixed = {"coneqsa": "#d62728", "explore-eqa": "#1f5fbf", "memory-eqa": "#2ca02c", "oracle": "#bbbbbb"}
+    ablations = [m for m in TABLE_II if m != "coneqsa"]
+    out = []
+    for m in methods:
+        if m in fixed:
+            out.append(fixed[m])
+        elif m in ablations:
+            out.append(_ABLATION_SHADES[ablations.index(m) % len(_ABLATION_SHADES)])
+        else:
+            out.append("#777777")
+    return out
+
+
+def metric_chart(bench: BenchOutput) -> bytes:
+    """A grid of bar charts, one per metric, one bar per method, with its 95% interval."""
+    methods = bench.methods
+    fig = Figure(figsize=(12.0, 6.4))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 3)
+    x = np.arange(len(methods))
+    for ax, metric in zip(axes.ravel(), METRICS, strict=True):
+        vals = np.array([bench.summary[m][metric] for m in methods], dtype=float)
+        ci = np.array([bench.intervals.get(m, {}).get(metric, (v, v)) for m, v in zip(methods, vals, strict=True)])
+        err = np.clip(np.vstack([vals - ci[:, 0], ci[:, 1] - vals]), 0.0, None)
+        bars = ax.bar(x, vals, yerr=err, color=_method_colors(methods), capsize=3, edgecolor="black",
+                      linewidth=0.4, error_kw={"elinewidth": 0.8})
+        for bar, m in zip(bars, methods, strict=True):
+            if m == "oracle":
+                bar.set_hatch("//")
+        ax.set_title(METRIC_HEADS[metric], fontsize=10)
+        ax.set_xticks(x)
+        ax.set_xticklabels(methods, rotation=45, ha="right", fontsize=7)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.grid(axis="y", color="#e6e6e6", linewidth=0.6)
+        ax.set_axisbelow(True)
+    fig.suptitle("Metrics per method (bars: value; whiskers: 95% bootstrap interval over scenarios)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def grouped_chart(groups: Sequence[str], series: dict[str, list[float]], title: str, ylabel: str,
+                  size: tuple[float, float] = (12.0, 3.6)) -> bytes:
+    """Grouped bars: one group per entry of ``groups``, one bar per series (method)."""
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    names = list(series)
+    width = 0.8 / max(1, len(names))
+    for i, (name, color) in enumerate(zip(names, _method_colors(names), strict=True)):
+        xs = np.arange(len(groups)) + (i - (len(names) - 1) / 2) * width
+        ax.bar(xs, np.nan_to_num(series[name], nan=0.0), width, label=name, color=color, edgecolor="black",
+               linewidth=0.3, hatch="//" if name == "oracle" else None)
+    ax.set_xticks(np.arange(len(groups)))
+    ax.set_xticklabels(groups, fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.set_title(title, fontsize=10)
+    ax.tick_params(axis="y", labelsize=7)
+    ax.grid(axis="y", color="#e6e6e6", linewidth=0.6)
+    ax.set_axisbelow(True)
+    ax.legend(fontsize=7, ncol=min(len(names), 9), loc="upper center", bbox_to_anchor=(0.5, -0.12), frameon=False)
+    fig.tight_layout()
+    return _png(fig)
+
+
+# ------------------------------------------------------------------------------------------ html
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Helvetica,Arial,sans-serif;margin:24px auto;max-width:1240px;
+color:#222;line-height:1.4;padding:0 16px}
+h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.8em;border-bottom:1px solid #ddd}
+h3{font-size:1.05em;margin-top:1.2em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.9em}
+th,td{border:1px solid #d0d0d0;padding:3px 8px;text-align:right;white-space:nowrap}
+th{background:#f3f3f3}td.name,th.name{text-align:left}
+tr.hl td{background:#fff3f0}
+.ci{color:#777;font-size:.85em}
+img{max-width:100%;height:auto}
+.meta{color:#555}
+.gallery td,.gallery thead th{text-align:center;vertical-align:top;white-space:normal}
+.gallery img{width:280px;border:1px solid #ccc}
+.gallery .cap{font-size:.8em;color:#444}
+figure.episode{margin:1.5em 0;border-top:1px solid #eee;padding-top:.8em}
+figure.episode figcaption{font-size:.9em;color:#444}
+nav a{margin-right:1em}
+"""
+
+
+def _fmt(v: float) -> str:
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3f}"
+
+
+def _img(data: bytes, alt: str) -> str:
+    """An inline PNG; its pixel size is written out so that the layout (and #anchors) do not move on load."""
+    from PIL import Image
+
+    with Image.open(io.BytesIO(data)) as im:
+        w, h = im.size
+    src = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+    return f'<img alt="{html.escape(alt)}" width="{w}" height="{h}" src="{src}">'
+
+
+def _metric_table(bench: BenchOutput, names: Sequence[str], table_id: str) -> str:
+    rows = [m for m in names if m in bench.summary]
+    if not rows:
+        return ""
+    head = "".join(f"<th>{html.escape(METRIC_HEADS[k])}</th>" for k in METRICS)
+    body = []
+    for m in rows:
+        cells = []
+        for k in METRICS:
+            v = bench.summary[m][k]
+            lo, hi = bench.intervals.get(m, {}).get(k, (math.nan, math.nan))
+            cells.append(f'<td data-method="{html.escape(m)}" data-metric="{k}"><span class="v">{_fmt(v)}</span> '
+                         f'<span class="ci">[{_fmt(lo)}, {_fmt(hi)}]</span></td>')
+        hl = ' class="hl"' if m == "coneqsa" else ""
+        n = int(bench.summary[m]["n_questions"])
+        body.append(f'<tr{hl}><td class="name">{html.escape(m)}</td>{"".join(cells)}'
+                    f'<td data-method="{html.escape(m)}" data-metric="n_questions">{n}</td></tr>')
+    return (f'<table id="{table_id}" class="metrics"><thead><tr><th class="name">Method</th>{head}'
+            f'<th>questions</th></tr></thead><tbody>{"".join(body)}</tbody></table>')
+
+
+def _category_table(acc: dict[str, dict[str, tuple[float, int]]]) -> str:
+    cats = list(dict.fromkeys(c for d in acc.values() for c in d))
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in cats)
+    body = []
+    for m, d in acc.items():
+        cells = "".join(f"<td>{_fmt(d[c][0])} <span class=\"ci\">n={d[c][1]}</span></td>" if c in d else "<td>—</td>"
+                        for c in cats)
+        body.append(f'<tr><td class="name">{html.escape(m)}</td>{cells}</tr>')
+    return (f'<table id="by-category"><thead><tr><th class="name">Method</th>{head}</tr></thead>'
+            f'<tbody>{"".join(body)}</tbody></table>')
+
+
+def _level_table(lat: dict[str, dict[str, tuple[float, float, int]]]) -> str:
+    head = "".join(f"<th>{name} [{lo:g}, {hi:g}{')' if hi < 1 else ']'}<br>latency s / NUWL term</th>"
+                   for name, lo, hi in LEVELS)
+    body = []
+    for m, d in lat.items():
+        cells = "".join(f'<td>{"—" if math.isnan(d[n][0]) else f"{d[n][0]:.1f}"} / {_fmt(d[n][1])} '
+                        f'<span class="ci">n={d[n][2]}</span></td>' for n, _, _ in LEVELS)
+        body.append(f'<tr><td class="name">{html.escape(m)}</td>{cells}</tr>')
+    return (f'<table id="by-urgency"><thead><tr><th class="name">Method</th>{head}</tr></thead>'
+            f'<tbody>{"".join(body)}</tbody></table>')
+
+
+@dataclass(frozen=True, slots=True)
+class _EpisodeImage:
+    method: str
+    scenario: str
+    full: bytes
+    thumb: bytes
+    caption: str
+
+    @property
+    def anchor(self) -> str:
+        return _anchor(self.method, self.scenario)
+
+
+def _anchor(method: str, scenario: str) -> str:
+    safe = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in f"{method}-{scenario}")
+    return f"ep-{safe}"
+
+
+def _episode_images(bench: BenchOutput, methods: Sequence[str], scenarios: Sequence[str],
+                    on_progress: Progress | None) -> list[_EpisodeImage]:
+    from PIL import Image
+
+    from coneqsa.bench.episode_figure import SceneContext, episode_figure, read_episode, scene_context
+    from coneqsa.dataset.io import load_dataset
+
+    ds_path = bench.root / "dataset.json"
+    ds = load_dataset(ds_path, check_scenes=False) if ds_path.is_file() else None
+    jobs = [(m, s) for s in scenarios for m in methods if (m, s) in bench.logs]
+    out = []
+    for i, (m, s) in enumerate(jobs):
+        ep = read_episode(bench.logs[(m, s)])
+        ctx = (scene_context(ds, s, bench.root, ds_path.name) if ds is not None
+               else SceneContext(None, None, "no dataset.json in the bench folder"))
+        full = _png(episode_figure(ep, ctx), dpi=90)
+        with Image.open(io.BytesIO(full)) as im:
+            rgb = im.convert("RGB")
+        full = _palette_png(rgb)
+        rgb.thumbnail((300, 300))
+        thumb = _palette_png(rgb)
+        sm = ep.summary
+        cap = f"Acc {sm.acc:.2f} · NS {sm.ns:.2f} · NUWL {sm.nuwl:.2f}"
+        out.append(_EpisodeImage(m, s, full, thumb, cap))
+        if on_progress:
+            on_progress(i + 1, len(jobs), f"{m}/{s}")
+    return out
+
+
+def _palette_png(im) -> bytes:
+    """A 256-colour PNG: the figures are flat colours, so this keeps them sharp at a third of the bytes."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    im.quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
+def _gallery(images: Sequence[_EpisodeImage], methods: Sequence[str]) -> str:
+    if not images:
+        return "<p class=\"meta\">No episode logs in this bench folder.</p>"
+    by = {(e.method, e.scenario): e for e in images}
+    cols = [m for m in methods if any(e.method == m for e in images)]
+    scen = list(dict.fromkeys(e.scenario for e in images))
+    head = "".join(f"<th>{html.escape(m)}</th>" for m in cols)
+    rows = []
+    for s in scen:
+        cells = []
+        for m in cols:
+            e = by.get((m, s))
+            cells.append("<td>—</td>" if e is None else
+                         f'<td><a href="#{e.anchor}">{_img(e.thumb, f"{m} on {s}")}</a>'
+                         f'<div class="cap">{html.escape(e.caption)}</div></td>')
+        rows.append(f'<tr><th class="name">{html.escape(s)}</th>{"".join(cells)}</tr>')
+    return (f'<table class="gallery" id="gallery-table"><thead><tr><th class="name">Scenario</th>{head}</tr></thead>'
+            f'<tbody>{"".join(rows)}</tbody></table>')
+
+
+def _figures(images: Sequence[_EpisodeImage]) -> str:
+    return "".join(
+        f'<figure class="episode" id="{e.anchor}">{_img(e.full, f"{e.method} on {e.scenario}")}'
+        f'<figcaption>{html.escape(e.scenario)} · {html.escape(e.method)} — {html.escape(e.caption)} · '
+        f'<a href="#episodes">back to the thumbnails</a></figcaption></figure>' for e in images)
+
+
+def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = ("coneqsa", "explore-eqa"),
+                 max_scenarios: int | None = None, on_progress: Progress | None = None) -> str:
+    """The HTML text of the report. ``episode_methods`` (None: all) get a figure per scenario, at most
+    ``max_scenarios`` scenarios (None: all); ``on_progress(done, total, what)`` follows the figures."""
+    methods = bench.methods
+    ep_methods = [m for m in (methods if episode_methods is None else episode_methods) if m in methods]
+    scenarios = bench.scenarios[: max_scenarios] if max_scenarios is not None else bench.scenarios
+    acc = accuracy_by_category(bench.questions, methods)
+    lat = latency_by_level(bench.questions, methods)
+    cats = list(dict.fromkeys(c for d in acc.values() for c in d))
+    charts = {
+        "metrics": metric_chart(bench),
+        "category": grouped_chart(cats, {m: [acc[m].get(c, (math.nan, 0))[0] for c in cats] for m in methods},
+                                  "Accuracy by question category", "accuracy"),
+        "latency": grouped_chart([n for n, _, _ in LEVELS], {m: [lat[m][n][0] for n, _, _ in LEVELS] for m in methods},
+                                 "Mean latency (t_answer − t_req) by annotated urgency level", "seconds"),
+        "nuwl": grouped_chart([n for n, _, _ in LEVELS], {m: [lat[m][n][1] for n, _, _ in LEVELS] for m in methods},
+                              "Mean NUWL term by annotated urgency level", "NUWL term"),
+    }
+    images = _episode_images(bench, ep_methods, scenarios, on_progress)
+    others = [m for m in methods if m not in (*TABLE_I, *TABLE_II, "oracle")]
+    n_q = len({(q.scenario, q.qid) for q in bench.questions})
+    sections = [
+        "<h1>ConEQsA bench report</h1>",
+        f'<p class="meta">{len(bench.scenarios)} scenarios, {n_q} questions, {len(methods)} methods '
+        f"({html.escape(', '.join(methods))}). Values are means over all questions; brackets give the 95% "
+        "bootstrap interval over scenarios.</p>",
+        '<nav><a href="#tables">Tables</a><a href="#charts">Charts</a><a href="#categories">By category</a>'
+        '<a href="#urgency">By urgency</a><a href="#episodes">Episodes</a></nav>',
+        '<h2 id="tables">Table I: ConEQsA vs sequential baselines</h2>', _metric_table(bench, TABLE_I, "table-1"),
+        "<h2>Table II: ablations of the priority score</h2>", _metric_table(bench, TABLE_II, "table-2"),
+    ]
+    if "oracle" in methods:
+        sections += ["<h2>Bound (reads ground truth; not a method)</h2>",
+                     _metric_table(bench, ("oracle",), "table-bound")]
+    if others:
+        sections += ["<h2>Other methods</h2>", _metric_table(bench, others, "table-other")]
+    sections += [
+        '<h2 id="charts">Metrics with intervals</h2>', _img(charts["metrics"], "bar charts of every metric"),
+        '<h2 id="categories">Accuracy by question category</h2>', _category_table(acc),
+        _img(charts["category"], "accuracy by category"),
+        '<h2 id="urgency">Latency and NUWL by urgency level</h2>',
+        '<p class="meta">Latency is the mean of t_answer − t_req over the questions of a level; the NUWL term is '
+        "u·(steps started before the question + its own), as in the NUWL column.</p>",
+        _level_table(lat), _img(charts["latency"], "latency by urgency level"),
+        _img(charts["nuwl"], "NUWL term by urgency level"),
+        '<h2 id="episodes">Episodes</h2>',
+        '<p class="meta">Each thumbnail links to its full figure below: the floor plan with the trajectory '
+        "coloured by question (left) and the question timeline (right).</p>",
+        _gallery(images, ep_methods), _figures(images),
+    ]
+    body = "\n".join(s for s in sections if s)
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>ConEQsA bench report</title>'
+            f"<style>{_CSS}</style></head><body>\n{body}\n</body></html>\n")
+
+
+def write_report(root: str | Path, out: str | Path, *,
+                 episode_methods: Sequence[str] | None = ("coneqsa", "explore-eqa"),
+                 max_scenarios: int | None = None, on_progress: Progress | None = None) -> Path:
+    """Read the bench folder ``root`` and write its report to ``out``; return the path written."""
+    text = build_report(read_bench(root), episode_methods=episode_methods, max_scenarios=max_scenarios,
+                        on_progress=on_progress)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    return out
