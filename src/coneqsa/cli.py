@@ -78,7 +78,8 @@ def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.
     """Check a CAEQs dataset; exit 0 when valid, 1 with every problem listed otherwise."""
     from coneqsa.dataset.io import dataset_problems
 
-    problems = dataset_problems(path)
+    with _err().status(f"checking {path}", spinner="dots") if not _state.quiet else _null():
+        problems = dataset_problems(path)
     if problems:
         err = _err()
         for p in problems:
@@ -191,17 +192,24 @@ def bench(
 @app.command()
 def tune(
     split: Annotated[str, typer.Option(help="Split to tune on; the test split is refused.")] = "val",
-    scenes: Annotated[int, typer.Option(min=1, help="Scenes of the generated split.")] = 20,
+    scenes: Annotated[int, typer.Option(min=1, help="Scenes of the generated split.")] = 40,
     seed: Annotated[int, typer.Option(help="Dataset seed.")] = 0,
     workers: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
 ) -> None:
     """Pick the priority weights on the validation split by grid search; prints the best weights."""
-    from coneqsa.bench.tune import tune_weights
+    from coneqsa.bench.tune import GRID, tune_weights
 
     if split == "test":
         raise typer.BadParameter("weights are never chosen on the test split; use --split val", param_hint="--split")
-    best, table = tune_weights(split=split, n_scenes=scenes, seed=seed, workers=workers,
-                               console=_err() if not _state.quiet else None)
+    n = len(GRID["w_u"]) * len(GRID["w_s"]) * len(GRID["w_r"])
+    with _progress(n, "candidates") as bar:
+        task = bar.add_task("candidates", total=n)
+
+        def seen(line: str) -> None:
+            bar.console.print(line, markup=False)
+            bar.advance(task)
+
+        best, table = tune_weights(split=split, n_scenes=scenes, seed=seed, workers=workers, on_candidate=seen)
     for row in table[:5]:
         _out().print(row)
     _out().print(f"best weights (w_u, w_s, w_r, w_d) = {best}")

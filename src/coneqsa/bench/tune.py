@@ -8,9 +8,8 @@ is never used here, and the shipped defaults in ``coneqsa.modules.priority`` are
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import replace
-
-from rich.console import Console
 
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.methods import METHODS
@@ -26,9 +25,12 @@ GRID: dict[str, tuple[float, ...]] = {
 }
 
 
-def tune_weights(*, split: str = "val", n_scenes: int = 20, seed: int = 0, workers: int = 1,
-                 console: Console | None = None) -> tuple[tuple[float, float, float, float], list[str]]:
-    """The best (w_u, w_s, w_r, w_d) on the split, and a ranked text table of every candidate."""
+def tune_weights(*, split: str = "val", n_scenes: int = 40, seed: int = 0, workers: int = 1,
+                 on_candidate: Callable[[str], None] | None = None,
+                 ) -> tuple[tuple[float, float, float, float], list[str]]:
+    """The best (w_u, w_s, w_r, w_d) on the split, and a ranked text table of every candidate.
+
+    ``on_candidate`` receives one line per candidate as it is scored (progress)."""
     from coneqsa.bench import runner
 
     if split == "test":
@@ -47,9 +49,8 @@ def tune_weights(*, split: str = "val", n_scenes: int = 20, seed: int = 0, worke
         res = [r for e in run.episodes for r in question_results(list(e.events), scenario=e.scenario)]
         s = summarize(res)
         scored.append((s.nuwl + s.ns, n, (wu, ws, wr, 1.0), s))
-        if console is not None:
-            console.print(f"[{n + 1}/{len(combos)}] w=({wu}, {ws}, {wr}, 1.0): NUWL {s.nuwl:.3f} NS {s.ns:.3f} "
-                          f"Acc {s.acc:.3f}", markup=False)
+        if on_candidate is not None:
+            on_candidate(f"w=({wu}, {ws}, {wr}, 1.0): NUWL {s.nuwl:.3f} NS {s.ns:.3f} Acc {s.acc:.3f}")
     scored.sort(key=lambda r: (r[0], r[1]))
     table = [f"{obj:.4f}  w={w}  nuwl={s.nuwl:.3f} ns={s.ns:.3f} acc={s.acc:.3f}" for obj, _, w, s in scored]
     return scored[0][2], table
