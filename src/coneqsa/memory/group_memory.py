@@ -75,6 +75,8 @@ class GroupMemory:
         self.scope = scope
         self._items: list[MemoryItem] = []
         self._names: list[frozenset[str]] = []
+        #: Places the agent stood at without opening the frontier it went for: unreachable frontiers.
+        self.dead_ends: list[tuple[float, float]] = []
 
     def reset(self, scope: str | None = None) -> None:
         """Forgets everything; the map's grids are cleared in place, not reallocated."""
@@ -83,6 +85,7 @@ class GroupMemory:
         self.retriever.reset()
         self._items.clear()
         self._names.clear()
+        self.dead_ends.clear()
         if scope is not None:
             self.scope = scope
 
@@ -124,6 +127,10 @@ class GroupMemory:
             names.add(normalize_label(record.room))
         self._names.append(frozenset(names))
         return item
+
+    def near_dead_end(self, xy: tuple[float, float], radius: float = 0.3) -> bool:
+        """Whether ``xy`` lies within ``radius`` of a place where a frontier could not be opened."""
+        return any((xy[0] - x) ** 2 + (xy[1] - y) ** 2 < radius * radius for x, y in self.dead_ends)
 
     def saw_target(self, item_id: int, targets: Iterable[str]) -> bool:
         """Whether the item's room or a detection label matches one of the targets (see the module doc)."""

@@ -35,14 +35,12 @@ class Planner:
 
     def __init__(self, reasoner: SymbolicReasoner, memory: GroupMemory, config: AgentConfig) -> None:
         self.reasoner, self.memory, self.config = reasoner, memory, config
-        self._blocked: list[tuple[float, float]] = []
         self._approached: set[int] = set()
         self._last_target: tuple[float, float] | None = None
         self._last_pose: Pose | None = None
         self._committed: tuple[str, tuple[float, float]] | None = None
 
     def reset(self) -> None:
-        self._blocked.clear()
         self._approached.clear()
         self._last_target = None
         self._last_pose = None
@@ -59,7 +57,7 @@ class Planner:
         tx, ty = self._last_target
         if math.hypot(after.x - tx, after.y - ty) < 0.3 or (
                 before.distance_to(after) < 0.05 and abs(before.yaw - after.yaw) < 1e-3):
-            self._blocked.append(self._last_target)
+            self.memory.dead_ends.append(self._last_target)
 
     def next_target(self, q: QuestionParsed, pose: Pose) -> ExplorationTarget | None:
         """The next pose to step towards, or None when nothing is left to explore or approach."""
@@ -206,4 +204,4 @@ class Planner:
         return None
 
     def _is_blocked(self, xy: tuple[float, float]) -> bool:
-        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.3 for bx, by in self._blocked)
+        return self.memory.near_dead_end(xy)

@@ -239,12 +239,14 @@ class SymbolicReasoner:
     def _area_explored(self, room: str | None, memory: GroupMemory) -> bool:
         """No significant frontier left in a named room (or, for the whole house, anywhere).
 
-        A frontier is significant when it opens at least ``min_frontier_gain_m2`` of unknown area;
-        smaller ones are the slivers behind furniture that no step would reveal. A frontier belongs
+        A frontier is significant when it opens at least ``min_frontier_gain_m2`` of unknown area and
+        the agent has not already stood at it in vain (a dead end in memory); smaller ones are the
+        slivers behind furniture that no step would reveal. A frontier belongs
         to a room when the map labels the cells around its centroid with that room.
         """
         amap = memory.map
-        frontiers = [f for f in amap.frontiers() if f.unexplored_gain >= self.config.min_frontier_gain_m2]
+        frontiers = [f for f in amap.frontiers() if f.unexplored_gain >= self.config.min_frontier_gain_m2
+                     and not memory.near_dead_end(f.centroid)]
         if room is None:
             return not frontiers
         if not any(_room_matches(lab, room) for lab in amap.rooms_seen()):
