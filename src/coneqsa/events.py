@@ -105,13 +105,18 @@ class Preempted(_Event):
 
 
 class StepTaken(_Event):
-    """One exploration step for ``qid`` ended at ``t`` with the agent at ``pose``."""
+    """One exploration step for ``qid`` ended at ``t`` with the agent at ``pose``.
+
+    ``frontiers`` are the centroids of the frontiers on the agent's own map after the step (for
+    figures; no metric reads them).
+    """
 
     event: Literal["step_taken"] = "step_taken"
     qid: str
     step: int = Field(ge=1, description="index of this step in the scenario, from 1")
     pose: tuple[float, float, float]
     target: tuple[float, float] | None = None
+    frontiers: tuple[tuple[float, float], ...] = ()
 
 
 class StopChecked(_Event):
@@ -133,9 +138,12 @@ class Answered(_Event):
 
 
 class ScenarioFinished(_Event):
+    """The end of a scenario; ``objects`` are the agent's remembered objects as (label, x, y, confidence)."""
+
     event: Literal["scenario_finished"] = "scenario_finished"
     scenario: str
     steps: int = Field(ge=0)
+    objects: tuple[tuple[str, float, float, float], ...] = ()
 
 
 Event = Annotated[

@@ -3,8 +3,9 @@
 What happened (arrivals, selections, steps, preemptions, answers) comes from the log alone. The floor
 plan, the explored area and the camera views are re-rendered from the logged poses by the built-in
 simulator, for display only: a figure is evaluation, so it may read the scene and the true answers.
-Frontiers and remembered objects are not logged; the figure shows the step targets and fades the
-floor the camera never saw instead. Only the object-oriented matplotlib API is used (no pyplot).
+The agent's frontiers after each step and its remembered objects at the end are logged too and drawn
+over the plan (logs written before they were logged simply lack them). Only the object-oriented
+matplotlib API is used (no pyplot).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from coneqsa.events import (
     Preempted,
     QuestionArrived,
     QuestionParsed,
+    ScenarioFinished,
     ScenarioStarted,
     Selected,
     StepTaken,
@@ -390,6 +392,7 @@ class _PlanArtists:
 
     trail: LineCollection
     targets: PathCollection
+    frontiers: PathCollection
     fog: AxesImage
     here: Line2D
     heading: Line2D
@@ -427,6 +430,14 @@ def _draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], m
     where, colors = _targets(ep, n)
     targets = ax.scatter(where[:, 0], where[:, 1], marker="x", s=14, linewidths=0.8, c=colors or None, alpha=0.75,
                          zorder=11)
+    fr = _frontiers(ep, n)
+    frontiers = ax.scatter(fr[:, 0], fr[:, 1], marker="^", s=22, c="#2ca02c", edgecolors="black", linewidths=0.4,
+                           zorder=11.5)
+    if upto is None:
+        objs = _remembered(ep)
+        if objs.size:
+            ax.scatter(objs[:, 0], objs[:, 1], marker="D", s=10, c="#7b2cbf", edgecolors="white", linewidths=0.4,
+                       zorder=11.4, alpha=0.9)
     ax.plot([xy[0, 0]], [xy[0, 1]], marker="s", color="black", markersize=6, zorder=14)
     ax.annotate("start", (xy[0, 0], xy[0, 1]), xytext=(-6, -9), textcoords="offset points", fontsize=6.5,
                 ha="right", zorder=14, bbox={"boxstyle": "round,pad=0.1", "fc": "white", "alpha": 0.8, "lw": 0})
@@ -439,13 +450,27 @@ def _draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], m
     ax.add_line(heading)
     if upto is None:
         _mark_answers(ax, ep, xy)
-    return _PlanArtists(trail, targets, fog, here, heading)
+    return _PlanArtists(trail, targets, frontiers, fog, here, heading)
 
 
 def _targets(ep: EpisodeLog, n: int) -> tuple[np.ndarray, list[str]]:
     """The targets of the first ``n`` steps (an (m, 2) array) and the colour of the question each served."""
     shown = [s for s in ep.steps[:n] if s.target is not None]
     return np.array([s.target for s in shown], dtype=float).reshape(-1, 2), [ep.color(s.qid) for s in shown]
+
+
+def _frontiers(ep: EpisodeLog, n: int) -> np.ndarray:
+    """The agent's frontier centroids after step ``n`` (an (m, 2) array; empty before any step)."""
+    pts = ep.steps[n - 1].frontiers if n > 0 else ()
+    return np.array(pts, dtype=float).reshape(-1, 2)
+
+
+def _remembered(ep: EpisodeLog) -> np.ndarray:
+    """Where the agent's memory placed the objects it remembered at the end, as an (m, 2) array."""
+    for e in reversed(ep.events):
+        if isinstance(e, ScenarioFinished):
+            return np.array([(x, y) for _, x, y, _ in e.objects], dtype=float).reshape(-1, 2)
+    return np.zeros((0, 2))
 
 
 def _fog(mask: np.ndarray, blank: bool = False) -> np.ndarray:
@@ -490,6 +515,10 @@ def _plan_legend(ax: Axes, ep: EpisodeLog, has_scene: bool) -> None:
                for q in ep.questions if q.steps]
     handles += [
         Line2D([], [], marker="x", linestyle="none", color="#444444", label="step target"),
+        Line2D([], [], marker="^", linestyle="none", color="#2ca02c", markeredgecolor="black",
+               label="frontier (agent's map, last step)"),
+        Line2D([], [], marker="D", linestyle="none", color="#7b2cbf", markersize=4,
+               label="remembered object (agent's memory)"),
         Line2D([], [], marker="o", linestyle="none", color="#999999", markeredgecolor="black",
                label="answered here (white: several)"),
         Line2D([], [], marker="*", linestyle="none", color="#999999", markeredgecolor="black", markersize=10,
@@ -767,6 +796,7 @@ class _AnimPanels:
         self.plan.targets.set_offsets(where)
         if colors:
             self.plan.targets.set_color(colors)
+        self.plan.frontiers.set_offsets(_frontiers(ep, k))
         self.plan.here.set_data([pose.x], [pose.y])
         self.plan.heading.set_data([pose.x, pose.x + 0.7 * math.cos(pose.yaw)],
                                    [pose.y, pose.y + 0.7 * math.sin(pose.yaw)])

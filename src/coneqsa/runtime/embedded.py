@@ -226,8 +226,11 @@ class _Episode:
         self.used[qid] += 1
         self.pool.add_steps(qid)
         p = obs.pose
+        frontiers = tuple((round(f.centroid[0], 2), round(f.centroid[1], 2)) for f in self.memory.map.frontiers()
+                          if f.unexplored_gain >= self.m.agent.frontier_min_gain_m2)
         self.log(StepTaken(t=self.clock, qid=qid, step=self.steps, pose=(round(p.x, 3), round(p.y, 3),
-                           round(p.yaw, 4)), target=(round(target.pose.x, 3), round(target.pose.y, 3))))
+                           round(p.yaw, 4)), target=(round(target.pose.x, 3), round(target.pose.y, 3)),
+                           frontiers=frontiers))
         d = self.stopping.check(q, self.used[qid], self.sc.max_steps, nothing_left=False)
         if d.checked:
             self.log(StopChecked(t=self.clock, qid=qid, confidence=round(d.confidence, 6), stop=d.stop))
@@ -262,7 +265,9 @@ class _Episode:
             if nxt is None:
                 break
             self.clock = max(self.clock, nxt)
-        self.log(ScenarioFinished(t=self.clock, scenario=self.sc.id, steps=self.steps))
+        remembered = tuple((t.label, round(t.position[0], 2), round(t.position[1], 2), round(t.confidence, 3))
+                           for t in self.memory.objects.tracks(min_confidence=0.6))
+        self.log(ScenarioFinished(t=self.clock, scenario=self.sc.id, steps=self.steps, objects=remembered))
 
 
 def run_scenario(
