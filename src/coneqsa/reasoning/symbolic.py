@@ -51,6 +51,8 @@ class ReasonerConfig:
     confidence of a "no" (or of a count) once the relevant rooms are explored; ``unexplored_conf``
     the same before that. ``attr_support``: share of attribute votes needed to trust a state or colour.
     ``min_frontier_gain_m2``: frontiers opening less unknown area than this do not keep an area unexplored.
+    ``count_track_conf``: counts include tracks from this confidence (lower than ``min_track_conf``: a
+    count misses every object seen only once; chosen on the validation split among 0.3-0.45).
     Objects no larger than ``small_object_m`` are only seen from nearby: a "no" or a count for them needs
     ``min_room_views`` views taken inside the room, else its confidence is ``unvisited_conf``.
     """
@@ -63,6 +65,7 @@ class ReasonerConfig:
     near_radius_m: float = 1.6
     on_radius_m: float = 0.9
     min_frontier_gain_m2: float = 1.0
+    count_track_conf: float = 0.45
     small_object_m: float = 0.35
     min_room_views: int = 2
     unvisited_conf: float = 0.6
@@ -210,10 +213,11 @@ class SymbolicReasoner:
         return _room_matches(label, wanted)
 
     # ------------------------------------------------------------------------------------ helpers
-    def _seen(self, memory: GroupMemory, label: str | None) -> list[ObjectTrack]:
+    def _seen(self, memory: GroupMemory, label: str | None, min_conf: float | None = None) -> list[ObjectTrack]:
         if label is None:
             return []
-        tracks = memory.objects.tracks(label=label, min_confidence=self.config.min_track_conf)
+        floor = self.config.min_track_conf if min_conf is None else min_conf
+        tracks = memory.objects.tracks(label=label, min_confidence=floor)
         return sorted(tracks, key=lambda t: (-t.confidence, t.track_id))
 
     def object_room(self, track: ObjectTrack, memory: GroupMemory) -> str | None:
@@ -285,7 +289,7 @@ class SymbolicReasoner:
         return ch.no(), self._explored_conf(q.room, memory, q.object), "not seen"
 
     def _counting(self, q: ParsedQuestion, ch: _Choices, memory: GroupMemory):
-        tracks = self._seen(memory, q.object)
+        tracks = self._seen(memory, q.object, self.config.count_track_conf)
         region: str | None = q.room
         if q.landmark is not None and q.landmark != q.object:
             anchors = self._in_room(self._seen(memory, q.landmark), q.room, memory)
