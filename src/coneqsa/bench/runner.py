@@ -15,6 +15,7 @@ from pathlib import Path
 
 from coneqsa.dataset.schema import Dataset
 from coneqsa.events import Event
+from coneqsa.methods import MethodConfig
 from coneqsa.methods import method as get_method
 
 __all__ = ["BenchRun", "Episode", "run_episodes"]
@@ -44,10 +45,10 @@ class BenchRun:
 _WORKER: dict[str, object] = {}
 
 
-def _init_worker(dataset: Dataset, base_dir: str | None, seed: int) -> None:
+def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: str | None, seed: int) -> None:
     from coneqsa.runtime.embedded import Toolkit
 
-    _WORKER.update(dataset=dataset, base_dir=base_dir, seed=seed, toolkit=Toolkit())
+    _WORKER.update(dataset=dataset, configs=configs, base_dir=base_dir, seed=seed, toolkit=Toolkit())
 
 
 def _run_job(job: tuple[str, int]) -> Episode:
@@ -56,29 +57,34 @@ def _run_job(job: tuple[str, int]) -> Episode:
     name, idx = job
     dataset: Dataset = _WORKER["dataset"]  # type: ignore[assignment]
     sc = dataset.scenarios[idx]
-    r = run_scenario(sc, get_method(name), seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
+    config = _WORKER["configs"][name]  # type: ignore[index]
+    r = run_scenario(sc, config, seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
                      toolkit=_WORKER["toolkit"], base_dir=_WORKER["base_dir"])  # type: ignore[arg-type]
     return Episode(name, idx, sc.id, r.events, r.steps, r.wall_s)
 
 
 def run_episodes(
     dataset: Dataset,
-    methods: Sequence[str],
+    methods: Sequence[str | MethodConfig],
     *,
     workers: int = 1,
     seed: int = 0,
     base_dir: str | Path | None = None,
     on_done: Callable[[Episode], None] | None = None,
 ) -> BenchRun:
-    """Every method on every scenario; ``on_done`` is called once per finished episode (progress)."""
-    for name in methods:
-        get_method(name)  # fail early with the list of known names
-    jobs = [(name, i) for name in methods for i in range(len(dataset.scenarios))]
+    """Every method on every scenario; ``on_done`` is called once per finished episode (progress).
+
+    A method is a name from ``coneqsa.methods`` (an unknown one fails here, listing the known ones) or
+    a ``MethodConfig`` of one's own, e.g. a weight candidate while tuning.
+    """
+    configs = {c.name: c for c in (get_method(m) if isinstance(m, str) else m for m in methods)}
+    names = list(configs)
+    jobs = [(name, i) for name in names for i in range(len(dataset.scenarios))]
     t0 = time.perf_counter()
     results: dict[tuple[str, int], Episode] = {}
     bdir = None if base_dir is None else str(base_dir)
     if workers <= 1:
-        _init_worker(dataset, bdir, seed)
+        _init_worker(dataset, configs, bdir, seed)
         for job in jobs:
             ep = _run_job(job)
             results[job] = ep
@@ -87,8 +93,8 @@ def run_episodes(
     else:
         ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
         # Interleave scenarios so that long episodes are spread over the workers.
-        order = sorted(jobs, key=lambda j: (j[1], methods.index(j[0])))
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(dataset, bdir, seed)) as pool:
+        order = sorted(jobs, key=lambda j: (j[1], names.index(j[0])))
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(dataset, configs, bdir, seed)) as pool:
             for ep in pool.imap_unordered(_run_job, order, chunksize=2):
                 results[(ep.method, ep.scenario_index)] = ep
                 if on_done:

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import METHODS
+from coneqsa.methods import method
 from coneqsa.metrics import question_results, summarize
 from coneqsa.modules.priority import PriorityWeights
 
@@ -39,13 +39,8 @@ def tune_weights(*, split: str = "val", n_scenes: int = 40, seed: int = 0, worke
     scored = []
     combos = list(itertools.product(GRID["w_u"], GRID["w_s"], GRID["w_r"]))
     for n, (wu, ws, wr) in enumerate(combos):
-        name = f"tune-{n}"
-        weights = PriorityWeights(wu, ws, wr, 1.0)
-        METHODS[name] = replace(METHODS["coneqsa"], name=name, weights=weights)
-        try:
-            run = runner.run_episodes(ds, [name], workers=workers, seed=seed)
-        finally:
-            del METHODS[name]
+        candidate = replace(method("coneqsa"), name=f"tune-{n}", weights=PriorityWeights(wu, ws, wr, 1.0))
+        run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
         res = [r for e in run.episodes for r in question_results(list(e.events), scenario=e.scenario)]
         s = summarize(res)
         scored.append((s.nuwl + s.ns, n, (wu, ws, wr, 1.0), s))

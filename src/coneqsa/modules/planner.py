@@ -37,13 +37,11 @@ class Planner:
         self.reasoner, self.memory, self.config = reasoner, memory, config
         self._approached: set[int] = set()
         self._last_target: tuple[float, float] | None = None
-        self._last_pose: Pose | None = None
         self._committed: tuple[str, tuple[float, float]] | None = None
 
     def reset(self) -> None:
         self._approached.clear()
         self._last_target = None
-        self._last_pose = None
         self._committed = None
 
     def note_moved(self, before: Pose, after: Pose) -> None:

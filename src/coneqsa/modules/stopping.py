@@ -23,12 +23,12 @@ class StoppingModule:
     def __init__(self, reasoner: SymbolicReasoner, memory: GroupMemory, tau_stop: float, every: int = 1) -> None:
         self.reasoner, self.memory, self.tau, self.every = reasoner, memory, tau_stop, max(1, every)
 
-    def check(self, q: QuestionParsed, used_steps: int, max_steps: int, *, nothing_left: bool) -> StopDecision:
-        """Decide after a step; ``nothing_left`` means no frontier and nothing to approach remains."""
+    def check(self, q: QuestionParsed, used_steps: int, max_steps: int) -> StopDecision:
+        """Decide after a step: stop when confident (checked every ``every`` steps) or out of budget."""
         if used_steps >= max_steps:
             conf = self.reasoner.assess(q.parsed, q.choices, self.memory).confidence
             return StopDecision(True, True, conf, budget_spent=True)
-        if used_steps % self.every != 0 and not nothing_left:
+        if used_steps % self.every != 0:
             return StopDecision(False, False, 0.0)
         conf = self.reasoner.assess(q.parsed, q.choices, self.memory).confidence
-        return StopDecision(True, conf >= self.tau or nothing_left, conf)
+        return StopDecision(True, conf >= self.tau, conf)

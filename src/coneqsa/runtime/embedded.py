@@ -13,6 +13,7 @@ past the paper, which runs the Finishing Module only at arrival.
 from __future__ import annotations
 
 import time
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -81,8 +82,6 @@ def _default_annotator(method: MethodConfig) -> AnnotatorFactory:
 
 def _episode_seed(scenario_id: str, seed: int) -> int:
     """A per-scenario seed that does not depend on the method, so methods see the same noise stream."""
-    import zlib
-
     return (zlib.crc32(scenario_id.encode()) ^ (seed * 0x9E3779B1)) & 0x7FFFFFFF
 
 
@@ -91,7 +90,7 @@ class _Episode:
 
     def __init__(self, scenario: Scenario, method: MethodConfig, toolkit: Toolkit,
                  annotator: Annotator, scene: SceneSpec, seed: int) -> None:
-        self.sc, self.m, self.kit = scenario, method, toolkit
+        self.sc, self.m = scenario, method
         cfg = method.agent
         self.step_s = cfg.step_seconds
         self.env = toolkit.env
@@ -191,13 +190,22 @@ class _Episode:
                 if not self.m.shared_memory:
                     self.memory.reset()
                     self.memory.add(self.last_obs, self.last_record)
-            found = self.finishing.check(self.questions[qid])
-            if found is not None:
-                if self.used[qid] == 0:
-                    self.log(DirectlyAnswered(t=self.clock, qid=qid, confidence=found.confidence))
-                self.answer(AnswerRequested(self.clock, qid, found.confidence, direct=self.used[qid] == 0))
-                continue
-            self.current = qid
+            if not self.settle_from_memory(qid):
+                self.current = qid
+        return True
+
+    def settle_from_memory(self, qid: str) -> bool:
+        """Answer ``qid`` now when Group Memory already settles it (Finishing Module); True if answered.
+
+        It counts as a direct answer when the question took no step of its own.
+        """
+        found = self.finishing.check(self.questions[qid])
+        if found is None:
+            return False
+        direct = self.used[qid] == 0
+        if direct:
+            self.log(DirectlyAnswered(t=self.clock, qid=qid, confidence=found.confidence))
+        self.answer(AnswerRequested(self.clock, qid, found.confidence, direct=direct))
         return True
 
     def step(self) -> None:
@@ -231,7 +239,7 @@ class _Episode:
         self.log(StepTaken(t=self.clock, qid=qid, step=self.steps, pose=(round(p.x, 3), round(p.y, 3),
                            round(p.yaw, 4)), target=(round(target.pose.x, 3), round(target.pose.y, 3)),
                            frontiers=frontiers))
-        d = self.stopping.check(q, self.used[qid], self.sc.max_steps, nothing_left=False)
+        d = self.stopping.check(q, self.used[qid], self.sc.max_steps)
         if d.checked:
             self.log(StopChecked(t=self.clock, qid=qid, confidence=round(d.confidence, 6), stop=d.stop))
         if d.stop:
@@ -244,14 +252,8 @@ class _Episode:
         if not self.m.finishing:
             return
         for pooled in self.pool.ranked():
-            if pooled.qid == self.current:
-                continue
-            found = self.finishing.check(self.questions[pooled.qid])
-            if found is not None:
-                if self.used[pooled.qid] == 0:
-                    self.log(DirectlyAnswered(t=self.clock, qid=pooled.qid, confidence=found.confidence))
-                self.answer(AnswerRequested(self.clock, pooled.qid, found.confidence,
-                                            direct=self.used[pooled.qid] == 0))
+            if pooled.qid != self.current:
+                self.settle_from_memory(pooled.qid)
 
     def run(self) -> None:
         self.log(ScenarioStarted(t=0.0, scenario=self.sc.id, method=self.m.name, max_steps=self.sc.max_steps,
