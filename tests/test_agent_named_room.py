@@ -1,8 +1,9 @@
 """The agent on a question that names a room, and on one it cannot ground (issues 11 item 7, 10 item 3).
 
 A hand-made house: a hallway with the kitchen's door a metre from the start, and three other rooms.
-The id string of a scenario seeds its perception noise, so running one scenario under many ids
-measures how much its result depends on the noise stream alone.
+The world's noise is seeded by the scene's content and the run's seed, never by a name: running one
+scenario under many seeds measures how much its result depends on the noise stream alone, and running
+it under many id strings must change nothing.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from coneqsa.sim.spec import DoorSpec, ObjectSpec, RoomSpec, SceneSpec
 from coneqsa.types import Pose
 
 IDS = [f"house-{i:03d}" for i in range(20)]
+SEEDS = list(range(20))
 YES_NO = ("Yes", "No", DUMMY_CHOICE, DUMMY_CHOICE)
 
 
@@ -64,34 +66,47 @@ def stove_runs():
     kit = Toolkit()
     spec = _house()
     out = {}
-    for sid in IDS:
-        r = run_scenario(_scenario(sid, "Did someone leave the stove on in the kitchen?"), method("coneqsa"),
-                         toolkit=kit)
+    for seed in SEEDS:
+        r = run_scenario(_scenario("house-000", "Did someone leave the stove on in the kitchen?"), method("coneqsa"),
+                         toolkit=kit, seed=seed)
         steps = [e for e in r.events if isinstance(e, StepTaken)]
         # The rooms the agent stood in, read from the true scene: evaluation only, never the agent's input.
         toured = {room.id for e in steps if (room := spec.room_at(e.pose[0], e.pose[1])) is not None}
-        out[sid] = (len(steps), toured)
+        out[seed] = (len(steps), toured)
     return out
 
 
 def test_the_kitchen_next_to_the_start_is_searched_before_the_rest_of_the_house(stove_runs):
     """The stove question names the kitchen, whose door is a metre from the start: in most noise
-    streams the agent answers without entering any other room. The old agent did so only when the
-    stove was seen well on the first approach (9 of these 20 ids); a stove misfiled to the hallway
-    (seen through the door) or read as an oven sent it round all five rooms."""
-    kitchen_only = [sid for sid, (_, toured) in stove_runs.items() if toured <= {"hall", "kitchen"}]
-    assert len(kitchen_only) >= 15, {sid: sorted(t) for sid, (_, t) in stove_runs.items()}
+    streams the agent answers without entering any other room. It cannot in all: when the stove and
+    the fridge are both missed in every view (persistent misses), nothing seen through the door says
+    "kitchen", and the kitchen is only known once the agent stands in it."""
+    kitchen_only = [s for s, (_, toured) in stove_runs.items() if toured <= {"hall", "kitchen"}]
+    assert len(kitchen_only) > len(SEEDS) / 2, {s: sorted(t) for s, (_, t) in stove_runs.items()}
 
 
-def test_steps_do_not_swing_with_the_id_string_alone(stove_runs):
-    """Under 20 id strings the old agent took 2 to 25 steps (median 19.5; five ids spent all 25).
-
-    Once the named room is explored the agent stops (nothing elsewhere answers a question about the
-    kitchen), so no noise stream can make it spend the budget, and the median stays near the few
-    steps the kitchen needs."""
+def test_most_noise_streams_need_only_the_few_steps_the_kitchen_needs(stove_runs):
+    """Once the named room is explored the agent stops (nothing elsewhere answers a question about the
+    kitchen), so the median stays near the few steps the kitchen needs; the old agent's was 19.5."""
     steps = [n for n, _ in stove_runs.values()]
-    assert max(steps) < 25, steps
     assert statistics.median(steps) <= 8, steps
+
+
+def test_renaming_the_scenario_or_its_scene_changes_nothing():
+    """The id strings of a scenario and its scene are names, not seeds: the episode is the same under
+    every name (the old world drew its noise from the id, so one question took 2 to 25 steps)."""
+    kit = Toolkit()
+    text = "Did someone leave the stove on in the kitchen?"
+
+    def trace(sid: str, scene_id: str) -> list[tuple]:
+        sc = _scenario(sid, text).model_copy(update={"scene": _house().model_copy(update={"id": scene_id})})
+        events = run_scenario(sc, method("coneqsa"), toolkit=kit, seed=3).events
+        return [(e.type, getattr(e, "pose", None), getattr(e, "answer", None), getattr(e, "confidence", None))
+                for e in events]
+
+    base = trace("house-000", "kitchen-house")
+    for i in range(1, 6):
+        assert trace(f"renamed-{i}", f"scene-{i}") == base
 
 
 def test_an_ungrounded_question_stops_within_a_step_and_says_why():

@@ -48,7 +48,7 @@ def episodes() -> dict[tuple[str, int], Episode]:
     for name, i in CASES:
         sc, m = scenarios[i], method(name)
         scene = resolve_scene(sc)
-        seed = episode_seed(sc.id, 0)
+        seed = episode_seed(scene, 0)
         blobs = MemoryBlobStore()
         cfg = AnnotatorConfig.perfect() if m.oracle else AnnotatorConfig()
 

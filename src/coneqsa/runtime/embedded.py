@@ -11,8 +11,9 @@ runs the Finishing Module only at arrival.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -87,9 +88,12 @@ def _default_annotator(method: MethodConfig, profile: str = "realistic") -> Anno
     return annotator_factory(method.perception_profile(profile))
 
 
-def episode_seed(scenario_id: str, seed: int) -> int:
-    """A per-scenario seed that does not depend on the method, so methods see the same noise stream."""
-    return (zlib.crc32(scenario_id.encode()) ^ (seed * 0x9E3779B1)) & 0x7FFFFFFF
+def episode_seed(scene: SceneSpec, seed: int) -> int:
+    """The seed of an episode's world noise, from the scene's content and the run's seed alone: every
+    method sees the same noise, and renaming a scenario or its scene changes no result (issue 11)."""
+    content = json.dumps(scene.model_dump(mode="json", exclude={"id"}), sort_keys=True, separators=(",", ":"))
+    digest = int.from_bytes(hashlib.sha256(content.encode("utf-8")).digest()[:4], "big")
+    return (digest ^ (seed * 0x9E3779B1)) & 0x7FFFFFFF
 
 
 def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, annotator: Annotator,
@@ -156,7 +160,7 @@ def run_scenario(
     t0 = time.perf_counter()
     kit = toolkit or Toolkit()
     scene = resolve_scene(scenario, base_dir)
-    ep_seed = episode_seed(scenario.id, seed)
+    ep_seed = episode_seed(scene, seed)
     factory = annotator_factory or _default_annotator(method)
     calls = CallCounter()
     modules = build_modules(scenario, method, kit, factory(scene, ep_seed), scene, ep_seed, MemoryBlobStore(), calls)

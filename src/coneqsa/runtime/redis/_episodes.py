@@ -70,7 +70,7 @@ def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobSt
     and the counter of its model calls."""
     method = get_method(config.method)
     scene = resolve_scene(config.scenario)
-    seed = episode_seed(config.scenario.id, config.seed)
+    seed = episode_seed(scene, config.seed)
     kit = _EpisodeToolkit(toolkit, HouseholdEnv()) if role == "body" else toolkit
     annotator = _default_annotator(method)(scene, seed)
     calls = CallCounter()
