@@ -127,6 +127,14 @@ def test_table_ii_prints_the_paired_differences_and_marks_identical_rows(tmp_pat
     assert "+0.200*" in text  # wo-urgency's NUWL-exact shift, resolved
     assert (IDENTICAL_NOTE in text) == (DEFAULT_WEIGHTS.w_s == 0.0)
 
+    narrow = Console(width=80, record=True)
+    print_tables(scores, narrow)
+    lines = narrow.export_text().splitlines()
+    assert max(len(ln) for ln in lines) <= 80
+    paired = lines[next(i for i, ln in enumerate(lines) if "paired differences" in ln):]
+    assert any(ln.split()[:1] == ["wo-urgency"] and "+0.200*" in ln for ln in paired), paired  # no label cut
+    assert any(ln.split()[:1] == ["wo-scope"] for ln in paired), paired
+
     from coneqsa.bench.runner import BenchRun
 
     write_outputs(BenchRun((), 0.0, 1), scores, tmp_path, logs=False)

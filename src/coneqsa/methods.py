@@ -68,7 +68,7 @@ class MethodConfig:
 
     def perception_profile(self, run_profile: str) -> str:
         """The profile this method runs with when the run asks for ``run_profile``."""
-        return self.perception or ("perfect" if self.oracle else run_profile)
+        return self.perception or run_profile
 
     @property
     def preemptive(self) -> bool:
@@ -149,6 +149,11 @@ _ALL: tuple[MethodConfig, ...] = (
         perception="perfect",
     ),
     MethodConfig(
+        name="oracle-scheduler",
+        description="bound on scheduling alone: true urgency and true costs, with the run's perception",
+        oracle=True,
+    ),
+    MethodConfig(
         name="blind",
         description="floor: the annotator sees nothing and the reasoner knows nothing of homes (chance)",
         perception="none",
@@ -168,6 +173,9 @@ TABLE_II: tuple[str, ...] = ("coneqsa", "wo-priority", "wo-urgency", "wo-scope",
                              "wo-cost")
 TABLE_II_PAPER: tuple[str, ...] = ("coneqsa-paper-weights", "wo-priority", "wo-urgency-paper", "wo-scope-paper",
                                    "wo-reward-paper", "wo-dependency-paper", "coneqsa-reference")
+#: Bounds, not methods: they read ground truth. ``oracle-scheduler`` sees as coneqsa does, so the two
+#: differ only in how questions are ordered; ``oracle`` also perceives perfectly.
+BOUNDS: tuple[str, ...] = ("oracle", "oracle-scheduler")
 #: Floor methods, reported under the tables: what answering without perception scores.
 FLOORS: tuple[str, ...] = ("blind", "prior-only")
 

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 from coneqsa.dataset.schema import QUESTION_CATEGORIES
 from coneqsa.dataset.templates import LEVEL_BANDS, level_of
 from coneqsa.errors import ValidationError
-from coneqsa.methods import TABLE_I, TABLE_II
+from coneqsa.methods import BOUNDS, TABLE_I, TABLE_II
 from coneqsa.metrics import METRICS
 
 __all__ = [
@@ -220,7 +220,7 @@ def metric_chart(bench: BenchOutput) -> bytes:
         bars = ax.bar(x, vals, yerr=err, color=_method_colors(methods), capsize=3, edgecolor="black",
                       linewidth=0.4, error_kw={"elinewidth": 0.8})
         for bar, m in zip(bars, methods, strict=True):
-            if m == "oracle":
+            if m in BOUNDS:
                 bar.set_hatch("//")
         ax.set_title(METRIC_HEADS[metric], fontsize=10)
         ax.set_xticks(x)
@@ -244,7 +244,7 @@ def grouped_chart(groups: Sequence[str], series: dict[str, list[float]], title: 
     for i, (name, color) in enumerate(zip(names, _method_colors(names), strict=True)):
         xs = np.arange(len(groups)) + (i - (len(names) - 1) / 2) * width
         ax.bar(xs, np.nan_to_num(series[name], nan=0.0), width, label=name, color=color, edgecolor="black",
-               linewidth=0.3, hatch="//" if name == "oracle" else None)
+               linewidth=0.3, hatch="//" if name in BOUNDS else None)
     ax.set_xticks(np.arange(len(groups)))
     ax.set_xticklabels(groups, fontsize=8)
     ax.set_ylabel(ylabel, fontsize=8)
@@ -481,7 +481,7 @@ def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = 
                               "Mean NUWL term by annotated urgency level", "NUWL term"),
     }
     images = _episode_images(bench, ep_methods, scenarios, on_progress, workers)
-    others = [m for m in methods if m not in (*TABLE_I, *TABLE_II, "oracle")]
+    others = [m for m in methods if m not in (*TABLE_I, *TABLE_II, *BOUNDS)]
     n_q = len({(q.scenario, q.qid) for q in bench.questions})
     sections = [
         "<h1>ConEQsA bench report</h1>",
@@ -493,9 +493,9 @@ def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = 
         '<h2 id="tables">Table I: ConEQsA vs sequential baselines</h2>', _metric_table(bench, TABLE_I, "table-1"),
         "<h2>Table II: ablations of the priority score</h2>", _metric_table(bench, TABLE_II, "table-2"),
     ]
-    if "oracle" in methods:
-        sections += ["<h2>Bound (reads ground truth; not a method)</h2>",
-                     _metric_table(bench, ("oracle",), "table-bound")]
+    if bounds := [m for m in BOUNDS if m in methods]:
+        sections += ["<h2>Bounds (read ground truth; not methods)</h2>",
+                     _metric_table(bench, tuple(bounds), "table-bound")]
     if others:
         sections += ["<h2>Other methods</h2>", _metric_table(bench, others, "table-other")]
     sections += [

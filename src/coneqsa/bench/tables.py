@@ -24,7 +24,7 @@ from coneqsa.bench.paired import IDENTICAL_NOTE, PAIRED_METRICS, PairedRow, pair
 from coneqsa.bench.runner import BenchRun
 from coneqsa.dataset.io import dump_dataset
 from coneqsa.dataset.schema import DUMMY_CHOICE, Dataset
-from coneqsa.methods import FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
+from coneqsa.methods import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
 from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, question_results, summarize
 from coneqsa.protocol import dump_event
 
@@ -97,6 +97,7 @@ def chance_accuracy(dataset: Dataset) -> float:
 _FLOORS_TITLE = "Floors: no perception (blind also knows nothing of homes)"
 _ABLATION_TABLES = (TABLE_II, TABLE_II_PAPER)
 _DELTA = {"acc": "ΔAcc ↑", "nuwl_exact": "ΔNUWL-exact ↓", "nuwl": "ΔNUWL ↓", "ns": "ΔNS ↓"}
+_DELTA_SHORT = {"nuwl_exact": "ΔNUWL-x ↓"}
 
 
 def _paired_table(rows: list[PairedRow], width: int) -> Table | None:
@@ -108,10 +109,10 @@ def _paired_table(rows: list[PairedRow], width: int) -> Table | None:
               title_justify="left", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0), show_edge=False)
     t.add_column("Method", no_wrap=True)
     for m in PAIRED_METRICS:
-        t.add_column(_DELTA[m], justify="right", no_wrap=True)
+        t.add_column(_DELTA[m] if wide else _DELTA_SHORT.get(m, _DELTA[m]), justify="right", no_wrap=True)
     for r in rows:
-        if r.identical:
-            t.add_row(r.method, IDENTICAL_NOTE, *("" for _ in PAIRED_METRICS[1:]))
+        if r.identical:  # narrow: a note short enough not to widen its column past the numbers
+            t.add_row(r.method, IDENTICAL_NOTE if wide else f"= {r.base} (w=0)", *("" for _ in PAIRED_METRICS[1:]))
             continue
         cells = []
         for m in PAIRED_METRICS:
@@ -124,12 +125,12 @@ def _paired_table(rows: list[PairedRow], width: int) -> Table | None:
 
 def _groups(scores: list[MethodScore]) -> list[tuple[str, tuple[str, ...]]]:
     rest = tuple(s.method for s in scores
-                 if s.method not in (*TABLE_I, *TABLE_II, *TABLE_II_PAPER, "oracle", *FLOORS))
+                 if s.method not in (*TABLE_I, *TABLE_II, *TABLE_II_PAPER, *BOUNDS, *FLOORS))
     groups = [
         ("Table I: ConEQsA vs sequential baselines (95% bootstrap CI over scenarios)", TABLE_I),
         ("Table II: ablations of the priority score, tuned weights", TABLE_II),
         ("Table II (paper's weights 1, 1, 1, 3): ablations, and the authors' released code", TABLE_II_PAPER),
-        ("Bound (reads ground truth; not a method)", ("oracle",)),
+        ("Bounds (read ground truth; not methods)", BOUNDS),
         (_FLOORS_TITLE, FLOORS),
         ("Other methods", rest),
     ]
