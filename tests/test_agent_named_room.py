@@ -20,7 +20,7 @@ from coneqsa.protocol import StepTaken, decode
 from coneqsa.protocol.evidence import EvidenceSnapshot, FrontierView, MapSummary, QuestionView, TrackView
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.runtime.embedded import Toolkit, run_scenario
-from coneqsa.sim.spec import DoorSpec, ObjectSpec, RoomSpec, SceneSpec
+from coneqsa.sim.examples import kitchen_house
 from coneqsa.types import Pose
 
 IDS = [f"house-{i:03d}" for i in range(20)]
@@ -28,43 +28,16 @@ SEEDS = list(range(20))
 YES_NO = ("Yes", "No", DUMMY_CHOICE, DUMMY_CHOICE)
 
 
-def _house() -> SceneSpec:
-    rooms = (
-        RoomSpec(id="hall", type="hallway", name="hallway", rect=(0.0, 0.0, 10.0, 2.0)),
-        RoomSpec(id="kitchen", type="kitchen", name="kitchen", rect=(0.0, 2.0, 4.0, 6.0)),
-        RoomSpec(id="living", type="living room", name="living room", rect=(4.0, 2.0, 10.0, 6.0)),
-        RoomSpec(id="bed", type="bedroom", name="bedroom", rect=(0.0, -4.0, 5.0, 0.0)),
-        RoomSpec(id="bath", type="bathroom", name="bathroom", rect=(5.0, -4.0, 10.0, 0.0)),
-    )
-    doors = (
-        DoorSpec(id="d1", rooms=("hall", "kitchen"), center=(1.5, 2.0)),
-        DoorSpec(id="d2", rooms=("hall", "living"), center=(8.5, 2.0)),
-        DoorSpec(id="d3", rooms=("hall", "bed"), center=(3.0, 0.0)),
-        DoorSpec(id="d4", rooms=("hall", "bath"), center=(7.0, 0.0)),
-    )
-    objects = (
-        ObjectSpec(id="stove", category="stove", room="kitchen", position=(0.5, 5.0), size=(0.75, 0.65),
-                   height=0.9, state="on"),
-        ObjectSpec(id="fridge", category="refrigerator", room="kitchen", position=(3.5, 5.5), size=(0.8, 0.7),
-                   height=1.8),
-        ObjectSpec(id="sink", category="sink", room="kitchen", position=(2.5, 5.6), size=(0.6, 0.5), height=0.9),
-        ObjectSpec(id="sofa", category="sofa", room="living", position=(7.0, 5.4), size=(2.0, 0.9), height=0.85),
-        ObjectSpec(id="bed1", category="bed", room="bed", position=(1.5, -3.0), size=(1.6, 2.0), height=0.6),
-        ObjectSpec(id="toilet", category="toilet", room="bath", position=(9.5, -3.5), size=(0.4, 0.7), height=0.8),
-    )
-    return SceneSpec(id="kitchen-house", rooms=rooms, doors=doors, objects=objects)
-
-
 def _scenario(sid: str, text: str, max_steps: int = 25) -> Scenario:
     q = Question(id="q1", text=text, choices=YES_NO, answer="A", urgency=0.9, arrival_s=0.0, category="state")
-    return Scenario(id=sid, scene=_house(), max_steps=max_steps, init_pose=InitPose(x=1.5, y=1.0, yaw=0.0),
+    return Scenario(id=sid, scene=kitchen_house(), max_steps=max_steps, init_pose=InitPose(x=1.5, y=1.0, yaw=0.0),
                     questions=(q,))
 
 
 @pytest.fixture(scope="module")
 def stove_runs():
     kit = Toolkit()
-    spec = _house()
+    spec = kitchen_house()
     out = {}
     for seed in SEEDS:
         r = run_scenario(_scenario("house-000", "Did someone leave the stove on in the kitchen?"), method("coneqsa"),
@@ -99,7 +72,7 @@ def test_renaming_the_scenario_or_its_scene_changes_nothing():
     text = "Did someone leave the stove on in the kitchen?"
 
     def trace(sid: str, scene_id: str) -> list[tuple]:
-        sc = _scenario(sid, text).model_copy(update={"scene": _house().model_copy(update={"id": scene_id})})
+        sc = _scenario(sid, text).model_copy(update={"scene": kitchen_house().model_copy(update={"id": scene_id})})
         events = run_scenario(sc, method("coneqsa"), toolkit=kit, seed=3).events
         return [(e.type, getattr(e, "pose", None), getattr(e, "answer", None), getattr(e, "confidence", None))
                 for e in events]
