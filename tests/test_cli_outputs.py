@@ -96,8 +96,8 @@ def test_force_clears_previous_results_only(reference, data, tmp_path):
     assert files_of(out) == files_of(reference[0])
 
 
-def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(reference, data, tmp_path):
-    out = tmp_path / "b"
+def _interrupted_bench(data: Path, out: Path) -> tuple[subprocess.Popen[str], str]:
+    """A two-worker bench sent SIGINT as soon as its first episode is written."""
     proc = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "bench", "--dataset", str(data), "--methods",
                              METHODS, "--workers", "2", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -106,6 +106,17 @@ def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(reference, 
         time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
+    return proc, err
+
+
+def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(reference, data, tmp_path):
+    # On a loaded machine the six short episodes can all finish before the signal lands; such a try says
+    # nothing about Ctrl-C and is made again (a bench that ignored SIGINT would finish every try).
+    for attempt in range(3):
+        out = tmp_path / f"b{attempt}"
+        proc, err = _interrupted_bench(data, out)
+        if not (proc.returncode == 0 and len(list(out.glob("episodes/*/*.json"))) == 6):
+            break
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert "--resume" in err
