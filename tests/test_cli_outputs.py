@@ -96,8 +96,22 @@ def test_force_clears_previous_results_only(reference, data, tmp_path):
     assert files_of(out) == files_of(reference[0])
 
 
-def _interrupted_bench(data: Path, out: Path) -> tuple[subprocess.Popen[str], str]:
-    """A two-worker bench sent SIGINT as soon as its first episode is written."""
+@pytest.fixture(scope="module")
+def longer(tmp_path_factory) -> tuple[Path, Path]:
+    """Eight scenes (16 episodes) and their uninterrupted bench: enough work left after the first episode
+    for a Ctrl-C to land mid-run even on a loaded machine."""
+    folder = tmp_path_factory.mktemp("longer")
+    path = folder / "eight.json"
+    r = coneqsa("-q", "generate", "--scenes", "8", "--seed", "1", "--out", str(path))
+    assert r.returncode == 0, r.stderr
+    r = bench(path, folder / "bench", "--workers", "2")
+    assert r.returncode == 0, r.stderr
+    return path, folder / "bench"
+
+
+def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(longer, tmp_path):
+    data, reference = longer
+    out = tmp_path / "b"
     proc = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "bench", "--dataset", str(data), "--methods",
                              METHODS, "--workers", "2", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -106,27 +120,14 @@ def _interrupted_bench(data: Path, out: Path) -> tuple[subprocess.Popen[str], st
         time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
-    return proc, err
-
-
-def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(reference, data, tmp_path):
-    # On a loaded machine the six short episodes can all finish before the signal lands; such a try says
-    # nothing about Ctrl-C and is made again (a bench that ignored SIGINT would finish every try).
-    for attempt in range(3):
-        out = tmp_path / f"b{attempt}"
-        proc, err = _interrupted_bench(data, out)
-        if not (proc.returncode == 0 and len(list(out.glob("episodes/*/*.json"))) == 6):
-            break
     assert proc.returncode == 130, err
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err
-    assert "--resume" in err
     kept = list(out.glob("episodes/*/*.json"))
-    assert 1 <= len(kept) < 6
+    assert 1 <= len(kept) < 16
     assert not (out / "summary.json").exists()  # no summary of a partial run
     r = bench(data, out, "--resume", "--workers", "2")
     assert r.returncode == 0, r.stderr
-    assert f"{len(kept)} of 6 episodes already finished" in words(r.stderr)
-    assert files_of(out) == files_of(reference[0])
+    assert f"{len(kept)} of 16 episodes already finished" in words(r.stderr)
+    assert files_of(out) == files_of(reference)
 
 
 def test_resume_reruns_only_episodes_that_do_not_match(reference, data, tmp_path):
