@@ -4,7 +4,9 @@ Starts its own redis-server (loopback, free port) and `coneqsa serve all`, warms
 one episode, then times the same scenarios embedded and in lockstep, one episode at a time; then
 pushes a burst of questions through one and two `coneqsa serve parser` consumers and prints
 messages per second; then times `ask` to answer in live mode for a question memory answers.
-Usage: python benchmarks/redis_overhead.py [--scenes 3] [--methods coneqsa,...]
+Also prints the CPU seconds of every process involved (coordinator, services, redis-server; Linux
+/proc), since on a loaded machine the wall time mostly measures how long woken processes wait for a core.
+Usage: python benchmarks/redis_overhead.py [--scenes 3] [--methods coneqsa,...] [--parts lockstep,parser,ask]
 """
 
 from __future__ import annotations
@@ -45,7 +47,28 @@ def _wait_lines(log: Path, needle: str, n: int, timeout_s: float = 120.0) -> Non
         time.sleep(0.1)
 
 
-def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str]) -> None:
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process so far (0 where /proc is not there)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _children(pid: int) -> list[int]:
+    """``pid`` and its descendants (the `serve all` supervisor and its services)."""
+    out = [pid]
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            if int(d.joinpath("stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                out += _children(int(d.name))
+        except (OSError, ValueError):
+            continue
+    return out
+
+
+def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str], redis_pid: int) -> None:
     ds = generate_dataset("test", n_scenes + 1, 0)
     warm, scenarios = ds.scenarios[0], ds.scenarios[1:]
     log = tmp / "serve-all.log"
@@ -57,18 +80,21 @@ def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str]) -
         for name in names:  # warm every service (imports, numba caches, classifier) and the embedded side
             run_episode(client, keys, run, warm, name)
             run_scenario(warm, method(name), toolkit=kit)
-        emb = red = 0.0
+        emb = red = emb_cpu = red_cpu = 0.0
         msgs = 0
         _sent(client, keys)  # count from here on
+        pids = [*_children(proc.pid), redis_pid]
         print(f"{'episode':32s} {'steps':>5s} {'msgs':>5s} {'embedded s':>10s} {'lockstep s':>10s} {'ratio':>6s}")
         for name in names:
             for sc in scenarios:
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 e = run_scenario(sc, method(name), toolkit=kit)
-                te = time.perf_counter() - t
-                t = time.perf_counter()
+                te, emb_cpu = time.perf_counter() - t, emb_cpu + time.process_time() - c
+                others = sum(map(_cpu_s, pids))
+                t, c = time.perf_counter(), time.process_time()
                 r = run_episode(client, keys, run, sc, name)
                 tr = time.perf_counter() - t
+                red_cpu += time.process_time() - c + sum(map(_cpu_s, pids)) - others
                 assert list(map(to_line, r.events)) == list(map(to_line, e.events)), "logs differ"
                 n = _sent(client, keys)
                 msgs += n
@@ -76,6 +102,8 @@ def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str]) -
                 print(f"{sc.id + '/' + name:32s} {e.steps:5d} {n:5d} {te:10.3f} {tr:10.3f} {tr / te:6.2f}")
         print(f"total: embedded {emb:.2f} s, lockstep {red:.2f} s, lockstep/embedded = {red / emb:.2f}x; "
               f"{1000 * (red - emb) / max(msgs, 1):.2f} ms of overhead per message ({msgs} messages)")
+        print(f"cpu: embedded {emb_cpu:.2f} s, lockstep {red_cpu:.2f} s (coordinator + services + redis-server), "
+              f"ratio {red_cpu / max(emb_cpu, 1e-9):.2f}x; load average now {os.getloadavg()[0]:.1f}")
     finally:
         proc.terminate()
         proc.wait(timeout=30)
@@ -154,20 +182,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3)
     ap.add_argument("--methods", default="coneqsa,explore-eqa")
+    ap.add_argument("--parts", default="lockstep,parser,ask", help="which measures to run (comma-separated)")
     args = ap.parse_args()
+    parts = set(args.parts.split(","))
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         srv = LocalRedis(tmp / "redis").start()
         try:
             print(f"cpus: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}")
-            lockstep_vs_embedded(srv.url, tmp, args.scenes, args.methods.split(","))
-            for per in (5, 1):
+            try:
+                import hiredis  # noqa: F401
+
+                print("redis-py parser: hiredis")
+            except ImportError:
+                print("redis-py parser: pure Python (pip install hiredis for a faster one)")
+            if "lockstep" in parts:
+                lockstep_vs_embedded(srv.url, tmp, args.scenes, args.methods.split(","), srv.proc.pid)
+            for per in (5, 1) if "parser" in parts else ():
                 for n in (1, 2):
                     q = parser_throughput(srv.url, tmp, n, n_episodes=200 // per, per_episode=per)
                     print(f"parser: {q:.0f} questions/s with {n} consumer(s), {per} question(s) per episode")
-            lat = sorted(ask_latency(srv.url, tmp))
-            print(f"ask -> answer from memory (live, agent standing): median {1000 * lat[len(lat) // 2]:.1f} ms, "
-                  f"max {1000 * lat[-1]:.1f} ms over {len(lat)} questions")
+            lat = sorted(ask_latency(srv.url, tmp)) if "ask" in parts else []
+            if lat:
+                print(f"ask -> answer from memory (live, agent standing): median {1000 * lat[len(lat) // 2]:.1f} ms, "
+                      f"max {1000 * lat[-1]:.1f} ms over {len(lat)} questions")
         finally:
             srv.stop()
 

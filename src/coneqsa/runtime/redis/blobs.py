@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Any
 
 from coneqsa.runtime.redis._client import translate
@@ -14,18 +15,47 @@ class RedisBlobStore:
     """``put`` stores (or refreshes the TTL of) a blob; ``get`` raises ``KeyError`` when it is gone.
 
     The TTL must outlive an episode: a restarted service replays its inputs and reads their blobs again.
+    With ``deferred``, ``put`` only queues the blob and ``flush(pipe)`` writes the queue in the caller's
+    pipeline (a service's commit: the blobs reach Redis in the same round trip as the outbox that refers
+    to them, before anyone can read that outbox). Blobs are immutable, so the last ``cache`` ones are
+    kept in the process too.
     """
 
-    def __init__(self, client: Any, keys: Keys, *, ttl_s: int = 3600, url: str = "") -> None:
+    def __init__(self, client: Any, keys: Keys, *, ttl_s: int = 3600, url: str = "", deferred: bool = False,
+                 cache: int = 64) -> None:
         self.client, self.keys, self.ttl_s, self._url = client, keys, int(ttl_s), url
+        self.deferred, self._cache_size = deferred, cache
+        self._pending: dict[str, bytes] = {}
+        self._cache: OrderedDict[str, bytes] = OrderedDict()
 
     def put(self, key: str, data: bytes) -> None:
+        self._remember(key, data)
+        if self.deferred:
+            self._pending[key] = data
+            return
         with translate(self._url, "storing a blob"):
             self.client.set(self.keys.blob(key), data, ex=self.ttl_s)
 
+    def flush(self, pipe: Any) -> None:
+        """Queue the deferred puts on ``pipe`` (SET with the TTL)."""
+        for key, data in self._pending.items():
+            pipe.set(self.keys.blob(key), data, ex=self.ttl_s)
+        self._pending.clear()
+
     def get(self, key: str) -> bytes:
+        data = self._cache.get(key)
+        if data is not None:
+            self._cache.move_to_end(key)
+            return data
         with translate(self._url, "reading a blob"):
             data = self.client.get(self.keys.blob(key))
         if data is None:
             raise KeyError(key)
+        self._remember(key, bytes(data))
         return bytes(data)
+
+    def _remember(self, key: str, data: bytes) -> None:
+        self._cache[key] = data
+        self._cache.move_to_end(key)
+        while len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)

@@ -3,9 +3,9 @@
 ``RedisTransport.deliver(role, msg)`` XADDs the message once to its type's stream (every subscribing
 role's consumer group receives it, so the subscribers work in parallel; a message with a ``to`` goes
 to that role's stream of the type only) and waits for that role's reply on the episode's reply
-stream, correlated by message id. Replies are deleted as they are read,
-so the reply stream holds only what is in flight. The kernel orders outboxes exactly as the embedded
-runtime does, hence the same logs byte for byte.
+stream, correlated by message id. Replies read are deleted in batches (``XDEL`` of up to 64 ids, in
+the pipeline of a later exchange), so the reply stream holds only what is in flight and a few more.
+The kernel orders outboxes exactly as the embedded runtime does, hence the same logs byte for byte.
 """
 
 from __future__ import annotations
@@ -95,13 +95,13 @@ class RedisTransport:
 
     def _exchange(self, send: tuple[str, dict] | None, block_ms: int) -> None:
         pipe = self.client.pipeline(transaction=False)
-        if self._read_ids:
+        if len(self._read_ids) >= 64:
             pipe.xdel(self.reply_key, *self._read_ids)
+            self._read_ids = []
         if send is not None:
             pipe.xadd(send[0], send[1], maxlen=self.maxlen, approximate=True)
         pipe.xread({self.reply_key: self._cursor}, count=256, block=block_ms)
         got = pipe.execute()[-1]
-        self._read_ids = []
         for _stream, entries in got or ():
             for eid, fields in entries:
                 self._cursor = eid

@@ -1,10 +1,11 @@
-"""A module role as a service: read its streams with XREADGROUP, handle, commit outbox + ack in one MULTI.
+"""A module role as a service: read its streams with XREADGROUP, handle, commit outbox + ack atomically.
 
 A service keeps one module per (run, episode), built from the episode config the coordinator wrote.
-Every input it handles is appended, in the same transaction as the reply and the XACK, to the
+Every input it handles is appended, in the same atomic script as the reply and the XACK, to the
 (episode, role) input log; a service that did not see the earlier inputs (restarted, or another
 consumer of the same role) catches up by replaying that log through the same deterministic,
-idempotent handlers. The log key is WATCHed, so two consumers racing on one episode cannot both commit.
+idempotent handlers. The script commits only if the log still ends where the module's state does, so
+two consumers racing on one episode cannot both commit.
 
 Delivery is at least once. An entry a crashed consumer left pending is reclaimed with XAUTOCLAIM after
 ``claim_idle_ms``; one delivered more than ``max_deliveries`` times, one whose handler raised
@@ -14,10 +15,11 @@ reason (never executed, in the last two cases), and the service goes on.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import socket
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -27,7 +29,7 @@ from coneqsa.modules.base import Module
 from coneqsa.protocol.codec import decode, to_line
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit
-from coneqsa.runtime.redis._client import translate
+from coneqsa.runtime.redis._client import redact, translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, build_role
 from coneqsa.runtime.redis._errors import BrokerError
 from coneqsa.runtime.redis._keys import Keys
@@ -61,12 +63,32 @@ class _Instance:
     cursor: bytes | None = None  # the id of the last input-log entry folded into ``module``
 
 
+#: The commit, atomic in Redis: if the (episode, role) log still ends at the module's cursor, append the
+#: input to it, add the outbox to the reply stream, count the model calls, XACK the input; else change
+#: nothing and say where the log ends. KEYS: log, reply, calls, input stream. ARGV: cursor ('' for an
+#: empty log), input, message id, role (the group), outbox, maxlen, ttl, entry id, then (kind, delta)...
+_COMMIT = """
+local tip = redis.call('XREVRANGE', KEYS[1], '+', '-', 'COUNT', 1)
+local at = ''
+if #tip > 0 then at = tip[1][1] end
+if at ~= ARGV[1] then return {0, at} end
+local id = redis.call('XADD', KEYS[1], '*', 'm', ARGV[2])
+redis.call('XADD', KEYS[2], 'MAXLEN', '~', ARGV[6], '*', 'id', ARGV[3], 'role', ARGV[4], 'status', 'ok',
+           'outbox', ARGV[5])
+for i = 9, #ARGV, 2 do redis.call('HINCRBY', KEYS[3], ARGV[i], ARGV[i + 1]) end
+for i = 1, 3 do redis.call('EXPIRE', KEYS[i], ARGV[7]) end
+redis.call('XACK', KEYS[4], ARGV[4], ARGV[8])
+return {1, id}
+"""
+_COMMIT_SHA = hashlib.sha1(_COMMIT.encode()).hexdigest()
+
+
 class _Dead(Exception):
     """The entry must go to the dead-letter stream, with this reason."""
 
 
 class _Conflict(Exception):
-    """Another consumer of the role committed an input of the episode meanwhile (WATCH failed)."""
+    """Another consumer of the role committed an input of the episode meanwhile (the script refused)."""
 
 
 def ensure_groups(client: Any, keys: Keys, url: str = "", roles: tuple[str, ...] = tuple(ROLES)) -> None:
@@ -92,7 +114,9 @@ class Service:
         self.role, self.client, self.keys, self.config, self._url = role, client, keys, config, url
         self.consumer = consumer or f"{role}-{socket.gethostname()}-{os.getpid()}"
         self.toolkit = toolkit or Toolkit()
-        self.blobs = RedisBlobStore(client, keys, ttl_s=config.ttl_s, url=url)
+        self.blobs = RedisBlobStore(client, keys, ttl_s=config.ttl_s, url=url, deferred=True)
+        self._inbox: deque[tuple[str, bytes, dict]] = deque()
+        self._block = config.block_ms
         self.streams = [keys.role_stream(k, role) for k in ROLES[role].subscribes]
         self._episodes: OrderedDict[tuple[str, str], _Instance] = OrderedDict()
         self._log = log or (lambda _line: None)
@@ -116,22 +140,29 @@ class Service:
         self.stopped = True
 
     def run_once(self, block_ms: int | None = None) -> int:
-        """Reclaim stale entries when due, then read and handle one batch; the number of entries taken."""
+        """Reclaim stale entries when due, then handle one batch (read now, or by the last commit's
+        pipeline); the number of entries taken."""
         n = 0
         now = time.monotonic()
+        self._block = self.config.block_ms if block_ms is None else block_ms
         if (now - self._last_claim) * 1000 >= self.config.claim_idle_ms / 2:
             self._last_claim = now
             n += self._reclaim()
             self.forget_finished()
-        with translate(self._url, f"reading the {self.role} streams"):
-            got = self.client.xreadgroup(self.role, self.consumer, {s: ">" for s in self.streams},
-                                         count=self.config.batch,
-                                         block=self.config.block_ms if block_ms is None else block_ms)
-        for stream, entries in got or ():
-            for eid, fields in entries:
-                self._process(_s(stream), eid, fields, deliveries=1)
-                n += 1
+        if not self._inbox:
+            with translate(self._url, f"reading the {self.role} streams"):
+                self._take(self.client.xreadgroup(self.role, self.consumer, {s: ">" for s in self.streams},
+                                                  count=self.config.batch, block=self._block))
+        while self._inbox:
+            stream, eid, fields = self._inbox.popleft()
+            self._process(stream, eid, fields, deliveries=1)
+            n += 1
         return n
+
+    def _take(self, got: Any) -> None:
+        """Queue the entries of an XREADGROUP reply."""
+        for stream, entries in got or ():
+            self._inbox.extend((_s(stream), eid, fields) for eid, fields in entries)
 
     def forget_finished(self) -> None:
         """Drop the modules of episodes whose config is gone (the coordinator deletes it at the end)."""
@@ -223,39 +254,56 @@ class Service:
         return msg, bytes(raw)
 
     def _handle(self, stream: str, eid: bytes, run: str, msg: Any, raw: bytes) -> None:
+        """Handle ``msg`` on the episode's module, then commit with the ``_COMMIT`` script (one round
+        trip, shared with the deferred blobs and, when nothing else is queued, the next XREADGROUP).
+        The script refuses when the log moved past the module's cursor (another consumer handled an
+        input of the episode): the module is then rebuilt from the log and the input handled again."""
         key = (run, msg.episode)
-        log_key = self.keys.log(run, msg.episode, self.role)
-        reply_key = self.keys.reply(run, msg.episode)
-        with translate(self._url, f"committing a {self.role} outbox"), self.client.pipeline(transaction=True) as p:
-            p.watch(log_key)
-            inst = self._episodes.get(key) or self._build(run, msg.episode)
-            self._catch_up(p, inst, log_key)
+        with translate(self._url, f"committing a {self.role} outbox"):
+            inst = self._episodes.get(key)
+            if inst is None:
+                inst = self._build(run, msg.episode)
+                self._catch_up(inst, self.keys.log(run, msg.episode, self.role))
             before = dict(inst.calls.calls)  # after the replay: only this input's model calls count
             outbox = inst.module.handle(msg)
-            p.multi()
-            p.xadd(reply_key, {"id": msg.id, "role": self.role, "status": "ok",
-                               "outbox": "[" + ",".join(to_line(o) for o in outbox) + "]"},
-                   maxlen=self.config.maxlen, approximate=True)
-            p.xadd(log_key, {"m": raw})
-            p.expire(log_key, self.config.ttl_s)
-            p.expire(reply_key, self.config.ttl_s)
-            calls_key = self.keys.calls(run, msg.episode)
-            for k, v in inst.calls.calls.items():
-                if v != before.get(k, 0):
-                    p.hincrby(calls_key, k, v - before.get(k, 0))
-            p.expire(calls_key, self.config.ttl_s)
-            p.xack(stream, self.role, eid)
-            try:
-                res = p.execute()
-            except Exception as exc:
-                if type(exc).__name__ == "WatchError":
-                    raise _Conflict from None
-                raise
-        inst.cursor = res[1]
+            deltas = [x for k, v in inst.calls.calls.items() if v != before.get(k, 0)
+                      for x in (k, v - before.get(k, 0))]
+            keys = [self.keys.log(run, msg.episode, self.role), self.keys.reply(run, msg.episode),
+                    self.keys.calls(run, msg.episode), stream]
+            args = [inst.cursor or b"", raw, msg.id, self.role, "[" + ",".join(to_line(o) for o in outbox) + "]",
+                    self.config.maxlen, self.config.ttl_s, eid, *deltas]
+            ok, cursor = self._commit(keys, args, read_next=not self._inbox)
+        if not ok:
+            raise _Conflict
+        inst.cursor = cursor
         self._episodes[key] = inst
         self._episodes.move_to_end(key)
         while len(self._episodes) > self.config.max_episodes:
             self._episodes.popitem(last=False)  # safe: an evicted episode is rebuilt from its log
+
+    def _commit(self, keys: list, args: list, *, read_next: bool) -> tuple[bool, bytes]:
+        """Run the commit script (loading it once per Redis: a restarted server forgets scripts)."""
+        for _attempt in range(2):
+            p = self.client.pipeline(transaction=False)
+            self.blobs.flush(p)
+            p.evalsha(_COMMIT_SHA, len(keys), *keys, *args)
+            if read_next:
+                p.xreadgroup(self.role, self.consumer, {s: ">" for s in self.streams}, count=self.config.batch,
+                             block=self._block)
+            res = p.execute(raise_on_error=False)
+            if read_next:
+                if isinstance(res[-1], Exception):
+                    raise res[-1]
+                self._take(res.pop())
+            for r in res:
+                if isinstance(r, Exception) and type(r).__name__ != "NoScriptError":
+                    raise r
+            if type(res[-1]).__name__ == "NoScriptError":
+                self.client.script_load(_COMMIT)
+                read_next = False
+                continue
+            return bool(res[-1][0]), bytes(res[-1][1])
+        raise BrokerError(f"Redis at {redact(self._url)} kept forgetting the commit script")
 
     def _build(self, run: str, episode: str) -> _Instance:
         raw = self.client.get(self.keys.episode(run, episode))
@@ -273,13 +321,9 @@ class Service:
             raise _Dead(f"cannot build the {self.role} module: {exc}") from None
         return _Instance(module, calls)
 
-    def _catch_up(self, p: Any, inst: _Instance, log_key: str) -> None:
-        """Replay the log entries after the instance's cursor (inputs handled by another process)."""
-        newest = p.xrevrange(log_key, count=1)
-        if not newest or newest[0][0] == inst.cursor:
-            return
-        start = b"-" if inst.cursor is None else b"(" + inst.cursor
-        entries = p.xrange(log_key, min=start)
+    def _catch_up(self, inst: _Instance, log_key: str) -> None:
+        """Replay the episode's input log into a freshly built module (inputs another process handled)."""
+        entries = self.client.xrange(log_key)
         for eid, fields in entries:
             inst.module.handle(decode(fields[b"m"]))
             inst.cursor = eid
