@@ -84,7 +84,12 @@ _COMMIT_SHA = hashlib.sha1(_COMMIT.encode()).hexdigest()
 
 
 class _Dead(Exception):
-    """The entry must go to the dead-letter stream, with this reason."""
+    """The entry must go to the dead-letter stream, with this reason (and its message, once decoded, so
+    that a waiting coordinator is told)."""
+
+    def __init__(self, reason: str, msg: Any = None) -> None:
+        super().__init__(reason)
+        self.msg = msg
 
 
 class _Conflict(Exception):
@@ -204,7 +209,7 @@ class Service:
         try:
             msg, raw = self._admit(stream, fields, run, deliveries)
         except _Dead as why:
-            self._dead(stream, eid, fields, run, None, str(why))
+            self._dead(stream, eid, fields, run, why.msg, str(why))
             return
         failures, conflicts, last = 0, 0, ""
         while failures < self.config.max_failures and conflicts < 100:
@@ -250,7 +255,8 @@ class Service:
         if not msg.episode or not msg.id.startswith(f"{msg.episode}#"):
             raise _Dead("message without an episode or with an id outside it")
         if deliveries > self.config.max_deliveries:
-            raise _Dead(f"delivered {deliveries} times without completing (a handler that crashes its service?)")
+            raise _Dead(f"delivered {deliveries} times without completing (a handler that crashes its service?)",
+                        msg)
         return msg, bytes(raw)
 
     def _handle(self, stream: str, eid: bytes, run: str, msg: Any, raw: bytes) -> None:
