@@ -1,7 +1,11 @@
 """Connecting to Redis: the one place redis-py is imported (lazily) and its errors are translated.
 
 ``connect(url)`` accepts ``redis://[user:password@]host[:port][/db]``, ``rediss://`` (TLS) and
-``unix://`` URLs. ``redact(url)`` is what errors and logs show: the password is never printed.
+``unix://`` URLs. A ``rediss://`` URL names its certificates in the query, as redis-py reads them:
+``?ssl_ca_certs=/path/ca.pem`` (the CA that signed the server's certificate; default: the system's),
+``&ssl_certfile=...&ssl_keyfile=...`` (a client certificate, for servers that require one),
+``&ssl_cert_reqs=none`` (no verification: tests only). Other query names are refused. ``redact(url)``
+is what errors and logs show: the password is never printed.
 """
 
 from __future__ import annotations
@@ -9,7 +13,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from typing import Any
-from urllib.parse import urlsplit, urlunsplit
+from urllib.parse import parse_qs, urlsplit, urlunsplit
 
 from coneqsa.errors import BackendUnavailableError
 from coneqsa.runtime.redis._errors import BrokerError, BrokerUnreachableError
@@ -17,6 +21,10 @@ from coneqsa.runtime.redis._errors import BrokerError, BrokerUnreachableError
 __all__ = ["connect", "redact", "translate"]
 
 _SCHEMES = ("redis", "rediss", "unix")
+#: Query names a URL may carry (redis-py's own), by scheme; anything else is a typo we refuse.
+_TLS_QUERY = frozenset({"ssl_ca_certs", "ssl_ca_path", "ssl_certfile", "ssl_keyfile", "ssl_cert_reqs",
+                        "ssl_check_hostname"})
+_QUERY = frozenset({"db", "socket_timeout", "socket_connect_timeout", "protocol"})
 
 
 def _redis() -> Any:
@@ -71,6 +79,11 @@ def connect(url: str, *, timeout_s: float = 10.0) -> Any:
     scheme = url.split("://", 1)[0] if "://" in url else ""
     if scheme not in _SCHEMES:
         raise BrokerError(f"not a Redis URL: {redact(url)!r} (use redis://, rediss:// or unix://)")
+    allowed = _QUERY | (_TLS_QUERY if scheme == "rediss" else frozenset())
+    for name in parse_qs(urlsplit(url).query, keep_blank_values=True):
+        if name not in allowed:
+            raise BrokerError(f"Redis URL {redact(url)!r}: unknown query parameter {name!r}; known for {scheme}://: "
+                              + ", ".join(sorted(allowed)))
     with translate(url, "connecting"):
         client = redis.Redis.from_url(url, socket_connect_timeout=timeout_s, health_check_interval=30)
         client.ping()

@@ -2,7 +2,8 @@
 
 ``LocalRedis.start()`` needs the ``redis-server`` binary (Debian: ``apt-get install redis-server``);
 ``find_redis_server()`` says whether it is there. The server keeps its files in ``workdir``, so a
-restart with ``appendonly=True`` finds its AOF again.
+restart with ``appendonly=True`` finds its AOF again. With ``tls`` (a folder from ``make_tls_files``) it
+listens on TLS only and its URL is ``rediss://`` with the test CA in the query.
 """
 
 from __future__ import annotations
@@ -14,12 +15,31 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["LocalRedis", "find_redis_server", "free_port"]
+__all__ = ["LocalRedis", "find_redis_server", "free_port", "make_tls_files"]
 
 
 def find_redis_server() -> str | None:
     return shutil.which("redis-server") or (
         "/usr/bin/redis-server" if Path("/usr/bin/redis-server").exists() else None)
+
+
+def make_tls_files(folder: Path) -> Path | None:
+    """A throw-away CA and a server certificate for 127.0.0.1 signed by it (``ca.crt``, ``server.crt``,
+    ``server.key`` in ``folder``), made with the ``openssl`` command; None when it is not installed."""
+    openssl = shutil.which("openssl")
+    if openssl is None:
+        return None
+    folder.mkdir(parents=True, exist_ok=True)
+    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+    (folder / "san.cnf").write_text("subjectAltName=IP:127.0.0.1,DNS:localhost\n")
+    for cmd in (
+        ["req", "-x509", *ec, "-keyout", "ca.key", "-out", "ca.crt", "-days", "2", "-subj", "/CN=coneqsa test CA"],
+        ["req", *ec, "-keyout", "server.key", "-out", "server.csr", "-subj", "/CN=localhost"],
+        ["x509", "-req", "-in", "server.csr", "-CA", "ca.crt", "-CAkey", "ca.key", "-CAcreateserial",
+         "-out", "server.crt", "-days", "2", "-extfile", "san.cnf"],
+    ):
+        subprocess.run([openssl, *cmd], cwd=folder, check=True, capture_output=True)
+    return folder
 
 
 def free_port() -> int:
@@ -34,11 +54,14 @@ class LocalRedis:
     port: int = field(default_factory=free_port)
     appendonly: bool = False
     password: str | None = None
+    tls: Path | None = None
     proc: subprocess.Popen | None = None
 
     @property
     def url(self) -> str:
         auth = f"default:{self.password}@" if self.password else ""
+        if self.tls is not None:
+            return f"rediss://{auth}127.0.0.1:{self.port}/0?ssl_ca_certs={self.tls / 'ca.crt'}"
         return f"redis://{auth}127.0.0.1:{self.port}/0"
 
     def start(self, timeout_s: float = 10.0) -> LocalRedis:
@@ -48,6 +71,10 @@ class LocalRedis:
         self.workdir.mkdir(parents=True, exist_ok=True)
         args = [binary, "--port", str(self.port), "--bind", "127.0.0.1", "--dir", str(self.workdir), "--save", "",
                 "--appendonly", "yes" if self.appendonly else "no", "--appendfsync", "always"]
+        if self.tls is not None:
+            args[1:3] = ["--port", "0", "--tls-port", str(self.port), "--tls-cert-file", str(self.tls / "server.crt"),
+                         "--tls-key-file", str(self.tls / "server.key"), "--tls-ca-cert-file",
+                         str(self.tls / "ca.crt"), "--tls-auth-clients", "no"]
         if self.password:
             args += ["--requirepass", self.password]
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
