@@ -264,8 +264,11 @@ def test_kill_9_of_a_service_mid_episode_then_restart_completes_equal(role, serv
     assert restarted != victim and replays and int(replays[0]) >= 3  # the new process rebuilt its state from the log
 
 
-def test_bench_cli_redis_runtime_writes_the_same_files(services, server, tmp_path):
-    args = ["bench", "--scenes", "1", "--methods", "coneqsa,memory-eqa"]
+@pytest.mark.parametrize("extra", [["--methods", "coneqsa,memory-eqa"],
+                                   ["--methods", "coneqsa,oracle", "--perception", "clean"]], ids=["default", "clean"])
+def test_bench_cli_redis_runtime_writes_the_same_files(services, server, tmp_path, extra):
+    """The oracle fixes its own profile (perfect) whatever --perception says; the others take the run's."""
+    args = ["bench", "--scenes", "1", *extra]
     env = {**os.environ}
     env.pop("CONEQSA_REDIS", None)
     for out, extra in (("emb", []), ("red", ["--runtime", "redis", "--redis", server.url])):
@@ -277,6 +280,32 @@ def test_bench_cli_redis_runtime_writes_the_same_files(services, server, tmp_pat
     assert files == sorted(p.relative_to(red) for p in red.rglob("*") if p.is_file())
     for f in files:
         assert _comparable(emb / f) == _comparable(red / f), f
+
+
+def test_bench_cli_redis_runtime_with_a_config_puts_roles_on_models_in_the_services(services, server, tmp_path):
+    """--config reaches the services through the episode config: every reasoning role asks a loopback
+    chat-completions server (one that delegates to the symbolic reasoner), as the embedded bench does."""
+    pytest.importorskip("openai")
+    from coneqsa.reasoning.openai.backends import REASONING_ROLES
+    from coneqsa.reasoning.openai.testing import SymbolicServer
+
+    env = {k: v for k, v in os.environ.items() if k != "CONEQSA_REDIS"}
+    out: dict[str, dict] = {}
+    with SymbolicServer() as url:
+        toml = tmp_path / "c.toml"
+        toml.write_text("".join(f'[roles.{r}]\nbackend = "openai"\nbase_url = "{url}"\nmodel = "m"\n\n'
+                                for r in REASONING_ROLES))
+        for name, extra in (("emb", []), ("red", ["--runtime", "redis", "--redis", server.url])):
+            subprocess.run([sys.executable, "-m", "coneqsa.cli", "-q", "bench", "--scenes", "1", "--methods",
+                            "coneqsa", "--config", str(toml), "--out", str(tmp_path / name), *extra], check=True,
+                           env=env, stdout=subprocess.DEVNULL)
+            out[name] = json.loads((tmp_path / name / "summary.json").read_text())["coneqsa"]
+    emb, red = out["emb"], out["red"]
+    assert red["model_calls"]["model_calls"] == emb["model_calls"]["model_calls"] > 0
+    assert red["model_calls"]["calls_by_role"] == emb["model_calls"]["calls_by_role"]
+    same = {k: v for k, v in emb.items() if k != "model_calls"}
+    assert {k: v for k, v in red.items() if k != "model_calls"} == same  # latencies aside, the same run
+    assert (tmp_path / "emb" / "questions.csv").read_bytes() == (tmp_path / "red" / "questions.csv").read_bytes()
 
 
 def _comparable(path: Path) -> bytes | dict:

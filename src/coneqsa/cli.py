@@ -243,7 +243,7 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
 
         try:
             if runner is not None:
-                run = runner(ds, configs, workers=workers, seed=seed, on_done=keep, finished=finished)
+                run = runner(ds, configs, workers=workers, seed=seed, on_done=keep, finished=finished, config=config)
             else:
                 run = run_episodes(ds, configs, workers=workers, seed=seed, on_done=keep, finished=finished,
                                    perception=perception, config=config)
@@ -351,12 +351,9 @@ def bench(
 
     names = method_list(methods, method_names())
     runner = bench_runner(runtime, executor, redis)
-    if runner is not None and perception is not Perception.realistic:
-        raise typer.BadParameter("the services build each method by name, with the realistic profile; run other "
-                                 "profiles on the embedded runtime", param_hint="--perception")
-    if runner is not None and config is not None:
-        raise typer.BadParameter("the services run the embedded backends; model backends run on the embedded "
-                                 "runtime for now", param_hint="--config")
+    if executor == "workers" and (perception is not Perception.realistic or config is not None):
+        raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
+                                 "--runtime redis or a local run", param_hint="--perception/--config")
     cfg = _read_config(config)
     folder = OutputFolder.open(out, resume=resume, force=force)
     ds = _load(dataset, scenes)

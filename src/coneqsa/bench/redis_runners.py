@@ -8,9 +8,11 @@ import concurrent.futures as cf
 import json
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from coneqsa.bench.runner import BenchRun, Episode
+from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import dump_dataset, with_inline_scenes
 from coneqsa.dataset.schema import Dataset
 from coneqsa.methods import MethodConfig
@@ -26,11 +28,19 @@ __all__ = ["lockstep_runner", "workers_runner"]
 Runner = Callable[..., BenchRun]
 
 
-def _named(methods: Sequence[str | MethodConfig], who: str) -> list[str]:
+def _named(methods: Sequence[str | MethodConfig], who: str) -> list[tuple[str, str | None]]:
+    """(name, perception profile or None) of each method: a named method, or one whose profile only was
+    set (``bench --perception``); the services build any other ``MethodConfig`` by name, so it is refused."""
+    out = []
     for m in methods:
-        if not isinstance(m, str) and get_method(m.name) != m:
+        if isinstance(m, str):
+            out.append((m, None))
+            continue
+        named = get_method(m.name)
+        if replace(named, perception=m.perception) != m:
             raise BrokerError(f"method {m.name!r}: {who} run named methods only")
-    return [m if isinstance(m, str) else m.name for m in methods]
+        out.append((m.name, None if m.perception == named.perception else m.perception))
+    return out
 
 
 def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120.0) -> Runner:
@@ -43,8 +53,11 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
 
     def run_episodes(dataset: Dataset, methods: Sequence[str | MethodConfig], *, workers: int = 1, seed: int = 0,
                      base_dir: str | Path | None = None, on_done: Callable[[Episode], None] | None = None,
-                     finished: Mapping[tuple[str, int], Episode] | None = None) -> BenchRun:
-        names = _named(methods, "lockstep services")
+                     finished: Mapping[tuple[str, int], Episode] | None = None,
+                     config: ConeqsaConfig | None = None) -> BenchRun:
+        named = _named(methods, "lockstep services")
+        profiles = dict(named)
+        names = [n for n, _p in named]
         client = connect(url)
         run = new_run(client, keys, url)
         jobs = [(name, i) for name in names for i in range(len(dataset.scenarios))]
@@ -53,7 +66,8 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
         def one(job: tuple[str, int]) -> Episode:
             name, i = job
             sc = dataset.scenarios[i]
-            r = run_episode(client, keys, run, sc, name, seed=seed, base_dir=base_dir, timeout_s=timeout_s, url=url)
+            r = run_episode(client, keys, run, sc, name, seed=seed, base_dir=base_dir, timeout_s=timeout_s, url=url,
+                            perception=profiles[name], settings=config)
             return Episode(name, i, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
 
         results: dict[tuple[str, int], Episode] = {j: finished[j] for j in jobs if finished and j in finished}
@@ -73,8 +87,16 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
 
     def run_episodes(dataset: Dataset, methods: Sequence[str | MethodConfig], *, workers: int = 1, seed: int = 0,
                      base_dir: str | Path | None = None, on_done: Callable[[Episode], None] | None = None,
-                     finished: Mapping[tuple[str, int], Episode] | None = None) -> BenchRun:
-        names = _named(methods, "workers")
+                     finished: Mapping[tuple[str, int], Episode] | None = None,
+                     config: ConeqsaConfig | None = None) -> BenchRun:
+        if config is not None:
+            raise BrokerError("--config: `coneqsa worker` runs the symbolic backends; use --runtime redis or a "
+                              "local run")
+        named = _named(methods, "workers")
+        if any(p is not None for _n, p in named):
+            raise BrokerError("--perception: `coneqsa worker` runs each method's own profile; use --runtime redis "
+                              "or a local run")
+        names = [n for n, _p in named]
         client = connect(url)
         run = new_run(client, keys, url)
         ensure_jobs_group(client, keys, url)

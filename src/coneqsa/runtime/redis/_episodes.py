@@ -7,8 +7,11 @@ runtimes run the same handlers on the same inputs.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from pydantic import BaseModel, ConfigDict, Field
 
+from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
 from coneqsa.methods import method as get_method
@@ -45,13 +48,17 @@ def episode_id(scenario: str, method: str) -> str:
 
 
 class EpisodeConfig(BaseModel):
-    """One episode: a named method, the scenario with its scene inline, and the run's seed."""
+    """One episode: a named method, the scenario with its scene inline, and the run's seed; the run's
+    perception profile when the method does not fix its own (``bench --perception``), and its parsed
+    ``coneqsa.toml`` when reasoning roles run on models (``bench --config``: key variable names, never keys)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     method: str = Field(min_length=1)
     seed: int
     scenario: Scenario
+    perception: str | None = None
+    settings: ConeqsaConfig | None = None
 
     @property
     def episode(self) -> str:
@@ -69,6 +76,8 @@ def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobSt
     """The ``role`` module of the episode, built as ``run_scenario`` builds it (an unknown method fails),
     and the counter of its model calls."""
     method = get_method(config.method)
+    if config.perception is not None:
+        method = replace(method, perception=config.perception)
     scene = resolve_scene(config.scenario)
     seed = episode_seed(config.scenario.id, config.seed)
     kit = _EpisodeToolkit(toolkit, HouseholdEnv()) if role == "body" else toolkit

@@ -15,9 +15,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
 from coneqsa.methods import method as get_method
+from coneqsa.perception.config import AnnotatorConfig
 from coneqsa.protocol.codec import decode, encode
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
@@ -119,11 +121,16 @@ def _inline(scenario: Scenario, base_dir: str | Path | None) -> Scenario:
 
 def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: str, *, seed: int = 0,
                 base_dir: str | Path | None = None, timeout_s: float = 120.0, ttl_s: int = 3600,
-                url: str = "") -> EpisodeResult:
-    """One episode in lockstep over the services of ``keys.prefix``; its keys are deleted afterwards."""
+                url: str = "", perception: str | None = None, settings: ConeqsaConfig | None = None) -> EpisodeResult:
+    """One episode in lockstep over the services of ``keys.prefix``; its keys are deleted afterwards.
+    ``perception`` overrides the method's profile; ``settings`` (a parsed ``coneqsa.toml``) puts reasoning
+    roles on models in the services."""
     t0 = time.perf_counter()
     get_method(method)  # an unknown name fails here, listing the known ones
-    config = EpisodeConfig(method=method, seed=seed, scenario=_inline(scenario, base_dir))
+    if perception is not None:
+        AnnotatorConfig.profile(perception)  # an unknown profile fails here, listing the known ones
+    config = EpisodeConfig(method=method, seed=seed, scenario=_inline(scenario, base_dir), perception=perception,
+                           settings=settings)
     episode = episode_id(scenario.id, method)
     run_keys = [keys.episode(run, episode), keys.reply(run, episode), keys.calls(run, episode),
                 *(keys.log(run, episode, r) for r in ROLES)]

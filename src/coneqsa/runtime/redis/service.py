@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from coneqsa.config.models import ConeqsaConfig
 from coneqsa.errors import ConEQsAError, MessageError
 from coneqsa.modules.base import Module
 from coneqsa.protocol.codec import decode, to_line
@@ -121,6 +122,7 @@ class Service:
         self.toolkit = toolkit or Toolkit()
         self.blobs = RedisBlobStore(client, keys, ttl_s=config.ttl_s, url=url, deferred=True)
         self._inbox: deque[tuple[str, bytes, dict]] = deque()
+        self._toolkits: dict[str, Toolkit] = {}
         self._block = config.block_ms
         self.streams = [keys.role_stream(k, role) for k in ROLES[role].subscribes]
         self._episodes: OrderedDict[tuple[str, str], _Instance] = OrderedDict()
@@ -322,10 +324,18 @@ class Service:
         if config.episode != episode:
             raise _Dead(f"episode config names {config.episode!r}, not {episode!r}")
         try:
-            module, calls = build_role(self.role, config, self.toolkit, self.blobs)
+            kit = self.toolkit if config.settings is None else self._toolkit(config.settings)
+            module, calls = build_role(self.role, config, kit, self.blobs)
         except ConEQsAError as exc:
             raise _Dead(f"cannot build the {self.role} module: {exc}") from None
         return _Instance(module, calls)
+
+    def _toolkit(self, settings: ConeqsaConfig) -> Toolkit:
+        """The toolkit of a run's ``coneqsa.toml`` (its model clients), built once per process."""
+        key = settings.model_dump_json()
+        if key not in self._toolkits:
+            self._toolkits[key] = Toolkit(settings)
+        return self._toolkits[key]
 
     def _catch_up(self, inst: _Instance, log_key: str) -> None:
         """Replay the episode's input log into a freshly built module (inputs another process handled)."""
