@@ -23,7 +23,7 @@ if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
 
 from coneqsa.bench.redis_runners import lockstep_runner
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import method
+from coneqsa.methods import METHODS, method
 from coneqsa.protocol.blobs import MemoryBlobStore
 from coneqsa.protocol.codec import encode, to_line
 from coneqsa.protocol.messages import QuestionAsked
@@ -35,7 +35,7 @@ from coneqsa.runtime.redis.lockstep import RedisTransport, new_run, run_episode
 from coneqsa.runtime.redis.service import Service, ServiceConfig, dead_letters
 from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
 
-METHODS = ("coneqsa", "explore-eqa", "memory-eqa", "oracle")
+METHOD_NAMES = tuple(METHODS)
 
 
 def _need_server() -> None:
@@ -208,12 +208,17 @@ def test_poison_messages_are_dead_lettered_with_their_reason_and_never_run(clien
 
 
 # --------------------------------------------------------------------------------- serve all (processes)
-def test_lockstep_equals_the_embedded_runtime_byte_for_byte(services, server, dataset, kit):
+def test_lockstep_equals_the_embedded_runtime_byte_for_byte_for_every_method(services, server, dataset, kit):
+    """Every method on one scenario, to keep the CI run short (5 scenarios x every method, with the files:
+    benchmarks/redis_equality.py; the other tests here run more scenarios)."""
+    one = dataset.model_copy(update={"scenarios": dataset.scenarios[:1]})
     runner = lockstep_runner(server.url)
-    run = runner(dataset, list(METHODS), workers=3, seed=0)
+    run = runner(one, list(METHOD_NAMES), workers=3, seed=0)
     for ep in run.episodes:
-        assert _lines(ep.events) == _embedded(dataset, kit, ep.scenario_index, ep.method), (ep.method, ep.scenario)
-    assert len(run.episodes) == len(METHODS) * len(dataset.scenarios)
+        emb = run_scenario(dataset.scenarios[ep.scenario_index], method(ep.method), toolkit=kit)
+        assert _lines(ep.events) == _lines(emb.events), (ep.method, ep.scenario)
+        assert ep.model_calls == emb.model_calls, (ep.method, ep.scenario)
+    assert len(run.episodes) == len(METHOD_NAMES)
 
 
 def test_each_message_sent_twice_gives_the_same_episode(services, client, dataset, kit):
@@ -306,6 +311,35 @@ def test_bench_cli_redis_runtime_with_a_config_puts_roles_on_models_in_the_servi
     same = {k: v for k, v in emb.items() if k != "model_calls"}
     assert {k: v for k, v in red.items() if k != "model_calls"} == same  # latencies aside, the same run
     assert (tmp_path / "emb" / "questions.csv").read_bytes() == (tmp_path / "red" / "questions.csv").read_bytes()
+
+
+def test_live_mode_on_the_services_answers_a_question(services, server, client):
+    """`coneqsa live --services`: the kernel on the wall clock, every module on `serve all`."""
+    env = {**os.environ, "CONEQSA_REDIS": server.url}
+    cli = [sys.executable, "-m", "coneqsa.cli"]
+    live = subprocess.Popen([*cli, "live", "--services", "--scene", "3", "--speed", "20", "--duration", "120"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        ask = subprocess.run([*cli, "ask", "Is there a stove in the kitchen?", "--user", "carol", "--timeout", "100"],
+                             env=env, capture_output=True, text=True, timeout=120)
+        assert ask.returncode == 0, ask.stderr
+        assert re.fullmatch(r"[AB]: (Yes|No)", ask.stdout.strip())
+        logs = {role: list(client.scan_iter(f"coneqsa:run:*:log:live-3/coneqsa:{role}"))
+                for role in ("parser", "answering", "body", "generator")}
+        handled = {role: [json.loads(f[b"m"])["type"] for k in ks for _, f in client.xrange(k)]
+                   for role, ks in logs.items()}
+    finally:
+        live.send_signal(signal.SIGINT)
+        _, err = live.communicate(timeout=60)
+    assert "on the services of prefix 'coneqsa'" in err and "1 question(s) answered" in err, err
+    assert handled["parser"].count("question_asked") == 1 and "answer_requested" in handled["answering"]
+    assert "move_command" in handled["body"]  # the services explored and answered, not this process
+    # People ask the questions, not the scenario: the generator's group sees the shared episode_start stream,
+    # but the kernel never awaits its reply, so the scenario's placeholder question is never posted.
+    assert set(handled["generator"]) <= {"episode_start"}
+    asked = [json.loads(f[b"m"]).get("qid") for _, f in client.xrange("coneqsa:live:events") if b"m" in f]
+    assert "placeholder" not in asked and any(q and q.startswith("carol-") for q in asked)
+    assert not list(client.scan_iter("coneqsa:run:*:episode:live-3/coneqsa"))  # the run's keys are gone
 
 
 def _comparable(path: Path) -> bytes | dict:
