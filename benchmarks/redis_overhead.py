@@ -159,10 +159,14 @@ def parser_throughput(url: str, tmp: Path, consumers: int, n_episodes: int = 40,
             p.wait(timeout=30)
 
 
-def ask_latency(url: str, tmp: Path, n: int = 5) -> list[float]:
-    """Wall seconds from ``ask`` to its answer for a question memory answers directly (agent standing)."""
-    log = tmp / "live.log"
-    proc = _spawn(url, "live", "live", log, "--scene", "3", "--speed", "50")
+def ask_latency(url: str, tmp: Path, n: int = 5, services: bool = False) -> list[float]:
+    """Wall seconds from ``ask`` to its answer for a question memory answers directly (agent standing);
+    with ``services``, `coneqsa live --services` on a `coneqsa serve all` of its own."""
+    log = tmp / f"live-{services}.log"
+    serve = _spawn(url, "all", "live", tmp / "live-serve.log") if services else None
+    if serve is not None:
+        _wait_lines(tmp / "live-serve.log", "serving on", 9)
+    proc = _spawn(url, "live", "live", log, "--scene", "3", "--speed", "50", *(["--services"] if services else []))
     try:
         _wait_lines(log, "waiting for questions", 1)
         client, keys = connect(url), Keys("live")
@@ -176,6 +180,9 @@ def ask_latency(url: str, tmp: Path, n: int = 5) -> list[float]:
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+        if serve is not None:
+            serve.terminate()
+            serve.wait(timeout=30)
 
 
 def main() -> None:
@@ -202,10 +209,11 @@ def main() -> None:
                 for n in (1, 2):
                     q = parser_throughput(srv.url, tmp, n, n_episodes=200 // per, per_episode=per)
                     print(f"parser: {q:.0f} questions/s with {n} consumer(s), {per} question(s) per episode")
-            lat = sorted(ask_latency(srv.url, tmp)) if "ask" in parts else []
-            if lat:
-                print(f"ask -> answer from memory (live, agent standing): median {1000 * lat[len(lat) // 2]:.1f} ms, "
-                      f"max {1000 * lat[-1]:.1f} ms over {len(lat)} questions")
+            for services in (False, True) if "ask" in parts else ():
+                lat = sorted(ask_latency(srv.url, tmp, services=services))
+                where = "on the services" if services else "in process"
+                print(f"ask -> answer from memory (live {where}, agent standing): median "
+                      f"{1000 * lat[len(lat) // 2]:.1f} ms, max {1000 * lat[-1]:.1f} ms over {len(lat)} questions")
         finally:
             srv.stop()
 

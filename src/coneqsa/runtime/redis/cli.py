@@ -111,6 +111,8 @@ def live(
     = 10.0,
     duration: Annotated[float | None, typer.Option(min=0.0, help="Stop after this many wall seconds.")] = None,
     prefix: _Prefix = "coneqsa",
+    services: Annotated[bool, typer.Option("--services", help="Run the modules on `coneqsa serve all` (same "
+                                           "prefix) instead of in this process.")] = False,
 ) -> None:
     """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask`."""
     from coneqsa.runtime.redis._client import connect
@@ -122,7 +124,7 @@ def live(
     signal.signal(signal.SIGTERM, lambda *_: stopping.update(now=True))
     signal.signal(signal.SIGINT, lambda *_: stopping.update(now=True))
     log = run_live(client, Keys(prefix), seed=scene, speed=speed, duration_s=duration, url=redis, say=_say,
-                   stop=lambda: stopping["now"])
+                   stop=lambda: stopping["now"], services=services)
     answered = sum(1 for e in log if e.type == "answered")
     _say(f"live: stopped; {answered} question(s) answered")
 

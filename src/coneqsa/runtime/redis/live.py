@@ -27,10 +27,13 @@ from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeDrained, EpisodeStart, QuestionAsked
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit, _default_annotator, build_modules
-from coneqsa.runtime.kernel import InProcessTransport, Kernel
+from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
 from coneqsa.runtime.redis._client import translate
+from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, subscriptions
 from coneqsa.runtime.redis._errors import DeliveryError
 from coneqsa.runtime.redis._keys import Keys
+from coneqsa.runtime.redis.lockstep import RedisTransport, new_run
+from coneqsa.runtime.redis.service import ensure_groups
 from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.scenegen import generate_scene
 
@@ -156,16 +159,43 @@ def _live_keys(keys: Keys) -> tuple[str, str, str]:
     return f"{keys.prefix}:live:ask", f"{keys.prefix}:live:events", f"{keys.prefix}:live:qids"
 
 
+def _in_process(sc: Scenario, method: str, seed: int) -> tuple[Transport, list[tuple[str, tuple]]]:
+    """The episode's modules in this process (the generator aside: people ask the questions)."""
+    m = get_method(method)
+    modules = [x for x in build_modules(sc, m, Toolkit(), _default_annotator(m)(sc.scene, seed), sc.scene, seed,
+                                        MemoryBlobStore(), CallCounter()) if x.name != "generator"]
+    return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
+
+
+def _on_services(client: Any, keys: Keys, sc: Scenario, method: str, seed: int, url: str,
+                 ttl_s: int) -> tuple[RedisTransport, list[tuple[str, tuple]], list[str]]:
+    """The episode on the services of ``keys.prefix`` (`coneqsa serve all`), as a lockstep run of its own:
+    its config in Redis, the kernel's transport over the streams; and the run's keys, to delete at the end."""
+    get_method(method)  # an unknown name fails here
+    run = new_run(client, keys, url)
+    config = EpisodeConfig(method=method, seed=seed, scenario=sc)
+    ensure_groups(client, keys, url)
+    with translate(url, "writing the live episode config"):
+        client.set(keys.episode(run, config.episode), config.model_dump_json(), ex=ttl_s)
+    run_keys = [keys.episode(run, config.episode), keys.reply(run, config.episode), keys.calls(run, config.episode),
+                *(keys.log(run, config.episode, r) for r in ROLES)]
+    subs = [(r, kinds) for r, kinds in subscriptions() if r != "generator"]
+    return RedisTransport(client, keys, run, config.episode, url=url), subs, run_keys
+
+
 def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: str = "coneqsa",
              duration_s: float | None = None, url: str = "", say: Callable[[str], None] = print,
-             stop: Callable[[], bool] = lambda: False) -> list[Message]:
-    """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions."""
+             stop: Callable[[], bool] = lambda: False, services: bool = False,
+             ttl_s: int = 24 * 3600) -> list[Message]:
+    """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions; the
+    modules run in this process, or with ``services`` on `coneqsa serve all` (same prefix)."""
     ask_key, events_key, _ = _live_keys(keys)
     sc = live_scenario(seed)
-    m = get_method(method)
-    kit = Toolkit()
-    modules = [x for x in build_modules(sc, m, kit, _default_annotator(m)(sc.scene, seed), sc.scene, seed,
-                                        MemoryBlobStore(), CallCounter()) if x.name != "generator"]
+    run_keys: list[str] = []
+    if services:
+        transport, subs, run_keys = _on_services(client, keys, sc, method, seed, url, ttl_s)
+    else:
+        transport, subs = _in_process(sc, method, seed)
     _ask_group(client, ask_key, url)
     seen: set[str] = set()
 
@@ -191,13 +221,17 @@ def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, met
                     out.append(q)
         return out
 
-    episode = f"{sc.id}/{method}"
-    kernel = LiveKernel(episode, [(x.name, x.subscribes) for x in modules],
-                        InProcessTransport({x.name: x for x in modules}), on_message=publish)
+    kernel = LiveKernel(f"{sc.id}/{method}", subs, transport, on_message=publish)
     t_end = None if duration_s is None else time.monotonic() + duration_s
-    say(f"live: exploring scene {seed} ({sc.id}), {speed:g} simulated s per wall s; waiting for questions")
-    return kernel.run_live(EpisodeStart(scenario=sc.id, max_steps=sc.max_steps), intake, WallClock(speed),
-                           stop=lambda: stop() or (t_end is not None and time.monotonic() > t_end))
+    where = f"on the services of prefix {keys.prefix!r}" if services else "in this process"
+    say(f"live: exploring scene {seed} ({sc.id}) {where}, {speed:g} simulated s per wall s; waiting for questions")
+    try:
+        return kernel.run_live(EpisodeStart(scenario=sc.id, max_steps=sc.max_steps), intake, WallClock(speed),
+                               stop=lambda: stop() or (t_end is not None and time.monotonic() > t_end))
+    finally:
+        if run_keys:
+            with translate(url, "cleaning up the live episode"):
+                client.delete(*run_keys)
 
 
 def _admit(f: dict, seen: set[str]) -> QuestionAsked | str:
