@@ -3,9 +3,9 @@
 ``RedisTransport.deliver(role, msg)`` XADDs the message once to its type's stream (every subscribing
 role's consumer group receives it, so the subscribers work in parallel; a message with a ``to`` goes
 to that role's stream of the type only) and waits for that role's reply on the episode's reply
-stream, correlated by message id. Replies are deleted as they are read,
-so the reply stream holds only what is in flight. The kernel orders outboxes exactly as the embedded
-runtime does, hence the same logs byte for byte.
+stream, correlated by message id. Replies read are deleted in batches (``XDEL`` of up to 64 ids, in
+the pipeline of a later exchange), so the reply stream holds only what is in flight and a few more.
+The kernel orders outboxes exactly as the embedded runtime does, hence the same logs byte for byte.
 """
 
 from __future__ import annotations
@@ -15,9 +15,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
 from coneqsa.methods import method as get_method
+from coneqsa.perception.config import AnnotatorConfig
 from coneqsa.protocol.codec import decode, encode
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
@@ -95,13 +97,13 @@ class RedisTransport:
 
     def _exchange(self, send: tuple[str, dict] | None, block_ms: int) -> None:
         pipe = self.client.pipeline(transaction=False)
-        if self._read_ids:
+        if len(self._read_ids) >= 64:
             pipe.xdel(self.reply_key, *self._read_ids)
+            self._read_ids = []
         if send is not None:
             pipe.xadd(send[0], send[1], maxlen=self.maxlen, approximate=True)
         pipe.xread({self.reply_key: self._cursor}, count=256, block=block_ms)
         got = pipe.execute()[-1]
-        self._read_ids = []
         for _stream, entries in got or ():
             for eid, fields in entries:
                 self._cursor = eid
@@ -119,11 +121,16 @@ def _inline(scenario: Scenario, base_dir: str | Path | None) -> Scenario:
 
 def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: str, *, seed: int = 0,
                 base_dir: str | Path | None = None, timeout_s: float = 120.0, ttl_s: int = 3600,
-                url: str = "") -> EpisodeResult:
-    """One episode in lockstep over the services of ``keys.prefix``; its keys are deleted afterwards."""
+                url: str = "", perception: str | None = None, settings: ConeqsaConfig | None = None) -> EpisodeResult:
+    """One episode in lockstep over the services of ``keys.prefix``; its keys are deleted afterwards.
+    ``perception`` overrides the method's profile; ``settings`` (a parsed ``coneqsa.toml``) puts reasoning
+    roles on models in the services."""
     t0 = time.perf_counter()
     get_method(method)  # an unknown name fails here, listing the known ones
-    config = EpisodeConfig(method=method, seed=seed, scenario=_inline(scenario, base_dir))
+    if perception is not None:
+        AnnotatorConfig.profile(perception)  # an unknown profile fails here, listing the known ones
+    config = EpisodeConfig(method=method, seed=seed, scenario=_inline(scenario, base_dir), perception=perception,
+                           settings=settings)
     episode = episode_id(scenario.id, method)
     run_keys = [keys.episode(run, episode), keys.reply(run, episode), keys.calls(run, episode),
                 *(keys.log(run, episode, r) for r in ROLES)]
