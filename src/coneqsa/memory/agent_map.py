@@ -37,10 +37,24 @@ class Frontier:
     cell: tuple[int, int]
 
 
+@njit(cache=True, inline="always")
+def _grow(bbox, ix, iy):
+    if ix < bbox[0]:
+        bbox[0] = ix
+    if ix > bbox[1]:
+        bbox[1] = ix
+    if iy < bbox[2]:
+        bbox[2] = iy
+    if iy > bbox[3]:
+        bbox[3] = iy
+
+
 @njit(cache=True)
 def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z, top_z, res, x0, y0,
-                      agent_radius, seen_free, seen_occ, stamp, stamp_id, touched):
-    """Back-projects one planar depth image and carves free space; returns how many cells it freed."""
+                      agent_radius, seen_free, seen_occ, stamp, stamp_id, touched, bbox):
+    """Back-projects one planar depth image and carves free space; returns how many cells it freed.
+
+    ``bbox`` (x min, x max, y min, y max) grows to hold every cell this image marks free or occupied."""
     n_rows, n_cols = depth.shape
     nx, ny = seen_free.shape
     cx = n_cols / 2.0
@@ -58,6 +72,7 @@ def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z
             iy = aiy + dy
             if 0 <= ix < nx and 0 <= iy < ny and (dx * dx + dy * dy) * res * res <= agent_radius ** 2:
                 seen_free[ix, iy] = True
+                _grow(bbox, ix, iy)
                 if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
                     stamp[ix, iy] = stamp_id
                     touched[n_touched] = ix * ny + iy
@@ -89,6 +104,7 @@ def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z
                     farthest_floor = horiz
                 if inside:
                     seen_free[ix, iy] = True
+                    _grow(bbox, ix, iy)
                     if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
                         stamp[ix, iy] = stamp_id
                         touched[n_touched] = ix * ny + iy
@@ -98,6 +114,7 @@ def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z
                     closest = horiz
                 if inside:
                     seen_occ[ix, iy] = True
+                    _grow(bbox, ix, iy)
         reach_m = closest - step if closest < math.inf else farthest_floor
         d = depth[n_rows - 1, col]
         if d > 0.0 and d * stretch < max_range and cam_h + (cy - (n_rows - 0.5)) / focal * d >= floor_z:
@@ -111,6 +128,7 @@ def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z
             iy = math.floor((cam_y + dir_y * t - y0) / res)
             if 0 <= ix < nx and 0 <= iy < ny:
                 seen_free[ix, iy] = True
+                _grow(bbox, ix, iy)
                 if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
                     stamp[ix, iy] = stamp_id
                     touched[n_touched] = ix * ny + iy
@@ -193,6 +211,10 @@ class AgentMap:
         self._room_votes: dict[str, np.ndarray] = {}
         self._room_cells: dict[str, np.ndarray] | None = None
         self._frontier_cache: tuple[list[Frontier], np.ndarray] | None = None
+        # The smallest box (x min, x max, y min, y max, inclusive) holding every explored cell: every
+        # grid-wide question is answered inside it, since nothing outside it is known.
+        self._bbox = np.array([self.shape[0], -1, self.shape[1], -1], dtype=np.int64)
+        self._room_masks: dict[tuple[str, ...], np.ndarray | None] = {}
 
     @property
     def free(self) -> np.ndarray:
@@ -208,7 +230,27 @@ class AgentMap:
 
     @property
     def explored_area_m2(self) -> float:
-        return float(np.count_nonzero(self._seen_free | self._seen_occ)) * self.resolution**2
+        w = self._window(0)
+        if w is None:
+            return 0.0
+        return float(np.count_nonzero(self._seen_free[w] | self._seen_occ[w])) * self.resolution**2
+
+    def _window(self, pad: int) -> tuple[slice, slice] | None:
+        """The explored cells' bounding box grown by ``pad`` cells and clipped to the grid (None: nothing
+        explored yet)."""
+        x_min, x_max, y_min, y_max = (int(v) for v in self._bbox)
+        if x_max < 0:
+            return None
+        return (slice(max(0, x_min - pad), min(self.shape[0], x_max + pad + 1)),
+                slice(max(0, y_min - pad), min(self.shape[1], y_max + pad + 1)))
+
+    def free_in(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """``free[x0:x1, y0:y1]`` without building the whole grid (bounds clipped as slicing does)."""
+        return self._seen_free[x0:x1, y0:y1] & ~self._seen_occ[x0:x1, y0:y1]
+
+    def explored_in(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """``explored[x0:x1, y0:y1]`` without building the whole grid."""
+        return self._seen_free[x0:x1, y0:y1] | self._seen_occ[x0:x1, y0:y1]
 
     # ------------------------------------------------------------------------------------ coordinates
     def _require_origin(self) -> tuple[float, float]:
@@ -253,12 +295,13 @@ class AgentMap:
             depth.astype(np.float32, copy=False), float(obs.pose.x), float(obs.pose.y), float(obs.pose.yaw),
             float(intr.focal_px), float(intr.height_m), float(max_range), self.floor_z, self.top_z,
             self.resolution, self.origin[0], self.origin[1], self.agent_radius_m,
-            self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched,
+            self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched, self._bbox,
         )
         self._last_freed = self._touched[:n].copy()
         self._last_step = obs.step
         self._frontier_cache = None
         self._room_cells = None
+        self._room_masks = {}
         if room_label:
             self._vote_room(room_label, obs.pose)
 
@@ -287,6 +330,7 @@ class AgentMap:
             votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.float32)
         votes.reshape(-1)[cells[near]] += np.exp(-dist[near] / self.room_label_scale_m).astype(np.float32)
         self._room_cells = None
+        self._room_masks = {}
 
     # ---------------------------------------------------------------------------------------- rooms
     def rooms_seen(self) -> set[str]:
@@ -297,17 +341,47 @@ class AgentMap:
 
         A vote is ``exp(-distance / room_label_scale_m)`` from each view labelled ``label`` that freed
         the cell within ``room_label_radius_m`` of the agent."""
+        cells = self._room_cells_map().get(label)
+        return np.zeros(self.shape, dtype=bool) if cells is None else cells.copy()
+
+    def _room_cells_map(self) -> dict[str, np.ndarray]:
+        """Every label's ``room_cells`` (shared arrays: callers copy), computed inside the explored box
+        (votes fall on freed cells only, so there are none outside it)."""
         if self._room_cells is None:
             self._room_cells = {}
-            if self._room_votes:
-                stack = np.stack([self._room_votes[k] for k in sorted(self._room_votes)])
-                best = stack.max(axis=0)
-                free = self.free
-                for k in sorted(self._room_votes):
-                    v = self._room_votes[k]
-                    self._room_cells[k] = (v > 0) & (v >= best) & free
-        cells = self._room_cells.get(label)
-        return np.zeros(self.shape, dtype=bool) if cells is None else cells.copy()
+            w = self._window(0)
+            if self._room_votes and w is not None:
+                labels = sorted(self._room_votes)
+                best = self._room_votes[labels[0]][w].copy()
+                for k in labels[1:]:
+                    np.maximum(best, self._room_votes[k][w], out=best)
+                free = self.free_in(w[0].start, w[0].stop, w[1].start, w[1].stop)
+                for k in labels:
+                    v = self._room_votes[k][w]
+                    full = np.zeros(self.shape, dtype=bool)
+                    full[w] = (v > 0) & (v >= best) & free
+                    self._room_cells[k] = full
+        return self._room_cells
+
+    def room_mask(self, labels: tuple[str, ...]) -> np.ndarray | None:
+        """The union of ``room_cells`` over ``labels`` (free cells), or None when it is empty; cached until
+        the map changes, and read-only (it is shared)."""
+        if labels not in self._room_masks:
+            cells_map = self._room_cells_map()
+            w = self._window(0)
+            out = None
+            if w is not None:
+                part = np.zeros((w[0].stop - w[0].start, w[1].stop - w[1].start), dtype=bool)
+                for lab in labels:
+                    cells = cells_map.get(lab)
+                    if cells is not None:
+                        part |= cells[w]
+                if part.any():
+                    out = np.zeros(self.shape, dtype=bool)
+                    out[w] = part
+                    out.flags.writeable = False
+            self._room_masks[labels] = out
+        return self._room_masks[labels]
 
     def room_explored(self, label: str) -> bool:
         """True when the room has labelled cells and no frontier cell lies within one cell of them."""
@@ -367,16 +441,14 @@ class AgentMap:
 
     def _compute_frontiers(self) -> tuple[list[Frontier], np.ndarray]:
         mask = np.zeros(self.shape, dtype=bool)
-        explored = self._seen_free | self._seen_occ
-        if not explored.any():
-            return [], mask
         r = self._gain_disc.shape[0] // 2
-        xs, ys = np.nonzero(explored)
-        x_lo, x_hi = max(0, xs.min() - r - 2), min(self.shape[0], xs.max() + r + 3)
-        y_lo, y_hi = max(0, ys.min() - r - 2), min(self.shape[1], ys.max() + r + 3)
-        window = (slice(x_lo, x_hi), slice(y_lo, y_hi))
-        free = self._seen_free[window] & ~self._seen_occ[window]
-        unknown = ~explored[window]
+        window = self._window(r + 2)
+        if window is None:
+            return [], mask
+        x_lo, y_lo = window[0].start, window[1].start
+        seen_free, seen_occ = self._seen_free[window], self._seen_occ[window]
+        free = seen_free & ~seen_occ
+        unknown = ~(seen_free | seen_occ)
         # Small unknown pockets enclosed by seen space (gaps between far floor samples, the inside of
         # furniture, the gap behind it) cannot be seen into and are not worth a visit.
         holes, n_holes = ndimage.label(unknown, structure=_FOUR)

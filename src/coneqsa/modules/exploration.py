@@ -252,12 +252,7 @@ def _room_mask(amap: AgentMap, room: str | None) -> np.ndarray | None:
     """The free cells the map labels as ``room`` (None when there are none or no room is named)."""
     if room is None:
         return None
-    cells = np.zeros(amap.shape, dtype=bool)
-    for lab in sorted(amap.rooms_seen()):
-        if room_matches(lab, room):
-            cells |= amap.room_cells(lab)
-    cells &= amap.free
-    return cells if cells.any() else None
+    return amap.room_mask(tuple(lab for lab in sorted(amap.rooms_seen()) if room_matches(lab, room)))
 
 
 def _look_spot(amap: AgentMap, x: float, y: float, pose: Pose, inside: np.ndarray | None,
@@ -281,7 +276,7 @@ def _free_cell_near(amap: AgentMap, x: float, y: float, pose: Pose, r_in: float,
     y0, y1 = max(0, iy - r), min(amap.shape[1], iy + r + 1)
     if x0 >= x1 or y0 >= y1:
         return None
-    gx, gy = np.nonzero(amap.free[x0:x1, y0:y1])
+    gx, gy = np.nonzero(amap.free_in(x0, x1, y0, y1))
     if gx.size == 0:
         return None
     wx = amap.origin[0] + (gx + x0 + 0.5) * amap.resolution
@@ -306,7 +301,7 @@ def _facing_unknown(amap: AgentMap, fx: float, fy: float, pose: Pose) -> float:
     r = max(1, round(1.5 / amap.resolution))
     x0, x1 = max(0, ix - r), min(amap.shape[0], ix + r + 1)
     y0, y1 = max(0, iy - r), min(amap.shape[1], iy + r + 1)
-    gx, gy = np.nonzero(~amap.explored[x0:x1, y0:y1])
+    gx, gy = np.nonzero(~amap.explored_in(x0, x1, y0, y1))
     if gx.size == 0:
         return math.atan2(fy - pose.y, fx - pose.x)
     ux = float(np.mean(gx)) + x0 - ix
