@@ -19,7 +19,6 @@ from coneqsa.types import Observation, Pose, SemanticRecord
 __all__ = ["AgentMap", "Frontier"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
-_FOUR = ndimage.generate_binary_structure(2, 1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,6 +133,140 @@ def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z
                     touched[n_touched] = ix * ny + iy
                     n_touched += 1
     return n_touched
+
+
+@njit(cache=True)
+def _frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_cells):
+    """Frontier cells of one window of the grid, in one pass of flood fills (what ``ndimage.label`` with
+    4- then 8-connectivity did, with the same result).
+
+    Unknown pockets (4-connected) of at most ``max_hole`` cells that do not touch the window's border
+    count as known; free cells 4-next to the remaining unknown are edge cells; 8-connected clusters of
+    edge cells with at least ``min_cells`` cells are kept. Returns the unknown cells (after the pockets
+    are filled), the kept cells as a window mask, and the kept cells' window coordinates (row-major) with
+    a cluster number each (any numbering: callers depend on the clusters, not on their numbers).
+    """
+    w = x_hi - x_lo
+    h = y_hi - y_lo
+    free = np.empty((w, h), dtype=np.bool_)
+    unknown = np.empty((w, h), dtype=np.bool_)
+    for i in range(w):
+        for j in range(h):
+            f = seen_free[x_lo + i, y_lo + j]
+            o = seen_occ[x_lo + i, y_lo + j]
+            free[i, j] = f and not o
+            unknown[i, j] = not (f or o)
+    comp = np.zeros((w, h), dtype=np.int32)
+    queue = np.empty(w * h, dtype=np.int64)
+    tail = 0
+    n = 0
+    # Unknown pockets, 4-connected.
+    for i in range(w):
+        for j in range(h):
+            if not unknown[i, j] or comp[i, j] != 0:
+                continue
+            n += 1
+            start = tail
+            comp[i, j] = n
+            queue[tail] = i * h + j
+            tail += 1
+            head = start
+            border = False
+            while head < tail:
+                c = queue[head]
+                head += 1
+                a = c // h
+                b = c - a * h
+                if a == 0 or a == w - 1 or b == 0 or b == h - 1:
+                    border = True
+                for k in range(4):
+                    if k == 0:
+                        na, nb = a - 1, b
+                    elif k == 1:
+                        na, nb = a + 1, b
+                    elif k == 2:
+                        na, nb = a, b - 1
+                    else:
+                        na, nb = a, b + 1
+                    if 0 <= na < w and 0 <= nb < h and unknown[na, nb] and comp[na, nb] == 0:
+                        comp[na, nb] = n
+                        queue[tail] = na * h + nb
+                        tail += 1
+            if not border and tail - start <= max_hole:
+                for q in range(start, tail):
+                    c = queue[q]
+                    unknown[c // h, c % h] = False
+    # Edge cells: free, with an unknown 4-neighbour (outside the window counts as known).
+    edge = np.zeros((w, h), dtype=np.bool_)
+    for i in range(w):
+        for j in range(h):
+            if free[i, j] and ((i > 0 and unknown[i - 1, j]) or (i < w - 1 and unknown[i + 1, j])
+                               or (j > 0 and unknown[i, j - 1]) or (j < h - 1 and unknown[i, j + 1])):
+                edge[i, j] = True
+    # Clusters of edge cells, 8-connected.
+    comp[:, :] = 0
+    sizes = np.zeros(w * h + 1, dtype=np.int64)
+    tail = 0
+    n = 0
+    for i in range(w):
+        for j in range(h):
+            if not edge[i, j] or comp[i, j] != 0:
+                continue
+            n += 1
+            start = tail
+            comp[i, j] = n
+            queue[tail] = i * h + j
+            tail += 1
+            head = start
+            while head < tail:
+                c = queue[head]
+                head += 1
+                a = c // h
+                b = c - a * h
+                for da in range(-1, 2):
+                    for db in range(-1, 2):
+                        na, nb = a + da, b + db
+                        if 0 <= na < w and 0 <= nb < h and edge[na, nb] and comp[na, nb] == 0:
+                            comp[na, nb] = n
+                            queue[tail] = na * h + nb
+                            tail += 1
+            sizes[n] = tail - start
+    kept = np.zeros((w, h), dtype=np.bool_)
+    n_kept = 0
+    for i in range(w):
+        for j in range(h):
+            if comp[i, j] != 0 and sizes[comp[i, j]] >= min_cells:
+                kept[i, j] = True
+                n_kept += 1
+    kx = np.empty(n_kept, dtype=np.int64)
+    ky = np.empty(n_kept, dtype=np.int64)
+    kc = np.empty(n_kept, dtype=np.int64)
+    m = 0
+    for i in range(w):
+        for j in range(h):
+            if kept[i, j]:
+                kx[m] = i
+                ky[m] = j
+                kc[m] = comp[i, j]
+                m += 1
+    return unknown, kept, kx, ky, kc
+
+
+@njit(cache=True)
+def _gain_cells(unknown, wx, wy, disc):
+    """How many ``unknown`` cells lie under ``disc`` centred on (wx, wy) (outside the window: none)."""
+    r = disc.shape[0] // 2
+    w, h = unknown.shape
+    count = 0
+    for di in range(-r, r + 1):
+        a = wx + di
+        if a < 0 or a >= w:
+            continue
+        for dj in range(-r, r + 1):
+            b = wy + dj
+            if 0 <= b < h and disc[di + r, dj + r] and unknown[a, b]:
+                count += 1
+    return count
 
 
 def _disc(radius_cells: int) -> np.ndarray:
@@ -446,35 +579,19 @@ class AgentMap:
         if window is None:
             return [], mask
         x_lo, y_lo = window[0].start, window[1].start
-        seen_free, seen_occ = self._seen_free[window], self._seen_occ[window]
-        free = seen_free & ~seen_occ
-        unknown = ~(seen_free | seen_occ)
         # Small unknown pockets enclosed by seen space (gaps between far floor samples, the inside of
         # furniture, the gap behind it) cannot be seen into and are not worth a visit.
-        holes, n_holes = ndimage.label(unknown, structure=_FOUR)
-        if n_holes:
-            small = np.bincount(holes.ravel()) <= self.max_hole_cells
-            small[0] = False
-            small[np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))] = False
-            unknown &= ~small[holes]
-        # Outside the grid cannot be explored: the padding counts as known.
-        unk = np.pad(unknown, 1, constant_values=False)
-        edge = free & (unk[:-2, 1:-1] | unk[2:, 1:-1] | unk[1:-1, :-2] | unk[1:-1, 2:])
-        labels, n = ndimage.label(edge, structure=_EIGHT)
-        if n == 0:
-            return [], mask
-        keep = np.bincount(labels.ravel()) >= self.min_frontier_cells
-        keep[0] = False
-        kept = keep[labels]
+        unknown, kept, cx, cy, cluster = _frontier_kernel(
+            self._seen_free, self._seen_occ, x_lo, window[0].stop, y_lo, window[1].stop,
+            self.max_hole_cells, self.min_frontier_cells)
         mask[window] = kept
-        cx, cy = np.nonzero(kept)
         if cx.size == 0:
             return [], mask
         # Long clusters are cut along a tile grid so that each piece has a nearby, reachable centroid.
         tile = max(1, round(self.frontier_split_m / self.resolution)) if self.frontier_split_m else 1 << 20
         gx, gy = cx + x_lo, cy + y_lo
         n_tiles = self.shape[1] // tile + 1
-        keys = labels[cx, cy].astype(np.int64) * (n_tiles * n_tiles) + (gx // tile) * n_tiles + gy // tile
+        keys = cluster * (n_tiles * n_tiles) + (gx // tile) * n_tiles + gy // tile
         _, piece = np.unique(keys, return_inverse=True)
         counts = np.bincount(piece)
         mx = np.bincount(piece, gx) / counts
@@ -482,14 +599,13 @@ class AgentMap:
         d2 = (gx - mx[piece]) ** 2 + (gy - my[piece]) ** 2
         order = np.lexsort((d2, piece))
         first = order[np.r_[True, piece[order][1:] != piece[order][:-1]]]
-        unk_padded = np.pad(unknown, r, constant_values=False)
         disc = self._gain_disc
         out: list[Frontier] = []
         for p, cell in zip(piece[first], first, strict=True):
             if counts[p] < self.min_frontier_cells:
                 continue
             wx, wy = int(cx[cell]), int(cy[cell])
-            gain_cells = int(np.count_nonzero(unk_padded[wx:wx + 2 * r + 1, wy:wy + 2 * r + 1] & disc))
+            gain_cells = int(_gain_cells(unknown, wx, wy, disc))
             ix, iy = int(wx + x_lo), int(wy + y_lo)
             wxm, wym = self.cell_to_world(ix, iy)
             out.append(Frontier(
