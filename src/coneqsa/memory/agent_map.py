@@ -157,45 +157,49 @@ def _frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_
             free[i, j] = f and not o
             unknown[i, j] = not (f or o)
     comp = np.zeros((w, h), dtype=np.int32)
-    queue = np.empty(w * h, dtype=np.int64)
-    tail = 0
-    n = 0
+    qa = np.empty(w * h, dtype=np.int32)
+    qb = np.empty(w * h, dtype=np.int32)
     # Unknown pockets, 4-connected.
+    n = 0
     for i in range(w):
         for j in range(h):
             if not unknown[i, j] or comp[i, j] != 0:
                 continue
             n += 1
-            start = tail
             comp[i, j] = n
-            queue[tail] = i * h + j
-            tail += 1
-            head = start
+            qa[0] = i
+            qb[0] = j
+            head, tail = 0, 1
             border = False
             while head < tail:
-                c = queue[head]
+                a = qa[head]
+                b = qb[head]
                 head += 1
-                a = c // h
-                b = c - a * h
                 if a == 0 or a == w - 1 or b == 0 or b == h - 1:
                     border = True
-                for k in range(4):
-                    if k == 0:
-                        na, nb = a - 1, b
-                    elif k == 1:
-                        na, nb = a + 1, b
-                    elif k == 2:
-                        na, nb = a, b - 1
-                    else:
-                        na, nb = a, b + 1
-                    if 0 <= na < w and 0 <= nb < h and unknown[na, nb] and comp[na, nb] == 0:
-                        comp[na, nb] = n
-                        queue[tail] = na * h + nb
-                        tail += 1
-            if not border and tail - start <= max_hole:
-                for q in range(start, tail):
-                    c = queue[q]
-                    unknown[c // h, c % h] = False
+                if a > 0 and unknown[a - 1, b] and comp[a - 1, b] == 0:
+                    comp[a - 1, b] = n
+                    qa[tail] = a - 1
+                    qb[tail] = b
+                    tail += 1
+                if a < w - 1 and unknown[a + 1, b] and comp[a + 1, b] == 0:
+                    comp[a + 1, b] = n
+                    qa[tail] = a + 1
+                    qb[tail] = b
+                    tail += 1
+                if b > 0 and unknown[a, b - 1] and comp[a, b - 1] == 0:
+                    comp[a, b - 1] = n
+                    qa[tail] = a
+                    qb[tail] = b - 1
+                    tail += 1
+                if b < h - 1 and unknown[a, b + 1] and comp[a, b + 1] == 0:
+                    comp[a, b + 1] = n
+                    qa[tail] = a
+                    qb[tail] = b + 1
+                    tail += 1
+            if not border and tail <= max_hole:
+                for q in range(tail):
+                    unknown[qa[q], qb[q]] = False
     # Edge cells: free, with an unknown 4-neighbour (outside the window counts as known).
     edge = np.zeros((w, h), dtype=np.bool_)
     for i in range(w):
@@ -203,34 +207,31 @@ def _frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_
             if free[i, j] and ((i > 0 and unknown[i - 1, j]) or (i < w - 1 and unknown[i + 1, j])
                                or (j > 0 and unknown[i, j - 1]) or (j < h - 1 and unknown[i, j + 1])):
                 edge[i, j] = True
-    # Clusters of edge cells, 8-connected.
+    # Clusters of edge cells, 8-connected (comp is reused: pocket numbers are no longer needed).
     comp[:, :] = 0
     sizes = np.zeros(w * h + 1, dtype=np.int64)
-    tail = 0
     n = 0
     for i in range(w):
         for j in range(h):
             if not edge[i, j] or comp[i, j] != 0:
                 continue
             n += 1
-            start = tail
             comp[i, j] = n
-            queue[tail] = i * h + j
-            tail += 1
-            head = start
+            qa[0] = i
+            qb[0] = j
+            head, tail = 0, 1
             while head < tail:
-                c = queue[head]
+                a = qa[head]
+                b = qb[head]
                 head += 1
-                a = c // h
-                b = c - a * h
-                for da in range(-1, 2):
-                    for db in range(-1, 2):
-                        na, nb = a + da, b + db
-                        if 0 <= na < w and 0 <= nb < h and edge[na, nb] and comp[na, nb] == 0:
+                for na in range(max(a - 1, 0), min(a + 2, w)):
+                    for nb in range(max(b - 1, 0), min(b + 2, h)):
+                        if edge[na, nb] and comp[na, nb] == 0:
                             comp[na, nb] = n
-                            queue[tail] = na * h + nb
+                            qa[tail] = na
+                            qb[tail] = nb
                             tail += 1
-            sizes[n] = tail - start
+            sizes[n] = tail
     kept = np.zeros((w, h), dtype=np.bool_)
     n_kept = 0
     for i in range(w):
