@@ -51,6 +51,24 @@ class InProcessTransport:
         return self.modules[module].handle(msg)
 
 
+def _copy_with(msg: Message, update: dict[str, object]) -> Message:
+    """``msg.model_copy(update=update)`` in one step (the kernel stamps every message: this is hot).
+
+    The same object pydantic's shallow copy makes: the field dict copied and updated, the fields-set
+    grown by the updated names; a message with private attributes takes pydantic's own path."""
+    if getattr(msg, "__pydantic_private__", None) is not None or msg.__pydantic_extra__ is not None:
+        return msg.model_copy(update=update)
+    cls = type(msg)
+    out = cls.__new__(cls)
+    fields = msg.__dict__.copy()
+    fields.update(update)
+    object.__setattr__(out, "__dict__", fields)
+    object.__setattr__(out, "__pydantic_extra__", None)
+    object.__setattr__(out, "__pydantic_fields_set__", msg.__pydantic_fields_set__ | update.keys())
+    object.__setattr__(out, "__pydantic_private__", None)
+    return out
+
+
 @dataclass(order=True, slots=True)
 class _Entry:
     t: float
@@ -86,12 +104,14 @@ class Kernel:
     def post(self, msg: Message, cause: _Entry | None = None, index: int = 0) -> None:
         """Stamp ``msg`` (id, episode, cause) and queue it; see the module docstring for its place."""
         phase = msg.PHASE if msg.PHASE is not None else (cause.phase if cause is not None else Phase.START)
-        if msg.t < (cause.t if cause is not None else 0.0):
-            msg = msg.model_copy(update={"t": cause.t})  # type: ignore[union-attr]
         seq = self._count
         self._count += 1
-        stamped = msg.model_copy(update={"id": f"{self.episode}#{seq}", "episode": self.episode,
-                                         "cause": None if cause is None else cause.msg.id})
+        update: dict[str, object] = {}
+        if msg.t < (cause.t if cause is not None else 0.0):
+            update["t"] = cause.t  # type: ignore[union-attr]
+        update.update(id=f"{self.episode}#{seq}", episode=self.episode,
+                      cause=None if cause is None else cause.msg.id)
+        stamped = _copy_with(msg, update)
         same_moment = cause is not None and stamped.t == cause.t and phase == cause.phase
         key = (*cause.seq, index) if same_moment else (seq,)  # type: ignore[union-attr]
         heapq.heappush(self._heap, _Entry(stamped.t, int(phase), key, stamped))
