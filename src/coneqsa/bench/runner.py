@@ -14,7 +14,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from coneqsa.config.models import ConeqsaConfig
@@ -117,15 +117,34 @@ def run_episodes(
     jobs = [(name, i) for name in names for i in range(len(dataset.scenarios))]
     t0 = time.perf_counter()
     results: dict[tuple[str, int], Episode] = {j: finished[j] for j in jobs if finished and j in finished}
-    todo = [j for j in jobs if j not in results]
+    # A method configured exactly like an earlier one (an ablation of a term whose weight is already 0)
+    # is run once, as that one: its episodes are the twin's, relabelled (see ``_twins``).
+    twins = _twins(configs) if config is None else {}
+    copies: dict[tuple[str, int], list[str]] = {}
+    for name, source in twins.items():
+        for i in range(len(dataset.scenarios)):
+            if (name, i) not in results:
+                copies.setdefault((source, i), []).append(name)
+
+    def done(ep: Episode) -> None:
+        results[(ep.method, ep.scenario_index)] = ep
+        if on_done:
+            on_done(ep)
+
+    def settle(ep: Episode, fresh: bool) -> None:
+        if fresh:
+            done(ep)
+        for name in copies.get((ep.method, ep.scenario_index), ()):
+            done(relabel(ep, name))
+
+    for ep in list(results.values()):
+        settle(ep, fresh=False)  # a resumed run: the twins of episodes finished before
+    todo = [j for j in jobs if j not in results and j[0] not in twins]  # a twin's source is run or finished
     bdir = None if base_dir is None else str(base_dir)
     if workers <= 1 or len(todo) <= 1:
         _init_worker(dataset, configs, bdir, seed, perception, config)
         for job in todo:
-            ep = _run_job(job)
-            results[job] = ep
-            if on_done:
-                on_done(ep)
+            settle(_run_job(job), fresh=True)
     else:
         ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
         # Interleave scenarios so that long episodes are spread over the workers.
@@ -142,8 +161,44 @@ def run_episodes(
                 signal.signal(signal.SIGINT, previous)
         with pool:  # leaving the block, normally or on KeyboardInterrupt, terminates the workers
             for ep in pool.imap_unordered(_run_job, order, chunksize=1):
-                results[(ep.method, ep.scenario_index)] = ep
-                if on_done:
-                    on_done(ep)
+                settle(ep, fresh=True)
     episodes = tuple(results[j] for j in jobs)
     return BenchRun(episodes, time.perf_counter() - t0, max(1, workers))
+
+
+def _twins(configs: Mapping[str, MethodConfig]) -> dict[str, str]:
+    """Each method whose configuration equals an earlier method's in everything but name and description,
+    mapped to that earlier method.
+
+    Such a method builds the same modules with the same settings and seeds (``build_modules`` reads the
+    name only to label the log, ``episode_seed`` takes the scenario alone), so its episode is the twin's
+    with the labels changed: ``relabel``. Runs whose reasoning goes to models (``config``) are not paired.
+    """
+    out: dict[str, str] = {}
+    names = list(configs)
+    for i, name in enumerate(names):
+        for earlier in names[:i]:
+            base = configs[earlier]
+            if earlier not in out and replace(configs[name], name=earlier, description=base.description) == base:
+                out[name] = earlier
+                break
+    return out
+
+
+def relabel(ep: Episode, method: str) -> Episode:
+    """Episode ``ep`` as method ``method`` would have logged it: its episode name and the message ids
+    built from it, and the method named by ``scenario_started``."""
+    old, new = f"{ep.scenario}/{ep.method}", f"{ep.scenario}/{method}"
+
+    def fix(label: str | None) -> str | None:
+        if label is None or not (label == old or label.startswith(old + "#")):
+            return label
+        return new + label[len(old):]
+
+    events = []
+    for e in ep.events:
+        update: dict[str, object] = {"id": fix(e.id), "episode": fix(e.episode), "cause": fix(e.cause)}
+        if e.type == "scenario_started":
+            update["method"] = method
+        events.append(e.model_copy(update=update))
+    return Episode(method, ep.scenario_index, ep.scenario, tuple(events), ep.steps, ep.wall_s, dict(ep.model_calls))
