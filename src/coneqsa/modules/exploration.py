@@ -227,7 +227,12 @@ def _blocked(xy: tuple[float, float], evidence: EvidenceSnapshot, radius: float 
 
 def near_any(xy: tuple[float, float], places: tuple[tuple[float, float], ...] | list, radius: float = 0.3) -> bool:
     """Whether ``xy`` lies within ``radius`` of one of ``places`` (a dead end, say)."""
-    return any((xy[0] - x) ** 2 + (xy[1] - y) ** 2 < radius * radius for x, y in places)
+    px, py = xy
+    r2 = radius * radius
+    for x, y in places:  # a plain loop: this runs for every frontier at every step
+        if (px - x) ** 2 + (py - y) ** 2 < r2:
+            return True
+    return False
 
 
 def _elsewhere(f: FrontierView, room: str | None, views: dict[str, int]) -> bool:
