@@ -229,7 +229,7 @@ def near_any(xy: tuple[float, float], places: tuple[tuple[float, float], ...] | 
     """Whether ``xy`` lies within ``radius`` of one of ``places`` (a dead end, say)."""
     px, py = xy
     r2 = radius * radius
-    for x, y in places:  # a plain loop: this runs for every frontier at every step
+    for x, y in places:  # noqa: SIM110 - a plain loop: this runs for every frontier at every step
         if (px - x) ** 2 + (py - y) ** 2 < r2:
             return True
     return False

@@ -10,7 +10,7 @@ in a child's bedroom). Nothing here describes a particular scene. ``Commonsense.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from coneqsa.catalog import ROOM_TYPES
@@ -132,6 +132,8 @@ class Commonsense:
 
     table: Mapping[str, Mapping[str, float]]
     unlisted: float = UNLISTED
+    # Answers already worked out (the table never changes): the reasoners ask the same pairs every step.
+    _memo: dict[tuple[str, str, str], float] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def default(cls) -> Commonsense:
@@ -151,6 +153,13 @@ class Commonsense:
         when the table lists it, else its type ("guest bathroom" -> "bathroom"). A bare type stands for
         any room of that type, so it gets the highest expectation among them (a room labelled "bedroom"
         may be the child's bedroom where the teddy bear is)."""
+        key = ("prior", thing, room)
+        found = self._memo.get(key)
+        if found is None:
+            found = self._memo[key] = self._room_prior(thing, room)
+        return found
+
+    def _room_prior(self, thing: str, room: str) -> float:
         row = self.table.get(thing)
         if row is None:
             return self.unlisted
@@ -166,6 +175,13 @@ class Commonsense:
 
     def cooccurrence(self, a: str, b: str) -> float:
         """Cosine similarity of two things' room expectations: how often they share a room."""
+        key = ("cooccurrence", a, b)
+        found = self._memo.get(key)
+        if found is None:
+            found = self._memo[key] = self._cooccurrence(a, b)
+        return found
+
+    def _cooccurrence(self, a: str, b: str) -> float:
         pa, pb = self.table.get(a), self.table.get(b)
         if not pa or not pb:
             return 0.0
