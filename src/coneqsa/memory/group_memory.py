@@ -14,6 +14,7 @@ is the plain FAISS top-k.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -77,10 +78,14 @@ class GroupMemory:
         self._items: list[MemoryItem] = []
         self._names: list[frozenset[str]] = []
         self._views: dict[int, TrackView] = {}
+        # Item views by (item id, score): an item never changes, and its score for a question is the same
+        # at every step, so each step's retrieval mostly finds views already built.
+        self._item_views: dict[tuple[int, float, float], MemoryItemView] = {}
 
     def reset(self, scope: str | None = None) -> None:
         """Forgets everything."""
         self._views: dict[int, TrackView] = {}
+        self._item_views = {}
         self.objects.reset()
         self.retriever.reset()
         self._items.clear()
@@ -163,13 +168,21 @@ class GroupMemory:
 
     def item_views(self, query: str, k: int, targets: Iterable[str]) -> tuple[MemoryItemView, ...]:
         """The top-``k`` items for a question, by the retrieval rule of the module docstring."""
-        return tuple(
-            MemoryItemView(item_id=it.item_id, step=it.step, pose=(it.pose.x, it.pose.y, it.pose.yaw),
-                           room=it.record.room, caption=it.record.caption,
-                           labels=tuple(sorted({d.label for d in it.record.detections if d.label})),
-                           score=round(float(score), 6), image=it.observation_ref)
-            for it, score in self.search(query, k, targets)
-        )
+        out = []
+        for it, score in self.search(query, k, targets):
+            value = round(float(score), 6)
+            key = (it.item_id, value, math.copysign(1.0, value))  # 0.0 and -0.0 are equal keys, not equal text
+            view = self._item_views.get(key)
+            if view is None:
+                if len(self._item_views) > 4096:
+                    self._item_views.clear()
+                view = self._item_views[key] = MemoryItemView(
+                    item_id=it.item_id, step=it.step, pose=(it.pose.x, it.pose.y, it.pose.yaw),
+                    room=it.record.room, caption=it.record.caption,
+                    labels=tuple(sorted({d.label for d in it.record.detections if d.label})),
+                    score=value, image=it.observation_ref)
+            out.append(view)
+        return tuple(out)
 
 
 def track_view(t: ObjectTrack) -> TrackView:
