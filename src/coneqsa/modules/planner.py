@@ -50,6 +50,7 @@ __all__ = ["Planner", "PlannerConfig"]
 _NO_INSTANCE = np.zeros((0, 0), dtype=np.int32)
 _PROBE_NEAR = ((0.0, 0.0), (0.3, 0.0), (-0.3, 0.0), (0.0, 0.3), (0.0, -0.3))
 _PROBE_AROUND = ((0.0, 0.0), (0.4, 0.0), (-0.4, 0.0), (0.0, 0.4), (0.0, -0.4))
+_PROBES = np.array((*_PROBE_NEAR, *_PROBE_AROUND), dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -258,8 +259,8 @@ class Planner(Module):
         """The map summary others may see: rooms seen, frontiers with the rooms around them, dead ends."""
         amap = self.map
         frontiers = amap.frontiers()
-        pts = np.array([(f.centroid[0] + dx, f.centroid[1] + dy) for f in frontiers
-                        for dx, dy in (*_PROBE_NEAR, *_PROBE_AROUND)], dtype=np.float64)
+        centroids = np.array([f.centroid for f in frontiers], dtype=np.float64).reshape(-1, 1, 2)
+        pts = (centroids + _PROBES).reshape(-1, 2)  # each frontier's near probes, then those around it
         labels = amap.rooms_at(pts) if len(frontiers) else []
         n = len(_PROBE_NEAR) + len(_PROBE_AROUND)
         views = []
