@@ -54,7 +54,10 @@ def put_array(store: BlobStore, array: np.ndarray) -> BlobRef:
     """Store ``array`` (C order) and return its reference."""
     a = np.ascontiguousarray(array)
     data = a.tobytes()
-    key = hashlib.sha256(data + a.dtype.str.encode() + str(a.shape).encode()).hexdigest()
+    digest = hashlib.sha256(data)  # the bytes, then the dtype and shape (no concatenated copy)
+    digest.update(a.dtype.str.encode())
+    digest.update(str(a.shape).encode())
+    key = digest.hexdigest()
     store.put(key, data)
     return BlobRef(sha256=key, shape=tuple(int(s) for s in a.shape), dtype=a.dtype.str)
 
