@@ -10,10 +10,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy import ndimage
 
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.memory.map_kernels import frontier_kernel, gain_cells, integrate_kernel
 from coneqsa.types import Observation, Pose, SemanticRecord
 
 __all__ = ["AgentMap", "Frontier"]
@@ -34,240 +34,6 @@ class Frontier:
     size: int
     unexplored_gain: float
     cell: tuple[int, int]
-
-
-@njit(cache=True, inline="always")
-def _grow(bbox, ix, iy):
-    if ix < bbox[0]:
-        bbox[0] = ix
-    if ix > bbox[1]:
-        bbox[1] = ix
-    if iy < bbox[2]:
-        bbox[2] = iy
-    if iy > bbox[3]:
-        bbox[3] = iy
-
-
-@njit(cache=True)
-def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z, top_z, res, x0, y0,
-                      agent_radius, seen_free, seen_occ, stamp, stamp_id, touched, bbox):
-    """Back-projects one planar depth image and carves free space; returns how many cells it freed.
-
-    ``bbox`` (x min, x max, y min, y max) grows to hold every cell this image marks free or occupied."""
-    n_rows, n_cols = depth.shape
-    nx, ny = seen_free.shape
-    cx = n_cols / 2.0
-    cy = n_rows / 2.0
-    cos_y = math.cos(yaw)
-    sin_y = math.sin(yaw)
-    n_touched = 0
-    # The agent stands on its own footprint, which the camera cannot see.
-    reach = math.ceil(agent_radius / res)
-    aix = math.floor((cam_x - x0) / res)
-    aiy = math.floor((cam_y - y0) / res)
-    for dx in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            ix = aix + dx
-            iy = aiy + dy
-            if 0 <= ix < nx and 0 <= iy < ny and (dx * dx + dy * dy) * res * res <= agent_radius ** 2:
-                seen_free[ix, iy] = True
-                _grow(bbox, ix, iy)
-                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                    stamp[ix, iy] = stamp_id
-                    touched[n_touched] = ix * ny + iy
-                    n_touched += 1
-    step = 0.5 * res
-    for col in range(n_cols):
-        u = (col + 0.5 - cx) / focal
-        stretch = math.sqrt(1.0 + u * u)
-        # Ground direction of this pixel column: forward + u * right, right = (sin yaw, -cos yaw).
-        dir_x = (cos_y + u * sin_y) / stretch
-        dir_y = (sin_y - u * cos_y) / stretch
-        closest = math.inf
-        farthest_floor = 0.0
-        for row in range(n_rows):
-            d = depth[row, col]
-            if not (d > 0.0):
-                continue
-            horiz = d * stretch
-            if horiz >= max_range:
-                continue
-            z = cam_h + (cy - (row + 0.5)) / focal * d
-            if z >= top_z:
-                continue
-            ix = math.floor((cam_x + dir_x * horiz - x0) / res)
-            iy = math.floor((cam_y + dir_y * horiz - y0) / res)
-            inside = 0 <= ix < nx and 0 <= iy < ny
-            if z < floor_z:
-                if horiz > farthest_floor:
-                    farthest_floor = horiz
-                if inside:
-                    seen_free[ix, iy] = True
-                    _grow(bbox, ix, iy)
-                    if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                        stamp[ix, iy] = stamp_id
-                        touched[n_touched] = ix * ny + iy
-                        n_touched += 1
-            else:
-                if horiz < closest:
-                    closest = horiz
-                if inside:
-                    seen_occ[ix, iy] = True
-                    _grow(bbox, ix, iy)
-        reach_m = closest - step if closest < math.inf else farthest_floor
-        d = depth[n_rows - 1, col]
-        if d > 0.0 and d * stretch < max_range and cam_h + (cy - (n_rows - 0.5)) / focal * d >= floor_z:
-            # The lowest pixel sees an obstacle that goes on below the image: its near edge is hidden,
-            # so nothing between the camera and the hit is known to be free.
-            reach_m = 0.0
-        n_steps = int(reach_m / step)
-        for k in range(n_steps + 1):
-            t = k * step
-            ix = math.floor((cam_x + dir_x * t - x0) / res)
-            iy = math.floor((cam_y + dir_y * t - y0) / res)
-            if 0 <= ix < nx and 0 <= iy < ny:
-                seen_free[ix, iy] = True
-                _grow(bbox, ix, iy)
-                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                    stamp[ix, iy] = stamp_id
-                    touched[n_touched] = ix * ny + iy
-                    n_touched += 1
-    return n_touched
-
-
-@njit(cache=True)
-def _frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_cells):
-    """Frontier cells of one window of the grid, in one pass of flood fills (what ``ndimage.label`` with
-    4- then 8-connectivity did, with the same result).
-
-    Unknown pockets (4-connected) of at most ``max_hole`` cells that do not touch the window's border
-    count as known; free cells 4-next to the remaining unknown are edge cells; 8-connected clusters of
-    edge cells with at least ``min_cells`` cells are kept. Returns the unknown cells (after the pockets
-    are filled), the kept cells as a window mask, and the kept cells' window coordinates (row-major) with
-    a cluster number each (any numbering: callers depend on the clusters, not on their numbers).
-    """
-    w = x_hi - x_lo
-    h = y_hi - y_lo
-    free = np.empty((w, h), dtype=np.bool_)
-    unknown = np.empty((w, h), dtype=np.bool_)
-    for i in range(w):
-        for j in range(h):
-            f = seen_free[x_lo + i, y_lo + j]
-            o = seen_occ[x_lo + i, y_lo + j]
-            free[i, j] = f and not o
-            unknown[i, j] = not (f or o)
-    comp = np.zeros((w, h), dtype=np.int32)
-    qa = np.empty(w * h, dtype=np.int32)
-    qb = np.empty(w * h, dtype=np.int32)
-    # Unknown pockets, 4-connected.
-    n = 0
-    for i in range(w):
-        for j in range(h):
-            if not unknown[i, j] or comp[i, j] != 0:
-                continue
-            n += 1
-            comp[i, j] = n
-            qa[0] = i
-            qb[0] = j
-            head, tail = 0, 1
-            border = False
-            while head < tail:
-                a = qa[head]
-                b = qb[head]
-                head += 1
-                if a == 0 or a == w - 1 or b == 0 or b == h - 1:
-                    border = True
-                if a > 0 and unknown[a - 1, b] and comp[a - 1, b] == 0:
-                    comp[a - 1, b] = n
-                    qa[tail] = a - 1
-                    qb[tail] = b
-                    tail += 1
-                if a < w - 1 and unknown[a + 1, b] and comp[a + 1, b] == 0:
-                    comp[a + 1, b] = n
-                    qa[tail] = a + 1
-                    qb[tail] = b
-                    tail += 1
-                if b > 0 and unknown[a, b - 1] and comp[a, b - 1] == 0:
-                    comp[a, b - 1] = n
-                    qa[tail] = a
-                    qb[tail] = b - 1
-                    tail += 1
-                if b < h - 1 and unknown[a, b + 1] and comp[a, b + 1] == 0:
-                    comp[a, b + 1] = n
-                    qa[tail] = a
-                    qb[tail] = b + 1
-                    tail += 1
-            if not border and tail <= max_hole:
-                for q in range(tail):
-                    unknown[qa[q], qb[q]] = False
-    # Edge cells: free, with an unknown 4-neighbour (outside the window counts as known).
-    edge = np.zeros((w, h), dtype=np.bool_)
-    for i in range(w):
-        for j in range(h):
-            if free[i, j] and ((i > 0 and unknown[i - 1, j]) or (i < w - 1 and unknown[i + 1, j])
-                               or (j > 0 and unknown[i, j - 1]) or (j < h - 1 and unknown[i, j + 1])):
-                edge[i, j] = True
-    # Clusters of edge cells, 8-connected (comp is reused: pocket numbers are no longer needed).
-    comp[:, :] = 0
-    sizes = np.zeros(w * h + 1, dtype=np.int64)
-    n = 0
-    for i in range(w):
-        for j in range(h):
-            if not edge[i, j] or comp[i, j] != 0:
-                continue
-            n += 1
-            comp[i, j] = n
-            qa[0] = i
-            qb[0] = j
-            head, tail = 0, 1
-            while head < tail:
-                a = qa[head]
-                b = qb[head]
-                head += 1
-                for na in range(max(a - 1, 0), min(a + 2, w)):
-                    for nb in range(max(b - 1, 0), min(b + 2, h)):
-                        if edge[na, nb] and comp[na, nb] == 0:
-                            comp[na, nb] = n
-                            qa[tail] = na
-                            qb[tail] = nb
-                            tail += 1
-            sizes[n] = tail
-    kept = np.zeros((w, h), dtype=np.bool_)
-    n_kept = 0
-    for i in range(w):
-        for j in range(h):
-            if comp[i, j] != 0 and sizes[comp[i, j]] >= min_cells:
-                kept[i, j] = True
-                n_kept += 1
-    kx = np.empty(n_kept, dtype=np.int64)
-    ky = np.empty(n_kept, dtype=np.int64)
-    kc = np.empty(n_kept, dtype=np.int64)
-    m = 0
-    for i in range(w):
-        for j in range(h):
-            if kept[i, j]:
-                kx[m] = i
-                ky[m] = j
-                kc[m] = comp[i, j]
-                m += 1
-    return unknown, kept, kx, ky, kc
-
-
-@njit(cache=True)
-def _gain_cells(unknown, wx, wy, disc):
-    """How many ``unknown`` cells lie under ``disc`` centred on (wx, wy) (outside the window: none)."""
-    r = disc.shape[0] // 2
-    w, h = unknown.shape
-    count = 0
-    for di in range(-r, r + 1):
-        a = wx + di
-        if a < 0 or a >= w:
-            continue
-        for dj in range(-r, r + 1):
-            b = wy + dj
-            if 0 <= b < h and disc[di + r, dj + r] and unknown[a, b]:
-                count += 1
-    return count
 
 
 def _disc(radius_cells: int) -> np.ndarray:
@@ -425,7 +191,7 @@ class AgentMap:
         intr = obs.intrinsics
         max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
         self._stamp_id += 1
-        n = _integrate_kernel(
+        n = integrate_kernel(
             depth.astype(np.float32, copy=False), float(obs.pose.x), float(obs.pose.y), float(obs.pose.yaw),
             float(intr.focal_px), float(intr.height_m), float(max_range), self.floor_z, self.top_z,
             self.resolution, self.origin[0], self.origin[1], self.agent_radius_m,
@@ -582,7 +348,7 @@ class AgentMap:
         x_lo, y_lo = window[0].start, window[1].start
         # Small unknown pockets enclosed by seen space (gaps between far floor samples, the inside of
         # furniture, the gap behind it) cannot be seen into and are not worth a visit.
-        unknown, kept, cx, cy, cluster = _frontier_kernel(
+        unknown, kept, cx, cy, cluster = frontier_kernel(
             self._seen_free, self._seen_occ, x_lo, window[0].stop, y_lo, window[1].stop,
             self.max_hole_cells, self.min_frontier_cells)
         mask[window] = kept
@@ -606,13 +372,13 @@ class AgentMap:
             if counts[p] < self.min_frontier_cells:
                 continue
             wx, wy = int(cx[cell]), int(cy[cell])
-            gain_cells = int(_gain_cells(unknown, wx, wy, disc))
+            n_unknown = int(gain_cells(unknown, wx, wy, disc))
             ix, iy = int(wx + x_lo), int(wy + y_lo)
             wxm, wym = self.cell_to_world(ix, iy)
             out.append(Frontier(
                 centroid=(float(wxm), float(wym)),
                 size=int(counts[p]),
-                unexplored_gain=gain_cells * self.resolution**2,
+                unexplored_gain=n_unknown * self.resolution**2,
                 cell=(ix, iy),
             ))
         out.sort(key=lambda f: (-f.size, f.cell))
