@@ -13,7 +13,7 @@ import numpy as np
 from scipy import ndimage
 
 from coneqsa.errors import Problem, ValidationError
-from coneqsa.memory.map_kernels import frontier_kernel, gain_cells, integrate_kernel
+from coneqsa.memory.map_kernels import frontier_kernel, frontier_pieces, integrate_kernel
 from coneqsa.types import Observation, Pose, SemanticRecord
 
 __all__ = ["AgentMap", "Frontier"]
@@ -356,28 +356,14 @@ class AgentMap:
             return [], mask
         # Long clusters are cut along a tile grid so that each piece has a nearby, reachable centroid.
         tile = max(1, round(self.frontier_split_m / self.resolution)) if self.frontier_split_m else 1 << 20
-        gx, gy = cx + x_lo, cy + y_lo
-        n_tiles = self.shape[1] // tile + 1
-        keys = cluster * (n_tiles * n_tiles) + (gx // tile) * n_tiles + gy // tile
-        _, piece = np.unique(keys, return_inverse=True)
-        counts = np.bincount(piece)
-        mx = np.bincount(piece, gx) / counts
-        my = np.bincount(piece, gy) / counts
-        d2 = (gx - mx[piece]) ** 2 + (gy - my[piece]) ** 2
-        order = np.lexsort((d2, piece))
-        first = order[np.r_[True, piece[order][1:] != piece[order][:-1]]]
-        disc = self._gain_disc
+        pieces = frontier_pieces(unknown, cx, cy, cluster, x_lo, y_lo, tile, self.shape[1] // tile + 1,
+                                 self._gain_disc, self.min_frontier_cells)
         out: list[Frontier] = []
-        for p, cell in zip(piece[first], first, strict=True):
-            if counts[p] < self.min_frontier_cells:
-                continue
-            wx, wy = int(cx[cell]), int(cy[cell])
-            n_unknown = int(gain_cells(unknown, wx, wy, disc))
-            ix, iy = int(wx + x_lo), int(wy + y_lo)
+        for ix, iy, size, n_unknown in pieces.tolist():
             wxm, wym = self.cell_to_world(ix, iy)
             out.append(Frontier(
                 centroid=(float(wxm), float(wym)),
-                size=int(counts[p]),
+                size=size,
                 unexplored_gain=n_unknown * self.resolution**2,
                 cell=(ix, iy),
             ))

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["frontier_kernel", "gain_cells", "integrate_kernel"]
+__all__ = ["frontier_kernel", "frontier_pieces", "gain_cells", "integrate_kernel"]
 
 
 @njit(cache=True, inline="always")
@@ -246,3 +246,57 @@ def gain_cells(unknown, wx, wy, disc):
             if 0 <= b < h and disc[di + r, dj + r] and unknown[a, b]:
                 count += 1
     return count
+
+
+@njit(cache=True)
+def frontier_pieces(unknown, kx, ky, kc, x_lo, y_lo, tile, n_tiles, disc, min_cells):
+    """Cuts the kept frontier cells (``frontier_kernel``'s output) into pieces: a cluster's cells in one
+    ``tile`` x ``tile`` square of the grid. Returns, per piece of at least ``min_cells`` cells, its size,
+    the grid cell nearest its mean (the first such cell in row-major order on a tie) and the unknown
+    cells under ``disc`` around that cell; pieces come in order of their cluster and tile."""
+    n = kx.size
+    keys = np.empty(n, dtype=np.int64)
+    for m in range(n):
+        keys[m] = kc[m] * (n_tiles * n_tiles) + ((kx[m] + x_lo) // tile) * n_tiles + (ky[m] + y_lo) // tile
+    order = np.argsort(keys, kind="mergesort")
+    piece = np.empty(n, dtype=np.int64)
+    n_pieces = 0
+    for q in range(n):
+        m = order[q]
+        if q == 0 or keys[m] != keys[order[q - 1]]:
+            n_pieces += 1
+        piece[m] = n_pieces - 1
+    counts = np.zeros(n_pieces, dtype=np.int64)
+    sx = np.zeros(n_pieces, dtype=np.float64)
+    sy = np.zeros(n_pieces, dtype=np.float64)
+    for m in range(n):  # in cell order, as np.bincount adds its weights
+        p = piece[m]
+        counts[p] += 1
+        sx[p] += float(kx[m] + x_lo)
+        sy[p] += float(ky[m] + y_lo)
+    mx = sx / counts
+    my = sy / counts
+    best = np.full(n_pieces, -1, dtype=np.int64)
+    best_d2 = np.zeros(n_pieces, dtype=np.float64)
+    for m in range(n):
+        p = piece[m]
+        d2 = (kx[m] + x_lo - mx[p]) ** 2 + (ky[m] + y_lo - my[p]) ** 2
+        if best[p] < 0 or d2 < best_d2[p]:
+            best[p] = m
+            best_d2[p] = d2
+    n_out = 0
+    for p in range(n_pieces):
+        if counts[p] >= min_cells:
+            n_out += 1
+    out = np.empty((n_out, 4), dtype=np.int64)  # x, y, size, unknown cells
+    k = 0
+    for p in range(n_pieces):
+        if counts[p] < min_cells:
+            continue
+        m = best[p]
+        out[k, 0] = kx[m] + x_lo
+        out[k, 1] = ky[m] + y_lo
+        out[k, 2] = counts[p]
+        out[k, 3] = gain_cells(unknown, kx[m], ky[m], disc)
+        k += 1
+    return out
