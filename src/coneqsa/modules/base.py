@@ -43,7 +43,7 @@ class Module:
         fn = self._dispatch.get(msg.type)
         if fn is None:
             return []
-        to = getattr(msg, "to", None)
+        to = msg.__dict__.get("to")  # a field, when the type has one (getattr would raise inside pydantic)
         if to is not None and to != self.name:
             return []
         return fn(msg)
