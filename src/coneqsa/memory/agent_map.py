@@ -241,12 +241,15 @@ class AgentMap:
 
         A vote is ``exp(-distance / room_label_scale_m)`` from each view labelled ``label`` that freed
         the cell within ``room_label_radius_m`` of the agent."""
+        full = np.zeros(self.shape, dtype=bool)
         cells = self._room_cells_map().get(label)
-        return np.zeros(self.shape, dtype=bool) if cells is None else cells.copy()
+        if cells is not None:
+            full[self._window(0)] = cells
+        return full
 
     def _room_cells_map(self) -> dict[str, np.ndarray]:
-        """Every label's ``room_cells`` (shared arrays: callers copy), computed inside the explored box
-        (votes fall on freed cells only, so there are none outside it)."""
+        """Every label's ``room_cells`` inside the explored box (``_window(0)``: votes fall on freed cells
+        only, so there are none outside it); shared arrays, callers copy."""
         if self._room_cells is None:
             self._room_cells = {}
             w = self._window(0)
@@ -258,9 +261,7 @@ class AgentMap:
                 free = self.free_in(w[0].start, w[0].stop, w[1].start, w[1].stop)
                 for k in labels:
                     v = self._room_votes[k][w]
-                    full = np.zeros(self.shape, dtype=bool)
-                    full[w] = (v > 0) & (v >= best) & free
-                    self._room_cells[k] = full
+                    self._room_cells[k] = (v > 0) & (v >= best) & free
         return self._room_cells
 
     def room_mask(self, labels: tuple[str, ...]) -> np.ndarray | None:
@@ -275,7 +276,7 @@ class AgentMap:
                 for lab in labels:
                     cells = cells_map.get(lab)
                     if cells is not None:
-                        part |= cells[w]
+                        part |= cells
                 if part.any():
                     out = np.zeros(self.shape, dtype=bool)
                     out[w] = part
