@@ -114,6 +114,15 @@ def integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z,
 
 
 @njit(cache=True)
+def _root(parent, r):
+    """The root of run ``r``, with the path to it halved on the way."""
+    while parent[r] != r:
+        parent[r] = parent[parent[r]]
+        r = parent[r]
+    return r
+
+
+@njit(cache=True)
 def frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_cells):
     """Frontier cells of one window of the grid, in one pass of flood fills (what ``ndimage.label`` with
     4- then 8-connectivity did, with the same result).
@@ -137,47 +146,56 @@ def frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_c
     comp = np.zeros((w, h), dtype=np.int32)
     qa = np.empty(w * h, dtype=np.int32)
     qb = np.empty(w * h, dtype=np.int32)
-    # Unknown pockets, 4-connected.
-    n = 0
+    # Unknown pockets, 4-connected: runs of unknown cells along each line of the window, joined with
+    # the runs they share a column with on the line before (union-find over runs, not over cells).
+    run_line = np.empty(w * h, dtype=np.int32)
+    run_lo = np.empty(w * h, dtype=np.int32)
+    run_hi = np.empty(w * h, dtype=np.int32)
+    parent = np.empty(w * h, dtype=np.int32)
+    n_runs = 0
+    prev_lo, prev_hi = 0, 0  # the previous line's runs: [prev_lo, prev_hi)
     for i in range(w):
-        for j in range(h):
-            if not unknown[i, j] or comp[i, j] != 0:
+        first = n_runs
+        j = 0
+        while j < h:
+            if not unknown[i, j]:
+                j += 1
                 continue
-            n += 1
-            comp[i, j] = n
-            qa[0] = i
-            qb[0] = j
-            head, tail = 0, 1
-            border = False
-            while head < tail:
-                a = qa[head]
-                b = qb[head]
-                head += 1
-                if a == 0 or a == w - 1 or b == 0 or b == h - 1:
-                    border = True
-                if a > 0 and unknown[a - 1, b] and comp[a - 1, b] == 0:
-                    comp[a - 1, b] = n
-                    qa[tail] = a - 1
-                    qb[tail] = b
-                    tail += 1
-                if a < w - 1 and unknown[a + 1, b] and comp[a + 1, b] == 0:
-                    comp[a + 1, b] = n
-                    qa[tail] = a + 1
-                    qb[tail] = b
-                    tail += 1
-                if b > 0 and unknown[a, b - 1] and comp[a, b - 1] == 0:
-                    comp[a, b - 1] = n
-                    qa[tail] = a
-                    qb[tail] = b - 1
-                    tail += 1
-                if b < h - 1 and unknown[a, b + 1] and comp[a, b + 1] == 0:
-                    comp[a, b + 1] = n
-                    qa[tail] = a
-                    qb[tail] = b + 1
-                    tail += 1
-            if not border and tail <= max_hole:
-                for q in range(tail):
-                    unknown[qa[q], qb[q]] = False
+            start = j
+            while j < h and unknown[i, j]:
+                j += 1
+            run_line[n_runs] = i
+            run_lo[n_runs] = start
+            run_hi[n_runs] = j
+            parent[n_runs] = n_runs
+            n_runs += 1
+        p = prev_lo
+        for r in range(first, n_runs):
+            while p < prev_hi and run_hi[p] <= run_lo[r]:
+                p += 1
+            q = p
+            while q < prev_hi and run_lo[q] < run_hi[r]:
+                ra = _root(parent, r)
+                rb = _root(parent, q)
+                if ra != rb:
+                    if ra < rb:
+                        parent[rb] = ra
+                    else:
+                        parent[ra] = rb
+                q += 1
+        prev_lo, prev_hi = first, n_runs
+    size = np.zeros(n_runs, dtype=np.int64)
+    border = np.zeros(n_runs, dtype=np.bool_)
+    for r in range(n_runs):
+        root = _root(parent, r)
+        size[root] += run_hi[r] - run_lo[r]
+        if run_line[r] == 0 or run_line[r] == w - 1 or run_lo[r] == 0 or run_hi[r] == h:
+            border[root] = True
+    for r in range(n_runs):
+        root = _root(parent, r)
+        if not border[root] and size[root] <= max_hole:
+            for j in range(run_lo[r], run_hi[r]):
+                unknown[run_line[r], j] = False
     # Edge cells: free, with an unknown 4-neighbour (outside the window counts as known).
     edge = np.zeros((w, h), dtype=np.bool_)
     for i in range(w):
