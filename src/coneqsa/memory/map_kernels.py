@@ -124,8 +124,8 @@ def _root(parent, r):
 
 @njit(cache=True)
 def frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_cells):
-    """Frontier cells of one window of the grid, in one pass of flood fills (what ``ndimage.label`` with
-    4- then 8-connectivity did, with the same result).
+    """Frontier cells of one window of the grid (what ``ndimage.label`` with 4- then 8-connectivity did,
+    with the same result): pockets by union-find over runs of unknown cells, clusters by flood fill.
 
     Unknown pockets (4-connected) of at most ``max_hole`` cells that do not touch the window's border
     count as known; free cells 4-next to the remaining unknown are edge cells; 8-connected clusters of
@@ -203,8 +203,7 @@ def frontier_kernel(seen_free, seen_occ, x_lo, x_hi, y_lo, y_hi, max_hole, min_c
             if free[i, j] and ((i > 0 and unknown[i - 1, j]) or (i < w - 1 and unknown[i + 1, j])
                                or (j > 0 and unknown[i, j - 1]) or (j < h - 1 and unknown[i, j + 1])):
                 edge[i, j] = True
-    # Clusters of edge cells, 8-connected (comp is reused: pocket numbers are no longer needed).
-    comp[:, :] = 0
+    # Clusters of edge cells, 8-connected.
     sizes = np.zeros(w * h + 1, dtype=np.int64)
     n = 0
     for i in range(w):
