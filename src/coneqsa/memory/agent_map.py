@@ -10,16 +10,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy import ndimage
 
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.memory.map_kernels import frontier_kernel, frontier_pieces, integrate_kernel
 from coneqsa.types import Observation, Pose, SemanticRecord
 
 __all__ = ["AgentMap", "Frontier"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
-_FOUR = ndimage.generate_binary_structure(2, 1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,87 +34,6 @@ class Frontier:
     size: int
     unexplored_gain: float
     cell: tuple[int, int]
-
-
-@njit(cache=True)
-def _integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z, top_z, res, x0, y0,
-                      agent_radius, seen_free, seen_occ, stamp, stamp_id, touched):
-    """Back-projects one planar depth image and carves free space; returns how many cells it freed."""
-    n_rows, n_cols = depth.shape
-    nx, ny = seen_free.shape
-    cx = n_cols / 2.0
-    cy = n_rows / 2.0
-    cos_y = math.cos(yaw)
-    sin_y = math.sin(yaw)
-    n_touched = 0
-    # The agent stands on its own footprint, which the camera cannot see.
-    reach = math.ceil(agent_radius / res)
-    aix = math.floor((cam_x - x0) / res)
-    aiy = math.floor((cam_y - y0) / res)
-    for dx in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            ix = aix + dx
-            iy = aiy + dy
-            if 0 <= ix < nx and 0 <= iy < ny and (dx * dx + dy * dy) * res * res <= agent_radius ** 2:
-                seen_free[ix, iy] = True
-                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                    stamp[ix, iy] = stamp_id
-                    touched[n_touched] = ix * ny + iy
-                    n_touched += 1
-    step = 0.5 * res
-    for col in range(n_cols):
-        u = (col + 0.5 - cx) / focal
-        stretch = math.sqrt(1.0 + u * u)
-        # Ground direction of this pixel column: forward + u * right, right = (sin yaw, -cos yaw).
-        dir_x = (cos_y + u * sin_y) / stretch
-        dir_y = (sin_y - u * cos_y) / stretch
-        closest = math.inf
-        farthest_floor = 0.0
-        for row in range(n_rows):
-            d = depth[row, col]
-            if not (d > 0.0):
-                continue
-            horiz = d * stretch
-            if horiz >= max_range:
-                continue
-            z = cam_h + (cy - (row + 0.5)) / focal * d
-            if z >= top_z:
-                continue
-            ix = math.floor((cam_x + dir_x * horiz - x0) / res)
-            iy = math.floor((cam_y + dir_y * horiz - y0) / res)
-            inside = 0 <= ix < nx and 0 <= iy < ny
-            if z < floor_z:
-                if horiz > farthest_floor:
-                    farthest_floor = horiz
-                if inside:
-                    seen_free[ix, iy] = True
-                    if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                        stamp[ix, iy] = stamp_id
-                        touched[n_touched] = ix * ny + iy
-                        n_touched += 1
-            else:
-                if horiz < closest:
-                    closest = horiz
-                if inside:
-                    seen_occ[ix, iy] = True
-        reach_m = closest - step if closest < math.inf else farthest_floor
-        d = depth[n_rows - 1, col]
-        if d > 0.0 and d * stretch < max_range and cam_h + (cy - (n_rows - 0.5)) / focal * d >= floor_z:
-            # The lowest pixel sees an obstacle that goes on below the image: its near edge is hidden,
-            # so nothing between the camera and the hit is known to be free.
-            reach_m = 0.0
-        n_steps = int(reach_m / step)
-        for k in range(n_steps + 1):
-            t = k * step
-            ix = math.floor((cam_x + dir_x * t - x0) / res)
-            iy = math.floor((cam_y + dir_y * t - y0) / res)
-            if 0 <= ix < nx and 0 <= iy < ny:
-                seen_free[ix, iy] = True
-                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                    stamp[ix, iy] = stamp_id
-                    touched[n_touched] = ix * ny + iy
-                    n_touched += 1
-    return n_touched
 
 
 def _disc(radius_cells: int) -> np.ndarray:
@@ -193,6 +111,10 @@ class AgentMap:
         self._room_votes: dict[str, np.ndarray] = {}
         self._room_cells: dict[str, np.ndarray] | None = None
         self._frontier_cache: tuple[list[Frontier], np.ndarray] | None = None
+        # The smallest box (x min, x max, y min, y max, inclusive) holding every explored cell: every
+        # grid-wide question is answered inside it, since nothing outside it is known.
+        self._bbox = np.array([self.shape[0], -1, self.shape[1], -1], dtype=np.int64)
+        self._room_masks: dict[tuple[str, ...], np.ndarray | None] = {}
 
     @property
     def free(self) -> np.ndarray:
@@ -208,7 +130,27 @@ class AgentMap:
 
     @property
     def explored_area_m2(self) -> float:
-        return float(np.count_nonzero(self._seen_free | self._seen_occ)) * self.resolution**2
+        w = self._window(0)
+        if w is None:
+            return 0.0
+        return float(np.count_nonzero(self._seen_free[w] | self._seen_occ[w])) * self.resolution**2
+
+    def _window(self, pad: int) -> tuple[slice, slice] | None:
+        """The explored cells' bounding box grown by ``pad`` cells and clipped to the grid (None: nothing
+        explored yet)."""
+        x_min, x_max, y_min, y_max = (int(v) for v in self._bbox)
+        if x_max < 0:
+            return None
+        return (slice(max(0, x_min - pad), min(self.shape[0], x_max + pad + 1)),
+                slice(max(0, y_min - pad), min(self.shape[1], y_max + pad + 1)))
+
+    def free_in(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """``free[x0:x1, y0:y1]`` without building the whole grid (bounds clipped as slicing does)."""
+        return self._seen_free[x0:x1, y0:y1] & ~self._seen_occ[x0:x1, y0:y1]
+
+    def explored_in(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """``explored[x0:x1, y0:y1]`` without building the whole grid."""
+        return self._seen_free[x0:x1, y0:y1] | self._seen_occ[x0:x1, y0:y1]
 
     # ------------------------------------------------------------------------------------ coordinates
     def _require_origin(self) -> tuple[float, float]:
@@ -249,16 +191,17 @@ class AgentMap:
         intr = obs.intrinsics
         max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
         self._stamp_id += 1
-        n = _integrate_kernel(
+        n = integrate_kernel(
             depth.astype(np.float32, copy=False), float(obs.pose.x), float(obs.pose.y), float(obs.pose.yaw),
             float(intr.focal_px), float(intr.height_m), float(max_range), self.floor_z, self.top_z,
             self.resolution, self.origin[0], self.origin[1], self.agent_radius_m,
-            self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched,
+            self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched, self._bbox,
         )
         self._last_freed = self._touched[:n].copy()
         self._last_step = obs.step
         self._frontier_cache = None
         self._room_cells = None
+        self._room_masks = {}
         if room_label:
             self._vote_room(room_label, obs.pose)
 
@@ -287,6 +230,7 @@ class AgentMap:
             votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.float32)
         votes.reshape(-1)[cells[near]] += np.exp(-dist[near] / self.room_label_scale_m).astype(np.float32)
         self._room_cells = None
+        self._room_masks = {}
 
     # ---------------------------------------------------------------------------------------- rooms
     def rooms_seen(self) -> set[str]:
@@ -297,17 +241,48 @@ class AgentMap:
 
         A vote is ``exp(-distance / room_label_scale_m)`` from each view labelled ``label`` that freed
         the cell within ``room_label_radius_m`` of the agent."""
+        full = np.zeros(self.shape, dtype=bool)
+        cells = self._room_cells_map().get(label)
+        if cells is not None:
+            full[self._window(0)] = cells
+        return full
+
+    def _room_cells_map(self) -> dict[str, np.ndarray]:
+        """Every label's ``room_cells`` inside the explored box (``_window(0)``: votes fall on freed cells
+        only, so there are none outside it); shared arrays, callers copy."""
         if self._room_cells is None:
             self._room_cells = {}
-            if self._room_votes:
-                stack = np.stack([self._room_votes[k] for k in sorted(self._room_votes)])
-                best = stack.max(axis=0)
-                free = self.free
-                for k in sorted(self._room_votes):
-                    v = self._room_votes[k]
+            w = self._window(0)
+            if self._room_votes and w is not None:
+                labels = sorted(self._room_votes)
+                best = self._room_votes[labels[0]][w].copy()
+                for k in labels[1:]:
+                    np.maximum(best, self._room_votes[k][w], out=best)
+                free = self.free_in(w[0].start, w[0].stop, w[1].start, w[1].stop)
+                for k in labels:
+                    v = self._room_votes[k][w]
                     self._room_cells[k] = (v > 0) & (v >= best) & free
-        cells = self._room_cells.get(label)
-        return np.zeros(self.shape, dtype=bool) if cells is None else cells.copy()
+        return self._room_cells
+
+    def room_mask(self, labels: tuple[str, ...]) -> np.ndarray | None:
+        """The union of ``room_cells`` over ``labels`` (free cells), or None when it is empty; cached until
+        the map changes, and read-only (it is shared)."""
+        if labels not in self._room_masks:
+            cells_map = self._room_cells_map()
+            w = self._window(0)
+            out = None
+            if w is not None:
+                part = np.zeros((w[0].stop - w[0].start, w[1].stop - w[1].start), dtype=bool)
+                for lab in labels:
+                    cells = cells_map.get(lab)
+                    if cells is not None:
+                        part |= cells
+                if part.any():
+                    out = np.zeros(self.shape, dtype=bool)
+                    out[w] = part
+                    out.flags.writeable = False
+            self._room_masks[labels] = out
+        return self._room_masks[labels]
 
     def room_explored(self, label: str) -> bool:
         """True when the room has labelled cells and no frontier cell lies within one cell of them."""
@@ -367,63 +342,30 @@ class AgentMap:
 
     def _compute_frontiers(self) -> tuple[list[Frontier], np.ndarray]:
         mask = np.zeros(self.shape, dtype=bool)
-        explored = self._seen_free | self._seen_occ
-        if not explored.any():
-            return [], mask
         r = self._gain_disc.shape[0] // 2
-        xs, ys = np.nonzero(explored)
-        x_lo, x_hi = max(0, xs.min() - r - 2), min(self.shape[0], xs.max() + r + 3)
-        y_lo, y_hi = max(0, ys.min() - r - 2), min(self.shape[1], ys.max() + r + 3)
-        window = (slice(x_lo, x_hi), slice(y_lo, y_hi))
-        free = self._seen_free[window] & ~self._seen_occ[window]
-        unknown = ~explored[window]
+        window = self._window(r + 2)
+        if window is None:
+            return [], mask
+        x_lo, y_lo = window[0].start, window[1].start
         # Small unknown pockets enclosed by seen space (gaps between far floor samples, the inside of
         # furniture, the gap behind it) cannot be seen into and are not worth a visit.
-        holes, n_holes = ndimage.label(unknown, structure=_FOUR)
-        if n_holes:
-            small = np.bincount(holes.ravel()) <= self.max_hole_cells
-            small[0] = False
-            small[np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))] = False
-            unknown &= ~small[holes]
-        # Outside the grid cannot be explored: the padding counts as known.
-        unk = np.pad(unknown, 1, constant_values=False)
-        edge = free & (unk[:-2, 1:-1] | unk[2:, 1:-1] | unk[1:-1, :-2] | unk[1:-1, 2:])
-        labels, n = ndimage.label(edge, structure=_EIGHT)
-        if n == 0:
-            return [], mask
-        keep = np.bincount(labels.ravel()) >= self.min_frontier_cells
-        keep[0] = False
-        kept = keep[labels]
+        unknown, kept, cx, cy, cluster = frontier_kernel(
+            self._seen_free, self._seen_occ, x_lo, window[0].stop, y_lo, window[1].stop,
+            self.max_hole_cells, self.min_frontier_cells)
         mask[window] = kept
-        cx, cy = np.nonzero(kept)
         if cx.size == 0:
             return [], mask
         # Long clusters are cut along a tile grid so that each piece has a nearby, reachable centroid.
         tile = max(1, round(self.frontier_split_m / self.resolution)) if self.frontier_split_m else 1 << 20
-        gx, gy = cx + x_lo, cy + y_lo
-        n_tiles = self.shape[1] // tile + 1
-        keys = labels[cx, cy].astype(np.int64) * (n_tiles * n_tiles) + (gx // tile) * n_tiles + gy // tile
-        _, piece = np.unique(keys, return_inverse=True)
-        counts = np.bincount(piece)
-        mx = np.bincount(piece, gx) / counts
-        my = np.bincount(piece, gy) / counts
-        d2 = (gx - mx[piece]) ** 2 + (gy - my[piece]) ** 2
-        order = np.lexsort((d2, piece))
-        first = order[np.r_[True, piece[order][1:] != piece[order][:-1]]]
-        unk_padded = np.pad(unknown, r, constant_values=False)
-        disc = self._gain_disc
+        pieces = frontier_pieces(unknown, cx, cy, cluster, x_lo, y_lo, tile, self.shape[1] // tile + 1,
+                                 self._gain_disc, self.min_frontier_cells)
         out: list[Frontier] = []
-        for p, cell in zip(piece[first], first, strict=True):
-            if counts[p] < self.min_frontier_cells:
-                continue
-            wx, wy = int(cx[cell]), int(cy[cell])
-            gain_cells = int(np.count_nonzero(unk_padded[wx:wx + 2 * r + 1, wy:wy + 2 * r + 1] & disc))
-            ix, iy = int(wx + x_lo), int(wy + y_lo)
+        for ix, iy, size, n_unknown in pieces.tolist():
             wxm, wym = self.cell_to_world(ix, iy)
             out.append(Frontier(
                 centroid=(float(wxm), float(wym)),
-                size=int(counts[p]),
-                unexplored_gain=gain_cells * self.resolution**2,
+                size=size,
+                unexplored_gain=n_unknown * self.resolution**2,
                 cell=(ix, iy),
             ))
         out.sort(key=lambda f: (-f.size, f.cell))
