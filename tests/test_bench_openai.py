@@ -18,6 +18,7 @@ import pytest
 pytest.importorskip("openai")
 
 from coneqsa.reasoning.openai.backends import REASONING_ROLES
+from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN
 from coneqsa.reasoning.openai.testing import SymbolicServer
 
 METHODS = "coneqsa,explore-eqa"
@@ -81,10 +82,15 @@ def test_bench_on_a_server_that_always_fails_answers_every_question(tmp_path, em
     assert len(answers) == len(_answers(embedded)) and all(a in "ABCD" and a for _, _, a in answers)
     assert answers == _answers(embedded)  # every call fell back to the symbolic reasoner
     summary = json.loads((out / "summary.json").read_text())
+    refused = 0
     for name in METHODS.split(","):
         costs = summary[name]["model_calls"]
         assert costs["fallbacks"] == costs["model_calls"] > 0
-        assert costs["fallback_reasons"] == {"500": costs["fallbacks"]}
+        reasons = costs["fallback_reasons"]
+        assert set(reasons) <= {"500", CIRCUIT_OPEN} and sum(reasons.values()) == costs["fallbacks"]
+        assert costs["requests_sent"] == reasons.get("500", 0)  # no retries: one request per call that tried
+        refused += reasons.get(CIRCUIT_OPEN, 0)
+    assert refused > 0  # the server's circuit opened: most calls fell back without a request
 
 
 def test_a_bad_config_is_a_short_error_naming_the_field(tmp_path):

@@ -12,6 +12,7 @@ _EXPORTS: dict[str, str] = {
     "ROLES": "coneqsa.config.models",
     "AnnotatorSettings": "coneqsa.config.models",
     "CacheSettings": "coneqsa.config.models",
+    "CircuitSettings": "coneqsa.config.models",
     "ConeqsaConfig": "coneqsa.config.models",
     "EmbedderSettings": "coneqsa.config.models",
     "EnvironmentSettings": "coneqsa.config.models",

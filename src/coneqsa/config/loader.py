@@ -21,6 +21,7 @@ from coneqsa.config.models import (
     ROLES,
     AnnotatorSettings,
     CacheSettings,
+    CircuitSettings,
     ConeqsaConfig,
     EmbedderSettings,
     EnvironmentSettings,
@@ -32,7 +33,7 @@ __all__ = ["ConfigError", "load_config", "parse_config"]
 
 _WHERE = "config"
 _SECTIONS: dict[str, type[pydantic.BaseModel]] = {
-    "cache": CacheSettings, "annotator": AnnotatorSettings, "embedder": EmbedderSettings,
+    "cache": CacheSettings, "circuit_breaker": CircuitSettings, "annotator": AnnotatorSettings, "embedder": EmbedderSettings,
     "environment": EnvironmentSettings,
 }
 _ENV_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

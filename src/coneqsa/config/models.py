@@ -17,6 +17,7 @@ __all__ = [
     "ROLES",
     "AnnotatorSettings",
     "CacheSettings",
+    "CircuitSettings",
     "ConeqsaConfig",
     "EmbedderSettings",
     "EnvironmentSettings",
@@ -60,6 +61,16 @@ class CacheSettings(_Frozen):
 
     dir: Path = Path(".coneqsa-cache")
     mode: Literal["off", "record", "replay"] = "off"
+
+
+class CircuitSettings(_Frozen):
+    """The circuit breaker of each model server: after ``failures`` consecutive calls that got no reply
+    (after their retries), calls to that server fall back at once for ``cooldown_s`` seconds; then one
+    probe request decides whether it is back. ``enabled = false`` always asks the server."""
+
+    enabled: bool = True
+    failures: int = Field(3, ge=1)
+    cooldown_s: float = Field(30.0, gt=0.0)
 
 
 class AnnotatorSettings(_Frozen):
@@ -112,6 +123,7 @@ class ConeqsaConfig(_Frozen):
 
     roles: dict[str, RoleSettings] = Field(default_factory=dict)
     cache: CacheSettings = CacheSettings()
+    circuit_breaker: CircuitSettings = CircuitSettings()
     annotator: AnnotatorSettings = AnnotatorSettings()
     embedder: EmbedderSettings = EmbedderSettings()
     environment: EnvironmentSettings = EnvironmentSettings()

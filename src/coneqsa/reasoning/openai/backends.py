@@ -1,7 +1,7 @@
 """The reasoning roles of ``coneqsa.toml`` built for one process: which role runs on which model.
 
 ``ModelBackends`` holds one ``ChatClient`` per distinct endpoint and the reply cache, and builds, per
-episode and module, the reasoner (or parser, urgency estimator, dependency inferer) of each role:
+episode and module, the reasoner (or parser, urgency estimator, dependency inferer, captioner) of each role:
 the OpenAI-compatible one when the role's backend is ``openai``, else None (the caller keeps its
 symbolic default, exactly as without a config). ``CallLogged`` wraps a module so that the
 ``ModelCall`` records its reasoners left during a handler are emitted, before the handler's own
@@ -20,9 +20,11 @@ import pydantic
 
 from coneqsa.config.models import ConeqsaConfig, RoleSettings
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.perception.yolo import Captioner
 from coneqsa.protocol.blobs import BlobStore
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import ModelCall
+from coneqsa.reasoning.openai.breaker import CircuitBreaker
 from coneqsa.reasoning.openai.cache import ReplyCache
 from coneqsa.reasoning.openai.caller import CallSink, RoleCaller
 from coneqsa.reasoning.openai.client import ChatClient, Endpoint
@@ -33,8 +35,9 @@ from coneqsa.reasoning.urgency import UrgencyEstimator
 
 __all__ = ["REASONING_ROLES", "CallLogged", "ModelBackends", "read_config"]
 
-#: The roles this backend serves (``captions`` belongs to perception).
+#: The reasoning roles this backend serves; it also serves ``captions``, the perception role.
 REASONING_ROLES = ("parse", "urgency", "dependencies", "finishing", "stopping", "answering", "frontier_relevance")
+_MODEL_ROLES = (*REASONING_ROLES, "captions")
 
 
 def _endpoint(r: RoleSettings) -> Endpoint:
@@ -44,25 +47,31 @@ def _endpoint(r: RoleSettings) -> Endpoint:
 
 
 class ModelBackends:
-    """See the module docstring. ``sleep`` is the wait between retries (tests pass a no-op)."""
+    """See the module docstring. ``sleep`` is the wait between retries (tests pass a no-op); ``clock``
+    times the circuit breakers' cool-downs (one breaker per server ``base_url``)."""
 
     def __init__(self, config: ConeqsaConfig, *, sleep: Callable[[float], None] = time.sleep,
-                 environ: Mapping[str, str] | None = None, seed: int = 0) -> None:
+                 environ: Mapping[str, str] | None = None, seed: int = 0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.config = config
         self.cache = ReplyCache(config.cache.dir, config.cache.mode)
         self._sleep, self._seed = sleep, seed
         self._clients: dict[Endpoint, ChatClient] = {}
-        for role in REASONING_ROLES:
+        cb = config.circuit_breaker
+        self.breakers: dict[str, CircuitBreaker] = {}
+        for role in _MODEL_ROLES:
             r = config.role(role)
             if r.backend == "openai":
                 ep = _endpoint(r)
                 if ep not in self._clients:
-                    self._clients[ep] = ChatClient(ep, environ=environ)
+                    breaker = self.breakers.setdefault(ep.base_url, CircuitBreaker(
+                        cb.failures, cb.cooldown_s, enabled=cb.enabled, clock=clock))
+                    self._clients[ep] = ChatClient(ep, environ=environ, breaker=breaker)
 
     @property
     def active(self) -> bool:
         """True when at least one reasoning role runs on a model."""
-        return bool(self._clients)
+        return any(self.uses_model(r) for r in REASONING_ROLES)
 
     def uses_model(self, role: str) -> bool:
         return self.config.role(role).backend == "openai"
@@ -95,6 +104,15 @@ class ModelBackends:
 
     def dependencies(self, sink: CallSink) -> DependencyInferer | None:
         return OpenAIDependencies(self._caller("dependencies"), sink) if self.uses_model("dependencies") else None
+
+    def captioner(self, sink: CallSink, fallback: Captioner | None = None) -> Captioner | None:
+        """The captions role's captioner for a ``YoloAnnotator`` (None when the role is symbolic);
+        ``fallback`` (default ``LabelCaptioner``) describes the views whose call fails."""
+        if not self.uses_model("captions"):
+            return None
+        from coneqsa.reasoning.openai.captioner import OpenAICaptioner
+
+        return OpenAICaptioner(self._caller("captions"), sink, fallback)
 
 
 class CallLogged:

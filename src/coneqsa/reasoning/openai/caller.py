@@ -5,6 +5,7 @@ reasoner (the caller does that). Every call leaves one ``ModelCall`` record in t
 faults met on the way and the fallback reason; the runtime moves the records into the episode log.
 A request is retried (up to ``max_retries`` times) on a retryable transport fault and on a reply
 that fails validation; the wait between tries comes from ``backoff_s`` through the injected ``sleep``.
+The client's circuit breaker (``breaker.py``) may answer a call without a request (``circuit-open``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
+from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN
 from coneqsa.reasoning.openai.cache import CacheEntry, ReplyCache, request_key
 from coneqsa.reasoning.openai.client import ChatClient, backoff_s
 from coneqsa.reasoning.openai.errors import ModelReplyError, ModelTransportError
@@ -94,8 +96,15 @@ class RoleCaller:
         elif self.cache.mode == "replay":
             entry = CacheEntry(None, ("cache-miss",), 0, 0, 0, 0.0)
         else:
-            value, entry = self._request(message, validate, sink)
-            self.cache.put(key, entry)
+            permit = self.client.breaker.permit()
+            if permit == "refuse":
+                sink.count("model_circuit_open")
+                entry = CacheEntry(None, (CIRCUIT_OPEN,), 0, 0, 0, 0.0)
+            else:
+                retries = 0 if permit == "probe" else self.client.endpoint.max_retries
+                value, entry, replied = self._request(message, validate, sink, retries)
+                self.client.breaker.record(permit, alive=replied)
+            self.cache.put(key, entry)  # a failure is an outcome too: a replay must log it the same
         fallback = None if value is not None else (entry.faults[-1] if entry.faults else "no-reply")
         if fallback is not None:
             sink.count("model_fallbacks")
@@ -115,7 +124,9 @@ class RoleCaller:
             faults.append(exc.fault)
             return None
 
-    def _request(self, message: Rendered, validate: Callable[[str], T], sink: CallSink) -> tuple[T | None, CacheEntry]:
+    def _request(self, message: Rendered, validate: Callable[[str], T], sink: CallSink,
+                 retries: int) -> tuple[T | None, CacheEntry, bool]:
+        """The call's value (None: fall back), its cache entry, and whether any request got a reply."""
         messages = [{"role": "system", "content": self.prompt.system}, {"role": "user", "content": message.content()}]
         faults: list[str] = []
         attempts = p_tok = c_tok = 0
@@ -123,7 +134,8 @@ class RoleCaller:
         reply: str | None = None
         value: T | None = None
         retry_after: float | None = None
-        for attempt in range(self.client.endpoint.max_retries + 1):
+        replied = False
+        for attempt in range(retries + 1):
             if attempt:
                 self._sleep(backoff_s(attempt, self._rng, retry_after_s=retry_after))
             retry_after = None
@@ -142,7 +154,9 @@ class RoleCaller:
             except ModelReplyError as exc:
                 latency += time.perf_counter() - t0
                 faults.append(exc.fault)
+                replied = True
                 continue
+            replied = True
             latency += raw.latency_s
             p_tok += raw.prompt_tokens
             c_tok += raw.completion_tokens
@@ -150,4 +164,4 @@ class RoleCaller:
             if value is not None:
                 reply = raw.text
                 break
-        return value, CacheEntry(reply, tuple(faults), attempts, p_tok, c_tok, latency)
+        return value, CacheEntry(reply, tuple(faults), attempts, p_tok, c_tok, latency), replied

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from coneqsa.errors import BackendUnavailableError
+from coneqsa.reasoning.openai.breaker import CircuitBreaker
 from coneqsa.reasoning.openai.errors import ModelReplyError, ModelSetupError, ModelTransportError
 
 __all__ = ["ChatClient", "Endpoint", "RawReply", "backoff_s"]
@@ -76,10 +77,13 @@ def _retry_after(headers: Mapping[str, str] | None) -> float | None:
 
 
 class ChatClient:
-    """Sends chat completion requests to one endpoint (thread-safe: the openai client is)."""
+    """Sends chat completion requests to one endpoint (thread-safe: the openai client is). ``breaker``
+    is the circuit breaker of its server (shared by the clients of one ``base_url``; default: its own)."""
 
-    def __init__(self, endpoint: Endpoint, *, environ: Mapping[str, str] | None = None) -> None:
+    def __init__(self, endpoint: Endpoint, *, environ: Mapping[str, str] | None = None,
+                 breaker: CircuitBreaker | None = None) -> None:
         self.endpoint = endpoint
+        self.breaker = breaker if breaker is not None else CircuitBreaker()
         env = os.environ if environ is None else environ
         key = "no-key"
         if endpoint.api_key_env:
