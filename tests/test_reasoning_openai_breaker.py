@@ -14,17 +14,17 @@ import pytest
 pytest.importorskip("openai")
 pytest.importorskip("pytest_httpserver")
 
-from werkzeug import Request, Response  # noqa: E402
+from werkzeug import Request, Response
 
-from coneqsa.config.loader import ConfigError, parse_config  # noqa: E402
-from coneqsa.config.models import CircuitSettings, ConeqsaConfig, RoleSettings  # noqa: E402
-from coneqsa.dataset.generator import generate_dataset  # noqa: E402
-from coneqsa.dataset.schema import LETTERS  # noqa: E402
-from coneqsa.methods import method  # noqa: E402
-from coneqsa.reasoning.openai.backends import REASONING_ROLES, ModelBackends  # noqa: E402
-from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN, CircuitBreaker  # noqa: E402
-from coneqsa.reasoning.openai.testing import symbolic_completion  # noqa: E402
-from coneqsa.runtime.embedded import Toolkit, run_scenario  # noqa: E402
+from coneqsa.config.loader import ConfigError, parse_config
+from coneqsa.config.models import CircuitSettings, ConeqsaConfig, RoleSettings
+from coneqsa.dataset.generator import generate_dataset
+from coneqsa.dataset.schema import LETTERS
+from coneqsa.methods import method
+from coneqsa.reasoning.openai.backends import REASONING_ROLES, ModelBackends
+from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN, CircuitBreaker
+from coneqsa.reasoning.openai.testing import symbolic_completion
+from coneqsa.runtime.embedded import Toolkit, run_scenario
 
 PATH = "/v1/chat/completions"
 
@@ -50,9 +50,9 @@ def embedded(scenario):
     return run_scenario(scenario, method("coneqsa"), toolkit=Toolkit())
 
 
-def _run(scenario, url: str, clock, *, breaker: CircuitSettings = CircuitSettings(), roles=REASONING_ROLES):
+def _run(scenario, url: str, clock, *, breaker: CircuitSettings | None = None, roles=REASONING_ROLES):
     rs = RoleSettings(backend="openai", base_url=url, model="test-model")  # default max_retries = 3
-    cfg = ConeqsaConfig(roles={r: rs for r in roles}, circuit_breaker=breaker)
+    cfg = ConeqsaConfig(roles={r: rs for r in roles}, circuit_breaker=breaker or CircuitSettings())
     models = ModelBackends(cfg, sleep=lambda s: None, clock=clock)
     return run_scenario(scenario, method("coneqsa"), toolkit=Toolkit(models=models))
 

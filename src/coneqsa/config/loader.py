@@ -33,8 +33,8 @@ __all__ = ["ConfigError", "load_config", "parse_config"]
 
 _WHERE = "config"
 _SECTIONS: dict[str, type[pydantic.BaseModel]] = {
-    "cache": CacheSettings, "circuit_breaker": CircuitSettings, "annotator": AnnotatorSettings, "embedder": EmbedderSettings,
-    "environment": EnvironmentSettings,
+    "cache": CacheSettings, "circuit_breaker": CircuitSettings, "annotator": AnnotatorSettings,
+    "embedder": EmbedderSettings, "environment": EnvironmentSettings,
 }
 _ENV_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _M = TypeVar("_M", bound=pydantic.BaseModel)
