@@ -21,8 +21,8 @@ from pydantic import ValidationError as PydanticValidationError
 from coneqsa.reasoning.openai.errors import ModelReplyError
 from coneqsa.reasoning.parsing import KINDS
 
-__all__ = ["ROLE_SCHEMAS", "AdviseReply", "AssessReply", "DependenciesReply", "ParseReply", "Prompt",
-           "UrgencyReply", "load_prompt", "parse_reply"]
+__all__ = ["ROLE_SCHEMAS", "AdviseReply", "AssessReply", "CaptionReply", "DependenciesReply", "ParseReply",
+           "Prompt", "UrgencyReply", "load_prompt", "parse_reply"]
 
 M = TypeVar("M", bound=BaseModel)
 _STRICT = ConfigDict(extra="forbid", frozen=True)
@@ -74,6 +74,19 @@ class DependenciesReply(BaseModel):
     depends_on: list[str]
 
 
+class ObjectAttributes(BaseModel):
+    model_config = _STRICT
+    color: str | None
+    state: str | None
+
+
+class CaptionReply(BaseModel):
+    model_config = _STRICT
+    room: str = Field(min_length=1)
+    caption: str = Field(min_length=1)
+    attributes: list[ObjectAttributes]
+
+
 def _obj(props: dict[str, dict]) -> dict:
     return {"type": "object", "properties": props, "required": list(props), "additionalProperties": False}
 
@@ -100,6 +113,9 @@ ROLE_SCHEMAS: dict[str, tuple[str, dict, type[BaseModel]]] = {
     "urgency": ("urgency", _obj({"urgency": {"type": "number"}}), UrgencyReply),
     "dependencies": ("dependencies", _obj({"depends_on": {"type": "array", "items": {"type": "string"}}}),
                      DependenciesReply),
+    "captions": ("view_description", _obj({
+        "room": {"type": "string"}, "caption": {"type": "string"},
+        "attributes": {"type": "array", "items": _obj({"color": _NSTR, "state": _NSTR})}}), CaptionReply),
 }
 
 

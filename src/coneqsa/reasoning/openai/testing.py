@@ -25,7 +25,7 @@ from coneqsa.reasoning.urgency import UrgencyClassifier
 
 __all__ = ["SymbolicServer", "completion", "request_role", "request_text", "symbolic_completion"]
 
-_ROLES = ("finishing", "stopping", "answering", "frontier_relevance", "parse", "urgency", "dependencies")
+_ROLES = ("finishing", "stopping", "answering", "frontier_relevance", "parse", "urgency", "dependencies", "captions")
 
 
 def request_text(body: dict) -> str:
@@ -87,6 +87,10 @@ class _Symbolic:
                    "unknown": p.unknown, "negated": p.negated}
         elif role == "urgency":
             out = {"urgency": self.urgency.estimate(data["text"])}
+        elif role == "captions":  # no eyes: what the offline LabelCaptioner would say, room unknown
+            labels = ", ".join(d["label"] for d in data["detections"]) or "nothing recognised"
+            out = {"room": "unknown", "caption": f"A view with {labels}.",
+                   "attributes": [{"color": None, "state": None} for _ in data["detections"]]}
         else:
             out = {"depends_on": infer_dependencies(_parsed(data["new"]), [_parsed(e) for e in data["earlier"]])}
         return completion(json.dumps(out), body)
