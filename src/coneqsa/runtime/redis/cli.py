@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -111,18 +112,25 @@ def live(
     = 10.0,
     duration: Annotated[float | None, typer.Option(min=0.0, help="Stop after this many wall seconds.")] = None,
     prefix: _Prefix = "coneqsa",
+    config: Annotated[Path | None, typer.Option("--config", help="coneqsa.toml: which reasoning roles run on "
+                                                "models.")] = None,
 ) -> None:
     """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask`."""
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
     from coneqsa.runtime.redis.live import run_live
 
+    cfg = None
+    if config is not None:  # checked before connecting: a bad file is one line, and no Redis is touched
+        from coneqsa.reasoning.openai.backends import read_config
+
+        cfg = read_config(config)
     client = connect(redis)
     stopping = {"now": False}
     signal.signal(signal.SIGTERM, lambda *_: stopping.update(now=True))
     signal.signal(signal.SIGINT, lambda *_: stopping.update(now=True))
     log = run_live(client, Keys(prefix), seed=scene, speed=speed, duration_s=duration, url=redis, say=_say,
-                   stop=lambda: stopping["now"])
+                   stop=lambda: stopping["now"], config=cfg)
     answered = sum(1 for e in log if e.type == "answered")
     _say(f"live: stopped; {answered} question(s) answered")
 

@@ -158,12 +158,13 @@ def _live_keys(keys: Keys) -> tuple[str, str, str]:
 
 def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: str = "coneqsa",
              duration_s: float | None = None, url: str = "", say: Callable[[str], None] = print,
-             stop: Callable[[], bool] = lambda: False) -> list[Message]:
-    """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions."""
+             stop: Callable[[], bool] = lambda: False, config: Any = None) -> list[Message]:
+    """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions;
+    ``config`` (a ``ConeqsaConfig``) puts reasoning roles on models, as in ``run`` and ``bench``."""
     ask_key, events_key, _ = _live_keys(keys)
     sc = live_scenario(seed)
     m = get_method(method)
-    kit = Toolkit()
+    kit = Toolkit(config)
     modules = [x for x in build_modules(sc, m, kit, _default_annotator(m)(sc.scene, seed), sc.scene, seed,
                                         MemoryBlobStore(), CallCounter()) if x.name != "generator"]
     _ask_group(client, ask_key, url)
