@@ -227,9 +227,10 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
     out, resume = folder.path, folder.resume
     total = len(names) * len(ds.scenarios)
     workers = _workers(workers, total)
-    finished = folder.begin(ds, configs, seed)
+    finished = folder.begin(ds, configs, seed, config)
     if resume:
-        again = (f"; {folder.mismatched} finished with other code, method settings, seed or scenario run again"
+        again = (f"; {folder.mismatched} finished with other code, method settings, seed, scenario or --config "
+                 "run again"
                  if folder.mismatched else "")
         _say(_info(), f"resuming {out}: {len(finished)} of {total} episodes already finished{again}")
     done = [len(finished)]

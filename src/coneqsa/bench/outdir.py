@@ -1,11 +1,12 @@
 """The output folder of a ``bench`` or ``run``: refuse, resume or clear it; write each episode as it finishes.
 
 A folder holding results is never written into silently: ``resume`` keeps every finished episode whose
-scenario content, method configuration, seed and code version match the new run and runs the rest;
-``force`` first removes what a run writes (and nothing else). ``manifest.json`` records the dataset
-digest, methods, seed and code version. Every file is written to a temporary name and then renamed
-(``os.replace``), so an interrupted run leaves whole files only; an episode counts as finished when its
-record (``episodes/<method>/<scenario>.json``) names the digest of its log.
+scenario content, method configuration, seed, code version and ``coneqsa.toml`` (``--config``) match
+the new run and runs the rest; ``force`` first removes what a run writes (and nothing else).
+``manifest.json`` records the dataset digest, methods, seed, code version and the config's digest.
+Every file is written to a temporary name and then renamed (``os.replace``), so an interrupted run
+leaves whole files only; an episode counts as finished when its record
+(``episodes/<method>/<scenario>.json``) names the digest of its log.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from coneqsa.bench.runner import Episode
 from coneqsa.dataset.io import dump_dataset, scenario_digest
@@ -32,6 +34,7 @@ __all__ = [
     "OutputFolderError",
     "atomic_write_text",
     "code_version",
+    "config_digest",
     "method_digest",
     "write_dataset_streamed",
 ]
@@ -107,14 +110,25 @@ def method_digest(config: MethodConfig) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def config_digest(config: Any) -> str | None:
+    """Digest of a ``ConeqsaConfig`` (first 16 hex), or None for no config (every role symbolic).
+
+    A config holds no secret (only the NAMES of key variables), so the digest is of all of it."""
+    if config is None:
+        return None
+    text = json.dumps(config.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 @dataclass(frozen=True, slots=True)
 class _Key:
-    """What makes a finished episode reusable: the same scenario content, method, seed and code."""
+    """What makes a finished episode reusable: the same scenario content, method, seed, code and config."""
 
     scenario_digest: str
     method_digest: str
     seed: int
     code_version: str
+    config_digest: str | None = None
 
 
 class OutputFolder:
@@ -144,8 +158,10 @@ class OutputFolder:
         _check_writable(path, option)
         return cls(path, resume, force)
 
-    def begin(self, dataset: Dataset, configs: Sequence[MethodConfig], seed: int) -> dict[tuple[str, int], Episode]:
+    def begin(self, dataset: Dataset, configs: Sequence[MethodConfig], seed: int,
+              model_config: Any = None) -> dict[tuple[str, int], Episode]:
         """Write the manifest and ``dataset.json``; return the finished episodes that this run reuses.
+        ``model_config`` is the run's ``ConeqsaConfig`` (None without ``--config``).
 
         ``dataset`` has its scenes inline. Every other result in the folder (other methods or scenarios,
         another seed, other code, and the summaries of the previous run) is removed, so that stale files
@@ -163,7 +179,8 @@ class OutputFolder:
         version = code_version()
         digests = {sc.id: scenario_digest(sc) for sc in dataset.scenarios}
         index = {sc.id: i for i, sc in enumerate(dataset.scenarios)}
-        wanted = {(c.name, sid): _Key(digests[sid], method_digest(c), seed, version)
+        cfg_digest = config_digest(model_config)
+        wanted = {(c.name, sid): _Key(digests[sid], method_digest(c), seed, version, cfg_digest)
                   for c in configs for sid in digests}
         finished = self._finished(wanted, index) if self.resume else {}
         self.mismatched = sum(1 for m, sid in wanted if self._record(m, sid).is_file()) - len(finished)
@@ -175,6 +192,7 @@ class OutputFolder:
             "methods": {c.name: method_digest(c) for c in configs},
             "seed": seed,
             "code_version": version,
+            "config_digest": cfg_digest,
         }
         atomic_write_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
         atomic_write_text(self.path / "dataset.json", dump_dataset(dataset))
@@ -217,7 +235,7 @@ class OutputFolder:
         except (OSError, ValueError):
             return None
         if not isinstance(rec, dict) or _Key(rec.get("scenario_digest"), rec.get("method_digest"), rec.get("seed"),
-                                             rec.get("code_version")) != key:
+                                             rec.get("code_version"), rec.get("config_digest")) != key:
             return None
         if rec.get("log_sha256") != hashlib.sha256(data).hexdigest():
             return None
