@@ -69,8 +69,16 @@ def test_bench_on_a_delegating_server_matches_the_embedded_bench(tmp_path, embed
         assert set(costs["calls_by_role"]) <= set(REASONING_ROLES)
         metrics = {k: v for k, v in summary[name].items() if k not in ("model_calls", "calls_per_step")}
         assert metrics == {k: v for k, v in base[name].items() if k != "calls_per_step"}
-        per_step = {k: v for k, v in summary[name]["calls_per_step"].items() if not k.startswith("model_")}
-        assert per_step == base[name]["calls_per_step"]  # the same reasoner calls, each now one model call
+        per_step = summary[name]["calls_per_step"]
+        base_step = base[name]["calls_per_step"]
+        kept = ("assess", "reused:", "calls", "model_")
+        # the same parse and advise calls, each now one model call
+        assert {k: v for k, v in per_step.items() if not k.startswith(kept)} == \
+            {k: v for k, v in base_step.items() if not k.startswith(kept)}
+        # an assessment the Stopping or Finishing Module has just made of the same question and snapshot
+        # on the same model is reused: every answer follows one, so the Answering Module asks nothing
+        assert "answering" not in costs["calls_by_role"] and per_step["reused:answering"] > 0
+        assert per_step["calls"] < base_step["calls"]
 
 
 def test_bench_on_a_server_that_always_fails_answers_every_question(tmp_path, embedded):

@@ -90,7 +90,9 @@ def test_good_replies_on_every_role_give_the_embedded_answers(httpserver, scenar
     _complete(got, scenario)
     assert _answers(got) == _answers(embedded)
     calls = _calls(got)
-    assert {c.role for c in calls} == set(REASONING_ROLES)
+    # every answer reuses the assessment the Stopping or Finishing Module just made of the same snapshot
+    assert {c.role for c in calls} == set(REASONING_ROLES) - {"answering"}
+    assert got.model_calls["reused:answering"] == len(scenario.questions)
     assert all(c.fallback is None and c.faults == () and c.attempts == 1 for c in calls)
     assert sum(c.prompt_tokens for c in calls) > 0
     first = httpserver.log[0][0]

@@ -1,8 +1,16 @@
-"""Counting model calls per role, so the cost of a real model per step is known before one is plugged in."""
+"""Counting model calls per role, so the cost of a real model per step is known before one is plugged in.
+
+A model-backed reasoner (one with a ``reuse_key``: the model it runs on) does not ask its model again
+for an assessment that another module's reasoner on the same model has just made in this episode:
+the same question with the same evidence snapshot (hence the same memory version), e.g. the Answering
+Module's final answer right after the Stopping Module's stop check. ``AssessmentMemo`` keeps those
+assessments for the newest memory version of each question only. Symbolic reasoners (no
+``reuse_key``) always compute, so the embedded run and its counters are unchanged.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView
@@ -16,14 +24,40 @@ from coneqsa.reasoning.port import (
     Reasoner,
 )
 
-__all__ = ["CallCounter", "CountingParser", "CountingReasoner"]
+__all__ = ["AssessmentMemo", "CallCounter", "CountingParser", "CountingReasoner"]
+
+_Entry = tuple[QuestionView, EvidenceSnapshot, Assessment]
+
+
+@dataclass(slots=True)
+class AssessmentMemo:
+    """Assessments by (model key, question), kept for the question's newest memory version only."""
+
+    entries: dict[tuple[Hashable, str], tuple[int, list[_Entry]]] = field(default_factory=dict)
+
+    def get(self, key: Hashable, req: AssessRequest) -> Assessment | None:
+        version, seen = self.entries.get((key, req.question.qid), (-1, []))
+        if version != req.evidence.memory_version:
+            return None
+        return next((a for q, ev, a in seen if q == req.question and ev == req.evidence), None)
+
+    def put(self, key: Hashable, req: AssessRequest, a: Assessment) -> None:
+        slot = (key, req.question.qid)
+        version, seen = self.entries.get(slot, (-1, []))
+        v = req.evidence.memory_version
+        if v > version:
+            self.entries[slot] = (v, [(req.question, req.evidence, a)])
+        elif v == version:
+            seen.append((req.question, req.evidence, a))
 
 
 @dataclass(slots=True)
 class CallCounter:
-    """Calls per role (``assess:<role>``, ``advise``, ``parse``) and the questions they carried."""
+    """Calls per role (``assess:<role>``, ``advise``, ``parse``) and the questions they carried; an
+    assessment reused from ``memo`` instead of a model call counts as ``reused:<role>``."""
 
     calls: dict[str, int] = field(default_factory=dict)
+    memo: AssessmentMemo = field(default_factory=AssessmentMemo)
 
     def add(self, key: str, n: int = 1) -> None:
         self.calls[key] = self.calls.get(key, 0) + n
@@ -42,9 +76,25 @@ class CountingReasoner:
     role: str
 
     def assess(self, requests: Sequence[AssessRequest]) -> list[Assessment]:
-        self.counter.add(f"assess:{self.role}")
-        self.counter.add(f"assessed:{self.role}", len(requests))
-        return self.inner.assess(requests)
+        key = getattr(self.inner, "reuse_key", None)
+        if key is None:
+            self.counter.add(f"assess:{self.role}")
+            self.counter.add(f"assessed:{self.role}", len(requests))
+            return self.inner.assess(requests)
+        memo = self.counter.memo
+        got = [memo.get(key, r) for r in requests]
+        missing = [r for r, a in zip(requests, got, strict=True) if a is None]
+        if len(missing) < len(requests):
+            self.counter.add(f"reused:{self.role}", len(requests) - len(missing))
+        if missing:
+            self.counter.add(f"assess:{self.role}")
+            self.counter.add(f"assessed:{self.role}", len(missing))
+            fresh = iter(self.inner.assess(missing))
+            for i, r in enumerate(requests):
+                if got[i] is None:
+                    got[i] = a = next(fresh)
+                    memo.put(key, r, a)
+        return [a for a in got if a is not None]
 
     def advise(self, question: QuestionView, frontiers: Sequence[FrontierCandidate],
                evidence: EvidenceSnapshot) -> ExplorationAdvice:

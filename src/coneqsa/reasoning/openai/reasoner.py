@@ -57,6 +57,13 @@ class OpenAIReasoner:
         self.fallback = fallback or SymbolicReasoner()
         self.max_batch = max_batch
 
+    @property
+    def reuse_key(self) -> tuple[str, str, float]:
+        """The model this reasoner asks: reasoners with equal keys may reuse each other's assessments
+        of the same question and evidence (``runtime.calls``)."""
+        ep = self.caller.client.endpoint
+        return (ep.base_url, ep.model, ep.temperature)
+
     def assess(self, requests: Sequence[AssessRequest]) -> list[Assessment]:
         reqs = list(requests)
         if not reqs:
