@@ -159,43 +159,44 @@ def _live_keys(keys: Keys) -> tuple[str, str, str]:
     return f"{keys.prefix}:live:ask", f"{keys.prefix}:live:events", f"{keys.prefix}:live:qids"
 
 
-def _in_process(sc: Scenario, method: str, seed: int) -> tuple[Transport, list[tuple[str, tuple]]]:
+def _in_process(sc: Scenario, method: str, seed: int, config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
     """The episode's modules in this process (the generator aside: people ask the questions)."""
     m = get_method(method)
-    modules = [x for x in build_modules(sc, m, Toolkit(), _default_annotator(m)(sc.scene, seed), sc.scene, seed,
+    modules = [x for x in build_modules(sc, m, Toolkit(config), _default_annotator(m)(sc.scene, seed), sc.scene, seed,
                                         MemoryBlobStore(), CallCounter()) if x.name != "generator"]
     return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
 
 
 def _on_services(client: Any, keys: Keys, sc: Scenario, method: str, seed: int, url: str,
-                 ttl_s: int) -> tuple[RedisTransport, list[tuple[str, tuple]], list[str]]:
+                 ttl_s: int, config: Any = None) -> tuple[RedisTransport, list[tuple[str, tuple]], list[str]]:
     """The episode on the services of ``keys.prefix`` (`coneqsa serve all`), as a lockstep run of its own:
     its config in Redis, the kernel's transport over the streams; and the run's keys, to delete at the end."""
     get_method(method)  # an unknown name fails here
     run = new_run(client, keys, url)
-    config = EpisodeConfig(method=method, seed=seed, scenario=sc)
+    episode = EpisodeConfig(method=method, seed=seed, scenario=sc, settings=config)
     ensure_groups(client, keys, url)
     with translate(url, "writing the live episode config"):
-        client.set(keys.episode(run, config.episode), config.model_dump_json(), ex=ttl_s)
-    run_keys = [keys.episode(run, config.episode), keys.reply(run, config.episode), keys.calls(run, config.episode),
-                *(keys.log(run, config.episode, r) for r in ROLES)]
+        client.set(keys.episode(run, episode.episode), episode.model_dump_json(), ex=ttl_s)
+    run_keys = [keys.episode(run, episode.episode), keys.reply(run, episode.episode),
+                keys.calls(run, episode.episode), *(keys.log(run, episode.episode, r) for r in ROLES)]
     subs = [(r, kinds) for r, kinds in subscriptions() if r != "generator"]
-    return RedisTransport(client, keys, run, config.episode, url=url), subs, run_keys
+    return RedisTransport(client, keys, run, episode.episode, url=url), subs, run_keys
 
 
 def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: str = "coneqsa",
              duration_s: float | None = None, url: str = "", say: Callable[[str], None] = print,
              stop: Callable[[], bool] = lambda: False, services: bool = False,
-             ttl_s: int = 24 * 3600) -> list[Message]:
+             ttl_s: int = 24 * 3600, config: Any = None) -> list[Message]:
     """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions; the
-    modules run in this process, or with ``services`` on `coneqsa serve all` (same prefix)."""
+    modules run in this process, or with ``services`` on `coneqsa serve all` (same prefix). ``config`` (a
+    ``ConeqsaConfig``) puts reasoning roles on models, as in ``run`` and ``bench``."""
     ask_key, events_key, _ = _live_keys(keys)
     sc = live_scenario(seed)
     run_keys: list[str] = []
     if services:
-        transport, subs, run_keys = _on_services(client, keys, sc, method, seed, url, ttl_s)
+        transport, subs, run_keys = _on_services(client, keys, sc, method, seed, url, ttl_s, config)
     else:
-        transport, subs = _in_process(sc, method, seed)
+        transport, subs = _in_process(sc, method, seed, config)
     _ask_group(client, ask_key, url)
     seen: set[str] = set()
 
