@@ -1,5 +1,6 @@
-"""Assessments reused across modules on the same model (``runtime.calls``): the same question with the
-same evidence snapshot is not asked again; another memory version, question or model is."""
+"""Assessments reused on the same model (``runtime.calls``, ``modules/answering.py``): a module does not ask
+again about a snapshot it has assessed, and the Answering Module answers with the assessment the Stopping or
+Finishing Module carries in ``AnswerRequested`` when it gets the same snapshot from the same model."""
 
 from __future__ import annotations
 
@@ -30,35 +31,74 @@ def _req(qid: str = "q1", version: int = 3) -> AssessRequest:
     return AssessRequest(q, EvidenceSnapshot(qid=qid, memory_version=version))
 
 
-def test_the_answering_call_reuses_the_stop_check_of_the_same_snapshot():
+def test_a_module_does_not_ask_its_model_twice_about_the_same_snapshot():
     calls = CallCounter()
     model = _Model()
-    stopping, answering = CountingReasoner(model, calls, "stopping"), CountingReasoner(model, calls, "answering")
-    first = stopping.assess([_req()])
-    assert answering.assess([_req()]) == first and model.asked == [["q1"]]
-    assert calls.counts() == {"assess:stopping": 1, "assessed:stopping": 1, "reused:answering": 1}
+    finishing = CountingReasoner(model, calls, "finishing")
+    first = finishing.assess([_req()])
+    assert finishing.assess([_req()]) == first and model.asked == [["q1"]]
+    assert calls.counts() == {"assess:finishing": 1, "assessed:finishing": 1, "reused:finishing": 1}
 
 
-def test_another_version_question_or_model_is_asked_again():
+def test_another_version_question_or_module_is_asked_again():
+    """A module's memory of its assessments is its own: another module on the same model asks again (an
+    assessment crosses modules in a message only, so that services make the same calls)."""
     calls = CallCounter()
-    model, other = _Model(), _Model("other")
+    model = _Model()
     a = CountingReasoner(model, calls, "stopping")
     a.assess([_req()])
-    CountingReasoner(model, calls, "answering").assess([_req(version=4)])  # memory changed
-    CountingReasoner(model, calls, "answering").assess([_req(version=3)])  # older than the newest kept
-    CountingReasoner(other, calls, "answering").assess([_req(version=4)])  # another model
-    assert model.asked == [["q1"], ["q1"], ["q1"]] and other.asked == [["q1"]]
-    assert "reused:answering" not in calls.counts()
+    a.assess([_req(version=4)])  # memory changed
+    a.assess([_req(version=3)])  # older than the newest kept
+    CountingReasoner(model, calls, "answering").assess([_req(version=4)])  # another module
+    assert model.asked == [["q1"], ["q1"], ["q1"], ["q1"]]
+    assert not any(k.startswith("reused") for k in calls.counts())
 
 
 def test_a_batch_asks_only_for_what_it_cannot_reuse_and_keeps_the_order():
     calls = CallCounter()
     model = _Model()
-    CountingReasoner(model, calls, "stopping").assess([_req("q2")])
-    got = CountingReasoner(model, calls, "finishing").assess([_req("q1"), _req("q2"), _req("q3")])
+    finishing = CountingReasoner(model, calls, "finishing")
+    finishing.assess([_req("q2")])
+    got = finishing.assess([_req("q1"), _req("q2"), _req("q3")])
     assert model.asked == [["q2"], ["q1", "q3"]]
     assert [a.reason for a in got] == ["m:q1", "m:q2", "m:q3"]
-    assert calls.counts()["reused:finishing"] == 1 and calls.counts()["assessed:finishing"] == 2
+    assert calls.counts()["reused:finishing"] == 1 and calls.counts()["assessed:finishing"] == 3
+
+
+def _answer(answering_model: object, sender_model: object, *, version: int = 3) -> tuple[list, CallCounter]:
+    """The Stopping Module's assessment of a snapshot, carried to an Answering Module that gets ``version``."""
+    from coneqsa.modules.answering import AnsweringModule, carried_assessment
+    from coneqsa.protocol.messages import AnswerRequested, EvidenceProvided, QuestionParsed
+
+    calls = CallCounter()
+    sender = CountingReasoner(sender_model, calls, "stopping")
+    req = _req()
+    a = sender.assess([req])[0]
+    mod = AnsweringModule(CountingReasoner(answering_model, calls, "answering"))
+    q = req.question
+    mod.handle(QuestionParsed(t=0.0, qid="q1", text=q.text, choices=q.choices, urgency=0.5, scope="local",
+                              kind=q.kind, targets=(), grounded=True, id="e#1"))
+    mod.handle(AnswerRequested(t=1.0, qid="q1", confidence=a.confidence, used_steps=2,
+                               **carried_assessment(sender, a, req.evidence), id="e#2"))
+    out = mod.handle(EvidenceProvided(t=1.0, to="answering", purpose="answer:q1",
+                                      snapshots=(EvidenceSnapshot(qid="q1", memory_version=version),), id="e#3"))
+    return out, calls
+
+
+def test_the_answering_module_answers_with_the_carried_assessment_of_the_same_snapshot_and_model():
+    model = _Model()
+    out, calls = _answer(model, model)
+    assert [m.answer for m in out] == ["A"] and model.asked == [["q1"]]
+    assert calls.counts()["reused:answering"] == 1 and "assess:answering" not in calls.counts()
+
+
+def test_the_answering_module_asks_again_on_another_snapshot_or_model():
+    model = _Model()
+    _, calls = _answer(model, model, version=4)  # memory changed between the stop check and the answer
+    assert model.asked == [["q1"], ["q1"]] and calls.counts()["assess:answering"] == 1
+    other = _Model("other")
+    _, calls = _answer(other, model)
+    assert other.asked == [["q1"]] and "reused:answering" not in calls.counts()
 
 
 def test_symbolic_reasoners_always_compute():

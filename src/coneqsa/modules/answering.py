@@ -3,15 +3,23 @@
 from __future__ import annotations
 
 from coneqsa.modules.base import Module, Outbox
+from coneqsa.protocol.evidence import EvidenceSnapshot
 from coneqsa.protocol.messages import (
     Answered,
     AnswerRequested,
     EvidenceProvided,
     QuestionParsed,
 )
-from coneqsa.reasoning.port import AssessRequest, Reasoner
+from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
-__all__ = ["AnsweringModule"]
+__all__ = ["AnsweringModule", "carried_assessment"]
+
+
+def carried_assessment(reasoner: Reasoner, a: Assessment, snap: EvidenceSnapshot) -> dict[str, object]:
+    """The fields of an ``AnswerRequested`` that carry a model-backed sender's assessment of ``snap``
+    (none for a symbolic reasoner, whose answer the Answering Module recomputes for free)."""
+    tag = getattr(reasoner, "reuse_tag", "")
+    return {"letter": a.letter, "memory_version": snap.memory_version, "assessed_by": tag} if tag else {}
 
 
 class AnsweringModule(Module):
@@ -46,6 +54,14 @@ class AnsweringModule(Module):
         req = self._pending.pop(msg.purpose, None)
         if req is None:
             return []
-        a = self.reasoner.assess([AssessRequest(self._questions[req.qid].view(), msg.snapshots[0])])[0]
-        return [Answered(t=msg.t, qid=req.qid, answer=a.letter, confidence=round(a.confidence, 6),
+        snap = msg.snapshots[0]
+        tag = getattr(self.reasoner, "reuse_tag", "")
+        if tag and req.assessed_by == tag and req.memory_version == snap.memory_version and req.letter:
+            # The sender assessed this very snapshot on the same model: its letter stands (no second call).
+            self.reasoner.reused()  # type: ignore[attr-defined]
+            letter, conf = req.letter, req.confidence
+        else:
+            a = self.reasoner.assess([AssessRequest(self._questions[req.qid].view(), snap)])[0]
+            letter, conf = a.letter, a.confidence
+        return [Answered(t=msg.t, qid=req.qid, answer=letter, confidence=round(conf, 6),
                          direct=req.used_steps == 0, budget_spent=req.budget_spent)]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from coneqsa.modules.answering import carried_assessment
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.evidence import EvidenceSnapshot
 from coneqsa.protocol.messages import (
@@ -27,7 +28,7 @@ from coneqsa.protocol.messages import (
     SettleRequested,
     StepTaken,
 )
-from coneqsa.reasoning.port import AssessRequest, Reasoner
+from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
 __all__ = ["FinishingConfig", "FinishingModule"]
 
@@ -102,8 +103,8 @@ class FinishingModule(Module):
         out: Outbox = []
         for snap in msg.snapshots:
             qid = snap.qid
-            conf = found.get(qid)
-            if conf is None:
+            a = found.get(qid)
+            if a is None:
                 if why == "arrival":
                     out.append(QuestionDeferred(t=msg.t, qid=qid))
                 elif why == "settle":
@@ -111,15 +112,16 @@ class FinishingModule(Module):
                 continue
             used = self._used.get(qid, 0)
             if used == 0:
-                out.append(DirectlyAnswered(t=msg.t, qid=qid, confidence=conf))
-            out.append(AnswerRequested(t=msg.t, qid=qid, confidence=conf, used_steps=used))
+                out.append(DirectlyAnswered(t=msg.t, qid=qid, confidence=a.confidence))
+            out.append(AnswerRequested(t=msg.t, qid=qid, confidence=a.confidence, used_steps=used,
+                                       **carried_assessment(self.reasoner, a, snap)))
         return out
 
     def _request(self, t: float, purpose: str, qids: tuple[str, ...]) -> EvidenceRequested:
         return self.ask_evidence(t, purpose, *(self._questions[q] for q in qids))
 
-    def _answerable(self, snapshots: tuple[EvidenceSnapshot, ...]) -> dict[str, float]:
-        """The questions memory answers at ``tau_direct`` or above, with their confidence (one batched call)."""
+    def _answerable(self, snapshots: tuple[EvidenceSnapshot, ...]) -> dict[str, Assessment]:
+        """The questions memory answers at ``tau_direct`` or above, with their assessment (one batched call)."""
         reqs = [AssessRequest(self._questions[s.qid].view(), s) for s in snapshots]
-        return {r.question.qid: a.confidence for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)
+        return {r.question.qid: a for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)
                 if a.confidence >= self.config.tau_direct}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from coneqsa.modules.answering import carried_assessment
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.messages import (
     AnswerRequested,
@@ -62,14 +63,16 @@ class StoppingModule(Module):
         if req is None:
             return []
         q = self._questions[req.qid].view()
-        conf = self.reasoner.assess([AssessRequest(q, msg.snapshots[0])])[0].confidence
+        snap = msg.snapshots[0]
+        a = self.reasoner.assess([AssessRequest(q, snap)])[0]
+        conf = a.confidence
         spent = req.used_steps >= req.max_steps and not req.exhausted
         reason = _reason(req, conf, self.config.tau_stop, spent, self._ungrounded(req))
         stop = bool(reason)
         out: Outbox = [StopChecked(t=msg.t, qid=req.qid, confidence=round(conf, 6), stop=stop, reason=reason)]
         if stop:
             out.append(AnswerRequested(t=msg.t, qid=req.qid, confidence=conf, used_steps=req.used_steps,
-                                       budget_spent=spent))
+                                       budget_spent=spent, **carried_assessment(self.reasoner, a, snap)))
         return out
 
     def _ungrounded(self, req: StopRequested) -> bool:

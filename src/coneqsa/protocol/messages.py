@@ -357,13 +357,18 @@ class StopRequested(Message):
 
 
 class AnswerRequested(Message):
-    """Finishing or Stopping Module -> Answering Module."""
+    """Finishing or Stopping Module -> Answering Module. With a model-backed sender, ``letter`` is its own
+    assessment on the snapshot of ``memory_version`` by the model ``assessed_by``: an Answering Module on
+    the same model that gets the same snapshot answers with it instead of asking again."""
 
     type: Literal["answer_requested"] = "answer_requested"
     qid: str
     confidence: float
     used_steps: int = Field(ge=0)
     budget_spent: bool = False
+    letter: Letter | None = None
+    memory_version: int | None = None
+    assessed_by: str = ""
 
 
 class Tick(Message):

@@ -1,11 +1,12 @@
 """Counting model calls per role, so the cost of a real model per step is known before one is plugged in.
 
 A model-backed reasoner (one with a ``reuse_key``: the model it runs on) does not ask its model again
-for an assessment that another module's reasoner on the same model has just made in this episode:
-the same question with the same evidence snapshot (hence the same memory version), e.g. the Answering
-Module's final answer right after the Stopping Module's stop check. ``AssessmentMemo`` keeps those
-assessments for the newest memory version of each question only. Symbolic reasoners (no
-``reuse_key``) always compute, so the embedded run and its counters are unchanged.
+for an assessment its own module has already made: the same question with the same evidence snapshot
+(hence the same memory version). ``AssessmentMemo`` keeps those for the newest memory version of each
+question only, inside the module's own wrapper, so a service rebuilds it by replaying its inputs and the
+embedded and Redis runtimes make the same calls. Between modules, an assessment travels in the message
+(``AnswerRequested.letter``), never through shared state. Symbolic reasoners (no ``reuse_key``) always
+compute, so the embedded run and its counters are unchanged.
 """
 
 from __future__ import annotations
@@ -54,10 +55,9 @@ class AssessmentMemo:
 @dataclass(slots=True)
 class CallCounter:
     """Calls per role (``assess:<role>``, ``advise``, ``parse``) and the questions they carried; an
-    assessment reused from ``memo`` instead of a model call counts as ``reused:<role>``."""
+    assessment reused instead of a model call counts as ``reused:<role>``."""
 
     calls: dict[str, int] = field(default_factory=dict)
-    memo: AssessmentMemo = field(default_factory=AssessmentMemo)
 
     def add(self, key: str, n: int = 1) -> None:
         self.calls[key] = self.calls.get(key, 0) + n
@@ -71,9 +71,25 @@ class CallCounter:
 
 @dataclass(slots=True)
 class CountingReasoner:
+    """One module's reasoner, counted; a model-backed one remembers its own assessments (``memo``)."""
+
     inner: Reasoner
     counter: CallCounter
     role: str
+    memo: AssessmentMemo = field(default_factory=AssessmentMemo)
+
+    @property
+    def reuse_tag(self) -> str:
+        """The model this reasoner asks, as text ("" for a symbolic one): an assessment made by a reasoner of
+        the same tag on the same evidence may stand for a new call (``AnswerRequested.assessed_by``)."""
+        key = getattr(self.inner, "reuse_key", None)
+        if key is None:
+            return ""
+        return "|".join(map(str, key)) if isinstance(key, tuple) else str(key)
+
+    def reused(self, n: int = 1) -> None:
+        """Counts assessments taken from a message instead of asked (see ``AnsweringModule``)."""
+        self.counter.add(f"reused:{self.role}", n)
 
     def assess(self, requests: Sequence[AssessRequest]) -> list[Assessment]:
         key = getattr(self.inner, "reuse_key", None)
@@ -81,7 +97,7 @@ class CountingReasoner:
             self.counter.add(f"assess:{self.role}")
             self.counter.add(f"assessed:{self.role}", len(requests))
             return self.inner.assess(requests)
-        memo = self.counter.memo
+        memo = self.memo
         got = [memo.get(key, r) for r in requests]
         missing = [r for r, a in zip(requests, got, strict=True) if a is None]
         if len(missing) < len(requests):
