@@ -19,7 +19,7 @@ LAYERS: dict[str, int] = {
     "modules": 3,
     "methods": 4, "runtime": 4, "interop": 4,
     "bench": 5,
-    "cli": 6, "cli_import": 6, "cli_console": 6, "parse_command": 6, "__init__": 6, "__main__": 6,
+    "cli": 6, "__init__": 6, "__main__": 6,
 }
 #: Command-line sub-apps that live beside what they drive but belong to the top layer.
 TOP = {"config.cli", "runtime.redis.cli"}

@@ -2,7 +2,7 @@
 
 Per question: kind, targets, room, attribute, scope, urgency (estimated from the text, never the
 annotation), the earlier questions it depends on, and whether it is grounded (names something the
-catalog knows). Registered on the ``coneqsa`` app by ``coneqsa.cli``; heavy imports stay inside.
+catalog knows). Registered on the ``coneqsa`` app by ``coneqsa.cli`` as ``parse``; heavy imports stay inside.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """``coneqsa import-caeqs`` and ``coneqsa import-explore-eqa``: the authors' benchmarks as CAEQs datasets.
 
-Registered on the main app by ``register``; kept apart from ``cli.py`` so that the import commands and
-the core commands can change independently. The imported scenes are HM3D references: a dataset written
+Plain functions, registered on the app by ``coneqsa.cli``; kept apart from the commands on our own data
+so that the two can change independently. The imported scenes are HM3D references: a dataset written
 here validates offline, but running it needs the Habitat environment.
 """
 
@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["register"]
+__all__ = ["import_caeqs_cmd", "import_explore_eqa_cmd"]
 
 _HABITAT_NOTE = ("its scenes are HM3D references: `coneqsa validate` checks it offline; running it needs the "
                  "Habitat environment (habitat-sim and the HM3D scenes), not the built-in simulator")
@@ -58,8 +58,8 @@ def import_explore_eqa_cmd(
 
 
 def _write(result, out: Path) -> None:
-    from coneqsa.cli_console import err as _err
-    from coneqsa.cli_console import info as _info
+    from coneqsa.cli.console import err as _err
+    from coneqsa.cli.console import info as _info
     from coneqsa.dataset.io import save_dataset
 
     for note in result.notes:
@@ -70,9 +70,3 @@ def _write(result, out: Path) -> None:
     n_q = sum(len(s.questions) for s in ds.scenarios)
     _info().print(f"wrote {out}: {len(ds.scenarios)} scenarios, {n_q} questions; {_HABITAT_NOTE}",
                   markup=False, soft_wrap=True)
-
-
-def register(app: typer.Typer) -> None:
-    """Add the import commands to ``app``."""
-    app.command("import-caeqs")(import_caeqs_cmd)
-    app.command("import-explore-eqa")(import_explore_eqa_cmd)

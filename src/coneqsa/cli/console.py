@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager, nullcontext
+from typing import TYPE_CHECKING
+
 from rich.console import Console
 
-__all__ = ["STATE", "CliState", "err", "info", "out", "say"]
+if TYPE_CHECKING:
+    from rich.progress import Progress
+
+__all__ = ["STATE", "CliState", "err", "info", "out", "progress", "say", "status"]
 
 
 class CliState:
@@ -35,3 +41,16 @@ def err() -> Console:
 def say(console: Console, text: str, *, wrap: bool = True) -> None:
     """Plain text (no markup); ``wrap`` folds it at the console width, errors stay one line (``wrap=False``)."""
     console.print(text, markup=False, soft_wrap=not wrap)
+
+
+def status(text: str) -> AbstractContextManager[object]:
+    """A spinner saying ``text`` on stderr while the block runs; nothing with --quiet."""
+    return err().status(text, spinner="dots") if not STATE.quiet else nullcontext()
+
+
+def progress() -> Progress:
+    """A progress bar on stderr (description, bar, done of total, time); disabled by --quiet."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=err(), disable=STATE.quiet, transient=False)

@@ -1,0 +1,79 @@
+"""What several commands share: the choice types, the typer options, the limits and their checks.
+
+One object per option, so that a flag spelled in two commands has one help text; the checks raise our
+own errors before any work starts. Nothing heavy is imported here.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+
+import typer
+
+from coneqsa.cli.console import err, say
+
+__all__ = ["CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_SCENES", "PERCEPTION", "RESUME", "SPLITS",
+           "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
+
+#: The generator's splits (``coneqsa.dataset.generator.SPLITS``; a test keeps the two equal).
+SPLITS: tuple[str, ...] = ("test", "val", "train")
+#: Above this many scenes ``generate`` states the size it will write; above the cap it refuses.
+BIG_SCENES, MAX_SCENES = 1_000, 5_000
+BYTES_PER_SCENE, SECONDS_PER_SCENE = 27_000, 0.04  # measured on the default generator (README, Speed)
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+class Format(StrEnum):
+    table = "table"
+    markdown = "markdown"
+    csv = "csv"
+    json = "json"
+
+
+class Protocol(StrEnum):
+    ours = "ours"
+    reference = "reference"
+
+
+class Perception(StrEnum):
+    realistic = "realistic"
+    clean = "clean"
+    perfect = "perfect"
+
+
+PERCEPTION = typer.Option("--perception", help="Perception profile: realistic (persistent errors, room types), "
+                          "clean (per-view errors only) or perfect; the oracle always sees perfectly, the floors "
+                          "see nothing.")
+RESUME = typer.Option("--resume", help="Keep the finished episodes in --out that match this run; run the rest.")
+FORCE = typer.Option("--force", help="Clear the results already in --out first.")
+FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
+CONFIG = typer.Option("--config", help="coneqsa.toml: which reasoning roles run on models.")
+
+
+def check_split(split: str, option: str = "--split") -> str:
+    """``split`` when it is one of ``SPLITS``; otherwise an error naming ``option`` and the known splits."""
+    from coneqsa.bench.checks import ArgumentError
+
+    if split not in SPLITS:
+        raise ArgumentError(f"{option} {split!r}: unknown split; use one of {', '.join(SPLITS)}")
+    return split
+
+
+def workers(asked: int, jobs: int | None = None) -> int:
+    """The worker processes to use for ``jobs`` (at most one per core); a notice on stderr when fewer."""
+    from coneqsa.bench.checks import workers_for
+
+    n, notice = workers_for(asked, jobs)
+    if notice:
+        say(err(), notice)
+    return n
+
+
+def read_config(path: Path | None):
+    """The ``--config`` file read and checked, or None without one."""
+    if path is None:
+        return None
+    from coneqsa.reasoning.openai.backends import read_config as read
+
+    return read(path)
