@@ -69,7 +69,7 @@ def _table(title: str, scores: list[MethodScore], names: tuple[str, ...], width:
     wide = width >= _WIDE
     t = (Table(title=title, title_justify="left") if wide else
          Table(title=title, title_justify="left", box=box.SIMPLE_HEAD, padding=(0, 0, 0, 0), show_edge=False))
-    t.add_column("Method", no_wrap=True)
+    t.add_column("Method", no_wrap=wide, overflow="fold")  # narrow: a long name folds, no column head is cut
     for key, head in _SHOWN:
         t.add_column(head if wide else _SHORT.get(key, head), justify="right", no_wrap=True)
     for s in rows:
