@@ -48,12 +48,14 @@ Status = Literal["ready", "pending"]
 #: an annotated or estimated urgency of exactly 1 must not make every other term irrelevant.
 DEFAULT_EPS: Final[float] = 1e-3
 
-#: (w_u, w_s, w_r, w_d): the output of ``coneqsa tune --split val --scenes 40`` (grid of
+#: (w_u, w_s, w_r, w_d): the output of ``coneqsa tune --split val --scenes 40 --workers 2`` (grid of
 #: ``coneqsa.bench.tune.GRID``, objective NUWL + NS on the validation split; the paper: "selected once on
-#: a validation split and shared across all experiments"). On that split the scope and reward terms did
-#: not lower the objective (differences of about 0.01, within noise), so the tuning switched them off;
-#: w_d = 1 turns the readiness gate on. Re-run the command after any change to exploration or stopping.
-TUNED_WEIGHTS: Final[tuple[float, float, float, float]] = (0.5, 0.0, 0.0, 1.0)
+#: a validation split and shared across all experiments"), re-run when the world's noise came to be seeded
+#: by the scene's content: 0.6917 at (1, 0, 0.6, 1) against 0.6929 at (0.5, 0, 0.3 or 0.6, 1) and 0.700 at
+#: the earlier (0.5, 0, 0, 1), differences within noise. The scope term never lowered the objective, so
+#: it stays off; w_d = 1 turns the readiness gate on. Re-run after any change to the world, exploration
+#: or stopping.
+TUNED_WEIGHTS: Final[tuple[float, float, float, float]] = (1.0, 0.0, 0.6, 1.0)
 
 #: The four terms, in the order of the weights; ``PriorityWeights.without`` takes one of these names.
 TERMS: Final[tuple[str, ...]] = ("urgency", "scope", "reward", "dependency")
@@ -62,10 +64,10 @@ COST_TERM: Final[str] = "cost"
 
 #: w_c: the output of ``coneqsa tune --cost --split val --scenes 40 --workers 2`` over
 #: ``coneqsa.bench.tune.COST_GRID`` with the four weights above fixed (objective NUWL-exact + NS on the
-#: validation split): 0.5685 at w_c = 0.25 against 0.5701 at 0 (NUWL-exact 0.229 vs 0.231), and worse for
-#: every larger weight (0.239 at 1, 0.246 at 4). The gain is within noise: the cost term is shipped as tuned,
-#: and Table II's ``wo-cost`` row says whether it is worth anything on the test split.
-TUNED_COST_WEIGHT: Final[float] = 0.25
+#: validation split; the four were tuned with w_c = 0.25): 0.5572 at w_c = 2 against 0.5659 at 0 (NUWL-exact
+#: 0.216 vs 0.217, NS 0.342 vs 0.349), 0.5589 at 1 and 0.5652 at 0.25. The gain is small: Table II's
+#: ``wo-cost`` row says whether it is worth anything on the test split.
+TUNED_COST_WEIGHT: Final[float] = 2.0
 
 
 def _finite_nonnegative(x: object) -> bool:
