@@ -59,7 +59,11 @@ def test_paper_stack_example_loads_once_its_files_and_key_exist(tmp_path: Path) 
     (tmp_path / "models" / "yolo11x.pt").write_bytes(b"x")
     (tmp_path / "models" / "ViT-L-14-openai.pt").write_bytes(b"x")
     (tmp_path / "data" / "hm3d").mkdir(parents=True)
-    cfg = load_config(tmp_path / "coneqsa.toml", environ={"OPENROUTER_API_KEY": SECRET})
+    with pytest.raises(ConfigError) as info:
+        load_config(tmp_path / "coneqsa.toml", environ={"OPENROUTER_API_KEY": SECRET}, installed=lambda _m: False)
+    assert {p.field for p in info.value.problems} == {"annotator.kind", "embedder.kind", "environment.kind"}
+    assert any("habitat_sim" in str(p) and "conda" in str(p) for p in info.value.problems)
+    cfg = load_config(tmp_path / "coneqsa.toml", environ={"OPENROUTER_API_KEY": SECRET}, installed=lambda _m: True)
     assert cfg.annotator.kind == "yolo" and cfg.annotator.weights == tmp_path / "models" / "yolo11x.pt"
     assert cfg.embedder.kind == "clip" and cfg.environment.kind == "habitat"
     assert (cfg.environment.width, cfg.environment.height, cfg.environment.hfov_deg,

@@ -75,16 +75,16 @@ def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: s
 
 
 def _run_job(job: tuple[str, int]) -> Episode:
-    from coneqsa.perception.simulated import annotator_factory
-    from coneqsa.runtime.embedded import run_scenario
+    from coneqsa.runtime.embedded import Toolkit, run_scenario
 
     name, idx = job
     dataset: Dataset = _WORKER["dataset"]  # type: ignore[assignment]
     sc = dataset.scenarios[idx]
     config: MethodConfig = _WORKER["configs"][name]  # type: ignore[index]
-    factory = annotator_factory(config.perception_profile(str(_WORKER["perception"])))
+    kit: Toolkit = _WORKER["toolkit"]  # type: ignore[assignment]
+    factory = kit.annotator(config, str(_WORKER["perception"]))
     r = run_scenario(sc, config, seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
-                     toolkit=_WORKER["toolkit"], base_dir=_WORKER["base_dir"],  # type: ignore[arg-type]
+                     toolkit=kit, base_dir=_WORKER["base_dir"],  # type: ignore[arg-type]
                      annotator_factory=factory)
     return Episode(name, idx, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
 
@@ -107,11 +107,14 @@ def run_episodes(
     A method is a name from ``coneqsa.methods`` (an unknown one fails here, listing the known ones) or
     a ``MethodConfig`` of one's own, e.g. a weight candidate while tuning. ``finished`` episodes, keyed by
     (method, scenario index), are taken as they are and not run again (a resumed run). ``config`` (a parsed
-    ``coneqsa.toml``) puts reasoning roles on models; None keeps every role symbolic.
+    ``coneqsa.toml``) puts reasoning roles on models and picks the annotator, embedder and environment
+    (``runtime.stack``, built once per worker process); None keeps the embedded defaults.
     """
     from coneqsa.perception.simulated import AnnotatorConfig
+    from coneqsa.runtime.stack import run_profile
 
     AnnotatorConfig.profile(perception)  # an unknown profile fails here, listing the known ones
+    run_profile(config, perception)  # so does a --perception that the config's annotator.profile contradicts
     configs = {c.name: c for c in (get_method(m) if isinstance(m, str) else m for m in methods)}
     names = list(configs)
     jobs = [(name, i) for name in names for i in range(len(dataset.scenarios))]

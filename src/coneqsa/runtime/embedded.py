@@ -21,12 +21,13 @@ from typing import Any
 
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene, scenario_digest
-from coneqsa.dataset.schema import Scenario
+from coneqsa.dataset.schema import HabitatScene, Scenario
+from coneqsa.errors import DatasetError, Problem
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.methods import MethodConfig
 from coneqsa.modules.answering import AnsweringModule
 from coneqsa.modules.base import Module
-from coneqsa.modules.body import Body
+from coneqsa.modules.body import Body, BodyConfig
 from coneqsa.modules.finishing import FinishingModule
 from coneqsa.modules.generator import Generator
 from coneqsa.modules.group_memory import GroupMemoryModule
@@ -47,6 +48,7 @@ from coneqsa.reasoning.urgency import UrgencyClassifier
 from coneqsa.runtime.calls import CallCounter, CountingReasoner
 from coneqsa.runtime.kernel import Kernel
 from coneqsa.runtime.oracle import OracleScheduler
+from coneqsa.runtime.stack import DEFAULT_PROFILE, Stack
 from coneqsa.sim.household import HouseholdEnv
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import Pose
@@ -68,23 +70,44 @@ class EpisodeResult:
 
 class Toolkit:
     """Things worth building once per process and sharing across episodes (env caches, classifier, and
-    the model clients of a ``coneqsa.toml`` whose reasoning roles run on models)."""
+    what a ``coneqsa.toml`` names: the model clients of its roles, its embedder, annotator weights and
+    environment; see ``runtime.stack``)."""
 
     def __init__(self, config: ConeqsaConfig | None = None, *, models: Any = None) -> None:
         """``models``: ready ``ModelBackends`` (e.g. with a test's sleep), instead of building them from
         ``config``."""
-        self.env = HouseholdEnv()
+        self.stack = Stack.build(config)
+        self.env = self.stack.environment()
         self.urgency = UrgencyClassifier.from_examples()
         self.parser = Parser(self.urgency)
         if models is None and config is not None:
             from coneqsa.reasoning.openai.backends import ModelBackends
 
             models = ModelBackends(config)
+        self.captions = models if models is not None and models.uses_model("captions") else None
         self.models = models if models is not None and models.active else None
 
+    def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
+        """The annotator factory of ``method`` on a run of profile ``perception`` (``runtime.stack``)."""
+        return self.stack.annotator(method, perception)
 
-def _default_annotator(method: MethodConfig, profile: str = "realistic") -> AnnotatorFactory:
-    """The annotator of ``method`` on a run of perception ``profile`` ("none": one that sees nothing)."""
+    def scene_of(self, scenario: Scenario, base_dir: str | Path | None = None) -> Any:
+        """The scene the environment loads: a built-in spec, or (Habitat) the scenario's HM3D reference."""
+        if isinstance(self.env, HouseholdEnv):
+            return resolve_scene(scenario, base_dir)
+        if not isinstance(scenario.scene, HabitatScene):
+            raise DatasetError(f"scenario {scenario.id} has no HM3D scene", [Problem(
+                f"scenario {scenario.id}", "scene", "environment 'habitat' runs HM3D references "
+                "(`coneqsa import-caeqs`); this one is a built-in scene: use environment 'builtin'")])
+        return scenario.scene
+
+
+def _default_annotator(method: MethodConfig, profile: str = "realistic",
+                       toolkit: Toolkit | None = None) -> AnnotatorFactory:
+    """The annotator of ``method`` on a run of perception ``profile`` ("none": one that sees nothing),
+    or the one ``toolkit``'s config names."""
+    if toolkit is not None:
+        return toolkit.annotator(method, profile)
     return annotator_factory(method.perception_profile(profile))
 
 
@@ -103,6 +126,10 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
     cfg = method.agent
     scorer = urgency = None
     if method.oracle:
+        if not hasattr(toolkit.env, "navgrid_for"):
+            raise DatasetError(f"method {method.name} needs the built-in scene", [Problem(
+                f"method {method.name}", "environment", "the oracle reads the built-in scene's free space; "
+                "run it with environment 'builtin'")])
         scorer = OracleScheduler(scenario, scene, toolkit.env.navgrid_for(scene), cfg.body.max_step_m)
         urgency = {q.id: q.urgency for q in scenario.questions}
 
@@ -119,10 +146,10 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
 
     init = Pose(scenario.init_pose.x, scenario.init_pose.y, scenario.init_pose.yaw)
     return [
-        GroupMemoryModule(cfg.memory, GroupMemory()),
+        GroupMemoryModule(cfg.memory, GroupMemory(toolkit.stack.embedder)),
         Generator(scenario, method=method.name, step_seconds=cfg.body.step_seconds,
                   digest=scenario_digest(scenario, scene)),
-        Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=cfg.body),
+        _body(toolkit, annotator, blobs, scene, init, seed, cfg.body, calls),
         _parser_module(toolkit, calls),
         reasoned(lambda r: FinishingModule(r, method.finishing_config()), "finishing", "finishing"),
         QuestionPoolModule(method.pool(), scorer=scorer, urgency=urgency),
@@ -130,6 +157,21 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
         reasoned(lambda r: StoppingModule(r, cfg.stopping), "stopping", "stopping"),
         reasoned(AnsweringModule, "answering", "answering"),
     ]
+
+
+def _body(toolkit: Toolkit, annotator: Annotator, blobs: BlobStore, scene: Any, init: Pose, seed: int,
+          config: BodyConfig, calls: CallCounter) -> Module:
+    """The Body; a YOLO annotator's captions go to the captions role's model when the config puts it on
+    one (its calls then reach the episode log), else stay with its ``LabelCaptioner``."""
+    captions = toolkit.captions
+    if captions is None or not hasattr(annotator, "captioner"):
+        return Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=config)
+
+    def make(sink) -> Module:
+        annotator.captioner = captions.captioner(sink, annotator.captioner)  # type: ignore[attr-defined]
+        return Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=config)
+
+    return captions.logged(make, calls)
 
 
 def _parser_module(toolkit: Toolkit, calls: CallCounter) -> Module:
@@ -159,9 +201,9 @@ def run_scenario(
     """Run one scenario with one method and return its episode log (deterministic for a given seed)."""
     t0 = time.perf_counter()
     kit = toolkit or Toolkit()
-    scene = resolve_scene(scenario, base_dir)
+    scene = kit.scene_of(scenario, base_dir)
     ep_seed = episode_seed(scene, seed)
-    factory = annotator_factory or _default_annotator(method)
+    factory = annotator_factory or kit.annotator(method)
     calls = CallCounter()
     modules = build_modules(scenario, method, kit, factory(scene, ep_seed), scene, ep_seed, MemoryBlobStore(), calls)
     episode = f"{scenario.id}/{method.name}"

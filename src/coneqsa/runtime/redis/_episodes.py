@@ -8,11 +8,11 @@ runtimes run the same handlers on the same inputs.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from coneqsa.config.models import ConeqsaConfig
-from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
 from coneqsa.methods import method as get_method
 from coneqsa.modules.answering import AnsweringModule
@@ -28,7 +28,6 @@ from coneqsa.modules.stopping import StoppingModule
 from coneqsa.protocol.blobs import BlobStore
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit, _default_annotator, build_modules, episode_seed
-from coneqsa.sim.household import HouseholdEnv
 
 __all__ = ["ROLES", "EpisodeConfig", "build_role", "episode_id", "subscriptions"]
 
@@ -66,10 +65,12 @@ class EpisodeConfig(BaseModel):
 
 
 class _EpisodeToolkit(Toolkit):
-    """The process's toolkit with an environment of the episode's own (the body's env is stateful)."""
+    """The process's toolkit with an environment of the episode's own (the body's env is stateful); the
+    embedder, annotator weights and model clients stay the process's."""
 
-    def __init__(self, shared: Toolkit, env: HouseholdEnv) -> None:  # no super().__init__: nothing to rebuild
+    def __init__(self, shared: Toolkit, env: Any) -> None:  # no super().__init__: nothing to rebuild
         self.env, self.parser, self.urgency, self.models = env, shared.parser, shared.urgency, shared.models
+        self.stack, self.captions = shared.stack, shared.captions
 
 
 def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobStore) -> tuple[Module, CallCounter]:
@@ -78,10 +79,10 @@ def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobSt
     method = get_method(config.method)
     if config.perception is not None:
         method = replace(method, perception=config.perception)
-    scene = resolve_scene(config.scenario)
+    scene = toolkit.scene_of(config.scenario)
     seed = episode_seed(scene, config.seed)
-    kit = _EpisodeToolkit(toolkit, HouseholdEnv()) if role == "body" else toolkit
-    annotator = _default_annotator(method)(scene, seed)
+    kit = _EpisodeToolkit(toolkit, toolkit.stack.environment()) if role == "body" else toolkit
+    annotator = _default_annotator(method, toolkit=toolkit)(scene, seed)
     calls = CallCounter()
     modules = build_modules(config.scenario, method, kit, annotator, scene, seed, blobs, calls)
     return next(m for m in modules if m.name == role), calls

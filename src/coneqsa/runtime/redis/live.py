@@ -26,7 +26,7 @@ from coneqsa.protocol.codec import decode, to_line
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeDrained, EpisodeStart, QuestionAsked
 from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, _default_annotator, build_modules
+from coneqsa.runtime.embedded import Toolkit, build_modules
 from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, subscriptions
@@ -161,8 +161,9 @@ def _live_keys(keys: Keys) -> tuple[str, str, str]:
 
 def _in_process(sc: Scenario, method: str, seed: int, config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
     """The episode's modules in this process (the generator aside: people ask the questions)."""
-    m = get_method(method)
-    modules = [x for x in build_modules(sc, m, Toolkit(config), _default_annotator(m)(sc.scene, seed), sc.scene, seed,
+    m, kit = get_method(method), Toolkit(config)
+    scene = kit.scene_of(sc)
+    modules = [x for x in build_modules(sc, m, kit, kit.annotator(m)(scene, seed), scene, seed,
                                         MemoryBlobStore(), CallCounter()) if x.name != "generator"]
     return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
 
