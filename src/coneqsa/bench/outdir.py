@@ -3,7 +3,8 @@
 A folder holding results is never written into silently: ``resume`` keeps every finished episode whose
 scenario content, method configuration, seed, code version and ``coneqsa.toml`` (``--config``) match
 the new run and runs the rest; ``force`` first removes what a run writes (and nothing else).
-``manifest.json`` records the dataset digest, methods, seed, code version and the config's digest.
+``manifest.json`` records the dataset digest, methods, seed, code version, the config's digest (all of
+it: roles, annotator, embedder, environment) and which annotator, embedder and environment ran.
 Every file is written to a temporary name and then renamed (``os.replace``), so an interrupted run
 leaves whole files only; an episode counts as finished when its record
 (``episodes/<method>/<scenario>.json``) names the digest of its log.
@@ -33,6 +34,7 @@ __all__ = [
     "OutputFolder",
     "OutputFolderError",
     "atomic_write_text",
+    "backends",
     "code_version",
     "config_digest",
     "method_digest",
@@ -120,6 +122,14 @@ def config_digest(config: Any) -> str | None:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def backends(config: Any) -> dict[str, str]:
+    """Which annotator, embedder and environment a run's ``ConeqsaConfig`` runs (None: the defaults)."""
+    if config is None:
+        return {"annotator": "simulated", "embedder": "hashing", "environment": "builtin"}
+    return {"annotator": config.annotator.kind, "embedder": config.embedder.kind,
+            "environment": config.environment.kind}
+
+
 @dataclass(frozen=True, slots=True)
 class _Key:
     """What makes a finished episode reusable: the same scenario content, method, seed, code and config."""
@@ -193,6 +203,7 @@ class OutputFolder:
             "seed": seed,
             "code_version": version,
             "config_digest": cfg_digest,
+            "backends": backends(model_config),
         }
         atomic_write_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
         atomic_write_text(self.path / "dataset.json", dump_dataset(dataset))
