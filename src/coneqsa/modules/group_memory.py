@@ -46,7 +46,7 @@ class GroupMemoryModule(Module):
     def __init__(self, config: GroupMemoryConfig = GroupMemoryConfig(), memory: GroupMemory | None = None) -> None:
         super().__init__()
         self.config = config
-        self.memory = memory or GroupMemory()
+        self.memory = memory if memory is not None else GroupMemory()  # an empty one is falsy (len 0)
         self._map = MapSummary()
         self._last: SemanticRecord | None = None
         self._last_ref: str | None = None

@@ -146,7 +146,7 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
 
     init = Pose(scenario.init_pose.x, scenario.init_pose.y, scenario.init_pose.yaw)
     return [
-        GroupMemoryModule(cfg.memory, GroupMemory(toolkit.stack.embedder)),
+        GroupMemoryModule(cfg.memory, GroupMemory(toolkit.stack.episode_embedder(calls))),
         Generator(scenario, method=method.name, step_seconds=cfg.body.step_seconds,
                   digest=scenario_digest(scenario, scene)),
         _body(toolkit, annotator, blobs, scene, init, seed, cfg.body, calls),

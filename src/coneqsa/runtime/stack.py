@@ -24,7 +24,7 @@ from coneqsa.perception.simulated import annotator_factory
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import CameraIntrinsics
 
-__all__ = ["DEFAULT_PROFILE", "Stack", "build_embedder", "build_environment", "run_profile"]
+__all__ = ["DEFAULT_PROFILE", "CountingEmbedder", "Stack", "build_embedder", "build_environment", "run_profile"]
 
 #: ``--perception``'s default: the run profile a file's ``annotator.profile`` overrides.
 DEFAULT_PROFILE = "realistic"
@@ -40,9 +40,8 @@ def run_profile(config: ConeqsaConfig | None, perception: str = DEFAULT_PROFILE)
     wanted = config.annotator.profile
     if perception not in (DEFAULT_PROFILE, wanted):
         raise ValidationError("perception profile given twice", [Problem(
-            "--perception", "annotator.profile",
-            f"--perception {perception} disagrees with annotator.profile = {wanted!r} in the config; "
-            "drop one of them")])
+            "config", "annotator.profile", f"{wanted!r} disagrees with --perception {perception}; drop one "
+            "(the file's profile runs when --perception is left out)")])
     return wanted
 
 
@@ -84,9 +83,19 @@ def build_embedder(settings: EmbedderSettings | None) -> TextEmbedder | None:
     return ClipEmbedder(settings.checkpoint, arch=settings.arch, device=settings.device)
 
 
-def embedder_name(embedder: TextEmbedder | None) -> str:
-    """What the episode logs and the bench manifest call an embedder."""
-    return "hashing" if embedder is None else type(embedder).__name__
+class CountingEmbedder:
+    """An episode's view of the process's embedder: counts the texts it embeds into ``calls`` under
+    ``key`` (``embedded:<kind>``), so each episode record shows that its retrieval ran on that model."""
+
+    def __init__(self, inner: TextEmbedder, calls: Any, key: str) -> None:
+        self.inner, self.calls, self.key, self.dim = inner, calls, key, inner.dim
+
+    def embed(self, texts: list[str]) -> Any:
+        self.calls.add(self.key, len(texts))
+        return self.inner.embed(texts)
+
+    def __getattr__(self, name: str) -> Any:  # e.g. ClipEmbedder.embed_images
+        return getattr(self.inner, name)
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,6 +128,12 @@ class Stack:
     def annotator_kind(self) -> str:
         return "simulated" if self.config is None else self.config.annotator.kind
 
+    def episode_embedder(self, calls: Any) -> TextEmbedder | None:
+        """The embedder of one episode's Group Memory, counting into ``calls`` (None: hashing, uncounted)."""
+        if self.embedder is None or self.config is None:
+            return None
+        return CountingEmbedder(self.embedder, calls, f"embedded:{self.config.embedder.kind}")
+
     def environment(self) -> Any:
         return build_environment(None if self.config is None else self.config.environment)
 
@@ -135,11 +150,6 @@ class Stack:
         model, cap = self.yolo_model, captioner if captioner is not None else LabelCaptioner()
         return lambda _scene, _seed: YoloAnnotator(ann.weights or "", confidence=ann.confidence, device=ann.device,
                                                     captioner=cap, model=model)
-
-    def describe(self) -> dict[str, str]:
-        """Which backends run, for the bench manifest."""
-        env = "builtin" if self.config is None else self.config.environment.kind
-        return {"annotator": self.annotator_kind, "embedder": embedder_name(self.embedder), "environment": env}
 
 
 _VLM_MISSING = ("'vlm' (a VLM as the whole annotator, no detector) has no adapter yet; use kind 'yolo' "
