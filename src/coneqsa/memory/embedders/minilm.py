@@ -38,8 +38,10 @@ class MiniLMEmbedder:
                 "MiniLMEmbedder", "model_dir", f"no config.json in {folder}")])
         try:
             from sentence_transformers import SentenceTransformer
+            from transformers.utils import logging as hf_logging
         except ImportError as exc:
             raise BackendUnavailableError("minilm embedder", "minilm", str(exc)) from None
+        hf_logging.disable_progress_bar()  # a "Loading weights" bar per bench worker says nothing useful
         self._model = SentenceTransformer(str(folder), device=device, local_files_only=True)
         self._batch_size = int(batch_size)
         self.dim = int(self.embed(["dimension probe"]).shape[1])
