@@ -171,3 +171,16 @@ def test_clip_with_a_missing_checkpoint_is_named_before_any_work(tmp_path: Path)
 def test_builtin_environment_takes_the_configured_camera() -> None:
     kit = Toolkit(ConeqsaConfig(environment=EnvironmentSettings(width=96, height=64)))
     assert (kit.env.intrinsics.width, kit.env.intrinsics.height) == (96, 64)
+
+
+def test_habitat_runs_hm3d_references_and_refuses_builtin_scenes() -> None:
+    from coneqsa.dataset.schema import HabitatScene
+
+    kit = Toolkit()
+    kit.env = object()  # any environment but the built-in one (habitat_sim is not needed to resolve scenes)
+    sc = generate_dataset("test", n_scenes=1, seed=3).scenarios[0]
+    with pytest.raises(ConEQsAError, match="HM3D"):
+        kit.scene_of(sc)
+    ref = HabitatScene(hm3d="00853-5cdEh9F2hJL", floor=1)
+    assert kit.scene_of(sc.model_copy(update={"scene": ref})) == ref
+    assert isinstance(episode_seed(ref, 0), int)  # seeded from the reference's content, as a spec is

@@ -32,13 +32,14 @@ DEFAULT_PROFILE = "realistic"
 AnnotatorFactory = Callable[[SceneSpec, int], Annotator]
 
 
-def run_profile(config: ConeqsaConfig | None, perception: str = DEFAULT_PROFILE) -> str:
+def run_profile(config: ConeqsaConfig | None, perception: str | None = None) -> str:
     """The perception profile of a run: the file's ``annotator.profile`` unless it says ``default``,
-    else ``perception``; raises when both name a profile and they differ (one line, both named)."""
+    else ``perception`` (None: not given, ``realistic``); raises when both name a profile and they differ
+    (one line, both named). ``realistic``, ``--perception``'s default, counts as not given."""
     if config is None or config.annotator.profile == "default":
-        return perception
+        return perception or DEFAULT_PROFILE
     wanted = config.annotator.profile
-    if perception not in (DEFAULT_PROFILE, wanted):
+    if perception not in (None, DEFAULT_PROFILE, wanted):
         raise ValidationError("perception profile given twice", [Problem(
             "config", "annotator.profile", f"{wanted!r} disagrees with --perception {perception}; drop one "
             "(the file's profile runs when --perception is left out)")])
