@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from coneqsa.config import ConeqsaConfig, load_config
-from coneqsa.config.models import EnvironmentSettings
+from coneqsa.config.models import AnnotatorSettings, EnvironmentSettings
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.errors import ConEQsAError
 from coneqsa.methods import method as get_method
@@ -143,6 +143,8 @@ def test_vlm_annotator_is_refused_as_not_available(tmp_path: Path) -> None:
     cfg = _toml(tmp_path / "vlm.toml", '[annotator]\nkind = "vlm"\n')
     (line,) = _refused(_cli("config", "check", str(cfg)))
     assert "annotator.kind" in line and "no adapter" in line
+    with pytest.raises(ConEQsAError, match="no adapter"):  # built from Python, past the loader: no fallback
+        Toolkit(ConeqsaConfig(annotator=AnnotatorSettings(kind="vlm")))
 
 
 @pytest.mark.skipif(importlib.util.find_spec("habitat_sim") is not None, reason="habitat_sim is installed")

@@ -33,6 +33,9 @@ from coneqsa.errors import Problem, ValidationError
 __all__ = ["ConfigError", "load_config", "parse_config"]
 
 _WHERE = "config"
+#: Why ``annotator.kind = "vlm"`` is refused.
+VLM_UNAVAILABLE = ("'vlm' (a VLM as the whole annotator, no detector) has no adapter yet; use 'yolo' with "
+                   "roles.captions on a model, or 'simulated'")
 _SECTIONS: dict[str, type[pydantic.BaseModel]] = {
     "cache": CacheSettings, "circuit_breaker": CircuitSettings, "annotator": AnnotatorSettings,
     "embedder": EmbedderSettings, "environment": EnvironmentSettings,
@@ -134,8 +137,7 @@ def _resolved_sections(sections: dict[str, Any], base: Path, roles: Mapping[str,
         elif not ann.weights.is_file():
             problems.append(_p("annotator.weights", f"file not found: {ann.weights}"))
     if ann.kind == "vlm":
-        problems.append(_p("annotator.kind", "'vlm' (a VLM as the whole annotator, no detector) has no adapter "
-                                             "yet; use 'yolo' with roles.captions on a model, or 'simulated'"))
+        problems.append(_p("annotator.kind", VLM_UNAVAILABLE))
     emb: EmbedderSettings = out["embedder"]
     out["embedder"] = emb = emb.model_copy(update={"checkpoint": _resolve(emb.checkpoint, base),
                                                    "model_dir": _resolve(emb.model_dir, base)})

@@ -122,7 +122,9 @@ class Stack:
                                                                   "required for kind 'yolo' (a local .pt file)")])
             yolo = load_yolo(config.annotator.weights)
         elif config.annotator.kind == "vlm":
-            raise ValidationError("no VLM annotator", [Problem("config", "annotator.kind", _VLM_MISSING)])
+            from coneqsa.config.loader import VLM_UNAVAILABLE
+
+            raise ValidationError("no VLM annotator", [Problem("config", "annotator.kind", VLM_UNAVAILABLE)])
         return cls(config, build_embedder(config.embedder), yolo)
 
     @property
@@ -151,7 +153,3 @@ class Stack:
         model, cap = self.yolo_model, captioner if captioner is not None else LabelCaptioner()
         return lambda _scene, _seed: YoloAnnotator(ann.weights or "", confidence=ann.confidence, device=ann.device,
                                                     captioner=cap, model=model)
-
-
-_VLM_MISSING = ("'vlm' (a VLM as the whole annotator, no detector) has no adapter yet; use kind 'yolo' "
-                "with roles.captions on a model, or 'simulated'")
