@@ -65,6 +65,14 @@ def _reference(score) -> dict:
     return reference_for(score.results, method(score.method))
 
 
+def _profile(cfg, perception: Perception | None) -> str:
+    """The run's perception profile from --perception and the config's ``annotator.profile``; a conflict is
+    refused here, before the output folder is touched."""
+    from coneqsa.runtime.stack import run_profile
+
+    return run_profile(cfg, perception.value if perception is not None else None)
+
+
 def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, reference: bool = False,
                  perception: str = "realistic", runner=None, config=None):
     """Run ``names`` on ``ds`` into the checked ``folder``, streaming each episode; score the run.
@@ -131,7 +139,7 @@ def run(
     resume: Annotated[bool, RESUME] = False,
     force: Annotated[bool, FORCE] = False,
     fmt: Annotated[Format, FORMAT] = Format.table,
-    perception: Annotated[Perception, PERCEPTION] = Perception.realistic,
+    perception: Annotated[Perception | None, PERCEPTION] = None,
     config: Annotated[Path | None, CONFIG] = None,
 ) -> None:
     """Run one method on a dataset: episode logs, per-question results and the summary."""
@@ -141,9 +149,10 @@ def run(
 
     names = method_list(method, method_names(), "--method")
     cfg = read_config(config)
+    profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
     ds = _load(dataset, 0)
-    run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder, perception=perception.value,
+    run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder, perception=profile,
                                 config=cfg)
     _print_scores(scores, fmt, title=f"{', '.join(names)} on {dataset.name} (95% bootstrap CI over scenarios)")
     _say(_info(), f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
@@ -163,7 +172,7 @@ def bench(
     fmt: Annotated[Format, FORMAT] = Format.table,
     protocol: Annotated[Protocol, typer.Option(help="'ours', or 'reference' to add the authors' evaluator "
                                                "(summary.json: a 'reference' object per method).")] = Protocol.ours,
-    perception: Annotated[Perception, PERCEPTION] = Perception.realistic,
+    perception: Annotated[Perception | None, PERCEPTION] = None,
     runtime: Annotated[str, typer.Option(help="embedded, or redis: lockstep over `coneqsa serve all`.")] = "embedded",
     executor: Annotated[str, typer.Option(help="local, or workers: episodes run by `coneqsa worker`.")] = "local",
     redis: Annotated[str | None, typer.Option("--redis", envvar="CONEQSA_REDIS", show_default=False,
@@ -178,14 +187,15 @@ def bench(
 
     names = method_list(methods, method_names())
     runner = bench_runner(runtime, executor, redis)
-    if executor == "workers" and (perception is not Perception.realistic or config is not None):
+    if executor == "workers" and (perception is not None or config is not None):
         raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
                                  "--runtime redis or a local run", param_hint="--perception/--config")
     cfg = read_config(config)
+    profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
     ds = _load(dataset, scenes)
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
-                                reference=protocol is Protocol.reference, perception=perception.value,
+                                reference=protocol is Protocol.reference, perception=profile,
                                 runner=runner, config=cfg)
     from coneqsa.bench.tables import chance_accuracy
 

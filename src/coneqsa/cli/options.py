@@ -42,9 +42,10 @@ class Perception(StrEnum):
     perfect = "perfect"
 
 
-PERCEPTION = typer.Option("--perception", help="Perception profile: realistic (persistent errors, room types), "
-                          "clean (per-view errors only) or perfect; the oracle always sees perfectly, the floors "
-                          "see nothing.")
+PERCEPTION = typer.Option("--perception", show_default=False,
+                          help="Perception profile: realistic (persistent errors, room types; the default, unless "
+                          "--config's annotator.profile names one), clean (per-view errors only) or perfect; the "
+                          "oracle always sees perfectly, the floors see nothing.")
 RESUME = typer.Option("--resume", help="Keep the finished episodes in --out that match this run; run the rest.")
 FORCE = typer.Option("--force", help="Clear the results already in --out first.")
 FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
