@@ -24,15 +24,11 @@ from coneqsa.runtime.embedded import Toolkit
 from coneqsa.runtime.redis import Keys, connect
 from coneqsa.runtime.redis._episodes import EpisodeConfig
 from coneqsa.runtime.redis.service import Service, ServiceConfig, dead_letters
-from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
+from coneqsa.runtime.redis.testing import LocalRedis
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    if find_redis_server() is None:
-        if os.environ.get("CONEQSA_REQUIRE_REDIS") == "1":
-            pytest.fail("CONEQSA_REQUIRE_REDIS=1 but redis-server is not installed")
-        pytest.skip("redis-server not installed (Debian: apt-get install redis-server)")
+def client(tmp_path_factory, redis_server_binary):
     srv = LocalRedis(tmp_path_factory.mktemp("redis")).start()
     yield connect(srv.url)
     srv.stop()

@@ -12,16 +12,7 @@ import pytest
 
 from coneqsa.errors import ValidationError
 from coneqsa.runtime.redis.live import check_question, question_problems
-from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
-
-
-def _need_server() -> None:
-    if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
-        pytest.importorskip("redis", reason="the redis extra is not installed")
-    if find_redis_server() is None:
-        if os.environ.get("CONEQSA_REQUIRE_REDIS") == "1":
-            pytest.fail("CONEQSA_REQUIRE_REDIS=1 but redis-server is not installed")
-        pytest.skip("redis-server not installed (Debian: apt-get install redis-server)")
+from coneqsa.runtime.redis.testing import LocalRedis
 
 
 def test_question_text_is_bounded_and_control_characters_are_refused():
@@ -46,8 +37,7 @@ def _cli(url: str, *args: str, **kw) -> subprocess.Popen:
                             stderr=subprocess.PIPE, **kw)
 
 
-def test_two_clients_three_questions_all_answered_and_the_urgent_one_preempts(tmp_path):
-    _need_server()
+def test_two_clients_three_questions_all_answered_and_the_urgent_one_preempts(tmp_path, redis_server_binary):
     srv = LocalRedis(tmp_path / "redis").start()
     procs: list[subprocess.Popen] = []
     try:

@@ -33,21 +33,14 @@ from coneqsa.runtime.redis import BrokerError, BrokerUnreachableError, Keys, con
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig
 from coneqsa.runtime.redis.lockstep import RedisTransport, new_run, run_episode
 from coneqsa.runtime.redis.service import Service, ServiceConfig, dead_letters
-from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
+from coneqsa.runtime.redis.testing import LocalRedis
 
 METHOD_NAMES = tuple(METHODS)
 
 
-def _need_server() -> None:
-    if find_redis_server() is None:
-        if os.environ.get("CONEQSA_REQUIRE_REDIS") == "1":
-            pytest.fail("CONEQSA_REQUIRE_REDIS=1 but redis-server is not installed")
-        pytest.skip("redis-server not installed (Debian: apt-get install redis-server)")
-
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    _need_server()
+def server(tmp_path_factory, redis_server_binary):
     srv = LocalRedis(tmp_path_factory.mktemp("redis"), appendonly=True).start()
     yield srv
     srv.stop()
@@ -134,8 +127,7 @@ def test_credentials_never_appear_in_errors():
         connect("http://alice:s3cret@host")
 
 
-def test_wrong_password_is_one_clear_error_without_the_password(tmp_path):
-    _need_server()
+def test_wrong_password_is_one_clear_error_without_the_password(tmp_path, redis_server_binary):
     srv = LocalRedis(tmp_path, password="right-one").start()
     try:
         assert connect(srv.url).ping()

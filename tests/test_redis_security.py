@@ -21,14 +21,7 @@ from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
 from coneqsa.runtime.redis.service import Service, ServiceConfig
-from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server, make_tls_files
-
-
-def _need_server() -> None:
-    if find_redis_server() is None:
-        if os.environ.get("CONEQSA_REQUIRE_REDIS") == "1":
-            pytest.fail("CONEQSA_REQUIRE_REDIS=1 but redis-server is not installed")
-        pytest.skip("redis-server not installed (Debian: apt-get install redis-server)")
+from coneqsa.runtime.redis.testing import LocalRedis, make_tls_files
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +29,7 @@ def kit():
     return Toolkit()
 
 
-def test_a_lockstep_episode_over_rediss_equals_the_embedded_one(tmp_path, kit):
-    _need_server()
+def test_a_lockstep_episode_over_rediss_equals_the_embedded_one(tmp_path, kit, redis_server_binary):
     tls = make_tls_files(tmp_path / "tls")
     if tls is None:
         pytest.skip("no openssl command to make a test certificate")
@@ -77,8 +69,8 @@ def test_a_lockstep_episode_over_rediss_equals_the_embedded_one(tmp_path, kit):
     assert sum(s.handled for s in services) > len(r.events) // 2  # the services did the work, over TLS
 
 
-def test_an_acl_user_limited_to_the_prefix_runs_a_service_and_its_password_never_shows(tmp_path, kit):
-    _need_server()
+def test_an_acl_user_limited_to_the_prefix_runs_a_service_and_its_password_never_shows(
+        tmp_path, kit, redis_server_binary):
     srv = LocalRedis(tmp_path / "redis").start()
     try:
         admin = connect(srv.url)

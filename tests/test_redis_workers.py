@@ -11,18 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
-from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
-
-
-def _need_server() -> None:
-    if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
-        pytest.importorskip("redis", reason="the redis extra is not installed")
-    if find_redis_server() is None:
-        if os.environ.get("CONEQSA_REQUIRE_REDIS") == "1":
-            pytest.fail("CONEQSA_REQUIRE_REDIS=1 but redis-server is not installed")
-        pytest.skip("redis-server not installed (Debian: apt-get install redis-server)")
+from coneqsa.runtime.redis.testing import LocalRedis
 
 
 def _files(d: Path) -> dict[Path, bytes | dict]:
@@ -38,8 +27,7 @@ def _files(d: Path) -> dict[Path, bytes | dict]:
     return out
 
 
-def test_two_workers_one_killed_mid_episode_give_the_local_bench(tmp_path):
-    _need_server()
+def test_two_workers_one_killed_mid_episode_give_the_local_bench(tmp_path, redis_server_binary):
     from coneqsa.runtime.redis import connect
 
     srv = LocalRedis(tmp_path / "redis").start()
