@@ -123,6 +123,14 @@ def _resolve(path: Path | None, base: Path) -> Path | None:
     return path if path.is_absolute() else base / path
 
 
+def _need_path(problems: list[Problem], name: str, path: Path | None, why: str, *, folder: bool = False) -> None:
+    """A path a kind requires: missing from the file, or not on disk, is a problem naming the field."""
+    if path is None:
+        problems.append(_p(name, f"required for {why}"))
+    elif not (path.is_dir() if folder else path.is_file()):
+        problems.append(_p(name, f"{'folder' if folder else 'file'} not found: {path}"))
+
+
 def _resolved_sections(sections: dict[str, Any], base: Path, roles: Mapping[str, RoleSettings],
                        problems: list[Problem]) -> dict[str, Any]:
     """Paths made absolute, and the rules that span fields: files that must exist, roles a kind needs."""
@@ -132,29 +140,21 @@ def _resolved_sections(sections: dict[str, Any], base: Path, roles: Mapping[str,
     ann: AnnotatorSettings = out["annotator"]
     out["annotator"] = ann = ann.model_copy(update={"weights": _resolve(ann.weights, base)})
     if ann.kind == "yolo":
-        if ann.weights is None:
-            problems.append(_p("annotator.weights", "required for kind 'yolo' (a local .pt file)"))
-        elif not ann.weights.is_file():
-            problems.append(_p("annotator.weights", f"file not found: {ann.weights}"))
+        _need_path(problems, "annotator.weights", ann.weights, "kind 'yolo' (a local .pt file)")
     if ann.kind == "vlm":
         problems.append(_p("annotator.kind", VLM_UNAVAILABLE))
     emb: EmbedderSettings = out["embedder"]
     out["embedder"] = emb = emb.model_copy(update={"checkpoint": _resolve(emb.checkpoint, base),
                                                    "model_dir": _resolve(emb.model_dir, base)})
     if emb.kind == "clip":
-        if emb.checkpoint is None:
-            problems.append(_p("embedder.checkpoint", "required for kind 'clip' (a local open_clip checkpoint)"))
-        elif not emb.checkpoint.is_file():
-            problems.append(_p("embedder.checkpoint", f"file not found: {emb.checkpoint}"))
+        _need_path(problems, "embedder.checkpoint", emb.checkpoint, "kind 'clip' (a local open_clip checkpoint)")
     if emb.kind == "minilm" and emb.model_dir is not None and not (emb.model_dir / "config.json").is_file():
         problems.append(_p("embedder.model_dir", f"no sentence-transformers model (config.json) in {emb.model_dir}"))
     env: EnvironmentSettings = out["environment"]
     out["environment"] = env = env.model_copy(update={"scene_dir": _resolve(env.scene_dir, base)})
     if env.kind == "habitat":
-        if env.scene_dir is None:
-            problems.append(_p("environment.scene_dir", "required for kind 'habitat' (the HM3D scenes folder)"))
-        elif not env.scene_dir.is_dir():
-            problems.append(_p("environment.scene_dir", f"folder not found: {env.scene_dir}"))
+        _need_path(problems, "environment.scene_dir", env.scene_dir, "kind 'habitat' (the HM3D scenes folder)",
+                   folder=True)
     elif env.tilt_deg:
         problems.append(_p("environment.tilt_deg", "the built-in simulator's camera is level: leave it out or 0"))
     if ann.kind == "yolo" and env.kind == "builtin":

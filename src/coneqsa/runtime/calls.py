@@ -11,7 +11,7 @@ compute, so the embedded run and its counters are unchanged.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView
@@ -32,22 +32,21 @@ _Entry = tuple[QuestionView, EvidenceSnapshot, Assessment]
 
 @dataclass(slots=True)
 class AssessmentMemo:
-    """Assessments by (model key, question), kept for the question's newest memory version only."""
+    """One module's assessments by question, kept for the question's newest memory version only."""
 
-    entries: dict[tuple[Hashable, str], tuple[int, list[_Entry]]] = field(default_factory=dict)
+    entries: dict[str, tuple[int, list[_Entry]]] = field(default_factory=dict)
 
-    def get(self, key: Hashable, req: AssessRequest) -> Assessment | None:
-        version, seen = self.entries.get((key, req.question.qid), (-1, []))
+    def get(self, req: AssessRequest) -> Assessment | None:
+        version, seen = self.entries.get(req.question.qid, (-1, []))
         if version != req.evidence.memory_version:
             return None
         return next((a for q, ev, a in seen if q == req.question and ev == req.evidence), None)
 
-    def put(self, key: Hashable, req: AssessRequest, a: Assessment) -> None:
-        slot = (key, req.question.qid)
-        version, seen = self.entries.get(slot, (-1, []))
-        v = req.evidence.memory_version
+    def put(self, req: AssessRequest, a: Assessment) -> None:
+        qid, v = req.question.qid, req.evidence.memory_version
+        version, seen = self.entries.get(qid, (-1, []))
         if v > version:
-            self.entries[slot] = (v, [(req.question, req.evidence, a)])
+            self.entries[qid] = (v, [(req.question, req.evidence, a)])
         elif v == version:
             seen.append((req.question, req.evidence, a))
 
@@ -92,13 +91,12 @@ class CountingReasoner:
         self.counter.add(f"reused:{self.role}", n)
 
     def assess(self, requests: Sequence[AssessRequest]) -> list[Assessment]:
-        key = getattr(self.inner, "reuse_key", None)
-        if key is None:
+        if getattr(self.inner, "reuse_key", None) is None:
             self.counter.add(f"assess:{self.role}")
             self.counter.add(f"assessed:{self.role}", len(requests))
             return self.inner.assess(requests)
         memo = self.memo
-        got = [memo.get(key, r) for r in requests]
+        got = [memo.get(r) for r in requests]
         missing = [r for r, a in zip(requests, got, strict=True) if a is None]
         if len(missing) < len(requests):
             self.counter.add(f"reused:{self.role}", len(requests) - len(missing))
@@ -109,7 +107,7 @@ class CountingReasoner:
             for i, r in enumerate(requests):
                 if got[i] is None:
                     got[i] = a = next(fresh)
-                    memo.put(key, r, a)
+                    memo.put(r, a)
         return [a for a in got if a is not None]
 
     def advise(self, question: QuestionView, frontiers: Sequence[FrontierCandidate],

@@ -36,7 +36,6 @@ from coneqsa.modules.planner import Planner
 from coneqsa.modules.question_pool import QuestionPoolModule
 from coneqsa.modules.stopping import StoppingModule
 from coneqsa.perception.base import Annotator
-from coneqsa.perception.simulated import annotator_factory
 from coneqsa.protocol.blobs import BlobStore, MemoryBlobStore
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
@@ -102,16 +101,7 @@ class Toolkit:
         return scenario.scene
 
 
-def _default_annotator(method: MethodConfig, profile: str = "realistic",
-                       toolkit: Toolkit | None = None) -> AnnotatorFactory:
-    """The annotator of ``method`` on a run of perception ``profile`` ("none": one that sees nothing),
-    or the one ``toolkit``'s config names."""
-    if toolkit is not None:
-        return toolkit.annotator(method, profile)
-    return annotator_factory(method.perception_profile(profile))
-
-
-def episode_seed(scene: SceneSpec, seed: int) -> int:
+def episode_seed(scene: SceneSpec | HabitatScene, seed: int) -> int:
     """The seed of an episode's world noise, from the scene's content and the run's seed alone: every
     method sees the same noise, and renaming a scenario or its scene changes no result (issue 11)."""
     content = json.dumps(scene.model_dump(mode="json", exclude={"id"}), sort_keys=True, separators=(",", ":"))

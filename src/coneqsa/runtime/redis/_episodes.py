@@ -27,7 +27,7 @@ from coneqsa.modules.question_pool import QuestionPoolModule
 from coneqsa.modules.stopping import StoppingModule
 from coneqsa.protocol.blobs import BlobStore
 from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, _default_annotator, build_modules, episode_seed
+from coneqsa.runtime.embedded import Toolkit, build_modules, episode_seed
 
 __all__ = ["ROLES", "EpisodeConfig", "build_role", "episode_id", "subscriptions"]
 
@@ -82,7 +82,7 @@ def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobSt
     scene = toolkit.scene_of(config.scenario)
     seed = episode_seed(scene, config.seed)
     kit = _EpisodeToolkit(toolkit, toolkit.stack.environment()) if role == "body" else toolkit
-    annotator = _default_annotator(method, toolkit=toolkit)(scene, seed)
+    annotator = toolkit.annotator(method)(scene, seed)
     calls = CallCounter()
     modules = build_modules(config.scenario, method, kit, annotator, scene, seed, blobs, calls)
     return next(m for m in modules if m.name == role), calls
