@@ -189,11 +189,15 @@ def method(name: str, **overrides: object) -> MethodConfig:
     return replace(m, **overrides) if overrides else m  # type: ignore[arg-type]
 
 
+def same_agent(a: MethodConfig, b: MethodConfig) -> bool:
+    """Whether ``a`` and ``b`` configure the same agent: only their name and description differ."""
+    return replace(a, name=b.name, description=b.description) == b
+
+
 def identical_by_construction(a: str, b: str) -> bool:
     """Whether methods ``a`` and ``b`` configure the same agent (only name and description differ): an
     ablation of a term whose weight is already 0 is ``b`` itself, so its numbers say nothing."""
-    ma, mb = method(a), method(b)
-    return replace(ma, name=mb.name, description=mb.description) == mb
+    return same_agent(method(a), method(b))
 
 
 def method_names() -> tuple[str, ...]:

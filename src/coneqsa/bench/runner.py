@@ -14,12 +14,12 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.schema import Dataset
-from coneqsa.methods import MethodConfig
+from coneqsa.methods import MethodConfig, same_agent
 from coneqsa.methods import method as get_method
 from coneqsa.protocol import Event
 
@@ -181,8 +181,7 @@ def _twins(configs: Mapping[str, MethodConfig]) -> dict[str, str]:
     names = list(configs)
     for i, name in enumerate(names):
         for earlier in names[:i]:
-            base = configs[earlier]
-            if earlier not in out and replace(configs[name], name=earlier, description=base.description) == base:
+            if earlier not in out and same_agent(configs[name], configs[earlier]):
                 out[name] = earlier
                 break
     return out
