@@ -112,6 +112,10 @@ def test_same_seed_gives_byte_identical_dump(test40: Dataset):
     assert dump_dataset(generate_dataset("test", 40, 0)) == dump_dataset(test40)
 
 
+def test_houses_built_in_worker_processes_give_the_same_dataset(test40: Dataset):
+    assert dump_dataset(generate_dataset("test", 40, 0, workers=2)) == dump_dataset(test40)
+
+
 def test_same_seed_is_identical_across_processes_and_hash_seeds():
     code = ("import sys; from coneqsa.dataset.generator import generate_dataset; "
             "from coneqsa.dataset.io import dump_dataset; "

@@ -39,14 +39,15 @@ from coneqsa.cli.options import workers as _workers
 __all__ = ["bench", "methods", "run", "tune"]
 
 
-def _load(dataset: Path | None, scenes: int):
-    """The dataset at ``dataset`` with its scenes inline or, when None, the default test split in memory."""
-    from coneqsa.bench.checks import existing_file
+def _load(dataset: Path | None, scenes: int, workers: int = 1):
+    """The dataset at ``dataset`` with its scenes inline or, when None, the default test split in memory
+    (its houses built over ``workers`` processes)."""
+    from coneqsa.bench.checks import existing_file, workers_for
     from coneqsa.dataset.generator import generate_dataset
     from coneqsa.dataset.io import load_dataset, with_inline_scenes
 
     if dataset is None:
-        return generate_dataset(split="test", n_scenes=scenes, seed=0)
+        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0])
     existing_file(dataset, "--dataset", "CAEQs dataset file")
     return with_inline_scenes(load_dataset(dataset), dataset.parent)
 
@@ -193,7 +194,7 @@ def bench(
     cfg = read_config(config)
     profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
-    ds = _load(dataset, scenes)
+    ds = _load(dataset, scenes, workers)
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
                                 runner=runner, config=cfg)

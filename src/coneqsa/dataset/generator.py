@@ -19,8 +19,10 @@ question of a dependent pair, ``depends_on`` (the id of the question whose answe
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 from collections import Counter
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,8 +84,11 @@ def scene_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
     return ((seed * _MAX_ATTEMPTS + attempt) * _MAX_SCENES + index) * (len(SPLITS) + 1) + code
 
 
-def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0) -> Dataset:
-    """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring)."""
+def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, workers: int = 1) -> Dataset:
+    """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring).
+
+    ``workers`` > 1 builds the houses (each a pure function of its seed) in that many forked processes;
+    the dataset does not depend on it."""
     code = _split_code(split)
     problems = []
     if not 1 <= n_scenes <= _MAX_SCENES:
@@ -94,8 +99,27 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0) -> 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     rng = np.random.default_rng([code, seed])
-    builder = _Builder(split, seed, n_scenes, rng)
+    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers))
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=builder.build())
+
+
+def _houses(split: str, seed: int, n_scenes: int, workers: int) -> dict[int, SceneSpec]:
+    """The first draw of every scene's house, built over ``workers`` forked processes (none below 2 or
+    where fork is unavailable: the builder then draws each house when it needs it)."""
+    if workers < 2 or n_scenes < 2 or "fork" not in mp.get_all_start_methods():
+        return {}
+    seeds = [scene_seed(split, seed, i) for i in range(n_scenes)]
+    ids = [_scene_id(split, seed, i) for i in range(n_scenes)]
+    with ProcessPoolExecutor(min(workers, n_scenes), mp_context=mp.get_context("fork")) as pool:
+        return dict(enumerate(pool.map(_house, seeds, ids, chunksize=max(1, n_scenes // (4 * workers)))))
+
+
+def _house(seed: int, scene_id: str) -> SceneSpec:
+    return generate_scene(seed, scene_id=scene_id)
+
+
+def _scene_id(split: str, seed: int, index: int) -> str:
+    return f"{split}-{seed}-{index:03d}"
 
 
 def _split_code(split: str) -> int:
@@ -154,8 +178,10 @@ class _SceneState:
 class _Builder:
     """Deals the slot multiset to scenes, repairs what a scene cannot host, then writes the questions."""
 
-    def __init__(self, split: str, seed: int, n_scenes: int, rng: np.random.Generator) -> None:
+    def __init__(self, split: str, seed: int, n_scenes: int, rng: np.random.Generator,
+                 houses: dict[int, SceneSpec] | None = None) -> None:
         self.split, self.seed, self.n, self.rng = split, seed, n_scenes, rng
+        self.houses = houses or {}  # first draws built ahead (``_houses``), by scene index
         self.table = slot_table(QUESTIONS_PER_SCENE * n_scenes)
         self.cells = list(self.table)
         self.yes_no_tally: dict[str, Counter[str]] = {}  # per category, so no category leans yes or no
@@ -207,8 +233,10 @@ class _Builder:
 
     # ---------------------------------------------------------------------------- scenes
     def _scene(self, index: int, attempt: int, slots: list[Cell]) -> _SceneState:
-        seed = scene_seed(self.split, self.seed, index, attempt)
-        spec = generate_scene(seed, scene_id=f"{self.split}-{self.seed}-{index:03d}")
+        spec = self.houses.get(index) if attempt == 0 else None
+        if spec is None:
+            spec = generate_scene(scene_seed(self.split, self.seed, index, attempt),
+                                  scene_id=_scene_id(self.split, self.seed, index))
         facts = Facts(spec)
         state = _SceneState(index, attempt, spec, facts, list(slots))
         state.drafts = enumerate_drafts(facts, self.cells, self.rng)

@@ -6,7 +6,6 @@ rejects an unknown ``type`` or a bad field with a ``MessageError`` that names th
 
 from __future__ import annotations
 
-import json
 from typing import Annotated, Any, Union, get_args
 
 from pydantic import Field, TypeAdapter
@@ -33,8 +32,10 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
 
 
 def to_line(msg: Message) -> str:
-    """Canonical one-line JSON of a message (no trailing newline)."""
-    return json.dumps(msg.model_dump(mode="json"), separators=(",", ":"), ensure_ascii=False)
+    """Canonical one-line JSON of a message (no trailing newline): pydantic's compact serialisation, in
+    field order, UTF-8 unescaped. (It writes a float under 1e-4 positionally, ``0.00001``, where
+    ``json.dumps`` writes ``1e-05``; both decode to the same float.)"""
+    return msg.model_dump_json()
 
 
 def encode(msg: Message) -> bytes:
