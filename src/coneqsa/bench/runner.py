@@ -8,6 +8,7 @@ that every episode already passed to ``on_done`` is kept and no worker prints a 
 
 from __future__ import annotations
 
+import gc
 import multiprocessing as mp
 import os
 import signal
@@ -68,10 +69,13 @@ def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: s
                  perception: str = "realistic", config: ConeqsaConfig | None = None) -> None:
     from coneqsa.runtime.embedded import Toolkit
 
-    if mp.parent_process() is not None:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
     _WORKER.update(dataset=dataset, configs=configs, base_dir=base_dir, seed=seed, toolkit=Toolkit(config),
                    perception=perception)
+    if mp.parent_process() is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
+        # What the worker holds now (modules, the dataset) lives as long as it does: the collector need not
+        # walk it again at each full collection (about half of a worker's collection time).
+        gc.freeze()
 
 
 def _run_job(job: tuple[str, int]) -> Episode:
