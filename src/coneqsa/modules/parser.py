@@ -1,7 +1,8 @@
 """The Parser module: question text to urgency, scope, targets and structure, plus inferred dependencies.
 
 It owns the history of parsed questions of the scenario (dependency inference links a new question
-to earlier ones). It never sees the annotated urgency: its input is the text and the choices. The
+to earlier ones). It never sees the annotated urgency: its input is the text and the choices. A parser
+whose roles share one model (``combined``) reads a question and its dependencies in one request. The
 agent takes questions in between steps: one heard while moving is parsed when the step is over.
 """
 
@@ -58,8 +59,11 @@ class ParserModule(Module):
         return [self._parse(q, msg.t) for q in held]
 
     def _parse(self, msg: QuestionAsked, t: float) -> QuestionParsed:
-        p = self._parser.parse(msg.text, msg.choices)
-        deps = self._deps.infer((msg.qid, p), self._history) if self._deps is not None else []
+        if getattr(self._parser, "combined", False):  # one model reads it and its dependencies at once
+            p, deps = self._parser.understand(msg.qid, msg.text, msg.choices, self._history)  # type: ignore[attr-defined]
+        else:
+            p = self._parser.parse(msg.text, msg.choices)
+            deps = self._deps.infer((msg.qid, p), self._history) if self._deps is not None else []
         self._history.append((msg.qid, p))
         return QuestionParsed(t=t, qid=msg.qid, text=msg.text, choices=msg.choices, urgency=p.urgency,
                               scope=p.scope, kind=p.kind, targets=tuple(sorted(p.targets)), object=p.object,

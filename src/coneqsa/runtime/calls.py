@@ -5,8 +5,9 @@ for an assessment its own module has already made: the same question with the sa
 (hence the same memory version). ``AssessmentMemo`` keeps those for the newest memory version of each
 question only, inside the module's own wrapper, so a service rebuilds it by replaying its inputs and the
 embedded and Redis runtimes make the same calls. Between modules, an assessment travels in the message
-(``AnswerRequested.letter``), never through shared state. Symbolic reasoners (no ``reuse_key``) always
-compute, so the embedded run and its counters are unchanged.
+(``AnswerRequested.letter``, ``Prechecked``), never through shared state: a carried assessment enters
+the receiving module's memo (``carry``) only for the very snapshot it was made on. Symbolic reasoners
+(no ``reuse_key``) always compute, so the embedded run and its counters are unchanged.
 """
 
 from __future__ import annotations
@@ -90,6 +91,31 @@ class CountingReasoner:
         """Counts assessments taken from a message instead of asked (see ``AnsweringModule``)."""
         self.counter.add(f"reused:{self.role}", n)
 
+    @property
+    def recheck_tag(self) -> str:
+        """The tag of the model that can also assess the Finishing Module's waiting questions in this
+        reasoner's stop check (``assess_with_recheck``); "" when it cannot."""
+        return self.reuse_tag if getattr(self.inner, "recheck", None) is not None else ""
+
+    def carry(self, req: AssessRequest, a: Assessment) -> None:
+        """Takes an assessment made elsewhere of exactly ``req`` on this reasoner's model (a later
+        ``assess`` of ``req`` reuses it and counts ``reused:<role>``)."""
+        self.memo.put(req, a)
+
+    def assess_with_recheck(self, own: AssessRequest,
+                            waiting: Sequence[AssessRequest]) -> tuple[Assessment, list[Assessment] | None]:
+        """``own`` assessed, with the waiting questions' finishing assessments in the same request when the
+        model allows (``recheck_tag``); None for those otherwise."""
+        cached = self.memo.get(own)
+        if not self.recheck_tag or not waiting or cached is not None:
+            return self.assess([own])[0], None
+        self.counter.add(f"assess:{self.role}")
+        self.counter.add(f"assessed:{self.role}")
+        self.counter.add("prechecked:finishing", len(waiting))
+        a, pre = self.inner.assess_with_recheck(own, waiting)  # type: ignore[attr-defined]
+        self.memo.put(own, a)
+        return a, pre
+
     def assess(self, requests: Sequence[AssessRequest]) -> list[Assessment]:
         if getattr(self.inner, "reuse_key", None) is None:
             self.counter.add(f"assess:{self.role}")
@@ -122,6 +148,17 @@ class CountingParser:
     inner: QuestionParser
     counter: CallCounter
 
+    @property
+    def combined(self) -> bool:
+        """Whether the inner parser reads a question and its dependencies in one request (``understand``)."""
+        return getattr(self.inner, "combined", None) is not None
+
     def parse(self, text: str, choices: Sequence[str] = ()) -> ParsedQuestion:
         self.counter.add("parse")
         return self.inner.parse(text, choices)
+
+    def understand(self, qid: str, text: str, choices: Sequence[str],
+                   earlier: Sequence[tuple[str, ParsedQuestion]]) -> tuple[ParsedQuestion, list[str]]:
+        self.counter.add("parse")
+        self.counter.add("understand")
+        return self.inner.understand(qid, text, choices, earlier)  # type: ignore[attr-defined]

@@ -3,7 +3,10 @@
 ``ModelBackends`` holds one ``ChatClient`` per distinct endpoint and the reply cache, and builds, per
 episode and module, the reasoner (or parser, urgency estimator, dependency inferer, captioner) of each role:
 the OpenAI-compatible one when the role's backend is ``openai``, else None (the caller keeps its
-symbolic default, exactly as without a config). ``CallLogged`` wraps a module so that the
+symbolic default, exactly as without a config). Roles on one endpoint and model share requests
+(``schemas.COMBINED_PARTS``): parse, urgency and dependencies go in one ``understand`` request, and
+the Stopping Module's reasoner also carries the finishing role's re-check (``stop_recheck``); roles on
+different models keep their own requests. ``CallLogged`` wraps a module so that the
 ``ModelCall`` records its reasoners left during a handler are emitted, before the handler's own
 messages, into the episode log.
 """
@@ -76,24 +79,38 @@ class ModelBackends:
     def uses_model(self, role: str) -> bool:
         return self.config.role(role).backend == "openai"
 
-    def _caller(self, role: str) -> RoleCaller:
-        return RoleCaller(role, self._clients[_endpoint(self.config.role(role))], self.cache, sleep=self._sleep,
-                          seed=self._seed)
+    def _caller(self, role: str, client_of: str | None = None) -> RoleCaller:
+        """The caller of ``role`` (a role or a combined role) on the endpoint of ``client_of`` (default: its own)."""
+        return RoleCaller(role, self._clients[_endpoint(self.config.role(client_of or role))], self.cache,
+                          sleep=self._sleep, seed=self._seed)
+
+    def shared(self, *roles: str) -> bool:
+        """True when every one of ``roles`` runs on a model, all on one endpoint and model (one request may
+        serve them all)."""
+        if not all(self.uses_model(r) for r in roles):
+            return False
+        return len({_endpoint(self.config.role(r)) for r in roles}) == 1
 
     def reasoner(self, role: str, sink: CallSink, blobs: BlobStore | None = None,
                  fallback: SymbolicReasoner | None = None) -> Reasoner | None:
         """The role's model reasoner (None when the role is symbolic); ``fallback`` answers failed calls."""
         if not self.uses_model(role):
             return None
-        return OpenAIReasoner(self._caller(role), sink, blobs=blobs, fallback=fallback)
+        recheck = self._caller("stop_recheck", "stopping") if role == "stopping" and self.shared(
+            "stopping", "finishing") else None
+        return OpenAIReasoner(self._caller(role), sink, blobs=blobs, fallback=fallback, recheck=recheck)
 
     def urgency(self, sink: CallSink, fallback: UrgencyEstimator) -> UrgencyEstimator:
         return OpenAIUrgency(self._caller("urgency"), sink, fallback) if self.uses_model("urgency") else fallback
 
     def parser(self, sink: CallSink, symbolic: QuestionParser, urgency: UrgencyEstimator) -> QuestionParser | None:
         """The parse role's parser (None: keep the symbolic one); urgency always from ``urgency``;
-        ``symbolic`` (whose own urgency is then replaced) answers a call that falls back."""
-        return OpenAIParser(self._caller("parse"), sink, urgency, symbolic) if self.uses_model("parse") else None
+        ``symbolic`` (whose own urgency is then replaced) answers a call that falls back. When parse,
+        urgency and dependencies share one model, its ``understand`` asks all three in one request."""
+        if not self.uses_model("parse"):
+            return None
+        combined = self._caller("understand", "parse") if self.shared("parse", "urgency", "dependencies") else None
+        return OpenAIParser(self._caller("parse"), sink, urgency, symbolic, combined)
 
     @staticmethod
     def logged(make: Callable[[CallSink], Any], counter: Any) -> CallLogged:

@@ -6,6 +6,8 @@ faults met on the way and the fallback reason; the runtime moves the records int
 A request is retried (up to ``max_retries`` times) on a retryable transport fault and on a reply
 that fails validation; the wait between tries comes from ``backoff_s`` through the injected ``sleep``.
 The client's circuit breaker (``breaker.py``) may answer a call without a request (``circuit-open``).
+A combined request (several roles in one reply) validates to ``Parts``: a part that breaks its role's
+rules falls back alone, without a retry, and the record's ``fallback`` names it (``urgency:off-schema``).
 """
 
 from __future__ import annotations
@@ -24,9 +26,17 @@ from coneqsa.reasoning.openai.errors import ModelReplyError, ModelTransportError
 from coneqsa.reasoning.openai.render import Rendered
 from coneqsa.reasoning.openai.schemas import ROLE_SCHEMAS, load_prompt
 
-__all__ = ["CallSink", "RoleCaller"]
+__all__ = ["CallSink", "Parts", "RoleCaller"]
 
 T = TypeVar("T")
+
+
+@dataclass(frozen=True, slots=True)
+class Parts:
+    """A combined reply role by role: the value of each part that validated, the fault of each that did not."""
+
+    values: dict[str, Any]
+    faults: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(slots=True)
@@ -106,12 +116,16 @@ class RoleCaller:
                 self.client.breaker.record(permit, alive=replied)
             self.cache.put(key, entry)  # a failure is an outcome too: a replay must log it the same
         fallback = None if value is not None else (entry.faults[-1] if entry.faults else "no-reply")
+        faults = entry.faults
+        if isinstance(value, Parts) and value.faults:  # some roles of a combined reply fall back alone
+            part_faults = tuple(f"{r}:{f}" for r, f in value.faults.items())
+            faults, fallback = faults + part_faults, ",".join(part_faults)
         if fallback is not None:
             sink.count("model_fallbacks")
         record = dict(role=self.role, model=ep.model, prompt_version=self.prompt.version, key=key[:16], items=items,
                       attempts=entry.attempts, prompt_tokens=entry.prompt_tokens,
                       completion_tokens=entry.completion_tokens, latency_s=round(entry.latency_s, 6),
-                      faults=entry.faults, fallback=fallback)
+                      faults=faults, fallback=fallback)
         with sink.lock:
             sink.records.append(record)
         return value

@@ -21,8 +21,8 @@ from pydantic import ValidationError as PydanticValidationError
 from coneqsa.reasoning.openai.errors import ModelReplyError
 from coneqsa.reasoning.parsing import KINDS
 
-__all__ = ["ROLE_SCHEMAS", "AdviseReply", "AssessReply", "CaptionReply", "DependenciesReply", "ParseReply",
-           "Prompt", "UrgencyReply", "load_prompt", "parse_reply"]
+__all__ = ["COMBINED_PARTS", "ROLE_SCHEMAS", "AdviseReply", "AssessReply", "CaptionReply", "DependenciesReply",
+           "ParseReply", "Prompt", "UrgencyReply", "load_json", "load_prompt", "parse_reply", "parse_value"]
 
 M = TypeVar("M", bound=BaseModel)
 _STRICT = ConfigDict(extra="forbid", frozen=True)
@@ -96,6 +96,21 @@ _ASSESS = _obj({"answers": {"type": "array", "items": _obj({
     "qid": {"type": "string"}, "letter": {"type": "string", "enum": ["A", "B", "C", "D"]},
     "confidence": {"type": "number"}, "reason": {"type": "string"}})}})
 
+_PARSE = _obj({
+    "kind": {"type": "string", "enum": list(KINDS)}, "targets": {"type": "array", "items": {"type": "string"}},
+    "object": _NSTR, "room": _NSTR, "room_type": _NSTR, "landmark": _NSTR, "attribute": _NSTR,
+    "relation": _NSTR, "scope": {"type": "string", "enum": ["local", "global"]},
+    "asks": {"type": ["string", "null"], "enum": ["subject", "reference", None]},
+    "grounded": {"type": "boolean"}, "unknown": _NSTR, "negated": {"type": "boolean"}})
+_URGENCY = _obj({"urgency": {"type": "number"}})
+_DEPENDENCIES = _obj({"depends_on": {"type": "array", "items": {"type": "string"}}})
+
+#: The roles a combined request answers at once, each reply part under its role's name.
+COMBINED_PARTS: dict[str, tuple[str, ...]] = {
+    "understand": ("parse", "urgency", "dependencies"),
+    "stop_recheck": ("stopping", "finishing"),
+}
+
 #: The strict JSON schema of each role's reply, and its name in ``response_format``.
 ROLE_SCHEMAS: dict[str, tuple[str, dict, type[BaseModel]]] = {
     "finishing": ("assessments", _ASSESS, AssessReply),
@@ -104,15 +119,13 @@ ROLE_SCHEMAS: dict[str, tuple[str, dict, type[BaseModel]]] = {
     "frontier_relevance": ("frontier_relevance", _obj({
         "relevance": {"type": "array", "items": {"type": "number"}}, "visit_room": {"type": "boolean"}}),
         AdviseReply),
-    "parse": ("parsed_question", _obj({
-        "kind": {"type": "string", "enum": list(KINDS)}, "targets": {"type": "array", "items": {"type": "string"}},
-        "object": _NSTR, "room": _NSTR, "room_type": _NSTR, "landmark": _NSTR, "attribute": _NSTR,
-        "relation": _NSTR, "scope": {"type": "string", "enum": ["local", "global"]},
-        "asks": {"type": ["string", "null"], "enum": ["subject", "reference", None]},
-        "grounded": {"type": "boolean"}, "unknown": _NSTR, "negated": {"type": "boolean"}}), ParseReply),
-    "urgency": ("urgency", _obj({"urgency": {"type": "number"}}), UrgencyReply),
-    "dependencies": ("dependencies", _obj({"depends_on": {"type": "array", "items": {"type": "string"}}}),
-                     DependenciesReply),
+    "parse": ("parsed_question", _PARSE, ParseReply),
+    "urgency": ("urgency", _URGENCY, UrgencyReply),
+    "dependencies": ("dependencies", _DEPENDENCIES, DependenciesReply),
+    # combined requests: the reply parts are validated one by one (``reasoner.py``), so no one model here
+    "understand": ("question_understanding", _obj({"parse": _PARSE, "urgency": _URGENCY,
+                                                   "dependencies": _DEPENDENCIES}), BaseModel),
+    "stop_recheck": ("step_assessments", _obj({"stopping": _ASSESS, "finishing": _ASSESS}), BaseModel),
     "captions": ("view_description", _obj({
         "room": {"type": "string"}, "caption": {"type": "string"},
         "attributes": {"type": "array", "items": _obj({"color": _NSTR, "state": _NSTR})}}), CaptionReply),
@@ -137,12 +150,21 @@ def load_prompt(role: str) -> Prompt:
     return Prompt(role, int(value), body.strip())
 
 
-def parse_reply(text: str, model: type[M]) -> M:
-    """The reply text as ``model``; ``ModelReplyError`` ("malformed" or "off-schema") otherwise."""
+def load_json(text: str) -> object:
+    """The reply text as JSON data; ``ModelReplyError`` ("malformed") otherwise."""
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except (json.JSONDecodeError, TypeError):
         raise ModelReplyError(f"the reply is not JSON: {text[:60]!r}", "malformed") from None
+
+
+def parse_reply(text: str, model: type[M]) -> M:
+    """The reply text as ``model``; ``ModelReplyError`` ("malformed" or "off-schema") otherwise."""
+    return parse_value(load_json(text), model)
+
+
+def parse_value(data: object, model: type[M]) -> M:
+    """JSON data (a reply, or one part of a combined reply) as ``model``; ``ModelReplyError`` ("off-schema")."""
     try:
         return model.model_validate(data)
     except PydanticValidationError as exc:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import threading
+from dataclasses import replace
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
@@ -22,10 +23,12 @@ from coneqsa.reasoning.parsing import ParsedQuestion, Parser
 from coneqsa.reasoning.port import AssessRequest, FrontierCandidate
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.reasoning.urgency import UrgencyClassifier
+from coneqsa.reasoning.vocabulary import split_inline_choices
 
 __all__ = ["SymbolicServer", "completion", "request_role", "request_text", "symbolic_completion"]
 
-_ROLES = ("finishing", "stopping", "answering", "frontier_relevance", "parse", "urgency", "dependencies", "captions")
+_ROLES = ("finishing", "stopping", "answering", "frontier_relevance", "parse", "urgency", "dependencies", "captions",
+          "understand", "stop_recheck")
 
 
 def request_text(body: dict) -> str:
@@ -68,23 +71,37 @@ class _Symbolic:
         self.urgency = UrgencyClassifier.from_examples()
         self.parser = Parser(self.urgency)
 
+    def _assess(self, data: dict) -> dict[str, dict]:
+        reqs = [AssessRequest(QuestionView.model_validate(q), ev) for q, ev in assess_snapshots(data)]
+        return {r.question.qid: {"qid": r.question.qid, "letter": a.letter, "confidence": a.confidence,
+                                 "reason": a.reason} for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)}
+
+    def _parse(self, data: dict) -> tuple[ParsedQuestion, dict]:
+        p = self.parser.parse(data["text"], data["choices"])
+        return p, {"kind": p.kind, "targets": sorted(p.targets), "object": p.object, "room": p.room,
+                   "room_type": p.room_type, "landmark": p.landmark, "attribute": p.attribute,
+                   "relation": p.relation, "scope": p.scope, "asks": p.asks, "grounded": p.grounded,
+                   "unknown": p.unknown, "negated": p.negated}
+
     def answer(self, body: dict) -> dict:
         role, data = request_role(body), data_block(request_text(body))
         if role in ("finishing", "stopping", "answering"):
-            reqs = [AssessRequest(QuestionView.model_validate(q), ev) for q, ev in assess_snapshots(data)]
-            out = {"answers": [{"qid": r.question.qid, "letter": a.letter, "confidence": a.confidence,
-                                "reason": a.reason} for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)]}
+            out = {"answers": list(self._assess(data).values())}
+        elif role == "stop_recheck":  # one assessment per question, split by the role each was asked for
+            got = self._assess(data)
+            out = {r: {"answers": [got[q] for q in qids]} for r, qids in data["roles"].items()}
+        elif role == "understand":  # as the parse, urgency and dependency roles would answer one by one
+            p, parsed = self._parse(data)
+            urgency = self.urgency.estimate(split_inline_choices(data["text"])[0])
+            deps = infer_dependencies((data["qid"], replace(p, urgency=urgency)), [_parsed(e) for e in data["earlier"]])
+            out = {"parse": parsed, "urgency": {"urgency": urgency}, "dependencies": {"depends_on": deps}}
         elif role == "frontier_relevance":
             cands = [FrontierCandidate(tuple(f["centroid"]), f["room"], f["opening"]) for f in data["frontiers"]]
             adv = self.reasoner.advise(QuestionView.model_validate(data["question"]), cands,
                                        unpack_evidence(data["evidence"]))
             out = {"relevance": list(adv.relevance), "visit_room": adv.visit_room}
         elif role == "parse":
-            p = self.parser.parse(data["text"], data["choices"])
-            out = {"kind": p.kind, "targets": sorted(p.targets), "object": p.object, "room": p.room,
-                   "room_type": p.room_type, "landmark": p.landmark, "attribute": p.attribute,
-                   "relation": p.relation, "scope": p.scope, "asks": p.asks, "grounded": p.grounded,
-                   "unknown": p.unknown, "negated": p.negated}
+            out = self._parse(data)[1]
         elif role == "urgency":
             out = {"urgency": self.urgency.estimate(data["text"])}
         elif role == "captions":  # no eyes: what the offline LabelCaptioner would say, room unknown
