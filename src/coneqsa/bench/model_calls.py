@@ -17,7 +17,7 @@ from coneqsa.bench.runner import BenchRun, Episode
 __all__ = ["model_call_summary"]
 
 #: Roles called while exploring (per step) rather than once per question.
-_STEP_ROLES = ("finishing", "stopping", "frontier_relevance")
+_STEP_ROLES = ("finishing", "stopping", "stop_recheck", "frontier_relevance")
 
 
 def _one(episodes: Sequence[Episode]) -> dict[str, object]:

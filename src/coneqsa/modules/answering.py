@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.evidence import EvidenceSnapshot
 from coneqsa.protocol.messages import (
@@ -12,7 +14,13 @@ from coneqsa.protocol.messages import (
 )
 from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
-__all__ = ["AnsweringModule", "carried_assessment"]
+__all__ = ["AnsweringModule", "carried_assessment", "snapshot_digest"]
+
+
+def snapshot_digest(snap: EvidenceSnapshot) -> str:
+    """A digest of a snapshot's whole content: an assessment carried by message stands for a call only on
+    a snapshot with the same digest."""
+    return hashlib.sha256(snap.model_dump_json().encode()).hexdigest()[:32]
 
 
 def carried_assessment(reasoner: Reasoner, a: Assessment, snap: EvidenceSnapshot) -> dict[str, object]:

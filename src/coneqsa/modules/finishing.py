@@ -2,14 +2,16 @@
 
 It checks a question when it arrives, when the Planner selects it, and, on its own, every waiting
 question whenever memory changes (one batched reasoner call). With ``enabled=False`` (the sequential
-baselines) every question goes to the pool and nothing is re-checked.
+baselines) every question goes to the pool and nothing is re-checked. When the Stopping Module's
+model already assessed the waiting questions for it in the same step (``Prechecked``), the re-check of
+those very snapshots takes those assessments instead of asking again.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from coneqsa.modules.answering import carried_assessment
+from coneqsa.modules.answering import carried_assessment, snapshot_digest
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.evidence import EvidenceSnapshot
 from coneqsa.protocol.messages import (
@@ -21,6 +23,8 @@ from coneqsa.protocol.messages import (
     MemoryChanged,
     NotSettled,
     PoolUpdated,
+    Prechecked,
+    PrecheckItem,
     Preempted,
     QuestionDeferred,
     QuestionParsed,
@@ -30,7 +34,23 @@ from coneqsa.protocol.messages import (
 )
 from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
-__all__ = ["FinishingConfig", "FinishingModule"]
+__all__ = ["FinishingConfig", "FinishingModule", "Waiting"]
+
+
+@dataclass(slots=True)
+class Waiting:
+    """The questions waiting in the pool other than the one being explored, folded from the Question
+    Pool's and the Planner's messages (the Finishing and the Stopping Modules keep one each)."""
+
+    pool: tuple[str, ...] = ()
+    current: str | None = None
+
+    def questions(self) -> tuple[str, ...]:
+        return tuple(q for q in self.pool if q != self.current)
+
+    def answered(self, qid: str) -> None:
+        if self.current == qid:
+            self.current = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,35 +64,41 @@ class FinishingConfig:
 class FinishingModule(Module):
     name = "finishing"
     subscribes = (QuestionParsed, SettleRequested, MemoryChanged, PoolUpdated, Selected, Preempted, Answered,
-                  StepTaken, EvidenceProvided)
+                  StepTaken, EvidenceProvided, Prechecked)
 
     def __init__(self, reasoner: Reasoner, config: FinishingConfig = FinishingConfig()) -> None:
         super().__init__()
         self.reasoner, self.config = reasoner, config
         self._questions: dict[str, QuestionParsed] = {}
-        self._waiting: tuple[str, ...] = ()
-        self._current: str | None = None
+        self._wait = Waiting()
         self._used: dict[str, int] = {}
+        self._carried: dict[str, PrecheckItem] = {}
 
     def state(self) -> tuple:
-        return (tuple(self._questions), self._waiting, self._current, tuple(sorted(self._used.items())))
+        return (tuple(self._questions), self._wait.pool, self._wait.current, tuple(sorted(self._used.items())),
+                tuple(self._carried.values()))
 
     # ----------------------------------------------------------------------------- what it tracks
     def on_pool_updated(self, msg: PoolUpdated) -> Outbox:
-        self._waiting = tuple(e.qid for e in msg.entries)
+        self._wait.pool = tuple(e.qid for e in msg.entries)
         return []
 
     def on_selected(self, msg: Selected) -> Outbox:
-        self._current = msg.qid
+        self._wait.current = msg.qid
         return []
 
     def on_preempted(self, msg: Preempted) -> Outbox:
-        self._current = None
+        self._wait.current = None
         return []
 
     def on_answered(self, msg: Answered) -> Outbox:
-        if self._current == msg.qid:
-            self._current = None
+        self._wait.answered(msg.qid)
+        return []
+
+    def on_prechecked(self, msg: Prechecked) -> Outbox:
+        tag = getattr(self.reasoner, "reuse_tag", "")
+        if tag and msg.assessed_by == tag:  # only the newest step's, and only from this module's model
+            self._carried = {i.qid: i for i in msg.items}
         return []
 
     def on_step_taken(self, msg: StepTaken) -> Outbox:
@@ -92,7 +118,7 @@ class FinishingModule(Module):
         return [self._request(msg.t, f"settle:{msg.qid}", (msg.qid,))]
 
     def on_memory_changed(self, msg: MemoryChanged) -> Outbox:
-        waiting = tuple(q for q in self._waiting if q != self._current)
+        waiting = self._wait.questions()
         if not self.config.enabled or not waiting:
             return []
         return [self._request(msg.t, f"recheck:{msg.version}", waiting)]
@@ -123,5 +149,10 @@ class FinishingModule(Module):
     def _answerable(self, snapshots: tuple[EvidenceSnapshot, ...]) -> dict[str, Assessment]:
         """The questions memory answers at ``tau_direct`` or above, with their assessment (one batched call)."""
         reqs = [AssessRequest(self._questions[s.qid].view(), s) for s in snapshots]
+        if self._carried:  # the Stopping Module's model assessed some of these very snapshots for us
+            for r in reqs:
+                c = self._carried.get(r.question.qid)
+                if c is not None and c.snapshot == snapshot_digest(r.evidence):
+                    self.reasoner.carry(r, Assessment(c.letter, c.confidence, c.reason))  # type: ignore[attr-defined]
         return {r.question.qid: a for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)
                 if a.confidence >= self.config.tau_direct}

@@ -1,19 +1,29 @@
 """The Stopping Module: every ``every`` steps, stop when the evidence is confident or the budget is spent.
 
 A question the Parser could not ground (it names nothing the agent can look for) is stopped after
-``ungrounded_steps`` steps rather than spending its whole budget; each stop logs its reason.
+``ungrounded_steps`` steps rather than spending its whole budget; each stop logs its reason. When its
+model also serves the Finishing Module (``recheck_tag``), a stop check asks in the same request about
+the questions waiting in the pool, at the same memory version, and sends those assessments to the
+Finishing Module (``Prechecked``) for the re-check that follows the step: one request instead of two.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from coneqsa.modules.answering import carried_assessment
+from coneqsa.modules.answering import carried_assessment, snapshot_digest
 from coneqsa.modules.base import Module, Outbox
+from coneqsa.modules.finishing import Waiting
 from coneqsa.protocol.messages import (
+    Answered,
     AnswerRequested,
     EvidenceProvided,
+    PoolUpdated,
+    Prechecked,
+    PrecheckItem,
+    Preempted,
     QuestionParsed,
+    Selected,
     StopChecked,
     StopRequested,
 )
@@ -34,19 +44,40 @@ class StoppingConfig:
 
 class StoppingModule(Module):
     name = "stopping"
-    subscribes = (QuestionParsed, StopRequested, EvidenceProvided)
+    subscribes = (QuestionParsed, StopRequested, EvidenceProvided, PoolUpdated, Selected, Preempted, Answered)
 
-    def __init__(self, reasoner: Reasoner, config: StoppingConfig = StoppingConfig()) -> None:
+    def __init__(self, reasoner: Reasoner, config: StoppingConfig = StoppingConfig(), *,
+                 recheck_waiting: bool = False) -> None:
+        """``recheck_waiting``: the Finishing Module re-checks the waiting questions after each step (it is
+        enabled), so a stop check on its model may carry that re-check."""
         super().__init__()
         self.reasoner, self.config = reasoner, config
+        self.recheck_waiting = recheck_waiting
         self._questions: dict[str, QuestionParsed] = {}
         self._pending: dict[str, StopRequested] = {}
+        self._wait = Waiting()  # read only when the model also serves the Finishing Module
 
     def state(self) -> tuple:
-        return (tuple(self._questions), tuple(self._pending))
+        return (tuple(self._questions), tuple(self._pending), self._wait.pool, self._wait.current)
 
     def on_question_parsed(self, msg: QuestionParsed) -> Outbox:
         self._questions[msg.qid] = msg
+        return []
+
+    def on_pool_updated(self, msg: PoolUpdated) -> Outbox:
+        self._wait.pool = tuple(e.qid for e in msg.entries)
+        return []
+
+    def on_selected(self, msg: Selected) -> Outbox:
+        self._wait.current = msg.qid
+        return []
+
+    def on_preempted(self, msg: Preempted) -> Outbox:
+        self._wait.current = None
+        return []
+
+    def on_answered(self, msg: Answered) -> Outbox:
+        self._wait.answered(msg.qid)
         return []
 
     def on_stop_requested(self, msg: StopRequested) -> Outbox:
@@ -56,15 +87,27 @@ class StoppingModule(Module):
             return []
         purpose = f"stop:{msg.qid}:{msg.used_steps}"
         self._pending[purpose] = msg
-        return [self.ask_evidence(msg.t, purpose, self._questions[msg.qid])]
+        waiting = ()
+        if self.recheck_waiting and getattr(self.reasoner, "recheck_tag", ""):
+            waiting = tuple(self._questions[q] for q in self._wait.questions() if q != msg.qid and q in self._questions)
+        return [self.ask_evidence(msg.t, purpose, self._questions[msg.qid], *waiting)]
 
     def on_evidence_provided(self, msg: EvidenceProvided) -> Outbox:
         req = self._pending.pop(msg.purpose, None)
         if req is None:
             return []
         q = self._questions[req.qid].view()
-        snap = msg.snapshots[0]
-        a = self.reasoner.assess([AssessRequest(q, snap)])[0]
+        snap, *others = msg.snapshots
+        carried: Outbox = []
+        if others:
+            waiting = [AssessRequest(self._questions[s.qid].view(), s) for s in others]
+            a, pre = self.reasoner.assess_with_recheck(AssessRequest(q, snap), waiting)  # type: ignore[attr-defined]
+            if pre is not None:
+                carried = [Prechecked(t=msg.t, assessed_by=self.reasoner.recheck_tag, items=tuple(  # type: ignore[attr-defined]
+                    PrecheckItem(qid=r.question.qid, snapshot=snapshot_digest(r.evidence), letter=p.letter,
+                                 confidence=p.confidence, reason=p.reason) for r, p in zip(waiting, pre, strict=True)))]
+        else:
+            a = self.reasoner.assess([AssessRequest(q, snap)])[0]
         conf = a.confidence
         spent = req.used_steps >= req.max_steps and not req.exhausted
         reason = _reason(req, conf, self.config.tau_stop, spent, self._ungrounded(req))
@@ -73,7 +116,7 @@ class StoppingModule(Module):
         if stop:
             out.append(AnswerRequested(t=msg.t, qid=req.qid, confidence=conf, used_steps=req.used_steps,
                                        budget_spent=spent, **carried_assessment(self.reasoner, a, snap)))
-        return out
+        return out + carried
 
     def _ungrounded(self, req: StopRequested) -> bool:
         q = self._questions.get(req.qid)

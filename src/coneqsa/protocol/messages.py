@@ -20,9 +20,9 @@ __all__ = [
     "AnswerRequested", "Answered", "DetectionView", "DirectlyAnswered", "Enqueued", "EpisodeClosing",
     "EpisodeDrained", "EpisodeStart", "EvidenceProvided", "EvidenceRequested", "IntakeReleased",
     "MapPublished", "MemoryChanged", "MemoryReset", "ModelCall", "MoveCommand", "Moving", "NotSettled", "Observed",
-    "PoolEntry", "PoolUpdated", "Preempted", "QuestionArrived", "QuestionAsked", "QuestionDeferred",
-    "QuestionParsed", "RecordView", "ScenarioFinished", "ScenarioStarted", "Selected", "SettleRequested",
-    "StepTaken", "StopChecked", "StopRequested", "Tick",
+    "PoolEntry", "PoolUpdated", "PrecheckItem", "Prechecked", "Preempted", "QuestionArrived", "QuestionAsked",
+    "QuestionDeferred", "QuestionParsed", "RecordView", "ScenarioFinished", "ScenarioStarted", "Selected",
+    "SettleRequested", "StepTaken", "StopChecked", "StopRequested", "Tick",
 ]
 
 Letter = Literal["A", "B", "C", "D"]
@@ -369,6 +369,24 @@ class AnswerRequested(Message):
     letter: Letter | None = None
     memory_version: int | None = None
     assessed_by: str = ""
+
+
+class PrecheckItem(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    qid: str
+    snapshot: str = Field(description="digest of the evidence snapshot the assessment was made on")
+    letter: Letter
+    confidence: float
+    reason: str
+
+
+class Prechecked(Message):
+    """Stopping Module -> Finishing Module: the waiting questions assessed for the Finishing Module in the
+    stop check's request, by the model ``assessed_by``; its re-check of the same snapshots uses them."""
+
+    type: Literal["prechecked"] = "prechecked"
+    assessed_by: str
+    items: tuple[PrecheckItem, ...]
 
 
 class Tick(Message):

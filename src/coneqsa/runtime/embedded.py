@@ -144,7 +144,7 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
         reasoned(lambda r: FinishingModule(r, method.finishing_config()), "finishing", "finishing"),
         QuestionPoolModule(method.pool(), scorer=scorer, urgency=urgency),
         reasoned(lambda r: Planner(r, blobs, method.planner()), "frontier_relevance", "relevance"),
-        reasoned(lambda r: StoppingModule(r, cfg.stopping), "stopping", "stopping"),
+        reasoned(lambda r: StoppingModule(r, cfg.stopping, recheck_waiting=method.finishing), "stopping", "stopping"),
         reasoned(AnsweringModule, "answering", "answering"),
     ]
 
