@@ -19,6 +19,7 @@ pytest.importorskip("openai")
 
 from coneqsa.reasoning.openai.backends import REASONING_ROLES
 from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN
+from coneqsa.reasoning.openai.schemas import COMBINED_PARTS
 from coneqsa.reasoning.openai.testing import SymbolicServer
 
 METHODS = "coneqsa,explore-eqa"
@@ -66,7 +67,9 @@ def test_bench_on_a_delegating_server_matches_the_embedded_bench(tmp_path, embed
         assert costs["model_calls"] == costs["requests_sent"] > 0
         assert costs["prompt_tokens"] > 0 and costs["completion_tokens"] > 0 and costs["latency_s"] > 0
         assert costs["model_calls_per_step"] == round(costs["model_calls"] / costs["steps"], 3)
-        assert set(costs["calls_by_role"]) <= set(REASONING_ROLES)
+        # every role on one model: the combined requests serve parse+urgency+dependencies, stop+re-check
+        assert set(costs["calls_by_role"]) <= set(REASONING_ROLES) | set(COMBINED_PARTS)
+        assert not {"parse", "urgency", "dependencies"} & set(costs["calls_by_role"])
         metrics = {k: v for k, v in summary[name].items() if k not in ("model_calls", "calls_per_step")}
         assert metrics == {k: v for k, v in base[name].items() if k != "calls_per_step"}
         per_step = summary[name]["calls_per_step"]

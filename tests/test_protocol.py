@@ -54,8 +54,8 @@ def messages() -> list[Message]:
 
 
 def test_every_message_kind_occurs_in_real_episodes(messages):
-    # model_call is written only when a reasoning role runs on a model (tests/test_reasoning_openai.py)
-    assert {m.type for m in messages} == set(MESSAGE_TYPES) - {"model_call"}
+    # model_call and prechecked are sent only when reasoning roles run on a model (tests/test_reasoning_openai.py)
+    assert {m.type for m in messages} == set(MESSAGE_TYPES) - {"model_call", "prechecked"}
 
 
 def test_every_message_round_trips_exactly(messages):

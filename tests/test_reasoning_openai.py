@@ -90,8 +90,14 @@ def test_good_replies_on_every_role_give_the_embedded_answers(httpserver, scenar
     _complete(got, scenario)
     assert _answers(got) == _answers(embedded)
     calls = _calls(got)
-    # every answer reuses the assessment the Stopping or Finishing Module just made of the same snapshot
-    assert {c.role for c in calls} == set(REASONING_ROLES) - {"answering"}
+    # every answer reuses the assessment the Stopping or Finishing Module just made of the same snapshot;
+    # all roles on one model: parse+urgency+dependencies go in one request, and so do a stop check and
+    # the re-check of the waiting questions
+    roles = {c.role for c in calls}
+    assert {"understand", "stop_recheck", "frontier_relevance"} <= roles <= {
+        "understand", "stop_recheck", "stopping", "finishing", "frontier_relevance"}
+    assert len(_calls(got, "understand")) == len(scenario.questions)
+    assert got.model_calls["reused:finishing"] >= len(_calls(got, "stop_recheck"))
     assert got.model_calls["reused:answering"] == len(scenario.questions)
     assert all(c.fallback is None and c.faults == () and c.attempts == 1 for c in calls)
     assert sum(c.prompt_tokens for c in calls) > 0
@@ -195,9 +201,9 @@ def test_a_replayed_run_makes_no_request_and_writes_the_same_log(httpserver, sce
     assert "model_requests" not in replayed.model_calls
     assert replayed.model_calls["model_cache_hits"] == len(_calls(replayed))
     assert [to_line(e) for e in replayed.events] == [to_line(e) for e in recorded.events]
-    # the first question's parse and urgency requests go out together: one of them met the 503
-    assert [f for c in _calls(recorded)[:2] for f in c.faults] == ["503"]
-    assert {c.role for c in _calls(recorded)[:2]} == {"parse", "urgency"}
+    # the first question's one understand request met the 503, and its retry succeeded
+    first = _calls(recorded)[0]
+    assert first.role == "understand" and first.faults == ("503",) and first.attempts == 2 and first.fallback is None
     for f in tmp_path.rglob("*.json"):
         assert SECRET not in f.read_text()
 

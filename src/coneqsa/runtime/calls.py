@@ -111,7 +111,7 @@ class CountingReasoner:
             return self.assess([own])[0], None
         self.counter.add(f"assess:{self.role}")
         self.counter.add(f"assessed:{self.role}")
-        self.counter.add("prechecked:finishing", len(waiting))
+        self.counter.add("assessed:recheck_in_stop", len(waiting))
         a, pre = self.inner.assess_with_recheck(own, waiting)  # type: ignore[attr-defined]
         self.memo.put(own, a)
         return a, pre
@@ -160,5 +160,4 @@ class CountingParser:
     def understand(self, qid: str, text: str, choices: Sequence[str],
                    earlier: Sequence[tuple[str, ParsedQuestion]]) -> tuple[ParsedQuestion, list[str]]:
         self.counter.add("parse")
-        self.counter.add("understand")
         return self.inner.understand(qid, text, choices, earlier)  # type: ignore[attr-defined]
