@@ -3,8 +3,10 @@
 Runs ``coneqsa`` and ``explore-eqa`` on N scenarios of the test split three ways: embedded (symbolic),
 every reasoning role on the delegating server (cache in record mode), and the same again replayed
 from the cache; then once against a server that answers HTTP 500 to everything. Prints whether the
-answers match the embedded run, and per method: model calls, HTTP requests, tokens, latency, calls
-per step, fallbacks. Asserts nothing.
+answers match the embedded run, and per method: model calls, HTTP requests (the record run starts on an
+empty cache), tokens, latency, calls and requests per step, fallbacks, and the calls by role (roles on one
+model share requests: ``understand`` is parse + urgency + dependencies, ``stop_recheck`` a stop check
+with the Finishing Module's re-check). Asserts nothing.
 
     python benchmarks/openai_backend.py [--scenes 3]
 """
@@ -42,7 +44,8 @@ def _report(label: str, run, base, wall: float) -> None:
         print(f"  {name:12s} calls {c['model_calls']:4d}  requests sent {c['requests_sent']:4d}  cache hits "
               f"{c['cache_hits']:4d}  tokens {c['prompt_tokens']}+{c['completion_tokens']}  latency "
               f"{c['latency_ms_per_call']:.1f} ms/call  steps {c['steps']}  calls/step {c['model_calls_per_step']:.2f} "
-              f"(exploration {c['exploration_calls_per_step']:.2f})  fallbacks {c['fallbacks']} "
+              f"(exploration {c['exploration_calls_per_step']:.2f}; requests/step {c['requests_per_step']:.2f})  "
+              f"fallbacks {c['fallbacks']} "
               f"{c['fallback_reasons']}")
         print(f"  {'':12s} by role {c['calls_by_role']}")
 

@@ -3,7 +3,9 @@ fallbacks and model calls per step, summed from the episodes' ``ModelCall`` even
 
 Only methods whose episodes ran roles on models get an entry, so the default (symbolic) bench's
 summary is unchanged. Calls and tokens come from the logs (a replayed run shows the recorded
-figures); ``requests_sent`` and ``cache_hits`` from the run's counters (a replayed run sends none).
+figures); ``requests_sent`` and ``cache_hits`` from the run's counters (a replayed run sends none; on a
+cold cache, requests are calls plus retries, less calls that a cache hit or an open circuit answered).
+A combined request (``understand``, ``stop_recheck``) is one call of its own role.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ def _one(episodes: Sequence[Episode]) -> dict[str, object]:
         "latency_ms_per_call": round(1000 * latency / max(len(calls), 1), 3),
         "steps": steps,
         "model_calls_per_step": round(len(calls) / max(steps, 1), 3),
+        "requests_per_step": round(counts.get("model_requests", 0) / max(steps, 1), 3),
         "exploration_calls_per_step": round(step_calls / max(steps, 1), 3),
         "calls_by_role": dict(sorted(by_role.items())),
     }
