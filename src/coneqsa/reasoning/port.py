@@ -4,7 +4,9 @@ A reasoner never sees live memory. Each call takes questions (``QuestionView``) 
 snapshots Group Memory built for them, and is batched so that a real model costs one request per
 decision: one ``assess`` call for every waiting question, one ``advise`` call for all frontiers of a
 step. The symbolic reasoner implements it offline; an OpenAI-compatible backend implements the same.
-The Parser's roles (structure, urgency, dependencies) have their own small protocols.
+The Parser's roles (structure, urgency, dependencies) have their own small protocols. A backend whose
+roles share one model may also serve several roles in one request (``reasoning/openai/reasoner.py``:
+``understand``, ``assess_with_recheck``); the modules use those only where a reasoner offers them.
 """
 
 from __future__ import annotations
