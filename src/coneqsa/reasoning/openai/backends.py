@@ -32,6 +32,7 @@ from coneqsa.reasoning.openai.cache import ReplyCache
 from coneqsa.reasoning.openai.caller import CallSink, RoleCaller
 from coneqsa.reasoning.openai.client import ChatClient, Endpoint
 from coneqsa.reasoning.openai.reasoner import OpenAIDependencies, OpenAIParser, OpenAIReasoner, OpenAIUrgency
+from coneqsa.reasoning.openai.schemas import COMBINED_PARTS
 from coneqsa.reasoning.port import DependencyInferer, QuestionParser, Reasoner
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.reasoning.urgency import UrgencyEstimator
@@ -97,7 +98,7 @@ class ModelBackends:
         if not self.uses_model(role):
             return None
         recheck = self._caller("stop_recheck", "stopping") if role == "stopping" and self.shared(
-            "stopping", "finishing") else None
+            *COMBINED_PARTS["stop_recheck"]) else None
         return OpenAIReasoner(self._caller(role), sink, blobs=blobs, fallback=fallback, recheck=recheck)
 
     def urgency(self, sink: CallSink, fallback: UrgencyEstimator) -> UrgencyEstimator:
@@ -109,7 +110,7 @@ class ModelBackends:
         urgency and dependencies share one model, its ``understand`` asks all three in one request."""
         if not self.uses_model("parse"):
             return None
-        combined = self._caller("understand", "parse") if self.shared("parse", "urgency", "dependencies") else None
+        combined = self._caller("understand", "parse") if self.shared(*COMBINED_PARTS["understand"]) else None
         return OpenAIParser(self._caller("parse"), sink, urgency, symbolic, combined)
 
     @staticmethod
