@@ -164,3 +164,31 @@ def test_custom_intrinsics_set_the_image_size():
     env = HouseholdEnv(intrinsics=CameraIntrinsics(width=64, height=48))
     obs = env.reset(_scene(), START)
     assert obs.depth.shape == (48, 64) and obs.intrinsics.width == 64
+
+
+def test_remembered_moves_and_views_equal_fresh_ones_and_are_read_only():
+    """A walk repeated on a warm environment (moves and views remembered) gives what a fresh one gives."""
+    targets = _random_targets(11, 12)
+
+    def walk(env: HouseholdEnv) -> list:
+        out = [env.reset(_scene(), START)]
+        out += [env.step(t) for t in targets]
+        return [(o.pose, o.depth.tobytes(), o.instance.tobytes()) for o in out]
+
+    warm = HouseholdEnv()
+    first = walk(warm)
+    again = walk(warm)  # every move and view now comes from the memo
+    assert again == first == walk(HouseholdEnv())
+    obs = warm.step(targets[0])
+    with pytest.raises(ValueError):
+        obs.depth[0, 0] = 0.0  # a remembered view is shared: nobody may write into it
+
+
+def test_another_scene_under_a_known_id_is_not_answered_from_the_memo():
+    env = HouseholdEnv()
+    plain = env.reset(_scene(), START)
+    moved = _scene().model_copy(update={"objects": tuple(
+        o.model_copy(update={"position": (2.0, 0.6)}) if o.id == "plant" else o for o in _scene().objects)})
+    changed = env.reset(moved, START)
+    fresh = HouseholdEnv().reset(moved, START)
+    assert changed.instance.tobytes() == fresh.instance.tobytes() != plain.instance.tobytes()

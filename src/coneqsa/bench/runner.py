@@ -148,14 +148,15 @@ def run_episodes(
         settle(ep, fresh=False)  # a resumed run: the twins of episodes finished before
     todo = [j for j in jobs if j not in results and j[0] not in twins]  # a twin's source is run or finished
     bdir = None if base_dir is None else str(base_dir)
+    # Scenario by scenario: long episodes spread over the workers, and the methods of one scene run close
+    # together, while the environment still remembers that scene's moves and views (``sim.household``).
+    order = sorted(todo, key=lambda j: (j[1], names.index(j[0])))
     if workers <= 1 or len(todo) <= 1:
         _init_worker(dataset, configs, bdir, seed, perception, config)
-        for job in todo:
+        for job in order:
             settle(_run_job(job), fresh=True)
     else:
         ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
-        # Interleave scenarios so that long episodes are spread over the workers.
-        order = sorted(todo, key=lambda j: (j[1], names.index(j[0])))
         # Workers inherit SIGINT ignored from the moment they start (no traceback even in a worker's first
         # instant); the parent's handler is back before the first result is awaited.
         main = threading.current_thread() is threading.main_thread()  # signals can be set there only

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
 from coneqsa.modules.base import Module
 from coneqsa.protocol.envelope import Message, Phase
@@ -69,12 +69,14 @@ def _copy_with(msg: Message, update: dict[str, object]) -> Message:
     return out
 
 
-@dataclass(order=True, slots=True)
-class _Entry:
+class _Entry(NamedTuple):
+    """A queued message; the heap compares entries as tuples, in C. ``seq`` is unique, so the comparison
+    never reaches ``msg``."""
+
     t: float
     phase: int
     seq: tuple[int, ...]
-    msg: Message = field(compare=False)
+    msg: Message
 
 
 class Kernel:
