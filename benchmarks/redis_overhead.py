@@ -68,6 +68,18 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _label(pid: int, redis_pid: int) -> str:
+    """``redis-server``, ``serve all`` or the role a ``coneqsa serve ROLE`` process runs."""
+    if pid == redis_pid:
+        return "redis-server"
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return str(pid)
+    i = argv.index(b"serve") if b"serve" in argv else -1
+    return argv[i + 1].decode() if 0 <= i < len(argv) - 1 else str(pid)
+
+
 def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str], redis_pid: int) -> None:
     ds = generate_dataset("test", n_scenes + 1, 0)
     warm, scenarios = ds.scenarios[0], ds.scenarios[1:]
@@ -80,10 +92,11 @@ def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str], r
         for name in names:  # warm every service (imports, numba caches, classifier) and the embedded side
             run_episode(client, keys, run, warm, name)
             run_scenario(warm, method(name), toolkit=kit)
-        emb = red = emb_cpu = red_cpu = 0.0
+        emb = red = emb_cpu = red_cpu = coord_cpu = 0.0
         msgs = 0
         _sent(client, keys)  # count from here on
         pids = [*_children(proc.pid), redis_pid]
+        start_cpu = {p: _cpu_s(p) for p in pids}
         print(f"{'episode':32s} {'steps':>5s} {'msgs':>5s} {'embedded s':>10s} {'lockstep s':>10s} {'ratio':>6s}")
         for name in names:
             for sc in scenarios:
@@ -94,6 +107,7 @@ def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str], r
                 t, c = time.perf_counter(), time.process_time()
                 r = run_episode(client, keys, run, sc, name)
                 tr = time.perf_counter() - t
+                coord_cpu += time.process_time() - c
                 red_cpu += time.process_time() - c + sum(map(_cpu_s, pids)) - others
                 assert list(map(to_line, r.events)) == list(map(to_line, e.events)), "logs differ"
                 n = _sent(client, keys)
@@ -104,6 +118,9 @@ def lockstep_vs_embedded(url: str, tmp: Path, n_scenes: int, names: list[str], r
               f"{1000 * (red - emb) / max(msgs, 1):.2f} ms of overhead per message ({msgs} messages)")
         print(f"cpu: embedded {emb_cpu:.2f} s, lockstep {red_cpu:.2f} s (coordinator + services + redis-server), "
               f"ratio {red_cpu / max(emb_cpu, 1e-9):.2f}x; load average now {os.getloadavg()[0]:.1f}")
+        per = {_label(p, redis_pid): 1000 * (_cpu_s(p) - start_cpu[p]) / max(msgs, 1) for p in pids}
+        print("cpu ms per message: coordinator " + f"{1000 * coord_cpu / max(msgs, 1):.3f}, " + ", ".join(
+            f"{k} {v:.3f}" for k, v in sorted(per.items(), key=lambda kv: -kv[1]) if v > 0.0005))
     finally:
         proc.terminate()
         proc.wait(timeout=30)

@@ -20,7 +20,7 @@ from coneqsa.modules.base import Module
 from coneqsa.protocol.envelope import Message, Phase
 from coneqsa.protocol.messages import EpisodeDrained
 
-__all__ = ["Clock", "InProcessTransport", "Kernel", "SimulatedClock", "Transport"]
+__all__ = ["Clock", "FanOutTransport", "InProcessTransport", "Kernel", "SimulatedClock", "Transport"]
 
 
 class Clock(Protocol):
@@ -41,6 +41,14 @@ class Transport(Protocol):
     """Delivers one message to one module (by name) and returns the module's outbox."""
 
     def deliver(self, module: str, msg: Message) -> list[Message]: ...
+
+
+class FanOutTransport(Transport, Protocol):
+    """A transport that hands one message to all its subscribers at once (services working in parallel)
+    and returns their outboxes in the order of ``modules``: the kernel queues them exactly as it queues
+    ``deliver``'s, one subscriber after the other, so the order of everything stays the same."""
+
+    def deliver_all(self, modules: Sequence[str], msg: Message) -> list[list[Message]]: ...
 
 
 @dataclass(slots=True)
@@ -95,6 +103,8 @@ class Kernel:
         self.log: list[Message] = []
         self.delivered = 0
         self._on_message = on_message
+        if hasattr(transport, "deliver_all"):  # chosen once: the in-process path pays nothing per message
+            self._deliver = self._deliver_fanned_out  # type: ignore[method-assign]
 
     @classmethod
     def in_process(cls, episode: str, modules: Sequence[Module], **kw) -> Kernel:
@@ -146,4 +156,20 @@ class Kernel:
             for out in self.transport.deliver(name, msg):
                 self.post(out, entry, index)
                 index += 1
+        self.delivered += 1
+
+    def _deliver_fanned_out(self, entry: _Entry) -> None:
+        """``_deliver`` over a ``FanOutTransport``: one call for all subscribers, outboxes queued in order."""
+        msg = entry.msg
+        if msg.LOGGED:
+            self.log.append(msg)
+        if self._on_message is not None:
+            self._on_message(msg)
+        subs = self._subs.get(msg.type)
+        if subs:
+            index = 0
+            for outbox in self.transport.deliver_all(subs, msg):  # type: ignore[attr-defined]
+                for out in outbox:
+                    self.post(out, entry, index)
+                    index += 1
         self.delivered += 1

@@ -15,8 +15,8 @@ class RedisBlobStore:
     """``put`` stores (or refreshes the TTL of) a blob; ``get`` raises ``KeyError`` when it is gone.
 
     The TTL must outlive an episode: a restarted service replays its inputs and reads their blobs again.
-    With ``deferred``, ``put`` only queues the blob and ``flush(pipe)`` writes the queue in the caller's
-    pipeline (a service's commit: the blobs reach Redis in the same round trip as the outbox that refers
+    With ``deferred``, ``put`` only queues the blob and ``take_pending()`` hands the queue to the caller's
+    next write (a service's commit: the blobs reach Redis in the same round trip as the outbox that refers
     to them, before anyone can read that outbox). Blobs are immutable, so the last ``cache`` ones are
     kept in the process too.
     """
@@ -36,11 +36,11 @@ class RedisBlobStore:
         with translate(self._url, "storing a blob"):
             self.client.set(self.keys.blob(key), data, ex=self.ttl_s)
 
-    def flush(self, pipe: Any) -> None:
-        """Queue the deferred puts on ``pipe`` (SET with the TTL)."""
-        for key, data in self._pending.items():
-            pipe.set(self.keys.blob(key), data, ex=self.ttl_s)
+    def take_pending(self) -> list[tuple]:
+        """The deferred puts as SET commands (with the TTL) for the caller's next write; the queue empties."""
+        cmds = [("SET", self.keys.blob(key), data, "EX", self.ttl_s) for key, data in self._pending.items()]
         self._pending.clear()
+        return cmds
 
     def get(self, key: str) -> bytes:
         data = self._cache.get(key)

@@ -1,17 +1,19 @@
 """Lockstep mode: the kernel stays the coordinator and delivers each message over Redis to the services.
 
-``RedisTransport.deliver(role, msg)`` XADDs the message once to its type's stream (every subscribing
-role's consumer group receives it, so the subscribers work in parallel; a message with a ``to`` goes
-to that role's stream of the type only) and waits for that role's reply on the episode's reply
-stream, correlated by message id. Replies read are deleted in batches (``XDEL`` of up to 64 ids, in
-the pipeline of a later exchange), so the reply stream holds only what is in flight and a few more.
-The kernel orders outboxes exactly as the embedded runtime does, hence the same logs byte for byte.
+``RedisTransport.deliver_all(roles, msg)`` (the kernel's fan-out delivery) XADDs the message once to
+its type's stream: every subscribing role's consumer group receives it, so the subscribers work in
+parallel (a message with a ``to`` goes to that role's stream of the type only). It then reads the
+episode's reply stream, correlated by (message id, role), until every addressed role has replied, and
+returns the outboxes in the kernel's subscriber order; the kernel queues them exactly as the embedded
+runtime does, hence the same logs byte for byte. Each round trip is one write on a ``Lane`` (XDEL of
+the replies already read, in batches of 64; the XADD, the first time; a blocking XREAD), so the reply
+stream holds only what is in flight and a few more. Messages travel in the wire form of ``_wire``.
 """
 
 from __future__ import annotations
 
-import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +22,6 @@ from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
 from coneqsa.methods import method as get_method
 from coneqsa.perception.config import AnnotatorConfig
-from coneqsa.protocol.codec import decode, encode
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
 from coneqsa.runtime.embedded import EpisodeResult
@@ -29,6 +30,7 @@ from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, episode_id, subscriptions
 from coneqsa.runtime.redis._errors import BrokerUnreachableError, DeliveryError
 from coneqsa.runtime.redis._keys import Keys
+from coneqsa.runtime.redis._wire import Lane, decode_outbox, entries, wire
 from coneqsa.runtime.redis.service import ensure_groups
 
 __all__ = ["RedisTransport", "new_run", "run_episode"]
@@ -41,13 +43,14 @@ def new_run(client: Any, keys: Keys, url: str = "") -> str:
 
 
 class RedisTransport:
-    """The kernel's ``Transport`` over Redis for one episode of one run (see the module docstring)."""
+    """The kernel's ``FanOutTransport`` over Redis for one episode of one run (see the module docstring)."""
 
     def __init__(self, client: Any, keys: Keys, run: str, episode: str, *, timeout_s: float = 120.0,
                  maxlen: int = 100_000, url: str = "") -> None:
         self.client, self.keys, self.run, self.episode = client, keys, run, episode
         self.timeout_s, self.maxlen, self._url = timeout_s, maxlen, url
         self.reply_key = keys.reply(run, episode)
+        self._lane = Lane(client)
         self._published: str | None = None
         self._replies: dict[tuple[str, str], dict[bytes, bytes]] = {}
         self._done: set[tuple[str, str]] = set()
@@ -56,27 +59,33 @@ class RedisTransport:
         self.sent = 0
 
     def deliver(self, module: str, msg: Message) -> list[Message]:
+        return self.deliver_all((module,), msg)[0]
+
+    def deliver_all(self, modules: Sequence[str], msg: Message) -> list[list[Message]]:
+        """Each module's outbox for ``msg``, in the order of ``modules`` (one XADD for all of them)."""
         to = getattr(msg, "to", None)
-        if to is not None and to != module:
-            return []  # addressed to another module: ``Module.handle`` would return [] and change nothing
-        deadline = time.monotonic() + self.timeout_s
+        roles = [m for m in modules if to is None or to == m]
+        if not roles:
+            return [[] for _ in modules]  # addressed to another module: ``Module.handle`` would return []
         send = None
         if msg.id != self._published:
-            send = (self.keys.stream(msg.type, to), {"m": encode(msg), "run": self.run})
-        return self._await(msg, module, deadline, send)
+            send = ("XADD", self.keys.stream(msg.type, to), "MAXLEN", "~", self.maxlen, "*",
+                    "m", wire(msg), "run", self.run)
+        self._await(msg, roles, time.monotonic() + self.timeout_s, send)
+        return [self._outbox(msg, m) if to is None or to == m else [] for m in modules]
 
-    def _await(self, msg: Message, role: str, deadline: float,
-               send: tuple[str, dict] | None = None) -> list[Message]:
-        """Send ``msg`` (when ``send``) and read replies until ``role``'s; each round trip also deletes
-        the replies already read and, the first time, adds the message: one pipeline, one round trip."""
-        key = (msg.id, role)
-        while key not in self._replies:
+    def _await(self, msg: Message, roles: list[str], deadline: float, send: tuple | None) -> None:
+        """Send ``msg`` (when ``send``) and read replies until every role's is in; each round trip also
+        deletes the replies already read and, the first time, adds the message: one write, one reply."""
+        missing = [(msg.id, r) for r in roles]
+        while any(k not in self._replies for k in missing):
             left = deadline - time.monotonic()
             if left <= 0:
+                role = next(r for i, r in missing if (i, r) not in self._replies)
                 raise DeliveryError(f"no reply from the {role} service to {msg.type} {msg.id} in {self.timeout_s:g} s "
                                     "(is `coneqsa serve all` running on this Redis and prefix?)")
             try:
-                with translate(self._url, f"delivering {msg.type} to {role}"):
+                with translate(self._url, f"delivering {msg.type} to {', '.join(roles)}"):
                     self._exchange(send, int(min(left, 1.0) * 1000) + 1)
             except BrokerUnreachableError:
                 # Redis restarting, say: retry until the deadline. A resent XADD may add the message
@@ -88,29 +97,37 @@ class RedisTransport:
             if send is not None:
                 self._published, send = msg.id, None
                 self.sent += 1
+
+    def _outbox(self, msg: Message, role: str) -> list[Message]:
+        key = (msg.id, role)
         self._done.add(key)
         fields = self._replies.pop(key)
         if fields.get(b"status") != b"ok":
             err = fields.get(b"error", b"").decode(errors="replace")
             raise DeliveryError(f"the {role} service dead-lettered {msg.type} {msg.id}: {err}")
-        return [decode(o, where=f"reply of {role}") for o in json.loads(fields[b"outbox"])]
+        return decode_outbox(fields[b"outbox"], where=f"reply of {role}")
 
-    def _exchange(self, send: tuple[str, dict] | None, block_ms: int) -> None:
-        pipe = self.client.pipeline(transaction=False)
+    def _exchange(self, send: tuple | None, block_ms: int) -> None:
+        cmds: list[tuple] = []
         if len(self._read_ids) >= 64:
-            pipe.xdel(self.reply_key, *self._read_ids)
+            cmds.append(("XDEL", self.reply_key, *self._read_ids))
             self._read_ids = []
         if send is not None:
-            pipe.xadd(send[0], send[1], maxlen=self.maxlen, approximate=True)
-        pipe.xread({self.reply_key: self._cursor}, count=256, block=block_ms)
-        got = pipe.execute()[-1]
-        for _stream, entries in got or ():
-            for eid, fields in entries:
-                self._cursor = eid
-                self._read_ids.append(eid)
-                k = (fields[b"id"].decode(), fields[b"role"].decode())
-                if k not in self._done and k not in self._replies:  # a duplicate's reply is dropped
-                    self._replies[k] = fields
+            cmds.append(send)
+        cmds.append(("XREAD", "COUNT", 256, "BLOCK", block_ms, "STREAMS", self.reply_key, self._cursor))
+        res = self._lane.call(*cmds)
+        for r in res:
+            if isinstance(r, Exception):
+                raise r
+        for _stream, eid, fields in entries(res[-1]):
+            self._cursor = eid
+            self._read_ids.append(eid)
+            k = (fields[b"id"].decode(), fields[b"role"].decode())
+            if k not in self._done and k not in self._replies:  # a duplicate's reply is dropped
+                self._replies[k] = fields
+
+    def close(self) -> None:
+        self._lane.close()
 
 
 def _inline(scenario: Scenario, base_dir: str | Path | None) -> Scenario:
@@ -144,6 +161,7 @@ def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: s
         with translate(url, "reading the model calls"):
             calls = {k.decode(): int(v) for k, v in client.hgetall(keys.calls(run, episode)).items()}
     finally:
+        transport.close()
         with translate(url, "cleaning up the episode"):
             client.delete(*run_keys)
     steps = sum(1 for e in log if e.type == "step_taken")

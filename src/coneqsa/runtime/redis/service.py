@@ -27,13 +27,14 @@ from typing import Any
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.errors import ConEQsAError, MessageError
 from coneqsa.modules.base import Module
-from coneqsa.protocol.codec import decode, to_line
+from coneqsa.protocol.codec import decode
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit
 from coneqsa.runtime.redis._client import redact, translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, build_role
 from coneqsa.runtime.redis._errors import BrokerError
 from coneqsa.runtime.redis._keys import Keys
+from coneqsa.runtime.redis._wire import Lane, entries, outbox_json
 from coneqsa.runtime.redis.blobs import RedisBlobStore
 
 __all__ = ["Service", "ServiceConfig", "dead_letters", "ensure_groups"]
@@ -125,6 +126,7 @@ class Service:
         self._toolkits: dict[str, Toolkit] = {}
         self._block = config.block_ms
         self.streams = [keys.role_stream(k, role) for k in ROLES[role].subscribes]
+        self._lane = Lane(client)
         self._episodes: OrderedDict[tuple[str, str], _Instance] = OrderedDict()
         self._log = log or (lambda _line: None)
         self._last_claim = -1e18
@@ -158,18 +160,24 @@ class Service:
             self.forget_finished()
         if not self._inbox:
             with translate(self._url, f"reading the {self.role} streams"):
-                self._take(self.client.xreadgroup(self.role, self.consumer, {s: ">" for s in self.streams},
-                                                  count=self.config.batch, block=self._block))
+                got = self._lane.call(self._read_command())[0]
+                if isinstance(got, Exception):
+                    raise got
+                self._take(got)
         while self._inbox:
             stream, eid, fields = self._inbox.popleft()
             self._process(stream, eid, fields, deliveries=1)
             n += 1
         return n
 
+    def _read_command(self) -> tuple:
+        """XREADGROUP of new entries on every stream of the role, blocking ``self._block`` ms."""
+        return ("XREADGROUP", "GROUP", self.role, self.consumer, "COUNT", self.config.batch, "BLOCK", self._block,
+                "STREAMS", *self.streams, *(">" for _ in self.streams))
+
     def _take(self, got: Any) -> None:
-        """Queue the entries of an XREADGROUP reply."""
-        for stream, entries in got or ():
-            self._inbox.extend((_s(stream), eid, fields) for eid, fields in entries)
+        """Queue the entries of a raw XREADGROUP reply."""
+        self._inbox.extend((_s(stream), eid, fields) for stream, eid, fields in entries(got))
 
     def forget_finished(self) -> None:
         """Drop the modules of episodes whose config is gone (the coordinator deletes it at the end)."""
@@ -278,7 +286,7 @@ class Service:
                       for x in (k, v - before.get(k, 0))]
             keys = [self.keys.log(run, msg.episode, self.role), self.keys.reply(run, msg.episode),
                     self.keys.calls(run, msg.episode), stream]
-            args = [inst.cursor or b"", raw, msg.id, self.role, "[" + ",".join(to_line(o) for o in outbox) + "]",
+            args = [inst.cursor or b"", raw, msg.id, self.role, outbox_json(outbox),
                     self.config.maxlen, self.config.ttl_s, eid, *deltas]
             ok, cursor = self._commit(keys, args, read_next=not self._inbox)
         if not ok:
@@ -292,13 +300,10 @@ class Service:
     def _commit(self, keys: list, args: list, *, read_next: bool) -> tuple[bool, bytes]:
         """Run the commit script (loading it once per Redis: a restarted server forgets scripts)."""
         for _attempt in range(2):
-            p = self.client.pipeline(transaction=False)
-            self.blobs.flush(p)
-            p.evalsha(_COMMIT_SHA, len(keys), *keys, *args)
+            cmds = [*self.blobs.take_pending(), ("EVALSHA", _COMMIT_SHA, len(keys), *keys, *args)]
             if read_next:
-                p.xreadgroup(self.role, self.consumer, {s: ">" for s in self.streams}, count=self.config.batch,
-                             block=self._block)
-            res = p.execute(raise_on_error=False)
+                cmds.append(self._read_command())
+            res = self._lane.call(*cmds)
             if read_next:
                 if isinstance(res[-1], Exception):
                     raise res[-1]
