@@ -215,11 +215,14 @@ def test_lockstep_equals_the_embedded_runtime_byte_for_byte_for_every_method(ser
 
 def test_each_message_sent_twice_gives_the_same_episode(services, client, dataset, kit):
     class Twice(RedisTransport):
-        def deliver(self, module, msg):
+        extra = 0
+
+        def deliver_all(self, modules, msg):
             to = getattr(msg, "to", None)
-            if msg.id != self._published and to in (None, module):
+            if msg.id != self._published and any(to in (None, m) for m in modules):
                 self.client.xadd(self.keys.stream(msg.type, to), {"m": encode(msg), "run": self.run})
-            return super().deliver(module, msg)
+                Twice.extra += 1
+            return super().deliver_all(modules, msg)
 
     keys = Keys("coneqsa")
     run = new_run(client, keys)
@@ -231,6 +234,7 @@ def test_each_message_sent_twice_gives_the_same_episode(services, client, datase
         r = run_episode(client, keys, run, dataset.scenarios[1], "coneqsa")
     finally:
         lockstep.RedisTransport = orig
+    assert Twice.extra > 100  # the kernel delivers through deliver_all: every message really went twice
     assert _lines(r.events) == _embedded(dataset, kit, 1, "coneqsa")
 
 
