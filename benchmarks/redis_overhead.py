@@ -6,7 +6,11 @@ pushes a burst of questions through one and two `coneqsa serve parser` consumers
 messages per second; then times `ask` to answer in live mode for a question memory answers.
 Also prints the CPU seconds of every process involved (coordinator, services, redis-server; Linux
 /proc), since on a loaded machine the wall time mostly measures how long woken processes wait for a core.
-Usage: python benchmarks/redis_overhead.py [--scenes 3] [--methods coneqsa,...] [--parts lockstep,parser,ask]
+The ``floor`` part times the bare round trip lockstep needs per message (XADD + blocking XREAD against
+one echoing process that reads with XREADGROUP and answers XADD + XACK in one write, on the same
+``Lane`` as the services, no handler, no codec): what a message costs over Redis at the least.
+Usage: python benchmarks/redis_overhead.py [--scenes 3] [--methods coneqsa,...] [--parts lockstep,parser,ask,floor]
+       [--unix] (Redis over a Unix socket instead of loopback TCP)
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from coneqsa.protocol.messages import QuestionAsked
 from coneqsa.runtime.embedded import Toolkit, run_scenario
 from coneqsa.runtime.redis import Keys, connect
 from coneqsa.runtime.redis._episodes import EpisodeConfig
+from coneqsa.runtime.redis._wire import Lane, entries
 from coneqsa.runtime.redis.live import ask
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
 from coneqsa.runtime.redis.testing import LocalRedis
@@ -202,16 +207,52 @@ def ask_latency(url: str, tmp: Path, n: int = 5, services: bool = False) -> list
             serve.wait(timeout=30)
 
 
+def _echo(url: str, n: int) -> None:
+    """The far end of ``round_trip``: answer ``n`` entries of ``floor:in``, each with XADD + XACK and the
+    next blocking XREADGROUP in the same write (as a service commits)."""
+    lane = Lane(connect(url))
+    read = ("XREADGROUP", "GROUP", "g", "c", "COUNT", 16, "BLOCK", 5000, "STREAMS", "floor:in", ">")
+    got = lane.call(read)[0]
+    for i in range(n):
+        _s, eid, f = entries(got)[0]
+        more = (read,) if i < n - 1 else ()
+        got = lane.call(("XADD", "floor:out", "*", "id", f[b"id"], "m", f[b"m"]), ("XACK", "floor:in", "g", eid),
+                        *more)[-1]
+
+
+def round_trip(url: str, n: int = 2000, size: int = 300) -> float:
+    """Seconds per bare lockstep round trip (see the module docstring), over ``n`` messages of ``size`` bytes."""
+    client = connect(url)
+    client.delete("floor:in", "floor:out")
+    client.xgroup_create("floor:in", "g", id="$", mkstream=True)
+    echo = subprocess.Popen([sys.executable, __file__, "--echo", url, str(n + 200)])
+    lane, cursor, body = Lane(client), b"0-0", b"x" * size
+    try:
+        for i in range(n + 200):  # the first 200 warm up
+            if i == 200:
+                t = time.perf_counter()
+            got = lane.call(("XADD", "floor:in", "*", "id", i, "m", body),
+                            ("XREAD", "COUNT", 16, "BLOCK", 5000, "STREAMS", "floor:out", cursor))[-1]
+            cursor = entries(got)[-1][1]
+        return (time.perf_counter() - t) / n
+    finally:
+        echo.wait(timeout=30)
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--echo"]:
+        _echo(sys.argv[2], int(sys.argv[3]))
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3)
     ap.add_argument("--methods", default="coneqsa,explore-eqa")
-    ap.add_argument("--parts", default="lockstep,parser,ask", help="which measures to run (comma-separated)")
+    ap.add_argument("--parts", default="lockstep,parser,ask,floor", help="which measures to run (comma-separated)")
+    ap.add_argument("--unix", action="store_true", help="talk to Redis over a Unix socket, not loopback TCP")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        srv = LocalRedis(tmp / "redis").start()
+        srv = LocalRedis(tmp / "redis", unix=args.unix).start()
         try:
             print(f"cpus: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}")
             try:
@@ -222,6 +263,10 @@ def main() -> None:
                 print("redis-py parser: pure Python (pip install hiredis for a faster one)")
             if "lockstep" in parts:
                 lockstep_vs_embedded(srv.url, tmp, args.scenes, args.methods.split(","), srv.proc.pid)
+            if "floor" in parts:
+                rt = round_trip(srv.url)
+                print(f"floor: {1e3 * rt:.3f} ms per bare round trip (XADD + XREAD <-> XREADGROUP, XADD + XACK), "
+                      f"the least a lockstep message costs over {'a Unix socket' if args.unix else 'loopback TCP'}")
             for per in (5, 1) if "parser" in parts else ():
                 for n in (1, 2):
                     q = parser_throughput(srv.url, tmp, n, n_episodes=200 // per, per_episode=per)

@@ -1,6 +1,6 @@
 """The hot path of lockstep delivery: a raw command lane over one redis-py connection, and the wire codec.
 
-``Lane.call(*commands)`` writes the commands in one send and reads their replies as the server sent
+``Lane.call(*commands)`` writes the commands in one buffer and one send and reads their replies as the server sent
 them (redis-py's connection and hiredis parser, without its per-command reply callbacks, pipeline
 bookkeeping and pool round trip: most of the client's CPU per message in lockstep). ``entries``
 reads an XREAD or XREADGROUP reply, RESP2 or RESP3.
@@ -75,13 +75,24 @@ class Lane:
         self._pool = client.connection_pool
         self._response_error = _redis().exceptions.ResponseError
         self._conn: Any = None
+        try:
+            from hiredis import pack_command  # the redis extra's C packer: args as UTF-8, as redis-py does
+        except ImportError:
+            pack_command = None
+        self._pack_command = pack_command
+
+    def _packed(self, conn: Any, commands: tuple[tuple, ...]) -> bytes:
+        """All the commands in one buffer: one ``send``, so the server wakes once for the lot."""
+        if self._pack_command is not None:
+            return b"".join(map(self._pack_command, commands))
+        return b"".join(conn.pack_commands(commands))
 
     def call(self, *commands: tuple) -> list[Any]:
         if self._conn is None:
             self._conn = self._pool.get_connection()
         conn = self._conn
         try:
-            conn.send_packed_command(conn.pack_commands(commands))
+            conn.send_packed_command([self._packed(conn, commands)])
             out: list[Any] = []
             for _ in commands:
                 try:

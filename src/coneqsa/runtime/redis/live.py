@@ -231,6 +231,8 @@ def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, met
         return kernel.run_live(EpisodeStart(scenario=sc.id, max_steps=sc.max_steps), intake, WallClock(speed),
                                stop=lambda: stop() or (t_end is not None and time.monotonic() > t_end))
     finally:
+        if isinstance(transport, RedisTransport):
+            transport.close()
         if run_keys:
             with translate(url, "cleaning up the live episode"):
                 client.delete(*run_keys)

@@ -2,7 +2,8 @@
 
 ``LocalRedis.start()`` needs the ``redis-server`` binary (Debian: ``apt-get install redis-server``);
 ``find_redis_server()`` says whether it is there. The server keeps its files in ``workdir``, so a
-restart with ``appendonly=True`` finds its AOF again. With ``tls`` (a folder from ``make_tls_files``) it
+restart with ``appendonly=True`` finds its AOF again; with ``unix`` its URL is the server's Unix socket.
+With ``tls`` (a folder from ``make_tls_files``) it
 listens on TLS only and its URL is ``rediss://`` with the test CA in the query.
 """
 
@@ -55,11 +56,14 @@ class LocalRedis:
     appendonly: bool = False
     password: str | None = None
     tls: Path | None = None
+    unix: bool = False  # also listen on ``workdir/redis.sock`` and give a ``unix://`` URL (no TCP stack)
     proc: subprocess.Popen | None = None
 
     @property
     def url(self) -> str:
         auth = f"default:{self.password}@" if self.password else ""
+        if self.unix:  # without the password: a unix:// URL carries none here
+            return f"unix://{self.workdir.resolve() / 'redis.sock'}?db=0"
         if self.tls is not None:
             return f"rediss://{auth}127.0.0.1:{self.port}/0?ssl_ca_certs={self.tls / 'ca.crt'}"
         return f"redis://{auth}127.0.0.1:{self.port}/0"
@@ -77,6 +81,8 @@ class LocalRedis:
                          str(self.tls / "ca.crt"), "--tls-auth-clients", "no"]
         if self.password:
             args += ["--requirepass", self.password]
+        if self.unix:
+            args += ["--unixsocket", str(self.workdir.resolve() / "redis.sock"), "--unixsocketperm", "700"]
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
