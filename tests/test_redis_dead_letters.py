@@ -19,10 +19,12 @@ if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.modules.parser import ParserModule
 from coneqsa.protocol.codec import encode
-from coneqsa.protocol.messages import QuestionAsked
+from coneqsa.protocol.messages import QuestionAsked, Tick
 from coneqsa.runtime.embedded import Toolkit
-from coneqsa.runtime.redis import Keys, connect
+from coneqsa.runtime.redis import DeliveryError, Keys, connect
 from coneqsa.runtime.redis._episodes import EpisodeConfig
+from coneqsa.runtime.redis._wire import outbox_json
+from coneqsa.runtime.redis.lockstep import RedisTransport
 from coneqsa.runtime.redis.service import Service, ServiceConfig, dead_letters
 from coneqsa.runtime.redis.testing import LocalRedis
 
@@ -121,3 +123,24 @@ def test_an_entry_delivered_too_often_is_dead_lettered_by_xautoclaim_without_run
     replies = _replies(client, keys, run, cfg.episode)
     assert replies[bad.id]["status"] == "dead" and replies[good.id]["status"] == "ok"
     assert client.xpending(stream, "parser")["pending"] == 0 and (svc.handled, svc.dead_lettered) == (1, 1)
+
+
+def test_fan_out_returns_outboxes_in_subscriber_order_and_a_dead_letter_stops_the_wait_at_once(client):
+    """Replies come back in any order; ``deliver_all`` gives them in the kernel's order. One dead-lettered
+    reply fails the delivery with the role's reason at once, even while another role has not replied."""
+    keys, run = Keys("fanout"), "r1"
+    transport = RedisTransport(client, keys, run, "e", timeout_s=30.0)
+    reply = keys.reply(run, "e")
+    asked = QuestionAsked(t=1.0, qid="q", text="Is the stove on?", choices=("Yes", "No"), id="e#1", episode="e")
+    tick = Tick(t=1.0, id="e#2", episode="e")
+    client.xadd(reply, {"id": "e#1", "role": "pool", "status": "ok", "outbox": outbox_json([Tick(t=2.0)])})
+    client.xadd(reply, {"id": "e#1", "role": "finishing", "status": "ok", "outbox": outbox_json([])})
+    client.xadd(reply, {"id": "e#1", "role": "pool", "status": "ok", "outbox": b"[]"})  # a duplicate: dropped
+    assert transport.deliver_all(["finishing", "pool"], asked) == [[], [Tick(t=2.0)]]
+    client.xadd(reply, {"id": "e#2", "role": "planner", "status": "dead", "error": "malformed: on purpose"})
+    t0 = time.monotonic()
+    with pytest.raises(DeliveryError, match="planner service dead-lettered tick e#2: malformed: on purpose"):
+        transport.deliver_all(["stopping", "planner"], tick)  # stopping never replies
+    assert time.monotonic() - t0 < 10.0  # far below the 30 s timeout
+    assert [json.loads(f[b"m"])["id"] for _, f in client.xrange(keys.stream("question_asked"))] == ["e#1"]
+    transport.close()

@@ -71,14 +71,22 @@ class RedisTransport:
         if msg.id != self._published:
             send = ("XADD", self.keys.stream(msg.type, to), "MAXLEN", "~", self.maxlen, "*",
                     "m", wire(msg), "run", self.run)
-        self._await(msg, roles, time.monotonic() + self.timeout_s, send)
+        dead = self._await(msg, roles, time.monotonic() + self.timeout_s, send)
+        if dead is not None:
+            self._outbox(msg, dead)  # raises the DeliveryError, without waiting for the other roles
         return [self._outbox(msg, m) if to is None or to == m else [] for m in modules]
 
-    def _await(self, msg: Message, roles: list[str], deadline: float, send: tuple | None) -> None:
-        """Send ``msg`` (when ``send``) and read replies until every role's is in; each round trip also
-        deletes the replies already read and, the first time, adds the message: one write, one reply."""
+    def _await(self, msg: Message, roles: list[str], deadline: float, send: tuple | None) -> str | None:
+        """Send ``msg`` (when ``send``) and read replies until every role's is in, or one says the
+        message was dead-lettered (that role is returned); each round trip also deletes the replies
+        already read and, the first time, adds the message: one write, one reply."""
         missing = [(msg.id, r) for r in roles]
-        while any(k not in self._replies for k in missing):
+        while True:
+            got = [self._replies.get(k) for k in missing]
+            dead = next((r for (_i, r), f in zip(missing, got, strict=True)
+                         if f is not None and f.get(b"status") != b"ok"), None)
+            if dead is not None or all(f is not None for f in got):
+                return dead
             left = deadline - time.monotonic()
             if left <= 0:
                 role = next(r for i, r in missing if (i, r) not in self._replies)
