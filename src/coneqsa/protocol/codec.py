@@ -33,8 +33,9 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
 
 def to_line(msg: Message) -> str:
     """Canonical one-line JSON of a message (no trailing newline): pydantic's compact serialisation, in
-    field order, UTF-8 unescaped. (It writes a float under 1e-4 positionally, ``0.00001``, where
-    ``json.dumps`` writes ``1e-05``; both decode to the same float.)"""
+    field order, UTF-8 unescaped, non-finite floats as ``Infinity``/``NaN`` (``Message.model_config``). It
+    writes a float under 1e-4 positionally, ``0.00001``, where ``json.dumps`` writes ``1e-05``; both
+    decode to the same float."""
     return msg.model_dump_json()
 
 

@@ -48,7 +48,8 @@ class Message(BaseModel):
     ``LOGGED`` says whether the episode log records it.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # Infinity and NaN travel as JSON's common extension (``Infinity``), as ``json.dumps`` writes them.
+    model_config = ConfigDict(frozen=True, extra="forbid", ser_json_inf_nan="constants")
 
     PHASE: ClassVar[Phase | None] = None
     LOGGED: ClassVar[bool] = False

@@ -5,11 +5,9 @@ them (redis-py's connection and hiredis parser, without its per-command reply ca
 bookkeeping and pool round trip: most of the client's CPU per message in lockstep). ``entries``
 reads an XREAD or XREADGROUP reply, RESP2 or RESP3.
 
-``wire(msg)`` is the message as JSON made by pydantic's serializer (several times faster than the
-canonical ``codec.to_line`` on large messages). It is not byte-identical to ``to_line`` in general
-(number formatting may differ), but it decodes to an equal message: floats are written in their
-shortest round-trip form, and non-finite floats as ``Infinity``/``NaN``, which ``decode`` reads back.
-Logs and files are still written with ``to_line``; only Redis sees the wire form.
+``wire(msg)`` is the codec's canonical form (``codec.encode``: pydantic's serializer, the bytes of the
+episode log's lines; non-finite floats as ``Infinity``/``NaN``, which ``decode`` reads back), and an
+outbox travels as one JSON array of those.
 """
 
 from __future__ import annotations
@@ -19,7 +17,7 @@ from typing import Any
 import pydantic_core
 from pydantic import TypeAdapter, ValidationError
 
-from coneqsa.protocol.codec import AnyMessage, decode
+from coneqsa.protocol.codec import AnyMessage, decode, encode
 from coneqsa.protocol.envelope import Message
 from coneqsa.runtime.redis._client import _redis
 
@@ -29,13 +27,13 @@ _OUTBOX: TypeAdapter[list[Any]] = TypeAdapter(list[AnyMessage])
 
 
 def wire(msg: Message) -> bytes:
-    """``msg`` as JSON for Redis; ``decode(wire(msg)) == msg`` (see the module docstring)."""
-    return pydantic_core.to_json(msg.model_dump(mode="json"), inf_nan_mode="constants")
+    """``msg`` as JSON for Redis; ``decode(wire(msg)) == msg``."""
+    return encode(msg)
 
 
 def outbox_json(outbox: list[Message]) -> bytes:
     """An outbox as one JSON array of wire-form messages."""
-    return pydantic_core.to_json([m.model_dump(mode="json") for m in outbox], inf_nan_mode="constants")
+    return b"[" + b",".join(encode(m) for m in outbox) + b"]"
 
 
 def decode_outbox(data: bytes, where: str) -> list[Message]:
