@@ -34,7 +34,7 @@ from coneqsa.protocol.messages import (
 )
 from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
-__all__ = ["FinishingConfig", "FinishingModule", "Waiting"]
+__all__ = ["FinishingConfig", "FinishingModule", "TracksWaiting", "Waiting"]
 
 
 @dataclass(slots=True)
@@ -53,6 +53,29 @@ class Waiting:
             self.current = None
 
 
+class TracksWaiting:
+    """The handlers that fold a module's ``Waiting`` from the Question Pool's and the Planner's messages
+    (mixed into the Finishing and the Stopping Modules, which subscribe to those four kinds)."""
+
+    _wait: Waiting
+
+    def on_pool_updated(self, msg: PoolUpdated) -> Outbox:
+        self._wait.pool = tuple(e.qid for e in msg.entries)
+        return []
+
+    def on_selected(self, msg: Selected) -> Outbox:
+        self._wait.current = msg.qid
+        return []
+
+    def on_preempted(self, msg: Preempted) -> Outbox:
+        self._wait.current = None
+        return []
+
+    def on_answered(self, msg: Answered) -> Outbox:
+        self._wait.answered(msg.qid)
+        return []
+
+
 @dataclass(frozen=True, slots=True)
 class FinishingConfig:
     """``tau_direct``: memory answers a question at or above this confidence."""
@@ -61,7 +84,7 @@ class FinishingConfig:
     tau_direct: float = 0.8
 
 
-class FinishingModule(Module):
+class FinishingModule(TracksWaiting, Module):
     name = "finishing"
     subscribes = (QuestionParsed, SettleRequested, MemoryChanged, PoolUpdated, Selected, Preempted, Answered,
                   StepTaken, EvidenceProvided, Prechecked)
@@ -79,22 +102,6 @@ class FinishingModule(Module):
                 tuple(self._carried.values()))
 
     # ----------------------------------------------------------------------------- what it tracks
-    def on_pool_updated(self, msg: PoolUpdated) -> Outbox:
-        self._wait.pool = tuple(e.qid for e in msg.entries)
-        return []
-
-    def on_selected(self, msg: Selected) -> Outbox:
-        self._wait.current = msg.qid
-        return []
-
-    def on_preempted(self, msg: Preempted) -> Outbox:
-        self._wait.current = None
-        return []
-
-    def on_answered(self, msg: Answered) -> Outbox:
-        self._wait.answered(msg.qid)
-        return []
-
     def on_prechecked(self, msg: Prechecked) -> Outbox:
         tag = getattr(self.reasoner, "reuse_tag", "")
         if tag and msg.assessed_by == tag:  # only the newest step's, and only from this module's model

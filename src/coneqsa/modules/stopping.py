@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from coneqsa.modules.answering import carried_assessment, snapshot_digest
 from coneqsa.modules.base import Module, Outbox
-from coneqsa.modules.finishing import Waiting
+from coneqsa.modules.finishing import TracksWaiting, Waiting
 from coneqsa.protocol.messages import (
     Answered,
     AnswerRequested,
@@ -42,7 +42,7 @@ class StoppingConfig:
     ungrounded_steps: int = 1
 
 
-class StoppingModule(Module):
+class StoppingModule(TracksWaiting, Module):
     name = "stopping"
     subscribes = (QuestionParsed, StopRequested, EvidenceProvided, PoolUpdated, Selected, Preempted, Answered)
 
@@ -62,22 +62,6 @@ class StoppingModule(Module):
 
     def on_question_parsed(self, msg: QuestionParsed) -> Outbox:
         self._questions[msg.qid] = msg
-        return []
-
-    def on_pool_updated(self, msg: PoolUpdated) -> Outbox:
-        self._wait.pool = tuple(e.qid for e in msg.entries)
-        return []
-
-    def on_selected(self, msg: Selected) -> Outbox:
-        self._wait.current = msg.qid
-        return []
-
-    def on_preempted(self, msg: Preempted) -> Outbox:
-        self._wait.current = None
-        return []
-
-    def on_answered(self, msg: Answered) -> Outbox:
-        self._wait.answered(msg.qid)
         return []
 
     def on_stop_requested(self, msg: StopRequested) -> Outbox:
