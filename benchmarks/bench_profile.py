@@ -29,15 +29,16 @@ def main() -> None:
     names = list(method_names()) if args.methods == "all" else args.methods.split(",")
     ds = generate_dataset("test", args.scenes, 0)
     prof = cProfile.Profile() if args.profile else None
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if prof:
         prof.enable()
     run = run_episodes(ds, names, workers=1)
     if prof:
         prof.disable()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = sum(e.steps for e in run.episodes)
-    print(f"{len(run.episodes)} episodes, {steps} steps, {wall:.2f} s, {1000 * wall / max(steps, 1):.2f} ms/step")
+    print(f"{len(run.episodes)} episodes, {steps} steps, {wall:.2f} s, {1000 * wall / max(steps, 1):.2f} ms/step "
+          f"(CPU {cpu:.2f} s, {1000 * cpu / max(steps, 1):.2f} ms/step)")
     for name in names:
         eps = run.by_method(name)
         n = sum(e.steps for e in eps)

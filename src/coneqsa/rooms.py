@@ -9,11 +9,14 @@ from coneqsa.catalog import ROOM_TYPES
 
 __all__ = ["room_matches", "room_type_of"]
 
+#: The room types, longest first, so that "dining room" is found before "room" would be.
+_TYPES_LONGEST_FIRST = tuple(sorted(ROOM_TYPES, key=len, reverse=True))
+
 
 def room_type_of(label: str) -> str | None:
     """The room type a room label names: "master bedroom" -> "bedroom", "kitchen" -> "kitchen"."""
     low = label.lower()
-    for t in sorted(ROOM_TYPES, key=len, reverse=True):
+    for t in _TYPES_LONGEST_FIRST:
         if t in low:
             return t
     return None
