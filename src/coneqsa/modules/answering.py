@@ -61,7 +61,7 @@ class AnsweringModule(Module):
             self.reasoner.reused()  # type: ignore[attr-defined]
             letter, conf = req.letter, req.confidence
         else:
-            a = self.reasoner.assess([AssessRequest(self._questions[req.qid].view(), snap)])[0]
+            a = self.reasoner.assess([AssessRequest(self.question_view(self._questions[req.qid]), snap)])[0]
             letter, conf = a.letter, a.confidence
         return [Answered(t=msg.t, qid=req.qid, answer=letter, confidence=round(conf, 6),
                          direct=req.used_steps == 0, budget_spent=req.budget_spent)]

@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
 from coneqsa.protocol.envelope import Message
+from coneqsa.protocol.evidence import QuestionView
 from coneqsa.protocol.messages import EvidenceRequested, QuestionParsed
 
 __all__ = ["Module", "Outbox"]
@@ -29,6 +30,7 @@ class Module:
 
     def __init__(self) -> None:
         self._handled: set[str] = set()
+        self._question_views: dict[str, tuple[QuestionParsed, QuestionView]] = {}
         self._dispatch: dict[str, Callable[[Any], Outbox]] = {
             k.model_fields["type"].default: getattr(self, f"on_{k.model_fields['type'].default}")
             for k in self.subscribes
@@ -50,8 +52,17 @@ class Module:
 
     def ask_evidence(self, t: float, purpose: str, *questions: QuestionParsed) -> EvidenceRequested:
         """A request to Group Memory for one snapshot per question; the reply comes back with ``purpose``."""
-        views = tuple(q.view() for q in questions)
+        views = tuple(self.question_view(q) for q in questions)
         return EvidenceRequested(t=t, requester=self.name, purpose=purpose, questions=views)
+
+    def question_view(self, q: QuestionParsed) -> QuestionView:
+        """``q.view()``, built once per parsed message (a frozen message always gives the same view)."""
+        hit = self._question_views.get(q.qid)
+        if hit is None or hit[0] is not q:
+            if len(self._question_views) > 256:
+                self._question_views.clear()
+            hit = self._question_views[q.qid] = (q, q.view())
+        return hit[1]
 
     def state(self) -> Sequence[Any]:
         """The module's state as plain data (for replay checks); subclasses list their fields."""

@@ -122,6 +122,6 @@ class FinishingModule(Module):
 
     def _answerable(self, snapshots: tuple[EvidenceSnapshot, ...]) -> dict[str, Assessment]:
         """The questions memory answers at ``tau_direct`` or above, with their assessment (one batched call)."""
-        reqs = [AssessRequest(self._questions[s.qid].view(), s) for s in snapshots]
+        reqs = [AssessRequest(self.question_view(self._questions[s.qid]), s) for s in snapshots]
         return {r.question.qid: a for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)
                 if a.confidence >= self.config.tau_direct}

@@ -102,6 +102,8 @@ class Planner(Module):
         self._looked_around = False
         self._tick_at: float | None = None
         self._summary = MapSummary()
+        # Frontier views built at earlier steps: most frontiers are unchanged by one more view.
+        self._frontier_views: dict[tuple, FrontierView] = {}
 
     def state(self) -> tuple:
         return (self._scenario, tuple(self._questions), self._pool, self._mode, self._current, self._settling,
@@ -199,7 +201,7 @@ class Planner(Module):
         if self._mode is not _Mode.PLANNING or self._current is None or self._pose is None:
             return []
         qid = self._current
-        q = self._questions[qid].view()
+        q = self.question_view(self._questions[qid])
         pose = self._pose
         target = self.explorer.next_target(q, pose, self.map, self._summary.frontiers, msg.snapshots[0])
         if target is None and (not self._looked_around or (self._used.get(qid, 0) == 0 and self.config.min_one_step)):
@@ -270,9 +272,18 @@ class Planner(Module):
             around = labels[i * n + len(_PROBE_NEAR):(i + 1) * n]
             room = next((lab for lab in near if lab is not None), None)
             blocked = near_any(f.centroid, self.dead_ends)
-            views.append(FrontierView.model_construct(
-                centroid=f.centroid, gain_m2=f.unexplored_gain, cell=f.cell, room=room,
-                probe_rooms=tuple(lab for lab in around if lab is not None), blocked=blocked))
+            probe_rooms = tuple(lab for lab in around if lab is not None)
+            # A frontier's centroid is a function of its cell and the map's origin, and its gain is
+            # never -0.0 (a count of cells times the cell area), so equal keys give equal views.
+            key = (amap.origin, f.cell, f.unexplored_gain, room, probe_rooms, blocked)
+            view = self._frontier_views.get(key)
+            if view is None:
+                if len(self._frontier_views) > 4096:
+                    self._frontier_views.clear()
+                view = self._frontier_views[key] = FrontierView.model_construct(
+                    centroid=f.centroid, gain_m2=f.unexplored_gain, cell=f.cell, room=room,
+                    probe_rooms=probe_rooms, blocked=blocked)
+            views.append(view)
             if room is not None and not blocked:
                 open_m2[room] = open_m2.get(room, 0.0) + f.unexplored_gain
         self._summary = MapSummary.model_construct(

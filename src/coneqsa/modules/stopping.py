@@ -62,7 +62,7 @@ class StoppingModule(Module):
         req = self._pending.pop(msg.purpose, None)
         if req is None:
             return []
-        q = self._questions[req.qid].view()
+        q = self.question_view(self._questions[req.qid])
         snap = msg.snapshots[0]
         a = self.reasoner.assess([AssessRequest(q, snap)])[0]
         conf = a.confidence
