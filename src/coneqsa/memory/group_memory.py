@@ -18,6 +18,8 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+import numpy as np
+
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.memory.object_map import ObjectMap, ObjectTrack
 from coneqsa.memory.retriever import FaissRetriever, TextEmbedder, normalize_label
@@ -81,11 +83,13 @@ class GroupMemory:
         # Item views by (item id, score): an item never changes, and its score for a question is the same
         # at every step, so each step's retrieval mostly finds views already built.
         self._item_views: dict[tuple[int, float, float], MemoryItemView] = {}
+        self._saw_lists: dict[tuple[str, ...], list[bool]] = {}
 
     def reset(self, scope: str | None = None) -> None:
         """Forgets everything."""
         self._views: dict[int, TrackView] = {}
         self._item_views = {}
+        self._saw_lists = {}
         self.objects.reset()
         self.retriever.reset()
         self._items.clear()
@@ -140,13 +144,24 @@ class GroupMemory:
         wanted = [" ".join(t.split()) for t in (normalize_label(t) for t in targets) if t]
         if not wanted:
             return [(self._items[i], s) for i, s in self.retriever.search(query, k)]
-        scored = []
-        for item_id, score in self.retriever.search(query, len(self.retriever)):
-            names = self._names[item_id]
-            bonus = self.target_bonus if any(t in names for t in wanted) else 0.0
-            scored.append((score + bonus, item_id))
-        scored.sort(key=lambda s: (-s[0], s[1]))
-        return [(self._items[i], s) for s, i in scored[:k]]
+        if k <= 0:
+            return []
+        ids, scores = self.retriever.scores(query)
+        total = scores + np.where(self._saw(tuple(wanted))[ids], self.target_bonus, 0.0)
+        order = np.lexsort((ids, -total))[:k]  # score descending, then item id (ids are distinct)
+        return [(self._items[i], s) for i, s in zip(ids[order].tolist(), total[order].tolist(), strict=True)]
+
+    def _saw(self, wanted: tuple[str, ...]) -> np.ndarray:
+        """Per item id, whether the item saw one of ``wanted`` (normalised targets); items never change,
+        so each list only grows with the items added since it was last asked for."""
+        hits = self._saw_lists.get(wanted)
+        if hits is None:
+            if len(self._saw_lists) > 64:
+                self._saw_lists.clear()
+            hits = self._saw_lists[wanted] = []
+        for names in self._names[len(hits):]:
+            hits.append(any(t in names for t in wanted))
+        return np.array(hits, dtype=bool)
 
     def retrieve(self, query: str, k: int = 5, targets: Iterable[str] = ()) -> list[MemoryItem]:
         """The ``k`` best items for ``query``; items that saw a target are boosted (module docstring)."""

@@ -8,6 +8,7 @@ and gives the same ranking on every machine and every run (stable hashes, never 
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import zlib
 from typing import Protocol, runtime_checkable
@@ -52,18 +53,40 @@ class HashingEmbedder:
                                                                        f"must be >= 1, got {dim}")])
         self.dim = int(dim)
         self.bigram_weight = float(bigram_weight)
+        self._buckets: dict[str, int] = {}  # feature -> bucket: a pure function of the feature and dim
 
     def _bucket(self, feature: str) -> int:
-        return zlib.crc32(feature.encode("utf-8")) % self.dim
+        b = self._buckets.get(feature)
+        if b is None:
+            if len(self._buckets) > 65536:
+                self._buckets.clear()
+            b = self._buckets[feature] = zlib.crc32(feature.encode("utf-8")) % self.dim
+        return b
+
+    def _exact(self, n_terms: int) -> bool:
+        """Whether summing ``n_terms`` terms of 1.0 and the bigram weight is exact in float32 in any
+        order (each sum a multiple of the weight's power-of-two denominator below 2**24), so a float64
+        ``bincount`` gives the float32 row that adding the terms one by one gives."""
+        w = self.bigram_weight
+        if not math.isfinite(w):
+            return False
+        _, den = w.as_integer_ratio()
+        return den.bit_count() == 1 and n_terms * max(1.0, abs(w)) * den < 2**24
 
     def embed(self, texts: list[str]) -> np.ndarray:
         out = np.zeros((len(texts), self.dim), dtype=np.float32)
         for row, text in enumerate(texts):
             words = content_words(text)
+            pairs = [f"{a} {b}" for a, b in itertools.pairwise(words)]
+            if self._exact(len(words) + len(pairs)):
+                idx = np.array([self._bucket(f) for f in (*words, *pairs)], dtype=np.int64)
+                weights = np.concatenate((np.ones(len(words)), np.full(len(pairs), self.bigram_weight)))
+                out[row] = np.bincount(idx, weights, minlength=self.dim)
+                continue
             for w in words:
                 out[row, self._bucket(w)] += 1.0
-            for a, b in itertools.pairwise(words):
-                out[row, self._bucket(f"{a} {b}")] += self.bigram_weight
+            for f in pairs:
+                out[row, self._bucket(f)] += self.bigram_weight
         norms = np.linalg.norm(out, axis=1, keepdims=True)
         np.divide(out, norms, out=out, where=norms > 0)
         return out
@@ -100,16 +123,35 @@ class FaissRetriever:
         self._ids.append(int(item_id))
         self._known.add(int(item_id))
 
-    def search(self, query: str, k: int) -> list[tuple[int, float]]:
-        """The ``k`` best (item_id, cosine score) pairs for ``query``."""
-        n = len(self._ids)
-        if k <= 0 or n == 0:
-            return []
+    def _query(self, query: str) -> np.ndarray:
         vec = self._queries.get(query)
         if vec is None:
             if len(self._queries) > 256:
                 self._queries.clear()
             vec = self._queries[query] = np.ascontiguousarray(self.embedder.embed([query]), dtype=np.float32)
+        return vec
+
+    def scores(self, query: str) -> tuple[np.ndarray, np.ndarray]:
+        """Every item's id and cosine score for ``query``, rounded as ``search`` rounds them, in no
+        particular order.
+
+        ``np.round`` to 6 decimals equals Python's ``round`` here: a float32 score times 1e6 is exact
+        in float64 (24 + 20 bits), both round that exact value half to even, and both return the
+        double nearest the rounded decimal."""
+        n = len(self._ids)
+        if n == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.float64)
+        scores, rows = self._index.search(self._query(query), n)
+        ok = rows[0] >= 0
+        ids = np.asarray(self._ids, dtype=np.int64)[rows[0][ok]]
+        return ids, np.round(scores[0][ok].astype(np.float64), _SCORE_DECIMALS)
+
+    def search(self, query: str, k: int) -> list[tuple[int, float]]:
+        """The ``k`` best (item_id, cosine score) pairs for ``query``."""
+        n = len(self._ids)
+        if k <= 0 or n == 0:
+            return []
+        vec = self._query(query)
         fetch = min(n, 2 * k + 16)
         while True:
             scores, rows = self._index.search(vec, fetch)
