@@ -196,7 +196,10 @@ class NavGrid:
     """
 
     def __init__(self, free: np.ndarray, origin: tuple[float, float], resolution: float) -> None:
-        self.free: np.ndarray = np.ascontiguousarray(free, dtype=np.bool_)
+        # An own, read-only copy: the labels and cached distance fields below describe it for good.
+        self.free: np.ndarray = np.array(free, dtype=np.bool_, order="C", copy=True)
+        self.free.flags.writeable = False
+        self._fields: dict[int, np.ndarray] = {}
         self.origin: tuple[float, float] = (float(origin[0]), float(origin[1]))
         self.resolution: float = float(resolution)
         raw, count = _label(self.free)
@@ -342,10 +345,18 @@ class NavGrid:
         return pts
 
     def distance_field(self, goal_xy: tuple[float, float]) -> np.ndarray:
-        """8-connected geodesic distance (m) from each cell to ``goal_xy``'s cell, inf if unreachable."""
+        """8-connected geodesic distance (m) from each cell to ``goal_xy``'s cell, inf if unreachable.
+
+        Computed once per goal cell (the grid never changes) and shared: the array is read-only."""
         goal = self._free_cell(goal_xy[0], goal_xy[1], "distance-field goal")
-        dist, _ = _search(self.free, goal, -1, self.resolution)
-        return dist.reshape(self.free.shape)
+        field = self._fields.get(goal)
+        if field is None:
+            if len(self._fields) > 16:
+                self._fields.clear()
+            dist, _ = _search(self.free, goal, -1, self.resolution)
+            field = self._fields[goal] = dist.reshape(self.free.shape)
+            field.flags.writeable = False
+        return field
 
 
 def path_length(points: np.ndarray) -> float:
