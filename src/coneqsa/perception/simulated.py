@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, opposite_state
@@ -197,7 +198,7 @@ class SimulatedAnnotator:
         slot = np.searchsorted(nonempty, visible)
         s, e = starts[visible], ends[visible]
         npx = counts[visible]
-        dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
+        dist = _segment_medians(d, s, e)
         u, v = rays
         k = visible.size
         groups = starts[nonempty]
@@ -349,13 +350,17 @@ class SimulatedAnnotator:
         return out
 
 
-def _median(a: np.ndarray) -> float:
-    n = a.size
-    k = n // 2
-    if n % 2:
-        return float(np.partition(a, k)[k])
-    part = np.partition(a, (k - 1, k))
-    return float(0.5 * (part[k - 1] + part[k]))
+@numba.njit(cache=True)
+def _segment_medians(values, starts, ends):
+    """The median of each non-empty ``values[starts[i]:ends[i]]`` (the mean of the two middle values of
+    an even count): the order statistics ``np.partition`` would pick, averaged the same way."""
+    out = np.empty(starts.size)
+    for i in range(starts.size):
+        seg = np.sort(values[starts[i]:ends[i]])
+        n = seg.size
+        k = n // 2
+        out[i] = seg[k] if n % 2 else 0.5 * (seg[k - 1] + seg[k])
+    return out
 
 
 class _SceneTables:
