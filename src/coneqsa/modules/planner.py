@@ -104,6 +104,9 @@ class Planner(Module):
         self._summary = MapSummary()
         # Frontier views built at earlier steps: most frontiers are unchanged by one more view.
         self._frontier_views: dict[tuple, FrontierView] = {}
+        # Per frontier centroid: how many dead ends were checked, and whether one was near. Dead ends
+        # are only appended (or all cleared), so only the new ones need a look.
+        self._blocked: dict[tuple[float, float], tuple[int, bool]] = {}
 
     def state(self) -> tuple:
         return (self._scenario, tuple(self._questions), self._pool, self._mode, self._current, self._settling,
@@ -187,6 +190,7 @@ class Planner(Module):
         """Explore-EQA: the question starts from empty memory and an empty map, but for the latest view."""
         self.map.reset()
         self.dead_ends.clear()
+        self._blocked.clear()
         if self._last_obs is not None:
             self._integrate(self._last_obs)
         return [MemoryReset(t=t, qid=qid), MapPublished(t=t, summary=self._publish())]
@@ -257,6 +261,17 @@ class Planner(Module):
                           instance=_NO_INSTANCE, intrinsics=intr)
         self.map.integrate(obs, msg.record.room or None)
 
+    def _near_dead_end(self, xy: tuple[float, float]) -> bool:
+        """``near_any(xy, self.dead_ends)``, looking only at the dead ends added since last asked."""
+        checked, hit = self._blocked.get(xy, (0, False))
+        n = len(self.dead_ends)
+        if not hit and checked < n:
+            hit = near_any(xy, self.dead_ends[checked:])
+        if len(self._blocked) > 4096:
+            self._blocked.clear()
+        self._blocked[xy] = (n, hit)
+        return hit
+
     def _publish(self) -> MapSummary:
         """The map summary others may see: rooms seen, frontiers with the rooms around them, dead ends."""
         amap = self.map
@@ -271,7 +286,7 @@ class Planner(Module):
             near = labels[i * n:i * n + len(_PROBE_NEAR)]
             around = labels[i * n + len(_PROBE_NEAR):(i + 1) * n]
             room = next((lab for lab in near if lab is not None), None)
-            blocked = near_any(f.centroid, self.dead_ends)
+            blocked = self._near_dead_end(f.centroid)
             probe_rooms = tuple(lab for lab in around if lab is not None)
             # A frontier's centroid is a function of its cell and the map's origin, and its gain is
             # never -0.0 (a count of cells times the cell area), so equal keys give equal views.
