@@ -38,6 +38,10 @@ def category_rgb(category: str) -> tuple[int, int, int]:
     return (64 + (h & 0xFF) % 192, 64 + ((h >> 8) & 0xFF) % 192, 64 + ((h >> 16) & 0xFF) % 192)
 
 
+#: Metres: how far beyond a culling bound a box must lie (rounding in the slab test is ~1e-14 m).
+_CULL_MARGIN = 1e-6
+
+
 @numba.njit(cache=True)
 def _render(boxes, inst, full, px, py, cos_y, sin_y, xcam, ycam, cam_h, ceil_h, max_depth,
             depth, out_inst):
@@ -47,6 +51,24 @@ def _render(boxes, inst, full, px, py, cos_y, sin_y, xcam, ycam, cam_h, ceil_h, 
     tin = np.empty(n)
     tout = np.empty(n)
     cand = np.empty(n, dtype=np.int64)
+    # A ray's parameter is the forward coordinate of its points, so a box whose footprint lies wholly
+    # behind the camera is never entered, and one wholly beyond ``max_depth`` only offers hits that the
+    # clamp below turns into "nothing in range" anyway: both are left out (in order, and with a margin
+    # far above rounding), which changes no pixel.
+    keep = np.empty(n, dtype=np.int64)
+    n_keep = 0
+    for k in range(n):
+        f_lo = np.inf
+        f_hi = -np.inf
+        for cx in (boxes[k, 0], boxes[k, 2]):
+            for cy in (boxes[k, 1], boxes[k, 3]):
+                f = (cx - px) * cos_y + (cy - py) * sin_y
+                f_lo = min(f_lo, f)
+                f_hi = max(f_hi, f)
+        if f_hi < -_CULL_MARGIN or f_lo > max_depth + _CULL_MARGIN:
+            continue
+        keep[n_keep] = k
+        n_keep += 1
     for u in range(width):
         # Horizontal ray with unit forward component, so the ray parameter is the planar depth.
         dx = cos_y + xcam[u] * sin_y
@@ -54,7 +76,8 @@ def _render(boxes, inst, full, px, py, cos_y, sin_y, xcam, ycam, cam_h, ceil_h, 
         t_occ = np.inf
         occ = NO_INSTANCE
         m = 0
-        for k in range(n):
+        for kk in range(n_keep):
+            k = keep[kk]
             t0 = 0.0
             t1 = np.inf
             if abs(dx) < 1e-12:
