@@ -1,10 +1,10 @@
-"""The annotator's per-object median depth (a numba kernel) against np.median on each object's pixels."""
+"""The annotator's numba kernels (pixel grouping, per-object medians) against plain numpy."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from coneqsa.perception.simulated import _segment_medians
+from coneqsa.perception.simulated import _group_pixels, _segment_medians
 
 
 def test_segment_medians_equal_numpy_median_bit_for_bit() -> None:
@@ -17,3 +17,21 @@ def test_segment_medians_equal_numpy_median_bit_for_bit() -> None:
     want = np.array([np.median(values[a:b]) for a, b in zip(starts, ends, strict=True)])
     assert got.dtype == np.float64 and np.array_equal(got, want)
     assert np.array_equal(_segment_medians(values, starts[:0], ends[:0]), np.zeros(0))
+
+
+def test_group_pixels_equals_a_stable_sort_by_instance() -> None:
+    rng = np.random.default_rng(5)
+    for n_obj in (1, 7, 40):
+        inst = rng.integers(-2, n_obj, size=(12, 17)).astype(np.int32)  # -1 nothing, -2 a wall
+        flat = inst.ravel()
+        top, counts, pix, cmin, cmax = _group_pixels(flat, n_obj, 17)
+        obj = np.flatnonzero(flat >= 0)
+        assert top == flat.max() and np.array_equal(counts, np.bincount(flat[obj], minlength=n_obj))
+        assert np.array_equal(pix, obj[np.argsort(flat[obj], kind="stable")])
+        for k in np.flatnonzero(counts):
+            cols = np.flatnonzero((inst == k).any(axis=0))
+            assert (cmin[k], cmax[k]) == (cols.min(), cols.max())
+    none = np.full(20, -1, dtype=np.int32)
+    assert _group_pixels(none, 3, 5)[0] == -1
+    bad = np.array([0, 5, -1], dtype=np.int32)
+    assert _group_pixels(bad, 3, 3)[0] == 5  # an instance the scene does not have: reported, not grouped

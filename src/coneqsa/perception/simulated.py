@@ -171,30 +171,23 @@ class SimulatedAnnotator:
         cfg, tab, rng = self.config, self._tables, self._rng
         n_obj = len(tab.category)
         width = inst.shape[1]
-        flat = inst.ravel()
-        obj = np.flatnonzero(flat >= 0)
-        if obj.size == 0:
+        # The object pixels grouped by instance, rows increasing within each group.
+        top, counts, pix, cmin, cmax = _group_pixels(inst.ravel(), n_obj, width)
+        if top < 0:
             return []
-        labels = flat[obj]
-        top = int(labels.max())
         if top >= n_obj:
             raise ValidationError("observation does not match the scene", [Problem(
                 f"observation step {obs.step}", "instance",
                 f"instance index {top} but scene {self.scene.id!r} has {n_obj} objects")])
-        counts = np.bincount(labels, minlength=n_obj)
         visible = np.flatnonzero(counts >= cfg.min_pixels)
         if visible.size == 0:
             return []
-        # Group the object pixels by instance (stable, so rows stay increasing within each group).
-        order = np.argsort(labels.astype(np.int16) if n_obj < 32767 else labels, kind="stable")
-        pix = obj[order]
         rows, cols = np.divmod(pix, width)
         d = depth.ravel()[pix].astype(np.float64)
         ends = np.cumsum(counts)
         starts = ends - counts
         nonempty = np.flatnonzero(counts)
-        col_min = np.minimum.reduceat(cols, starts[nonempty])
-        col_max = np.maximum.reduceat(cols, starts[nonempty])
+        col_min, col_max = cmin[nonempty], cmax[nonempty]
         slot = np.searchsorted(nonempty, visible)
         s, e = starts[visible], ends[visible]
         npx = counts[visible]
@@ -351,15 +344,53 @@ class SimulatedAnnotator:
 
 
 @numba.njit(cache=True)
+def _group_pixels(flat, n_obj, width):
+    """The pixels showing objects (``flat >= 0``), grouped by instance and in pixel order within each
+    group (what a stable argsort by instance gives), with each instance's pixel count and its first and
+    last column. Returns (largest instance or -1 when none, counts, pixels, first cols, last cols);
+    when the largest instance is ``n_obj`` or more, only it is meaningful."""
+    top = -1
+    for p in range(flat.size):
+        if flat[p] > top:
+            top = flat[p]
+    counts = np.zeros(n_obj, dtype=np.int64)
+    col_min = np.full(n_obj, width, dtype=np.int64)
+    col_max = np.full(n_obj, -1, dtype=np.int64)
+    if top < 0 or top >= n_obj:
+        return top, counts, np.zeros(0, dtype=np.int64), col_min, col_max
+    for p in range(flat.size):
+        k = flat[p]
+        if k >= 0:
+            counts[k] += 1
+            c = p % width
+            if c < col_min[k]:
+                col_min[k] = c
+            if c > col_max[k]:
+                col_max[k] = c
+    fill = np.empty(n_obj, dtype=np.int64)
+    total = 0
+    for k in range(n_obj):
+        fill[k] = total
+        total += counts[k]
+    pix = np.empty(total, dtype=np.int64)
+    for p in range(flat.size):
+        k = flat[p]
+        if k >= 0:
+            pix[fill[k]] = p
+            fill[k] += 1
+    return top, counts, pix, col_min, col_max
+
+
+@numba.njit(cache=True)
 def _segment_medians(values, starts, ends):
     """The median of each non-empty ``values[starts[i]:ends[i]]`` (the mean of the two middle values of
     an even count): the order statistics ``np.partition`` would pick, averaged the same way."""
     out = np.empty(starts.size)
     for i in range(starts.size):
-        seg = np.sort(values[starts[i]:ends[i]])
-        n = seg.size
+        n = ends[i] - starts[i]
         k = n // 2
-        out[i] = seg[k] if n % 2 else 0.5 * (seg[k - 1] + seg[k])
+        seg = np.partition(values[starts[i]:ends[i]], k)  # seg[:k] holds the k smallest values
+        out[i] = seg[k] if n % 2 else 0.5 * (seg[:k].max() + seg[k])
     return out
 
 
