@@ -359,14 +359,13 @@ class AgentMap:
         tile = max(1, round(self.frontier_split_m / self.resolution)) if self.frontier_split_m else 1 << 20
         pieces = frontier_pieces(unknown, cx, cy, cluster, x_lo, y_lo, tile, self.shape[1] // tile + 1,
                                  self._gain_disc, self.min_frontier_cells)
-        out: list[Frontier] = []
-        for ix, iy, size, n_unknown in pieces.tolist():
-            wxm, wym = self.cell_to_world(ix, iy)
-            out.append(Frontier(
-                centroid=(float(wxm), float(wym)),
-                size=size,
-                unexplored_gain=n_unknown * self.resolution**2,
-                cell=(ix, iy),
-            ))
-        out.sort(key=lambda f: (-f.size, f.cell))
+        # Largest first, then by cell (cells are distinct); world points and gains computed as
+        # ``cell_to_world`` and ``n * resolution**2`` compute them, one array operation each.
+        ix, iy, size, n_unknown = pieces[np.lexsort((pieces[:, 1], pieces[:, 0], -pieces[:, 2]))].T
+        x0, y0 = self._require_origin()
+        res = self.resolution
+        out = [Frontier(centroid=(wx, wy), size=n, unexplored_gain=g, cell=(i, j))
+               for i, j, n, wx, wy, g in zip(ix.tolist(), iy.tolist(), size.tolist(),
+                                             (x0 + (ix + 0.5) * res).tolist(), (y0 + (iy + 0.5) * res).tolist(),
+                                             (n_unknown * res**2).tolist(), strict=True)]
         return out, mask
