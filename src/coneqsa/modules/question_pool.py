@@ -118,6 +118,9 @@ class QuestionPool:
         self._score = score
         self._questions: dict[str, PooledQuestion] = {}
         self._graph: nx.DiGraph = nx.DiGraph()
+        # Each question's descendants in the graph, kept until the graph changes (every change below
+        # sets it back to None).
+        self._descendants: dict[str, set[str]] | None = None
         self._resolved: set[str] = set()
         self._costs: dict[str, float] = {}
 
@@ -216,6 +219,7 @@ class QuestionPool:
         self._questions[q.qid] = q
         self._graph.add_node(q.qid)
         self._graph.add_edges_from((dep, q.qid) for dep in deps if dep in self._questions)
+        self._descendants = None
         self.recompute()
         return self._questions[q.qid]
 
@@ -238,12 +242,14 @@ class QuestionPool:
                 f"dependency {prerequisite!r} -> {dependant!r} would close the cycle {cycle}; not added"
             )
         self._graph.add_edge(prerequisite, dependant)
+        self._descendants = None
         self.recompute()
 
     def remove(self, qid: str) -> PooledQuestion:
         """Resolve ``qid`` (it was answered): drop it, release its dependants, recompute; returns it."""
         q = self._questions.pop(self._known(qid))
         self._graph.remove_node(qid)
+        self._descendants = None
         self._resolved.add(qid)
         self.recompute()
         return q
@@ -280,8 +286,10 @@ class QuestionPool:
         base = {qid: q.priority for qid, q in self._questions.items()}
         if_ready = {qid: q.priority + (self._weights.w_d if q.status == "pending" else 0.0)
                     for qid, q in self._questions.items()}
+        if self._descendants is None:
+            self._descendants = {qid: nx.descendants(self._graph, qid) for qid in self._graph}
         for qid, q in self._questions.items():
-            waiting = [if_ready[d] for d in nx.descendants(self._graph, qid)]
+            waiting = [if_ready[d] for d in self._descendants[qid]]
             if waiting and max(waiting) > base[qid]:
                 self._questions[qid] = replace(q, priority=max(waiting))
 
