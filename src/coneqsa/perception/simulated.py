@@ -191,7 +191,7 @@ class SimulatedAnnotator:
         slot = np.searchsorted(nonempty, visible)
         s, e = starts[visible], ends[visible]
         npx = counts[visible]
-        dist = _segment_medians(d, s, e)
+        dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
         u, v = rays
         k = visible.size
         groups = starts[nonempty]
@@ -381,17 +381,13 @@ def _group_pixels(flat, n_obj, width):
     return top, counts, pix, col_min, col_max
 
 
-@numba.njit(cache=True)
-def _segment_medians(values, starts, ends):
-    """The median of each non-empty ``values[starts[i]:ends[i]]`` (the mean of the two middle values of
-    an even count): the order statistics ``np.partition`` would pick, averaged the same way."""
-    out = np.empty(starts.size)
-    for i in range(starts.size):
-        n = ends[i] - starts[i]
-        k = n // 2
-        seg = np.partition(values[starts[i]:ends[i]], k)  # seg[:k] holds the k smallest values
-        out[i] = seg[k] if n % 2 else 0.5 * (seg[:k].max() + seg[k])
-    return out
+def _median(a: np.ndarray) -> float:
+    n = a.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(a, k)[k])
+    part = np.partition(a, (k - 1, k))
+    return float(0.5 * (part[k - 1] + part[k]))
 
 
 class _SceneTables:
