@@ -112,6 +112,10 @@ class SymbolicReasoner:
     def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None) -> None:
         self.config = config or ReasonerConfig()
         self.commonsense = commonsense if commonsense is not None else Commonsense.default()
+        # room_relevance and label_relevance by everything they read: ``advise`` asks them for every
+        # frontier and every remembered track at every step.
+        self._relevance: dict[tuple, float] = {}
+        self._memo_for = self.commonsense
 
     # ---------------------------------------------------------------------------------- the port
     def assess(self, requests: Sequence[AssessRequest]) -> list[Assessment]:
@@ -126,12 +130,15 @@ class SymbolicReasoner:
         object seen within 4 m makes the frontier as promising as the object, fading with distance.
         """
         tracks = [(t, r) for t in evidence.tracks if t.confidence >= 0.4
-                  and (r := self.label_relevance(question, t.label)) > 0]
-        unknown = self.room_relevance(question, None)
+                  and (r := self._memo(("label", question.object, question.landmark, question.room_type, t.label),
+                                       self.label_relevance, question, t.label)) > 0]
+        unknown = self._memo(("room", question.room, question.object, question.landmark, None),
+                             self.room_relevance, question, None)
         out = []
         for f in frontiers:
             fx, fy = f.centroid
-            rel = max(self.room_relevance(question, f.room), f.opening * unknown)
+            rel = max(self._memo(("room", question.room, question.object, question.landmark, f.room),
+                                 self.room_relevance, question, f.room), f.opening * unknown)
             for t, r in tracks:
                 d = math.hypot(t.position[0] - fx, t.position[1] - fy)
                 if d <= 4.0:
@@ -181,6 +188,19 @@ class SymbolicReasoner:
         if obj is None or not self.commonsense.knows(obj) or rtype is None:
             return 0.3
         return max(0.05, self.commonsense.room_prior(obj, room_label))
+
+    def _memo(self, key: tuple, fn, q: QuestionView, label: str | None) -> float:
+        """``fn(q, label)``, remembered under ``key``: every field of ``q`` that ``fn`` reads, and the
+        label (the config and the commonsense table never change; a new table clears the memo)."""
+        if self._memo_for is not self.commonsense:
+            self._relevance.clear()
+            self._memo_for = self.commonsense
+        found = self._relevance.get(key)
+        if found is None:
+            if len(self._relevance) > 65536:
+                self._relevance.clear()
+            found = self._relevance[key] = fn(q, label)
+        return found
 
     def label_relevance(self, q: QuestionView, label: str) -> float:
         """How much a seen object labelled so points towards the answer, in [0, 1].
