@@ -84,6 +84,7 @@ class GroupMemory:
         # at every step, so each step's retrieval mostly finds views already built.
         self._item_views: dict[tuple[int, float, float], MemoryItemView] = {}
         self._saw_lists: dict[tuple[str, ...], list[bool]] = {}
+        self._wanted: dict[tuple[str, ...], tuple[str, ...]] = {}
 
     def reset(self, scope: str | None = None) -> None:
         """Forgets everything."""
@@ -141,15 +142,26 @@ class GroupMemory:
 
     def search(self, query: str, k: int = 5, targets: Iterable[str] = ()) -> list[tuple[MemoryItem, float]]:
         """The ``k`` best items with their scores, by the retrieval rule of the module docstring."""
-        wanted = [" ".join(t.split()) for t in (normalize_label(t) for t in targets) if t]
+        wanted = self._normalised(tuple(targets))
         if not wanted:
             return [(self._items[i], s) for i, s in self.retriever.search(query, k)]
         if k <= 0:
             return []
         ids, scores = self.retriever.scores(query)
-        total = scores + np.where(self._saw(tuple(wanted))[ids], self.target_bonus, 0.0)
+        total = scores + np.where(self._saw(wanted)[ids], self.target_bonus, 0.0)
         order = np.lexsort((ids, -total))[:k]  # score descending, then item id (ids are distinct)
         return [(self._items[i], s) for i, s in zip(ids[order].tolist(), total[order].tolist(), strict=True)]
+
+    def _normalised(self, targets: tuple[str, ...]) -> tuple[str, ...]:
+        """The targets as item names are stored (normalised, blank ones dropped), worked out once per
+        target tuple (a question asks with the same targets at every step)."""
+        found = self._wanted.get(targets)
+        if found is None:
+            if len(self._wanted) > 256:
+                self._wanted.clear()
+            found = self._wanted[targets] = tuple(
+                " ".join(t.split()) for t in (normalize_label(t) for t in targets) if t)
+        return found
 
     def _saw(self, wanted: tuple[str, ...]) -> np.ndarray:
         """Per item id, whether the item saw one of ``wanted`` (normalised targets); items never change,
