@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from coneqsa.errors import NavigationError, Problem, ValidationError
-from coneqsa.sim.geometry import SolidBox, object_boxes, wall_boxes
+from coneqsa.sim.geometry import object_boxes, wall_boxes
 from coneqsa.sim.spec import SceneSpec
 
 __all__ = ["FLOOR_ELEVATION", "MIN_BLOCKING_HEIGHT", "NavGrid", "blocks_navigation", "path_length"]
@@ -173,18 +173,23 @@ def _label(free):
 
 
 # ------------------------------------------------------------------------------------------ NavGrid
-def _clear_of(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, box: SolidBox, clearance: float) -> None:
-    """Mark blocked, in place, every cell whose centre is closer than ``clearance`` to ``box``'s footprint."""
-    c0 = int(np.searchsorted(xs, box.x0 - clearance, side="left"))
-    c1 = int(np.searchsorted(xs, box.x1 + clearance, side="right"))
-    r0 = int(np.searchsorted(ys, box.y0 - clearance, side="left"))
-    r1 = int(np.searchsorted(ys, box.y1 + clearance, side="right"))
-    if c0 >= c1 or r0 >= r1:
-        return
-    dx = np.maximum(np.maximum(box.x0 - xs[c0:c1], xs[c0:c1] - box.x1), 0.0)
-    dy = np.maximum(np.maximum(box.y0 - ys[r0:r1], ys[r0:r1] - box.y1), 0.0)
-    near = dy[:, None] ** 2 + dx[None, :] ** 2 < clearance**2 - 1e-9
-    free[r0:r1, c0:c1] &= ~near
+@numba.njit(cache=True)
+def _clear_boxes(free, xs, ys, rects, clearance, limit):
+    """Mark blocked, in place, every cell whose centre is closer than ``clearance`` to one of the box
+    footprints ``rects`` (N x 4: x0, y0, x1, y1): squared distance below ``limit``, which the caller
+    sets to ``clearance**2 - 1e-9``."""
+    for k in range(rects.shape[0]):
+        x0, y0, x1, y1 = rects[k, 0], rects[k, 1], rects[k, 2], rects[k, 3]
+        c0 = np.searchsorted(xs, x0 - clearance, side="left")
+        c1 = np.searchsorted(xs, x1 + clearance, side="right")
+        r0 = np.searchsorted(ys, y0 - clearance, side="left")
+        r1 = np.searchsorted(ys, y1 + clearance, side="right")
+        for r in range(r0, r1):
+            dy = max(max(y0 - ys[r], ys[r] - y1), 0.0)
+            for c in range(c0, c1):
+                dx = max(max(x0 - xs[c], xs[c] - x1), 0.0)
+                if dy * dy + dx * dx < limit:
+                    free[r, c] = False
 
 
 class NavGrid:
@@ -229,11 +234,9 @@ class NavGrid:
         for room in spec.rooms:
             x0, y0, x1, y1 = room.rect
             free |= ((ys >= y0) & (ys <= y1))[:, None] & ((xs >= x0) & (xs <= x1))[None, :]
-        for box in wall_boxes(spec):
-            _clear_of(free, xs, ys, box, robot_radius)
-        for box in object_boxes(spec):
-            if blocks_navigation(box.z0, box.z1 - box.z0):
-                _clear_of(free, xs, ys, box, robot_radius)
+        blocking = [*wall_boxes(spec), *(b for b in object_boxes(spec) if blocks_navigation(b.z0, b.z1 - b.z0))]
+        rects = np.array([(b.x0, b.y0, b.x1, b.y1) for b in blocking], dtype=np.float64).reshape(-1, 4)
+        _clear_boxes(free, xs, ys, rects, float(robot_radius), float(robot_radius**2 - 1e-9))
         return cls(free, (bx0, by0), resolution)
 
     # ---------------------------------------------------------------------------- coordinates
