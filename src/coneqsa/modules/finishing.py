@@ -155,7 +155,7 @@ class FinishingModule(TracksWaiting, Module):
 
     def _answerable(self, snapshots: tuple[EvidenceSnapshot, ...]) -> dict[str, Assessment]:
         """The questions memory answers at ``tau_direct`` or above, with their assessment (one batched call)."""
-        reqs = [AssessRequest(self._questions[s.qid].view(), s) for s in snapshots]
+        reqs = [AssessRequest(self.question_view(self._questions[s.qid]), s) for s in snapshots]
         if self._carried:  # the Stopping Module's model assessed some of these very snapshots for us
             for r in reqs:
                 c = self._carried.get(r.question.qid)

@@ -80,11 +80,11 @@ class StoppingModule(TracksWaiting, Module):
         req = self._pending.pop(msg.purpose, None)
         if req is None:
             return []
-        q = self._questions[req.qid].view()
+        q = self.question_view(self._questions[req.qid])
         snap, *others = msg.snapshots
         carried: Outbox = []
         if others:
-            waiting = [AssessRequest(self._questions[s.qid].view(), s) for s in others]
+            waiting = [AssessRequest(self.question_view(self._questions[s.qid]), s) for s in others]
             a, pre = self.reasoner.assess_with_recheck(AssessRequest(q, snap), waiting)  # type: ignore[attr-defined]
             if pre is not None:
                 carried = [Prechecked(t=msg.t, assessed_by=self.reasoner.recheck_tag, items=tuple(  # type: ignore[attr-defined]
