@@ -148,8 +148,8 @@ def run_episodes(
         settle(ep, fresh=False)  # a resumed run: the twins of episodes finished before
     todo = [j for j in jobs if j not in results and j[0] not in twins]  # a twin's source is run or finished
     bdir = None if base_dir is None else str(base_dir)
-    # Scenario by scenario: long episodes spread over the workers, and the methods of one scene run close
-    # together, while the environment still remembers that scene's moves and views (``sim.household``).
+    # Scenario by scenario: the methods of one scene run together, while the environment still remembers
+    # that scene's moves and views (``sim.household``); a worker takes a whole scenario at a time.
     order = sorted(todo, key=lambda j: (j[1], names.index(j[0])))
     if workers <= 1 or len(todo) <= 1:
         _init_worker(dataset, configs, bdir, seed, perception, config)
@@ -168,10 +168,24 @@ def run_episodes(
             if main:
                 signal.signal(signal.SIGINT, previous)
         with pool:  # leaving the block, normally or on KeyboardInterrupt, terminates the workers
-            for ep in pool.imap_unordered(_run_job, order, chunksize=1):
-                settle(ep, fresh=True)
+            for group in pool.imap_unordered(_run_jobs, _by_scenario(order)):
+                for ep in group:
+                    settle(ep, fresh=True)
     episodes = tuple(results[j] for j in jobs)
     return BenchRun(episodes, time.perf_counter() - t0, max(1, workers))
+
+
+def _run_jobs(jobs: list[tuple[str, int]]) -> list[Episode]:
+    return [_run_job(job) for job in jobs]
+
+
+def _by_scenario(order: list[tuple[str, int]]) -> list[list[tuple[str, int]]]:
+    """The jobs of each scenario together, so that one worker runs all methods on a scene while its
+    environment remembers the scene's moves and views (about half of them recur across methods)."""
+    groups: dict[int, list[tuple[str, int]]] = {}
+    for job in order:
+        groups.setdefault(job[1], []).append(job)
+    return list(groups.values())
 
 
 def _twins(configs: Mapping[str, MethodConfig]) -> dict[str, str]:
