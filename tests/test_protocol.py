@@ -13,6 +13,7 @@ from coneqsa.methods import method
 from coneqsa.protocol import (
     MESSAGE_TYPES,
     Answered,
+    ArrayDigests,
     MemoryBlobStore,
     Message,
     decode,
@@ -104,3 +105,24 @@ def test_blobs_are_content_addressed_and_checked():
     assert put_array(store, a.astype(np.float64)).sha256 != ref.sha256
     with pytest.raises(MessageError, match="blob not found"):
         get_array(MemoryBlobStore(), ref)
+
+
+def test_array_digests_remember_only_arrays_that_cannot_change():
+    digests = ArrayDigests(size=2)
+    frozen = np.arange(12, dtype=np.float32).reshape(3, 4).copy()  # owns its data
+    frozen.flags.writeable = False
+    ref = put_array(MemoryBlobStore(), frozen, digests)
+    other = MemoryBlobStore()  # a later episode's store: the remembered bytes go into it too
+    assert put_array(other, frozen, digests) is ref and np.array_equal(get_array(other, ref), frozen)
+    live = np.zeros(4, dtype=np.float32)
+    put_array(MemoryBlobStore(), live, digests)
+    live[0] = 1.0  # a writable array is hashed afresh every time
+    assert put_array(MemoryBlobStore(), live, digests) == put_array(MemoryBlobStore(), live.copy())
+    view = frozen[1:]  # read-only but not owning its data: not remembered either
+    assert digests.get(view) is None and put_array(MemoryBlobStore(), view, digests) == put_array(
+        MemoryBlobStore(), view.copy())
+    for k in range(3):  # bounded: the oldest entry goes first
+        more = np.full(2, k, dtype=np.int32)
+        more.flags.writeable = False
+        put_array(MemoryBlobStore(), more, digests)
+    assert digests.get(frozen) is None

@@ -168,7 +168,7 @@ def run_episodes(
             if main:
                 signal.signal(signal.SIGINT, previous)
         with pool:  # leaving the block, normally or on KeyboardInterrupt, terminates the workers
-            for group in pool.imap_unordered(_run_jobs, _by_scenario(order)):
+            for group in pool.imap_unordered(_run_jobs, _by_scenario(order, loose=min(workers, len(order)))):
                 for ep in group:
                     settle(ep, fresh=True)
     episodes = tuple(results[j] for j in jobs)
@@ -179,13 +179,16 @@ def _run_jobs(jobs: list[tuple[str, int]]) -> list[Episode]:
     return [_run_job(job) for job in jobs]
 
 
-def _by_scenario(order: list[tuple[str, int]]) -> list[list[tuple[str, int]]]:
+def _by_scenario(order: list[tuple[str, int]], loose: int = 0) -> list[list[tuple[str, int]]]:
     """The jobs of each scenario together, so that one worker runs all methods on a scene while its
-    environment remembers the scene's moves and views (about half of them recur across methods)."""
+    environment remembers the scene's moves and views (about half of them recur across methods); the
+    last ``loose`` scenarios' jobs one by one, so that the workers finish together."""
     groups: dict[int, list[tuple[str, int]]] = {}
     for job in order:
         groups.setdefault(job[1], []).append(job)
-    return list(groups.values())
+    whole = list(groups.values())
+    cut = max(0, len(whole) - loose)
+    return whole[:cut] + [[job] for group in whole[cut:] for job in group]
 
 
 def _twins(configs: Mapping[str, MethodConfig]) -> dict[str, str]:

@@ -13,7 +13,7 @@ from coneqsa.envs.base import Environment
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.modules.group_memory import record_view
 from coneqsa.perception.base import Annotator
-from coneqsa.protocol.blobs import BlobStore, put_array
+from coneqsa.protocol.blobs import ArrayDigests, BlobStore, put_array
 from coneqsa.protocol.messages import EpisodeStart, MoveCommand, Moving, Observed
 from coneqsa.types import Observation, Pose
 
@@ -33,9 +33,12 @@ class Body(Module):
     subscribes = (EpisodeStart, MoveCommand)
 
     def __init__(self, env: Environment, annotator: Annotator, blobs: BlobStore, *, scene: object,
-                 init_pose: Pose, seed: int, config: BodyConfig = BodyConfig()) -> None:
+                 init_pose: Pose, seed: int, config: BodyConfig = BodyConfig(),
+                 digests: ArrayDigests | None = None) -> None:
+        """``digests``: a memo of arrays hashed before, which may outlive the episode (``ArrayDigests``)."""
         super().__init__()
         self.env, self.annotator, self.blobs, self.config = env, annotator, blobs, config
+        self.digests = digests if digests is not None else ArrayDigests()
         self._scene, self._init, self._seed = scene, init_pose, seed
 
     def on_episode_start(self, msg: EpisodeStart) -> Outbox:
@@ -55,6 +58,6 @@ class Body(Module):
         i = obs.intrinsics
         intr = {"width": float(i.width), "height": float(i.height), "hfov_deg": i.hfov_deg, "height_m": i.height_m,
                 "max_depth_m": i.max_depth_m}
-        rgb = None if obs.rgb is None else put_array(self.blobs, obs.rgb)
+        rgb = None if obs.rgb is None else put_array(self.blobs, obs.rgb, self.digests)
         return Observed(t=t, step=obs.step, pose=(obs.pose.x, obs.pose.y, obs.pose.yaw), record=record_view(record),
-                        depth=put_array(self.blobs, obs.depth), intrinsics=intr, rgb=rgb)
+                        depth=put_array(self.blobs, obs.depth, self.digests), intrinsics=intr, rgb=rgb)

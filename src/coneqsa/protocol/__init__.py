@@ -5,7 +5,7 @@ order one moment, ``evidence`` what reasoners may see, ``blobs`` the references 
 ``codec`` the one encoder/decoder and ``log`` the episode log files.
 """
 
-from coneqsa.protocol.blobs import BlobRef, BlobStore, MemoryBlobStore, get_array, put_array
+from coneqsa.protocol.blobs import ArrayDigests, BlobRef, BlobStore, MemoryBlobStore, get_array, put_array
 from coneqsa.protocol.codec import MESSAGE_TYPES, AnyMessage, decode, encode, to_line
 from coneqsa.protocol.envelope import SCHEMA_VERSION, Message, Phase
 from coneqsa.protocol.evidence import (
@@ -24,8 +24,9 @@ from coneqsa.protocol.messages import __all__ as _message_names
 Event = Message
 
 __all__ = [
-    "MESSAGE_TYPES", "SCHEMA_VERSION", "AnyMessage", "BlobRef", "BlobStore", "Event", "EvidenceSnapshot",
-    "FrontierView", "MapSummary", "MemoryBlobStore", "MemoryItemView", "Message", "Phase", "QuestionView",
+    "MESSAGE_TYPES", "SCHEMA_VERSION", "AnyMessage", "ArrayDigests", "BlobRef", "BlobStore", "Event",
+    "EvidenceSnapshot", "FrontierView", "MapSummary", "MemoryBlobStore", "MemoryItemView", "Message", "Phase",
+    "QuestionView",
     "TrackView", "decode", "dump_event", "encode", "get_array", "parse_event", "put_array", "read_log",
     "to_line", "write_log", *_message_names,
 ]

@@ -7,6 +7,7 @@ array twice stores it once and a reference can be resolved by any process that s
 from __future__ import annotations
 
 import hashlib
+from collections import OrderedDict
 from typing import Protocol
 
 import numpy as np
@@ -14,7 +15,7 @@ from pydantic import BaseModel, ConfigDict
 
 from coneqsa.errors import MessageError, Problem
 
-__all__ = ["BlobRef", "BlobStore", "MemoryBlobStore", "get_array", "put_array"]
+__all__ = ["ArrayDigests", "BlobRef", "BlobStore", "MemoryBlobStore", "get_array", "put_array"]
 
 
 class BlobRef(BaseModel):
@@ -50,8 +51,37 @@ class MemoryBlobStore:
         return len(self._blobs)
 
 
-def put_array(store: BlobStore, array: np.ndarray) -> BlobRef:
-    """Store ``array`` (C order) and return its reference."""
+class ArrayDigests:
+    """The references and bytes of arrays that cannot change (read-only, owning their data), remembered by
+    identity for the last ``size`` of them: an environment that hands out the very same view again (the
+    built-in simulator does, ``sim.household``) has it hashed once. An entry holds its array, so the
+    identity it is found by cannot pass to another array while it is remembered."""
+
+    def __init__(self, size: int = 1024) -> None:
+        self.size = size
+        self._items: OrderedDict[int, tuple[np.ndarray, BlobRef, bytes]] = OrderedDict()
+
+    def get(self, array: np.ndarray) -> tuple[BlobRef, bytes] | None:
+        hit = self._items.get(id(array))
+        if hit is None or hit[0] is not array:
+            return None
+        self._items.move_to_end(id(array))
+        return hit[1], hit[2]
+
+    def put(self, array: np.ndarray, ref: BlobRef, data: bytes) -> None:
+        if array.flags.writeable or array.base is not None:
+            return  # it could change under us
+        self._items[id(array)] = (array, ref, data)
+        if len(self._items) > self.size:
+            self._items.popitem(last=False)
+
+
+def put_array(store: BlobStore, array: np.ndarray, digests: ArrayDigests | None = None) -> BlobRef:
+    """Store ``array`` (C order) and return its reference (``digests``: arrays hashed before)."""
+    hit = digests.get(array) if digests is not None else None
+    if hit is not None:
+        store.put(hit[0].sha256, hit[1])
+        return hit[0]
     a = np.ascontiguousarray(array)
     data = a.tobytes()
     digest = hashlib.sha256(data)  # the bytes, then the dtype and shape (no concatenated copy)
@@ -59,7 +89,10 @@ def put_array(store: BlobStore, array: np.ndarray) -> BlobRef:
     digest.update(str(a.shape).encode())
     key = digest.hexdigest()
     store.put(key, data)
-    return BlobRef(sha256=key, shape=tuple(int(s) for s in a.shape), dtype=a.dtype.str)
+    ref = BlobRef(sha256=key, shape=tuple(int(s) for s in a.shape), dtype=a.dtype.str)
+    if digests is not None:
+        digests.put(array, ref, data)
+    return ref
 
 
 def get_array(store: BlobStore, ref: BlobRef) -> np.ndarray:

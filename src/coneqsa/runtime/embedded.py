@@ -36,7 +36,7 @@ from coneqsa.modules.planner import Planner
 from coneqsa.modules.question_pool import QuestionPoolModule
 from coneqsa.modules.stopping import StoppingModule
 from coneqsa.perception.base import Annotator
-from coneqsa.protocol.blobs import BlobStore, MemoryBlobStore
+from coneqsa.protocol.blobs import ArrayDigests, BlobStore, MemoryBlobStore
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
 from coneqsa.reasoning.commonsense import Commonsense
@@ -77,6 +77,7 @@ class Toolkit:
         ``config``."""
         self.stack = Stack.build(config)
         self.env = self.stack.environment()
+        self.digests = ArrayDigests()  # the environment's views hashed before (``protocol.blobs``)
         self.urgency = UrgencyClassifier.from_examples()
         self.parser = Parser(self.urgency)
         if models is None and config is not None:
@@ -155,11 +156,13 @@ def _body(toolkit: Toolkit, annotator: Annotator, blobs: BlobStore, scene: Any, 
     one (its calls then reach the episode log), else stay with its ``LabelCaptioner``."""
     captions = toolkit.captions
     if captions is None or not hasattr(annotator, "captioner"):
-        return Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=config)
+        return Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=config,
+                    digests=toolkit.digests)
 
     def make(sink) -> Module:
         annotator.captioner = captions.captioner(sink, annotator.captioner)  # type: ignore[attr-defined]
-        return Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=config)
+        return Body(toolkit.env, annotator, blobs, scene=scene, init_pose=init, seed=seed, config=config,
+                    digests=toolkit.digests)
 
     return captions.logged(make, calls)
 
