@@ -13,10 +13,11 @@ import numpy as np
 from scipy import ndimage
 
 from coneqsa.errors import Problem, ValidationError
-from coneqsa.memory.map_kernels import frontier_kernel, frontier_pieces, integrate_kernel
+from coneqsa.memo import BoundedMemo
+from coneqsa.memory.map_kernels import frontier_kernel, frontier_pieces, view_cells_kernel
 from coneqsa.types import Observation, Pose, SemanticRecord
 
-__all__ = ["AgentMap", "Frontier"]
+__all__ = ["AgentMap", "Frontier", "ViewCells"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -34,6 +35,17 @@ class Frontier:
     size: int
     unexplored_gain: float
     cell: tuple[int, int]
+
+
+@dataclass(frozen=True, slots=True)
+class ViewCells:
+    """What one view does to a map, whatever the map already holds: the cells it frees (flat indices,
+    each once, in the order the view first reaches them), the cells it occupies, and the box (x min,
+    x max, y min, y max) holding both (empty: ``(nx, -1, ny, -1)``). Its arrays are read-only."""
+
+    free: np.ndarray
+    occupied: np.ndarray
+    bbox: tuple[int, int, int, int]
 
 
 def _disc(radius_cells: int) -> np.ndarray:
@@ -92,8 +104,13 @@ class AgentMap:
         self._gain_disc = _disc(max(1, round(gain_radius_m / resolution)))
         self._seen_free = np.zeros(self.shape, dtype=bool)
         self._seen_occ = np.zeros(self.shape, dtype=bool)
+        # Scratch of the view kernel: which cells the current view has listed already.
         self._stamp = np.zeros(self.shape, dtype=np.int32)
+        self._occ_stamp = np.zeros(self.shape, dtype=np.int32)
         self._touched = np.zeros(self.shape[0] * self.shape[1], dtype=np.int64)
+        #: Optional ``ViewCells`` by view (content key, pose, camera, origin, settings), shared by the maps
+        #: of a process's episodes (see ``integrate``'s ``view_key``); None computes every view afresh.
+        self.view_memo: BoundedMemo[ViewCells] | None = None
         self.reset()
 
     # ----------------------------------------------------------------------------------------- state
@@ -105,6 +122,7 @@ class AgentMap:
         self._seen_free.fill(False)
         self._seen_occ.fill(False)
         self._stamp.fill(0)
+        self._occ_stamp.fill(0)
         self._stamp_id = 0
         self._last_freed = np.zeros(0, dtype=np.int64)
         self._last_step: int | None = None
@@ -175,8 +193,11 @@ class AgentMap:
         return 0 <= ix < self.shape[0] and 0 <= iy < self.shape[1]
 
     # ------------------------------------------------------------------------------------ integration
-    def integrate(self, obs: Observation, room_label: str | None = None) -> None:
-        """Adds one observation; with ``room_label`` also votes that label on the cells it freed nearby."""
+    def integrate(self, obs: Observation, room_label: str | None = None, *, view_key: str | None = None) -> None:
+        """Adds one observation; with ``room_label`` also votes that label on the cells it freed nearby.
+
+        ``view_key`` names the depth image by its content (a blob's hash): with a ``view_memo`` the
+        cells it touches are computed once per view, origin and settings, whichever map asks."""
         depth = np.asarray(obs.depth)
         if depth.ndim != 2 or depth.shape != (obs.intrinsics.height, obs.intrinsics.width):
             raise ValidationError(
@@ -188,22 +209,47 @@ class AgentMap:
         if self.origin is None:
             half = self.size_m / 2.0
             self.origin = (obs.pose.x - half, obs.pose.y - half)
-        intr = obs.intrinsics
-        max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
-        self._stamp_id += 1
-        n = integrate_kernel(
-            depth.astype(np.float32, copy=False), float(obs.pose.x), float(obs.pose.y), float(obs.pose.yaw),
-            float(intr.focal_px), float(intr.height_m), float(max_range), self.floor_z, self.top_z,
-            self.resolution, self.origin[0], self.origin[1], self.agent_radius_m,
-            self._seen_free, self._seen_occ, self._stamp, self._stamp_id, self._touched, self._bbox,
-        )
-        self._last_freed = self._touched[:n].copy()
+        cells = self._view_cells(obs, depth, view_key)
+        self._seen_free.reshape(-1)[cells.free] = True
+        self._seen_occ.reshape(-1)[cells.occupied] = True
+        b, (x_lo, x_hi, y_lo, y_hi) = self._bbox, cells.bbox
+        b[0], b[1], b[2], b[3] = min(b[0], x_lo), max(b[1], x_hi), min(b[2], y_lo), max(b[3], y_hi)
+        self._last_freed = cells.free
         self._last_step = obs.step
         self._frontier_cache = None
         self._room_cells = None
         self._room_masks = {}
         if room_label:
             self._vote_room(room_label, obs.pose)
+
+    def _view_cells(self, obs: Observation, depth: np.ndarray, view_key: str | None) -> ViewCells:
+        """The cells ``obs`` touches (``ViewCells``), from the memo when it has them."""
+        intr, pose, origin = obs.intrinsics, obs.pose, self._require_origin()
+        max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
+        memo = self.view_memo if view_key is not None else None
+        key = None
+        if memo is not None:
+            key = (view_key, float(pose.x), float(pose.y), float(pose.yaw), float(intr.focal_px),
+                   float(intr.height_m), float(max_range), self.floor_z, self.top_z, self.resolution,
+                   origin, self.shape, self.agent_radius_m)
+            hit = memo.get(key)
+            if hit is not None:
+                return hit
+        self._stamp_id += 1
+        occ = np.empty(depth.size, dtype=np.int64)
+        bbox = np.array([self.shape[0], -1, self.shape[1], -1], dtype=np.int64)
+        n_free, n_occ = view_cells_kernel(
+            depth.astype(np.float32, copy=False), float(pose.x), float(pose.y), float(pose.yaw),
+            float(intr.focal_px), float(intr.height_m), float(max_range), self.floor_z, self.top_z,
+            self.resolution, origin[0], origin[1], self.agent_radius_m, self.shape[0], self.shape[1],
+            self._stamp, self._stamp_id, self._occ_stamp, self._touched, occ, bbox,
+        )
+        free, occupied = self._touched[:n_free].copy(), occ[:n_occ].copy()
+        free.flags.writeable = occupied.flags.writeable = False
+        cells = ViewCells(free, occupied, (int(bbox[0]), int(bbox[1]), int(bbox[2]), int(bbox[3])))
+        if memo is not None:
+            memo.put(key, cells)
+        return cells
 
     def label_rooms(self, record: SemanticRecord) -> None:
         """Votes ``record.room`` on the cells freed by the most recent ``integrate`` (same step)."""

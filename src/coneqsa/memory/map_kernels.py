@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["frontier_kernel", "frontier_pieces", "gain_cells", "integrate_kernel"]
+__all__ = ["frontier_kernel", "frontier_pieces", "gain_cells", "view_cells_kernel"]
 
 
 @njit(cache=True, inline="always")
@@ -26,19 +26,32 @@ def _grow(bbox, ix, iy):
         bbox[3] = iy
 
 
-@njit(cache=True)
-def integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z, top_z, res, x0, y0,
-                      agent_radius, seen_free, seen_occ, stamp, stamp_id, touched, bbox):
-    """Back-projects one planar depth image and carves free space; returns how many cells it freed.
+@njit(cache=True, inline="always")
+def _free(ix, iy, ny, bbox, stamp, stamp_id, free, n_free):
+    """Marks cell (ix, iy) freed by this view; returns the new count of listed free cells."""
+    _grow(bbox, ix, iy)
+    if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this view
+        stamp[ix, iy] = stamp_id
+        free[n_free] = ix * ny + iy
+        n_free += 1
+    return n_free
 
-    ``bbox`` (x min, x max, y min, y max) grows to hold every cell this image marks free or occupied."""
+
+@njit(cache=True)
+def view_cells_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z, top_z, res, x0, y0,
+                      agent_radius, nx, ny, stamp, stamp_id, occ_stamp, free, occ, bbox):
+    """The cells one planar depth image frees and occupies on an ``nx`` x ``ny`` grid, without touching
+    the grid: returns (free count, occupied count) listed in ``free`` and ``occ`` (flat indices, each
+    cell once, free cells in the order they are first reached), and grows ``bbox`` (x min, x max, y min,
+    y max) to hold them all. ``stamp`` and ``occ_stamp`` are scratch grids holding no cell at
+    ``stamp_id`` yet; the result depends on the other arguments alone."""
     n_rows, n_cols = depth.shape
-    nx, ny = seen_free.shape
     cx = n_cols / 2.0
     cy = n_rows / 2.0
     cos_y = math.cos(yaw)
     sin_y = math.sin(yaw)
-    n_touched = 0
+    n_free = 0
+    n_occ = 0
     # The agent stands on its own footprint, which the camera cannot see.
     reach = math.ceil(agent_radius / res)
     aix = math.floor((cam_x - x0) / res)
@@ -48,12 +61,7 @@ def integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z,
             ix = aix + dx
             iy = aiy + dy
             if 0 <= ix < nx and 0 <= iy < ny and (dx * dx + dy * dy) * res * res <= agent_radius ** 2:
-                seen_free[ix, iy] = True
-                _grow(bbox, ix, iy)
-                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                    stamp[ix, iy] = stamp_id
-                    touched[n_touched] = ix * ny + iy
-                    n_touched += 1
+                n_free = _free(ix, iy, ny, bbox, stamp, stamp_id, free, n_free)
     step = 0.5 * res
     for col in range(n_cols):
         u = (col + 0.5 - cx) / focal
@@ -80,18 +88,16 @@ def integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z,
                 if horiz > farthest_floor:
                     farthest_floor = horiz
                 if inside:
-                    seen_free[ix, iy] = True
-                    _grow(bbox, ix, iy)
-                    if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                        stamp[ix, iy] = stamp_id
-                        touched[n_touched] = ix * ny + iy
-                        n_touched += 1
+                    n_free = _free(ix, iy, ny, bbox, stamp, stamp_id, free, n_free)
             else:
                 if horiz < closest:
                     closest = horiz
                 if inside:
-                    seen_occ[ix, iy] = True
                     _grow(bbox, ix, iy)
+                    if occ_stamp[ix, iy] != stamp_id:
+                        occ_stamp[ix, iy] = stamp_id
+                        occ[n_occ] = ix * ny + iy
+                        n_occ += 1
         reach_m = closest - step if closest < math.inf else farthest_floor
         d = depth[n_rows - 1, col]
         if d > 0.0 and d * stretch < max_range and cam_h + (cy - (n_rows - 0.5)) / focal * d >= floor_z:
@@ -104,13 +110,8 @@ def integrate_kernel(depth, cam_x, cam_y, yaw, focal, cam_h, max_range, floor_z,
             ix = math.floor((cam_x + dir_x * t - x0) / res)
             iy = math.floor((cam_y + dir_y * t - y0) / res)
             if 0 <= ix < nx and 0 <= iy < ny:
-                seen_free[ix, iy] = True
-                _grow(bbox, ix, iy)
-                if stamp[ix, iy] != stamp_id:  # first time this cell is freed in this observation
-                    stamp[ix, iy] = stamp_id
-                    touched[n_touched] = ix * ny + iy
-                    n_touched += 1
-    return n_touched
+                n_free = _free(ix, iy, ny, bbox, stamp, stamp_id, free, n_free)
+    return n_free, n_occ
 
 
 @njit(cache=True)

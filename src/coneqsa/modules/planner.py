@@ -259,7 +259,7 @@ class Planner(Module):
         intr = CameraIntrinsics(**{k: (int(v) if k in ("width", "height") else v) for k, v in msg.intrinsics.items()})
         obs = Observation(step=msg.step, pose=Pose(*msg.pose), depth=get_array(self.blobs, msg.depth),
                           instance=_NO_INSTANCE, intrinsics=intr)
-        self.map.integrate(obs, msg.record.room or None)
+        self.map.integrate(obs, msg.record.room or None, view_key=msg.depth.sha256)
 
     def _near_dead_end(self, xy: tuple[float, float]) -> bool:
         """``near_any(xy, self.dead_ends)``, looking only at the dead ends added since last asked."""

@@ -23,6 +23,8 @@ from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene, scenario_digest
 from coneqsa.dataset.schema import HabitatScene, Scenario
 from coneqsa.errors import DatasetError, Problem
+from coneqsa.memo import BoundedMemo
+from coneqsa.memory.agent_map import ViewCells
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.methods import MethodConfig
 from coneqsa.modules.answering import AnsweringModule
@@ -56,6 +58,9 @@ __all__ = ["EpisodeResult", "Toolkit", "build_modules", "episode_seed", "run_sce
 
 AnnotatorFactory = Callable[[SceneSpec, int], Annotator]
 
+#: Map views kept per process (a few thousand cells each): the views of a scenario's methods.
+_MAP_VIEWS_KEPT = 4096
+
 
 @dataclass(frozen=True, slots=True)
 class EpisodeResult:
@@ -85,6 +90,9 @@ class Toolkit:
             models = ModelBackends(config)
         self.captions = models if models is not None and models.uses_model("captions") else None
         self.models = models if models is not None and models.active else None
+        # Pure per-view work shared by the episodes of this process (the methods of a scenario see
+        # many of the same views): the Planner's map cells, and the simulated annotator's objects.
+        self.map_views: BoundedMemo[ViewCells] = BoundedMemo(_MAP_VIEWS_KEPT)
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
         """The annotator factory of ``method`` on a run of profile ``perception`` (``runtime.stack``)."""
@@ -143,10 +151,17 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
         _parser_module(toolkit, calls),
         reasoned(lambda r: FinishingModule(r, method.finishing_config()), "finishing", "finishing"),
         QuestionPoolModule(method.pool(), scorer=scorer, urgency=urgency),
-        reasoned(lambda r: Planner(r, blobs, method.planner()), "frontier_relevance", "relevance"),
+        reasoned(lambda r: _planner(r, blobs, method, toolkit), "frontier_relevance", "relevance"),
         reasoned(lambda r: StoppingModule(r, cfg.stopping, recheck_waiting=method.finishing), "stopping", "stopping"),
         reasoned(AnsweringModule, "answering", "answering"),
     ]
+
+
+def _planner(reasoner: Reasoner, blobs: BlobStore, method: MethodConfig, toolkit: Toolkit) -> Planner:
+    """The Planner, its map sharing the toolkit's memo of map views."""
+    planner = Planner(reasoner, blobs, method.planner())
+    planner.map.view_memo = toolkit.map_views
+    return planner
 
 
 def _body(toolkit: Toolkit, annotator: Annotator, blobs: BlobStore, scene: Any, init: Pose, seed: int,
