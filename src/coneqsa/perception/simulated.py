@@ -17,13 +17,16 @@ along the optical axis.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, opposite_state
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.memo import BoundedMemo
 from coneqsa.perception.base import Annotator
 from coneqsa.perception.caption import Seen, caption
 from coneqsa.perception.config import PROFILES, AnnotatorConfig
@@ -35,6 +38,7 @@ __all__ = [
     "PROFILES",
     "AnnotatorConfig",
     "NullAnnotator",
+    "PerceptionMemo",
     "SimulatedAnnotator",
     "annotator_factory",
     "backproject",
@@ -93,10 +97,13 @@ class SimulatedAnnotator:
     """
 
     def __init__(self, scene: SceneSpec, config: AnnotatorConfig | None = None, *,
-                 seed: int | None = None) -> None:
+                 seed: int | None = None, memo: PerceptionMemo | None = None) -> None:
+        """``memo``: the scene's tables and per-view objects shared with other annotators (same results)."""
         self.scene = scene
         self.config = config if config is not None else AnnotatorConfig()
-        self._tables = _SceneTables(scene)
+        work = memo.scene(scene) if memo is not None else None
+        self._tables = work.tables if work is not None else _SceneTables(scene)
+        self._views = work.views if work is not None else None
         self._rays: dict[CameraIntrinsics, tuple[np.ndarray, np.ndarray]] = {}
         self._seed: int | None = None
         self._rng = np.random.default_rng(0)
@@ -166,39 +173,34 @@ class SimulatedAnnotator:
             return tab.room_types[room_index]
         return tab.room_names[room_index]
 
+    def _view_objects(self, obs: Observation, inst: np.ndarray, depth: np.ndarray,
+                      rays: tuple[np.ndarray, np.ndarray]) -> _ViewObjects:
+        """``_objects_in_view`` of this view, from the memo when the view's arrays are the very read-only
+        arrays seen before (held weakly: a freed array's id given to a new one is no hit)."""
+        memo, min_px = self._views, self.config.min_pixels
+        if memo is None or inst.flags.writeable or depth.flags.writeable:
+            return _objects_in_view(inst, depth, obs.pose, obs.intrinsics, rays, len(self._tables.category), min_px)
+        key = (id(inst), id(depth), obs.pose, obs.intrinsics, min_px)
+        hit = memo.get(key)
+        if hit is not None and hit[0]() is inst and hit[1]() is depth:
+            return hit[2]
+        view = _objects_in_view(inst, depth, obs.pose, obs.intrinsics, rays, len(self._tables.category), min_px)
+        memo.put(key, (weakref.ref(inst), weakref.ref(depth), view))
+        return view
+
     def _detect_instances(self, obs: Observation, inst: np.ndarray, depth: np.ndarray,
                           rays: tuple[np.ndarray, np.ndarray]) -> list[Seen]:
         cfg, tab, rng = self.config, self._tables, self._rng
-        n_obj = len(tab.category)
-        width = inst.shape[1]
-        # The object pixels grouped by instance, rows increasing within each group.
-        top, counts, pix, cmin, cmax = _group_pixels(inst.ravel(), n_obj, width)
-        if top < 0:
-            return []
-        if top >= n_obj:
+        view = self._view_objects(obs, inst, depth, rays)
+        if view.top >= len(tab.category):
             raise ValidationError("observation does not match the scene", [Problem(
                 f"observation step {obs.step}", "instance",
-                f"instance index {top} but scene {self.scene.id!r} has {n_obj} objects")])
-        visible = np.flatnonzero(counts >= cfg.min_pixels)
-        if visible.size == 0:
-            return []
-        rows, cols = np.divmod(pix, width)
-        d = depth.ravel()[pix].astype(np.float64)
-        ends = np.cumsum(counts)
-        starts = ends - counts
-        nonempty = np.flatnonzero(counts)
-        col_min, col_max = cmin[nonempty], cmax[nonempty]
-        slot = np.searchsorted(nonempty, visible)
-        s, e = starts[visible], ends[visible]
-        npx = counts[visible]
-        dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
-        u, v = rays
+                f"instance index {view.top} but scene {self.scene.id!r} has {len(tab.category)} objects")])
+        visible, npx, dist, boxes = view.visible, view.pixels, view.distance, view.box
         k = visible.size
-        groups = starts[nonempty]
-        sum_d = np.add.reduceat(d, groups)[slot]
-        sum_r = np.add.reduceat(d * u[cols], groups)[slot]
-        sum_u = np.add.reduceat(d * v[rows], groups)[slot]
-        pos = _to_world(obs.pose, obs.intrinsics.height_m, sum_d / npx, sum_r / npx, sum_u / npx)
+        if k == 0:
+            return []
+        pos = view.position
 
         # One block of draws per view, whatever the config, so the stream depends on the views only.
         draws = rng.random((7, k))
@@ -236,8 +238,7 @@ class SimulatedAnnotator:
             if trait is not None and trait.state is not None and sticky[2, j]:
                 state, s_wrong = trait.state, False
             attrs = self._attributes(spec.category, label, color, state, c_wrong, s_wrong, draws[5:, j])
-            box = Box(int(rows[s[j]]), int(col_min[slot[j]]), int(rows[e[j] - 1]) + 1,
-                      int(col_max[slot[j]]) + 1)
+            box = Box(int(boxes[j, 0]), int(boxes[j, 1]), int(boxes[j, 2]), int(boxes[j, 3]))
             det = Detection(label=label, confidence=float(confidence[j]),
                             position=(float(pos[j, 0]), float(pos[j, 1]), float(pos[j, 2])),
                             box=box, attributes=attrs, distance_m=float(dist[j]))
@@ -341,6 +342,81 @@ class SimulatedAnnotator:
                             box=box, attributes=dict(ph.attributes), distance_m=dist)
             out.append(Seen(det, box.area, -1, -1))
         return out
+
+
+@dataclass(frozen=True, slots=True)
+class _ViewObjects:
+    """The objects one view shows with at least ``min_pixels`` pixels, a pure function of the view:
+    scene indices, pixel counts, median planar distances, mean back-projected positions (k x 3) and
+    boxes (k x 4: row0, col0, row1, col1). ``top``: the largest instance index seen (-1: none).
+    Arrays are read-only."""
+
+    top: int
+    visible: np.ndarray
+    pixels: np.ndarray
+    distance: np.ndarray
+    position: np.ndarray
+    box: np.ndarray
+
+
+def _objects_in_view(inst: np.ndarray, depth: np.ndarray, pose: Pose, intr: CameraIntrinsics,
+                     rays: tuple[np.ndarray, np.ndarray], n_obj: int, min_pixels: int) -> _ViewObjects:
+    """``_ViewObjects`` of one view (nothing visible when ``top`` is -1 or names no object of the scene)."""
+    width = inst.shape[1]
+    # The object pixels grouped by instance, rows increasing within each group.
+    top, counts, pix, cmin, cmax = _group_pixels(inst.ravel(), n_obj, width)
+    visible = np.flatnonzero(counts >= min_pixels) if 0 <= top < n_obj else np.zeros(0, dtype=np.int64)
+    if visible.size == 0:
+        none = np.zeros(0, dtype=np.int64)
+        return _frozen(_ViewObjects(int(top), none, none, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4), np.int64)))
+    rows, cols = np.divmod(pix, width)
+    d = depth.ravel()[pix].astype(np.float64)
+    ends = np.cumsum(counts)
+    starts = ends - counts
+    nonempty = np.flatnonzero(counts)
+    col_min, col_max = cmin[nonempty], cmax[nonempty]
+    slot = np.searchsorted(nonempty, visible)
+    s, e = starts[visible], ends[visible]
+    npx = counts[visible]
+    dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
+    u, v = rays
+    groups = starts[nonempty]
+    sum_d = np.add.reduceat(d, groups)[slot]
+    sum_r = np.add.reduceat(d * u[cols], groups)[slot]
+    sum_u = np.add.reduceat(d * v[rows], groups)[slot]
+    pos = _to_world(pose, intr.height_m, sum_d / npx, sum_r / npx, sum_u / npx)
+    box = np.stack([rows[s], col_min[slot], rows[e - 1] + 1, col_max[slot] + 1], axis=1)
+    return _frozen(_ViewObjects(int(top), visible, npx, dist, pos, box))
+
+
+def _frozen(view: _ViewObjects) -> _ViewObjects:
+    for a in (view.visible, view.pixels, view.distance, view.position, view.box):
+        a.flags.writeable = False
+    return view
+
+
+@dataclass(frozen=True, slots=True)
+class _SceneWork:
+    spec: SceneSpec
+    tables: _SceneTables
+    views: BoundedMemo[tuple]
+
+
+class PerceptionMemo:
+    """What the simulated annotator computes from a scene or a view alone, kept across its episodes
+    (each method of a scenario builds its own annotator but sees many of the same views): the scene's
+    tables, and per view the objects it shows. At most ``scenes`` scenes, ``views`` views each."""
+
+    def __init__(self, *, scenes: int = 4, views: int = 1024) -> None:
+        self._scenes: BoundedMemo[_SceneWork] = BoundedMemo(scenes)
+        self._views_kept = views
+
+    def scene(self, scene: SceneSpec) -> _SceneWork:
+        """The scene's entry; a different scene under a known id gets a fresh one."""
+        work = self._scenes.get(scene.id)
+        if work is None or (work.spec is not scene and work.spec != scene):
+            work = self._scenes.put(scene.id, _SceneWork(scene, _SceneTables(scene), BoundedMemo(self._views_kept)))
+        return work
 
 
 @numba.njit(cache=True)
@@ -447,9 +523,10 @@ class NullAnnotator:
         return SemanticRecord(step=obs.step, pose=obs.pose, room="unknown", caption="", detections=())
 
 
-def annotator_factory(profile: str) -> Callable[[SceneSpec, int], Annotator]:
-    """Builds a scene's annotator for the named profile (see ``PROFILES``), or "none": one that sees nothing."""
+def annotator_factory(profile: str, memo: PerceptionMemo | None = None) -> Callable[[SceneSpec, int], Annotator]:
+    """Builds a scene's annotator for the named profile (see ``PROFILES``), or "none": one that sees nothing;
+    ``memo``: shared by every annotator it builds."""
     if profile == "none":
         return lambda _scene, _seed: NullAnnotator()
     cfg = AnnotatorConfig.profile(profile)
-    return lambda scene, seed: SimulatedAnnotator(scene, cfg, seed=seed)
+    return lambda scene, seed: SimulatedAnnotator(scene, cfg, seed=seed, memo=memo)

@@ -38,6 +38,7 @@ from coneqsa.modules.planner import Planner
 from coneqsa.modules.question_pool import QuestionPoolModule
 from coneqsa.modules.stopping import StoppingModule
 from coneqsa.perception.base import Annotator
+from coneqsa.perception.simulated import PerceptionMemo
 from coneqsa.protocol.blobs import BlobStore, MemoryBlobStore
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
@@ -93,10 +94,11 @@ class Toolkit:
         # Pure per-view work shared by the episodes of this process (the methods of a scenario see
         # many of the same views): the Planner's map cells, and the simulated annotator's objects.
         self.map_views: BoundedMemo[ViewCells] = BoundedMemo(_MAP_VIEWS_KEPT)
+        self.perception = PerceptionMemo()
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
         """The annotator factory of ``method`` on a run of profile ``perception`` (``runtime.stack``)."""
-        return self.stack.annotator(method, perception)
+        return self.stack.annotator(method, perception, memo=self.perception)
 
     def scene_of(self, scenario: Scenario, base_dir: str | Path | None = None) -> Any:
         """The scene the environment loads: a built-in spec, or (Habitat) the scenario's HM3D reference."""

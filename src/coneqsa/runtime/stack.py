@@ -20,7 +20,7 @@ from coneqsa.errors import Problem, ValidationError
 from coneqsa.memory.retriever import TextEmbedder
 from coneqsa.methods import MethodConfig
 from coneqsa.perception.base import Annotator
-from coneqsa.perception.simulated import annotator_factory
+from coneqsa.perception.simulated import PerceptionMemo, annotator_factory
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import CameraIntrinsics
 
@@ -141,11 +141,12 @@ class Stack:
         return build_environment(None if self.config is None else self.config.environment)
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE,
-                  captioner: Any = None) -> AnnotatorFactory:
+                  captioner: Any = None, memo: PerceptionMemo | None = None) -> AnnotatorFactory:
         """The annotator factory of ``method`` on a run of ``perception`` (see the module docstring);
-        ``captioner``: the YOLO annotator's captions (default ``LabelCaptioner``)."""
+        ``captioner``: the YOLO annotator's captions (default ``LabelCaptioner``); ``memo``: the simulated
+        annotators' shared per-scene and per-view work."""
         if self.annotator_kind == "simulated":
-            return annotator_factory(method.perception_profile(run_profile(self.config, perception)))
+            return annotator_factory(method.perception_profile(run_profile(self.config, perception)), memo)
         from coneqsa.perception.caption import LabelCaptioner
         from coneqsa.perception.yolo import YoloAnnotator
 
