@@ -171,7 +171,7 @@ def test_the_map_memo_is_keyed_by_origin_and_is_bounded_and_read_only(walk) -> N
     assert _state(b) == _state(plain_b)
     assert len(memo) == 3
     for cells in memo._items.values():
-        assert not cells.free.flags.writeable and not cells.occupied.flags.writeable
+        assert not any(a.flags.writeable for a in (cells.free, cells.occupied, *cells.votes))
 
 
 def test_without_a_view_key_the_memo_is_not_used(walk) -> None:

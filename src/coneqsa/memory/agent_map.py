@@ -41,11 +41,13 @@ class Frontier:
 class ViewCells:
     """What one view does to a map, whatever the map already holds: the cells it frees (flat indices,
     each once, in the order the view first reaches them), the cells it occupies, and the box (x min,
-    x max, y min, y max) holding both (empty: ``(nx, -1, ny, -1)``). Its arrays are read-only."""
+    x max, y min, y max) holding both (empty: ``(nx, -1, ny, -1)``), and the freed cells near the view's
+    pose with their room-vote weights (``AgentMap._vote_weights``). Its arrays are read-only."""
 
     free: np.ndarray
     occupied: np.ndarray
     bbox: tuple[int, int, int, int]
+    votes: tuple[np.ndarray, np.ndarray]
 
 
 def _disc(radius_cells: int) -> np.ndarray:
@@ -220,7 +222,7 @@ class AgentMap:
         self._room_cells = None
         self._room_masks = {}
         if room_label:
-            self._vote_room(room_label, obs.pose)
+            self._vote_room(room_label, obs.pose, cells.votes)
 
     def _view_cells(self, obs: Observation, depth: np.ndarray, view_key: str | None) -> ViewCells:
         """The cells ``obs`` touches (``ViewCells``), from the memo when it has them."""
@@ -231,7 +233,7 @@ class AgentMap:
         if memo is not None:
             key = (view_key, float(pose.x), float(pose.y), float(pose.yaw), float(intr.focal_px),
                    float(intr.height_m), float(max_range), self.floor_z, self.top_z, self.resolution,
-                   origin, self.shape, self.agent_radius_m)
+                   origin, self.shape, self.agent_radius_m, self.room_label_radius_m, self.room_label_scale_m)
             hit = memo.get(key)
             if hit is not None:
                 return hit
@@ -245,8 +247,10 @@ class AgentMap:
             self._stamp, self._stamp_id, self._occ_stamp, self._touched, occ, bbox,
         )
         free, occupied = self._touched[:n_free].copy(), occ[:n_occ].copy()
-        free.flags.writeable = occupied.flags.writeable = False
-        cells = ViewCells(free, occupied, (int(bbox[0]), int(bbox[1]), int(bbox[2]), int(bbox[3])))
+        near, weights = self._vote_weights(free, pose)
+        for a in (free, occupied, near, weights):
+            a.flags.writeable = False
+        cells = ViewCells(free, occupied, (int(bbox[0]), int(bbox[1]), int(bbox[2]), int(bbox[3])), (near, weights))
         if memo is not None:
             memo.put(key, cells)
         return cells
@@ -262,19 +266,25 @@ class AgentMap:
         if record.room:
             self._vote_room(record.room, record.pose)
 
-    def _vote_room(self, label: str, pose: Pose) -> None:
-        # A vote fades with distance from the agent, so a room seen through a door from outside is
-        # outvoted as soon as the agent has stood inside it.
-        cells = self._last_freed
+    def _vote_weights(self, cells: np.ndarray, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        """The cells of ``cells`` within ``room_label_radius_m`` of ``pose`` and their vote weights.
+
+        A vote fades with distance from the agent, so a room seen through a door from outside is
+        outvoted as soon as the agent has stood inside it."""
         ix, iy = np.divmod(cells, self.shape[1])
         x0, y0 = self._require_origin()
         res = self.resolution
         dist = np.hypot(x0 + (ix + 0.5) * res - pose.x, y0 + (iy + 0.5) * res - pose.y)
         near = dist <= self.room_label_radius_m
+        return cells[near], np.exp(-dist[near] / self.room_label_scale_m).astype(np.float32)
+
+    def _vote_room(self, label: str, pose: Pose, weights: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Votes ``label`` on the cells last freed (``weights``: their ``_vote_weights`` from ``pose``)."""
+        near, w = weights if weights is not None else self._vote_weights(self._last_freed, pose)
         votes = self._room_votes.get(label)
         if votes is None:
             votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.float32)
-        votes.reshape(-1)[cells[near]] += np.exp(-dist[near] / self.room_label_scale_m).astype(np.float32)
+        votes.reshape(-1)[near] += w
         self._room_cells = None
         self._room_masks = {}
 
