@@ -200,6 +200,11 @@ def test_annotators_sharing_a_memo_give_the_records_of_fresh_ones(walk, profile)
     assert views.hits - hits == 2 * len(walk)
     assert first == second == _records(SimulatedAnnotator(scene, cfg, seed=11), walk)
     assert other_seed == _records(SimulatedAnnotator(scene, cfg, seed=12), walk)
+    if cfg.persistent:  # the episode's persistent errors were drawn once per seed, and are the same
+        shared = SimulatedAnnotator(scene, cfg, seed=11, memo=memo)
+        assert memo.scene(scene).episodes.hits >= 2 and len(memo.scene(scene).episodes) == 2
+        assert shared.traits == SimulatedAnnotator(scene, cfg, seed=11).traits
+        assert shared.phantoms == SimulatedAnnotator(scene, cfg, seed=11).phantoms
 
 
 def test_the_annotator_memo_needs_the_very_read_only_arrays(walk) -> None:

@@ -45,6 +45,8 @@ __all__ = [
     "miss_probability",
 ]
 
+#: Persistent-error sets kept per scene: (profile, seed) pairs of the scenario's methods.
+_EPISODES_KEPT = 16
 #: False positives are never placed on pixels nearer than this (a camera pressed against a surface).
 _MIN_FP_DEPTH_M = 0.1
 #: A phantom hidden behind a surface more than this in front of it is not seen.
@@ -104,6 +106,7 @@ class SimulatedAnnotator:
         work = memo.scene(scene) if memo is not None else None
         self._tables = work.tables if work is not None else _SceneTables(scene)
         self._views = work.views if work is not None else None
+        self._episodes = work.episodes if work is not None else None
         self._rays: dict[CameraIntrinsics, tuple[np.ndarray, np.ndarray]] = {}
         self._seed: int | None = None
         self._rng = np.random.default_rng(0)
@@ -125,10 +128,18 @@ class SimulatedAnnotator:
         cfg, tab = self.config, self._tables
         self._sticky_rng = np.random.default_rng([self._seed & 0xFFFFFFFF, 0x5717C4])
         if cfg.persistent:
-            self._traits = tuple(object_traits(cfg, o, self._seed) for o in self.scene.objects)
-            self._miss_offset = np.array([t.miss_logit for t in self._traits], dtype=float)
-            self._phantoms = tuple(ph for i, r in enumerate(self.scene.rooms)
-                                   for ph in room_phantoms(cfg, r, *tab.fp_labels[i], seed=self._seed))
+            memo, key = self._episodes, (cfg, self._seed)
+            kept = memo.get(key) if memo is not None else None
+            if kept is None:
+                traits = tuple(object_traits(cfg, o, self._seed) for o in self.scene.objects)
+                offset = np.array([t.miss_logit for t in traits], dtype=float)
+                offset.flags.writeable = False
+                phantoms = tuple(ph for i, r in enumerate(self.scene.rooms)
+                                 for ph in room_phantoms(cfg, r, *tab.fp_labels[i], seed=self._seed))
+                kept = (traits, offset, phantoms)
+                if memo is not None:
+                    memo.put(key, kept)
+            self._traits, self._miss_offset, self._phantoms = kept
 
     @property
     def traits(self) -> tuple[ObjectTraits, ...]:
@@ -400,12 +411,14 @@ class _SceneWork:
     spec: SceneSpec
     tables: _SceneTables
     views: BoundedMemo[tuple]
+    episodes: BoundedMemo[tuple]  # (config, seed) -> the episode's persistent traits, miss logits, phantoms
 
 
 class PerceptionMemo:
     """What the simulated annotator computes from a scene or a view alone, kept across its episodes
     (each method of a scenario builds its own annotator but sees many of the same views): the scene's
-    tables, and per view the objects it shows. At most ``scenes`` scenes, ``views`` views each."""
+    tables, per view the objects it shows, and per (config, seed) the persistent errors of an episode
+    (pure functions of the scene and seed). At most ``scenes`` scenes, ``views`` views each."""
 
     def __init__(self, *, scenes: int = 4, views: int = 1024) -> None:
         self._scenes: BoundedMemo[_SceneWork] = BoundedMemo(scenes)
@@ -415,7 +428,8 @@ class PerceptionMemo:
         """The scene's entry; a different scene under a known id gets a fresh one."""
         work = self._scenes.get(scene.id)
         if work is None or (work.spec is not scene and work.spec != scene):
-            work = self._scenes.put(scene.id, _SceneWork(scene, _SceneTables(scene), BoundedMemo(self._views_kept)))
+            work = self._scenes.put(scene.id, _SceneWork(scene, _SceneTables(scene), BoundedMemo(self._views_kept),
+                                                         BoundedMemo(_EPISODES_KEPT)))
         return work
 
 
