@@ -233,3 +233,18 @@ def test_the_annotator_memo_is_bounded_and_a_changed_scene_starts_afresh(walk) -
     changed = scene.model_copy(update={"objects": scene.objects[:-1]})
     work = memo.scene(changed)  # same id, other content: nothing of the old scene is used
     assert len(work.views) == 0 and len(work.tables.category) == len(scene.objects) - 1
+
+
+# ------------------------------------------------------------------------------------- the toolkit
+def test_a_toolkit_shares_its_memos_across_the_methods_of_a_scenario_without_changing_results() -> None:
+    from coneqsa.dataset.generator import generate_dataset
+    from coneqsa.methods import method
+    from coneqsa.runtime.embedded import Toolkit, run_scenario
+
+    scenario = generate_dataset("test", 1, 0).scenarios[0]
+    kit = Toolkit()
+    names = ("coneqsa", "explore-eqa")
+    shared = [run_scenario(scenario, method(n), toolkit=kit).events for n in names]
+    assert kit.map_views.hits > 0
+    assert sum(w.views.hits for w in kit.perception._scenes._items.values()) > 0
+    assert shared == [run_scenario(scenario, method(n), toolkit=Toolkit()).events for n in names]
