@@ -7,13 +7,13 @@ array twice stores it once and a reference can be resolved by any process that s
 from __future__ import annotations
 
 import hashlib
-from collections import OrderedDict
 from typing import Protocol
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from coneqsa.errors import MessageError, Problem
+from coneqsa.memo import BoundedMemo
 
 __all__ = ["ArrayDigests", "BlobRef", "BlobStore", "MemoryBlobStore", "get_array", "put_array"]
 
@@ -58,22 +58,18 @@ class ArrayDigests:
     identity it is found by cannot pass to another array while it is remembered."""
 
     def __init__(self, size: int = 1024) -> None:
-        self.size = size
-        self._items: OrderedDict[int, tuple[np.ndarray, BlobRef, bytes]] = OrderedDict()
+        self._items: BoundedMemo[tuple[np.ndarray, BlobRef, bytes]] = BoundedMemo(size)
 
     def get(self, array: np.ndarray) -> tuple[BlobRef, bytes] | None:
         hit = self._items.get(id(array))
         if hit is None or hit[0] is not array:
             return None
-        self._items.move_to_end(id(array))
         return hit[1], hit[2]
 
     def put(self, array: np.ndarray, ref: BlobRef, data: bytes) -> None:
         if array.flags.writeable or array.base is not None:
             return  # it could change under us
-        self._items[id(array)] = (array, ref, data)
-        if len(self._items) > self.size:
-            self._items.popitem(last=False)
+        self._items.put(id(array), (array, ref, data))
 
 
 def put_array(store: BlobStore, array: np.ndarray, digests: ArrayDigests | None = None) -> BlobRef:

@@ -12,13 +12,13 @@ thousand of each are remembered: episodes of several methods on one scene walk t
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from coneqsa.errors import NavigationError, Problem, ValidationError
+from coneqsa.memo import BoundedMemo
 from coneqsa.sim.camera import Raycaster
 from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.spec import ObjectSpec, SceneSpec, read_scene
@@ -55,29 +55,6 @@ _VIEWS_KEPT = 1024  # about 150 MB of 160x120 views: the current scene's poses, 
 _MOVES_KEPT = 4096
 
 
-class _Memo:
-    """A bounded memo, least recently used out first."""
-
-    def __init__(self, size: int) -> None:
-        self.size = size
-        self._items: OrderedDict[tuple, tuple] = OrderedDict()
-
-    def get(self, key: tuple) -> tuple | None:
-        value = self._items.get(key)
-        if value is not None:
-            self._items.move_to_end(key)
-        return value
-
-    def put(self, key: tuple, value: tuple) -> tuple:
-        self._items[key] = value
-        if len(self._items) > self.size:
-            self._items.popitem(last=False)
-        return value
-
-    def clear(self) -> None:
-        self._items.clear()
-
-
 class HouseholdEnv:
     """The offline household simulator behind the ``Environment`` protocol."""
 
@@ -98,8 +75,9 @@ class HouseholdEnv:
         self.robot_radius = float(robot_radius)
         self.render_rgb = bool(render_rgb)
         self._cache: dict[str, _SceneAssets] = {}
-        self._views: _Memo = _Memo(_VIEWS_KEPT)  # (scene id, pose) -> (depth, instance), read-only
-        self._moves: _Memo = _Memo(_MOVES_KEPT)  # (scene id, pose, target) -> (path walked, end pose)
+        # (scene id, pose) -> (depth, instance), read-only; (scene id, pose, target) -> (path walked, end pose)
+        self._views: BoundedMemo[tuple] = BoundedMemo(_VIEWS_KEPT)
+        self._moves: BoundedMemo[tuple] = BoundedMemo(_MOVES_KEPT)
         self._assets: _SceneAssets | None = None
         self._pose: Pose | None = None
         self._steps = 0
