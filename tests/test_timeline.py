@@ -22,7 +22,8 @@ from coneqsa.protocol import (
 from coneqsa.timeline import read_episode
 
 #: What the timeline may build on: the bottom layers and the metrics beside it.
-ALLOWED = {"coneqsa.errors", "coneqsa.types", "coneqsa.protocol", "coneqsa.dataset.schema", "coneqsa.metrics"}
+ALLOWED = {"coneqsa.errors", "coneqsa.types", "coneqsa.memo", "coneqsa.protocol", "coneqsa.dataset.schema",
+           "coneqsa.metrics"}  # memo: the protocol's blob digests use it (bottom layer, imports errors only)
 
 
 def _imported_modules(path: Path) -> set[str]:
