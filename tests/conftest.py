@@ -21,3 +21,20 @@ def redis_server_binary() -> str:
             pytest.fail("CONEQSA_REQUIRE_REDIS=1 but redis-server is not installed")
         pytest.skip("redis-server not installed (Debian: apt-get install redis-server)")
     return str(path)
+
+
+@pytest.fixture(scope="session")
+def scenario():
+    """The first scenario of the default test split (the model-backend tests run it)."""
+    from coneqsa.dataset.generator import generate_dataset
+
+    return generate_dataset("test", 1, 0).scenarios[0]
+
+
+@pytest.fixture(scope="session")
+def embedded(scenario):
+    """coneqsa's embedded (symbolic) run of ``scenario``: what a model backend must reproduce."""
+    from coneqsa.methods import method
+    from coneqsa.runtime.embedded import Toolkit, run_scenario
+
+    return run_scenario(scenario, method("coneqsa"), toolkit=Toolkit())

@@ -45,21 +45,21 @@ def _answers(out: Path) -> list[tuple[str, str, str]]:
 
 
 @pytest.fixture(scope="module")
-def embedded(tmp_path_factory) -> Path:
+def embedded_bench(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("embedded")
     r = _bench(out)
     assert r.returncode == 0, r.stderr
     return out
 
 
-def test_bench_on_a_delegating_server_matches_the_embedded_bench(tmp_path, embedded):
+def test_bench_on_a_delegating_server_matches_the_embedded_bench(tmp_path, embedded_bench):
     with SymbolicServer() as url:
         r = _bench(tmp_path / "out", "--config", str(_toml(tmp_path / "c.toml", url, 2)))
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
-    assert _answers(out) == _answers(embedded)
+    assert _answers(out) == _answers(embedded_bench)
     summary = json.loads((out / "summary.json").read_text())
-    base = json.loads((embedded / "summary.json").read_text())
+    base = json.loads((embedded_bench / "summary.json").read_text())
     assert all("model_calls" not in row for row in base.values())  # no model-call costs without models
     for name in METHODS.split(","):
         costs = summary[name]["model_calls"]
@@ -84,14 +84,14 @@ def test_bench_on_a_delegating_server_matches_the_embedded_bench(tmp_path, embed
         assert per_step["calls"] < base_step["calls"]
 
 
-def test_bench_on_a_server_that_always_fails_answers_every_question(tmp_path, embedded):
+def test_bench_on_a_server_that_always_fails_answers_every_question(tmp_path, embedded_bench):
     with SymbolicServer(fail_status=500) as url:
         r = _bench(tmp_path / "out", "--config", str(_toml(tmp_path / "c.toml", url, 0)))
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
     answers = _answers(out)
-    assert len(answers) == len(_answers(embedded)) and all(a in "ABCD" and a for _, _, a in answers)
-    assert answers == _answers(embedded)  # every call fell back to the symbolic reasoner
+    assert len(answers) == len(_answers(embedded_bench)) and all(a in "ABCD" and a for _, _, a in answers)
+    assert answers == _answers(embedded_bench)  # every call fell back to the symbolic reasoner
     summary = json.loads((out / "summary.json").read_text())
     refused = 0
     for name in METHODS.split(","):

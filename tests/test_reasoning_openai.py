@@ -34,16 +34,6 @@ PATH = "/v1/chat/completions"
 SECRET = "sk-test-SECRET-0123456789"
 
 
-@pytest.fixture(scope="module")
-def scenario():
-    return generate_dataset("test", 1, 0).scenarios[0]
-
-
-@pytest.fixture(scope="module")
-def embedded(scenario):
-    return run_scenario(scenario, method("coneqsa"), toolkit=Toolkit())
-
-
 def _delegate(request: Request) -> Response:
     return Response(json.dumps(symbolic_completion(request.get_json())), content_type="application/json")
 

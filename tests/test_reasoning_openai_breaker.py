@@ -18,7 +18,6 @@ from werkzeug import Request, Response
 
 from coneqsa.config.loader import ConfigError, parse_config
 from coneqsa.config.models import CircuitSettings, ConeqsaConfig, RoleSettings
-from coneqsa.dataset.generator import generate_dataset
 from coneqsa.dataset.schema import LETTERS
 from coneqsa.methods import method
 from coneqsa.reasoning.openai.backends import REASONING_ROLES, ModelBackends
@@ -38,16 +37,6 @@ class _Clock:
     def __call__(self) -> float:
         self.now += self.tick
         return self.now
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return generate_dataset("test", 1, 0).scenarios[0]
-
-
-@pytest.fixture(scope="module")
-def embedded(scenario):
-    return run_scenario(scenario, method("coneqsa"), toolkit=Toolkit())
 
 
 def _run(scenario, url: str, clock, *, breaker: CircuitSettings | None = None, roles=REASONING_ROLES):
