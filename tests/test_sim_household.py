@@ -192,3 +192,17 @@ def test_another_scene_under_a_known_id_is_not_answered_from_the_memo():
     changed = env.reset(moved, START)
     fresh = HouseholdEnv().reset(moved, START)
     assert changed.instance.tobytes() == fresh.instance.tobytes() != plain.instance.tobytes()
+
+
+def test_a_remembered_move_is_not_reused_for_another_step_length():
+    """The Body sets ``max_step_m`` per method: a move remembered at one length must not serve another."""
+    far = Pose(7.0, 1.0, 0.0)
+    warm = HouseholdEnv(max_step_m=3.0)
+    warm.reset(_scene(), START)
+    long_step = warm.step(far).pose
+    warm.reset(_scene(), START)
+    warm.max_step_m = 1.0
+    short_step = warm.step(far).pose
+    fresh = HouseholdEnv(max_step_m=1.0)
+    fresh.reset(_scene(), START)
+    assert short_step == fresh.step(far).pose != long_step

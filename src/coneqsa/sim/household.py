@@ -6,7 +6,7 @@ observation. Physics is deterministic: the same scene, initial pose and targets 
 observations. Grid and camera are built once per scene and kept, so resetting to a scene seen before
 costs only a render. Moves and renders are pure functions of (scene, pose[, target]), so the last few
 thousand of each are remembered: episodes of several methods on one scene walk the same poses often
-(63 % of the default bench's steps), and a view seen before is returned read-only, not recomputed.
+(59 % of the views of the default bench), and a view seen before is returned read-only, not recomputed.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ class HouseholdEnv:
         self.robot_radius = float(robot_radius)
         self.render_rgb = bool(render_rgb)
         self._cache: dict[str, _SceneAssets] = {}
-        # (scene id, pose) -> (depth, instance), read-only; (scene id, pose, target) -> (path walked, end pose)
+        # (scene id, pose) -> (depth, instance), read-only; (scene id, step length, pose, target) -> (path, end)
         self._views: BoundedMemo[tuple] = BoundedMemo(_VIEWS_KEPT)
         self._moves: BoundedMemo[tuple] = BoundedMemo(_MOVES_KEPT)
         self._assets: _SceneAssets | None = None
@@ -111,7 +111,8 @@ class HouseholdEnv:
         cell the agent can reach.
         """
         assets, pose = self._require()
-        key = (assets.spec.id, pose.x, pose.y, pose.yaw, float(target.x), float(target.y), float(target.yaw))
+        key = (assets.spec.id, self.max_step_m, pose.x, pose.y, pose.yaw, float(target.x), float(target.y),
+               float(target.yaw))
         move = self._moves.get(key)
         if move is None:
             move = self._moves.put(key, self._move(assets.navgrid, pose, target))
