@@ -126,3 +126,12 @@ def test_array_digests_remember_only_arrays_that_cannot_change():
         more.flags.writeable = False
         put_array(MemoryBlobStore(), more, digests)
     assert digests.get(frozen) is None
+
+
+def test_non_finite_floats_round_trip_inside_nested_models_too():
+    """Infinity and NaN survive the codec at any depth (pydantic would write a nested one as null)."""
+    from coneqsa.protocol import MapPublished, MapSummary
+
+    msg = MapPublished(t=1.0, summary=MapSummary(explored_m2=float("inf"), open_frontier_m2={"hall": float("inf")}))
+    line = encode(msg)
+    assert line.count(b"Infinity") == 2 and decode(line) == msg

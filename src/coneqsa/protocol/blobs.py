@@ -10,10 +10,11 @@ import hashlib
 from typing import Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel
 
 from coneqsa.errors import MessageError, Problem
 from coneqsa.memo import BoundedMemo
+from coneqsa.protocol.envelope import WIRE_CONFIG
 
 __all__ = ["ArrayDigests", "BlobRef", "BlobStore", "MemoryBlobStore", "get_array", "put_array"]
 
@@ -21,7 +22,7 @@ __all__ = ["ArrayDigests", "BlobRef", "BlobStore", "MemoryBlobStore", "get_array
 class BlobRef(BaseModel):
     """A reference to an array in a blob store."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = WIRE_CONFIG
 
     sha256: str
     shape: tuple[int, ...]

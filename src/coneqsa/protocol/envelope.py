@@ -13,7 +13,7 @@ from typing import ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["SCHEMA_VERSION", "Message", "Phase"]
+__all__ = ["SCHEMA_VERSION", "WIRE_CONFIG", "Message", "Phase"]
 
 #: Version 2: the first version of the unified protocol (version 1 was the pre-protocol episode log).
 SCHEMA_VERSION = 2
@@ -40,6 +40,11 @@ class Phase(IntEnum):
     END = 9
 
 
+#: Every protocol model's settings: frozen, no unknown fields, and Infinity/NaN written as JSON's common
+#: extension (as ``json.dumps`` writes them) wherever a float sits, nested models included.
+WIRE_CONFIG = ConfigDict(frozen=True, extra="forbid", ser_json_inf_nan="constants")
+
+
 class Message(BaseModel):
     """The envelope; subclasses add ``type`` (the discriminator) and their payload.
 
@@ -48,8 +53,7 @@ class Message(BaseModel):
     ``LOGGED`` says whether the episode log records it.
     """
 
-    # Infinity and NaN travel as JSON's common extension (``Infinity``), as ``json.dumps`` writes them.
-    model_config = ConfigDict(frozen=True, extra="forbid", ser_json_inf_nan="constants")
+    model_config = WIRE_CONFIG
 
     PHASE: ClassVar[Phase | None] = None
     LOGGED: ClassVar[bool] = False

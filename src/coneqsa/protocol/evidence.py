@@ -11,11 +11,13 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel
+
+from coneqsa.protocol.envelope import WIRE_CONFIG
 
 __all__ = ["EvidenceSnapshot", "FrontierView", "MapSummary", "MemoryItemView", "QuestionView", "TrackView"]
 
-_FROZEN = ConfigDict(frozen=True, extra="forbid")
+_FROZEN = WIRE_CONFIG
 
 
 class QuestionView(BaseModel):

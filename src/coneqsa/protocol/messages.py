@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from coneqsa.protocol.blobs import BlobRef
-from coneqsa.protocol.envelope import Message, Phase
+from coneqsa.protocol.envelope import WIRE_CONFIG, Message, Phase
 from coneqsa.protocol.evidence import EvidenceSnapshot, MapSummary, QuestionView
 
 __all__ = [
@@ -220,7 +220,7 @@ class QuestionDeferred(Message):
 
 
 class PoolEntry(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = WIRE_CONFIG
     qid: str
     priority: float
     status: Literal["ready", "pending"]
@@ -297,7 +297,7 @@ class Moving(Message):
 
 
 class DetectionView(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = WIRE_CONFIG
     label: str
     confidence: float
     position: Pose3
@@ -309,7 +309,7 @@ class DetectionView(BaseModel):
 class RecordView(BaseModel):
     """The semantic record of one observation (the paper's a-hat) as it travels."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = WIRE_CONFIG
     step: int
     pose: Pose3
     room: str
@@ -372,7 +372,7 @@ class AnswerRequested(Message):
 
 
 class PrecheckItem(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = WIRE_CONFIG
     qid: str
     snapshot: str = Field(description="digest of the evidence snapshot the assessment was made on")
     letter: Letter
