@@ -54,8 +54,14 @@ def test_two_clients_three_questions_all_answered_and_the_urgent_one_preempts(tm
             lines.append(watch.stdout.readline())
         assert any("selected   alice-1" in x for x in lines), "".join(lines)
         bob = _cli(srv.url, "ask", "Is the stove on?", "--user", "bob", "--timeout", "80")
+        procs.append(bob)
+        # The second client asks once bob's question has preempted alice's first (two clients started
+        # together reach the agent in either order: under load alice's second came first and was the one
+        # preempted). The assertions below, on everything watch showed, say whether it did.
+        while not any("preempted  alice-1" in x for x in lines) and time.monotonic() < deadline + 60:
+            lines.append(watch.stdout.readline())
         alice2 = _cli(srv.url, "ask", "Is there a sofa in the living room?", "--user", "alice", "--timeout", "80")
-        procs += [bob, alice2]
+        procs.append(alice2)
         answers = {}
         for name, p in (("alice", alice), ("bob", bob), ("alice2", alice2)):
             out, err = p.communicate(timeout=100)
