@@ -182,6 +182,71 @@ def test_without_a_view_key_the_memo_is_not_used(walk) -> None:
     assert len(memo) == 0 and memo.hits == memo.misses == 0
 
 
+def _frontier_state(m: AgentMap) -> tuple:
+    return m.frontiers(), m.frontier_cells().tobytes()
+
+
+def test_a_frontier_memo_hit_gives_what_a_fresh_map_computes_in_any_view_order(walk) -> None:
+    views: BoundedMemo = BoundedMemo(64)
+    fronts: BoundedMemo = BoundedMemo(64)
+    first, second, plain = AgentMap(), AgentMap(), AgentMap()
+    for m in (first, second):
+        m.view_memo, m.frontier_memo = views, fronts
+    keyed = [(f"view{k}", obs) for k, obs in enumerate(walk[:6])]
+    for key, obs in keyed:
+        first.integrate(obs, view_key=key)
+    want = _frontier_state(first)
+    assert fronts.misses == 1
+    # The same views in another order, one of them twice: the same grids, so the memo answers.
+    order = [keyed[0], *reversed(keyed[1:]), keyed[3]]
+    for key, obs in order:
+        second.integrate(obs, view_key=key)
+    for _, obs in order:
+        plain.integrate(obs)
+    assert _state(second) == _state(plain)
+    assert _frontier_state(second) == want == _frontier_state(plain)
+    assert fronts.hits == 1 and fronts.misses == 1
+    assert not next(iter(fronts._items.values())).cells.flags.writeable
+
+
+def test_a_frontier_memo_misses_on_other_views_or_other_settings(walk) -> None:
+    views: BoundedMemo = BoundedMemo(64)
+    fronts: BoundedMemo = BoundedMemo(64)
+    base, fewer, coarse = AgentMap(), AgentMap(), AgentMap(min_frontier_cells=40)
+    for m in (base, fewer, coarse):
+        m.view_memo, m.frontier_memo = views, fronts
+    for k, obs in enumerate(walk[:5]):
+        base.integrate(obs, view_key=f"view{k}")
+        coarse.integrate(obs, view_key=f"view{k}")
+        if k < 4:
+            fewer.integrate(obs, view_key=f"view{k}")
+    results = [_frontier_state(m) for m in (base, fewer, coarse)]
+    assert fronts.hits == 0 and fronts.misses == 3
+    plain_fewer, plain_coarse = AgentMap(), AgentMap(min_frontier_cells=40)
+    for k, obs in enumerate(walk[:5]):
+        plain_coarse.integrate(obs)
+        if k < 4:
+            plain_fewer.integrate(obs)
+    assert results[1] == _frontier_state(plain_fewer) and results[2] == _frontier_state(plain_coarse)
+    assert results[0] != results[1] and results[0][0] != results[2][0]
+
+
+def test_one_view_without_a_key_turns_the_frontier_memo_off_until_the_reset(walk) -> None:
+    views: BoundedMemo = BoundedMemo(64)
+    fronts: BoundedMemo = BoundedMemo(64)
+    m = AgentMap()
+    m.view_memo, m.frontier_memo = views, fronts
+    m.integrate(walk[0], view_key="view0")
+    m.integrate(walk[1])  # no key: the grids are no longer named by their views
+    m.integrate(walk[2], view_key="view2")
+    m.frontiers()
+    assert len(fronts) == 0 and fronts.hits == fronts.misses == 0
+    m.reset()
+    m.integrate(walk[0], view_key="view0")
+    m.frontiers()
+    assert len(fronts) == 1
+
+
 # ------------------------------------------------------------------------------------- the annotator
 def _records(annotator: SimulatedAnnotator, views: list[Observation]) -> list:
     return [annotator.annotate(obs) for obs in views]

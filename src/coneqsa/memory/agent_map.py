@@ -17,9 +17,11 @@ from coneqsa.memo import BoundedMemo
 from coneqsa.memory.map_kernels import frontier_kernel, frontier_pieces, view_cells_kernel
 from coneqsa.types import Observation, Pose, SemanticRecord
 
-__all__ = ["AgentMap", "Frontier", "ViewCells"]
+__all__ = ["AgentMap", "Frontier", "FrontierSet", "ViewCells"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
+_NO_CELLS = np.zeros((0, 0), dtype=bool)
+_NO_CELLS.flags.writeable = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +50,19 @@ class ViewCells:
     occupied: np.ndarray
     bbox: tuple[int, int, int, int]
     votes: tuple[np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True, slots=True)
+class FrontierSet:
+    """A map's frontiers (``AgentMap.frontiers``) and their cells: ``cells`` (read-only) covers the grid
+    box ``window`` (x start, x stop, y start, y stop); every cell outside it is no frontier."""
+
+    frontiers: tuple[Frontier, ...]
+    window: tuple[int, int, int, int]
+    cells: np.ndarray
+
+
+_NO_FRONTIERS = FrontierSet((), (0, 0, 0, 0), _NO_CELLS)
 
 
 def _disc(radius_cells: int) -> np.ndarray:
@@ -113,6 +128,9 @@ class AgentMap:
         #: Optional ``ViewCells`` by view (content key, pose, camera, origin, settings), shared by the maps
         #: of a process's episodes (see ``integrate``'s ``view_key``); None computes every view afresh.
         self.view_memo: BoundedMemo[ViewCells] | None = None
+        #: Optional ``FrontierSet`` by map content, shared likewise: with ``view_memo`` the grids are the
+        #: union of the views integrated, so the set of their memo keys names them (see ``_frontiers``).
+        self.frontier_memo: BoundedMemo[FrontierSet] | None = None
         self.reset()
 
     # ----------------------------------------------------------------------------------------- state
@@ -130,7 +148,10 @@ class AgentMap:
         self._last_step: int | None = None
         self._room_votes: dict[str, np.ndarray] = {}
         self._room_cells: dict[str, np.ndarray] | None = None
-        self._frontier_cache: tuple[list[Frontier], np.ndarray] | None = None
+        self._frontier_cache: FrontierSet | None = None
+        # The memo keys of the views integrated since the reset (None once one had no key): the grids
+        # and their box are the union of those views' cells, whatever the order or repetition.
+        self._views: frozenset[tuple] | None = frozenset()
         # The smallest box (x min, x max, y min, y max, inclusive) holding every explored cell: every
         # grid-wide question is answered inside it, since nothing outside it is known.
         self._bbox = np.array([self.shape[0], -1, self.shape[1], -1], dtype=np.int64)
@@ -211,7 +232,9 @@ class AgentMap:
         if self.origin is None:
             half = self.size_m / 2.0
             self.origin = (obs.pose.x - half, obs.pose.y - half)
-        cells = self._view_cells(obs, depth, view_key)
+        key = self._view_memo_key(obs, view_key)
+        cells = self._view_cells(obs, depth, key)
+        self._views = None if key is None or self._views is None else self._views | {key}
         self._seen_free.reshape(-1)[cells.free] = True
         self._seen_occ.reshape(-1)[cells.occupied] = True
         b, (x_lo, x_hi, y_lo, y_hi) = self._bbox, cells.bbox
@@ -224,16 +247,24 @@ class AgentMap:
         if room_label:
             self._vote_room(room_label, obs.pose, cells.votes)
 
-    def _view_cells(self, obs: Observation, depth: np.ndarray, view_key: str | None) -> ViewCells:
-        """The cells ``obs`` touches (``ViewCells``), from the memo when it has them."""
+    def _view_memo_key(self, obs: Observation, view_key: str | None) -> tuple | None:
+        """Everything a view's ``ViewCells`` depend on (None without a ``view_memo`` or a ``view_key``)."""
+        if self.view_memo is None or view_key is None:
+            return None
+        intr, pose = obs.intrinsics, obs.pose
+        max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
+        return (view_key, float(pose.x), float(pose.y), float(pose.yaw), float(intr.focal_px),
+                float(intr.height_m), float(max_range), self.floor_z, self.top_z, self.resolution,
+                self._require_origin(), self.shape, self.agent_radius_m, self.room_label_radius_m,
+                self.room_label_scale_m)
+
+    def _view_cells(self, obs: Observation, depth: np.ndarray, key: tuple | None) -> ViewCells:
+        """The cells ``obs`` touches (``ViewCells``), from the memo when it has them (``key``: its
+        ``_view_memo_key``)."""
         intr, pose, origin = obs.intrinsics, obs.pose, self._require_origin()
         max_range = self.max_range_m if self.max_range_m is not None else intr.max_depth_m
-        memo = self.view_memo if view_key is not None else None
-        key = None
+        memo = self.view_memo if key is not None else None
         if memo is not None:
-            key = (view_key, float(pose.x), float(pose.y), float(pose.yaw), float(intr.focal_px),
-                   float(intr.height_m), float(max_range), self.floor_z, self.top_z, self.resolution,
-                   origin, self.shape, self.agent_radius_m, self.room_label_radius_m, self.room_label_scale_m)
             hit = memo.get(key)
             if hit is not None:
                 return hit
@@ -345,8 +376,7 @@ class AgentMap:
         cells = self.room_cells(label)
         if not cells.any():
             return False
-        _, frontier_cells = self._frontiers()
-        return not bool((ndimage.binary_dilation(cells, structure=_EIGHT) & frontier_cells).any())
+        return not bool((ndimage.binary_dilation(cells, structure=_EIGHT) & self._frontier_mask()).any())
 
     def room_at(self, x: float, y: float) -> str | None:
         """The most-voted room label of the cell holding (x, y), or None where no label was voted."""
@@ -385,32 +415,50 @@ class AgentMap:
         Clusters (8-connected) smaller than ``min_frontier_cells`` are dropped; the rest are cut into
         pieces by a ``frontier_split_m`` tile grid, each piece one Frontier.
         """
-        return list(self._frontiers()[0])
+        return list(self._frontiers().frontiers)
 
     def frontier_cells(self) -> np.ndarray:
         """The cells of the kept frontier clusters as a bool grid."""
-        return self._frontiers()[1].copy()
+        return self._frontier_mask()
 
-    def _frontiers(self) -> tuple[list[Frontier], np.ndarray]:
+    def _frontier_mask(self) -> np.ndarray:
+        found = self._frontiers()
+        x0, x1, y0, y1 = found.window
+        mask = np.zeros(self.shape, dtype=bool)
+        mask[x0:x1, y0:y1] = found.cells
+        return mask
+
+    def _frontiers(self) -> FrontierSet:
+        """The map's ``FrontierSet``: cached until the map changes, and kept in ``frontier_memo`` by the
+        frontier settings and the views integrated (other maps of the process that integrated the same
+        views, in any order, hold the same grids)."""
         if self._frontier_cache is None:
-            self._frontier_cache = self._compute_frontiers()
+            memo, key = self.frontier_memo, None
+            if memo is not None and self._views is not None:
+                key = (self._views, self.max_hole_cells, self.min_frontier_cells, self.gain_radius_m,
+                       self.frontier_split_m)
+                self._frontier_cache = memo.get(key)
+            if self._frontier_cache is None:
+                self._frontier_cache = self._compute_frontiers()
+                if key is not None:
+                    memo.put(key, self._frontier_cache)  # type: ignore[union-attr]
         return self._frontier_cache
 
-    def _compute_frontiers(self) -> tuple[list[Frontier], np.ndarray]:
-        mask = np.zeros(self.shape, dtype=bool)
+    def _compute_frontiers(self) -> FrontierSet:
         r = self._gain_disc.shape[0] // 2
         window = self._window(r + 2)
         if window is None:
-            return [], mask
+            return _NO_FRONTIERS
         x_lo, y_lo = window[0].start, window[1].start
         # Small unknown pockets enclosed by seen space (gaps between far floor samples, the inside of
         # furniture, the gap behind it) cannot be seen into and are not worth a visit.
         unknown, kept, cx, cy, cluster = frontier_kernel(
             self._seen_free, self._seen_occ, x_lo, window[0].stop, y_lo, window[1].stop,
             self.max_hole_cells, self.min_frontier_cells)
-        mask[window] = kept
+        kept.flags.writeable = False
+        box = (x_lo, window[0].stop, y_lo, window[1].stop)
         if cx.size == 0:
-            return [], mask
+            return FrontierSet((), box, kept)
         # Long clusters are cut along a tile grid so that each piece has a nearby, reachable centroid.
         tile = max(1, round(self.frontier_split_m / self.resolution)) if self.frontier_split_m else 1 << 20
         pieces = frontier_pieces(unknown, cx, cy, cluster, x_lo, y_lo, tile, self.shape[1] // tile + 1,
@@ -420,8 +468,8 @@ class AgentMap:
         ix, iy, size, n_unknown = pieces[np.lexsort((pieces[:, 1], pieces[:, 0], -pieces[:, 2]))].T
         x0, y0 = self._require_origin()
         res = self.resolution
-        out = [Frontier(centroid=(wx, wy), size=n, unexplored_gain=g, cell=(i, j))
+        out = tuple(Frontier(centroid=(wx, wy), size=n, unexplored_gain=g, cell=(i, j))
                for i, j, n, wx, wy, g in zip(ix.tolist(), iy.tolist(), size.tolist(),
                                              (x0 + (ix + 0.5) * res).tolist(), (y0 + (iy + 0.5) * res).tolist(),
-                                             (n_unknown * res**2).tolist(), strict=True)]
-        return out, mask
+                                             (n_unknown * res**2).tolist(), strict=True))
+        return FrontierSet(out, box, kept)

@@ -24,7 +24,7 @@ from coneqsa.dataset.io import resolve_scene, scenario_digest
 from coneqsa.dataset.schema import HabitatScene, Scenario
 from coneqsa.errors import DatasetError, Problem
 from coneqsa.memo import BoundedMemo
-from coneqsa.memory.agent_map import ViewCells
+from coneqsa.memory.agent_map import FrontierSet, ViewCells
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.methods import MethodConfig
 from coneqsa.modules.answering import AnsweringModule
@@ -61,6 +61,7 @@ AnnotatorFactory = Callable[[SceneSpec, int], Annotator]
 
 #: Map views kept per process (a few thousand cells each): the views of a scenario's methods.
 _MAP_VIEWS_KEPT = 4096
+_MAP_FRONTIERS_KEPT = 1024  # a scenario's maps across its methods (each entry a few tens of KB)
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,6 +96,7 @@ class Toolkit:
         # Pure per-view work shared by the episodes of this process (the methods of a scenario see
         # many of the same views): the Planner's map cells, and the simulated annotator's objects.
         self.map_views: BoundedMemo[ViewCells] = BoundedMemo(_MAP_VIEWS_KEPT)
+        self.map_frontiers: BoundedMemo[FrontierSet] = BoundedMemo(_MAP_FRONTIERS_KEPT)
         self.perception = PerceptionMemo()
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
@@ -161,9 +163,10 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
 
 
 def _planner(reasoner: Reasoner, blobs: BlobStore, method: MethodConfig, toolkit: Toolkit) -> Planner:
-    """The Planner, its map sharing the toolkit's memo of map views."""
+    """The Planner, its map sharing the toolkit's memos of map views and frontiers."""
     planner = Planner(reasoner, blobs, method.planner())
     planner.map.view_memo = toolkit.map_views
+    planner.map.frontier_memo = toolkit.map_frontiers
     return planner
 
 

@@ -71,7 +71,7 @@ class _EpisodeToolkit(Toolkit):
     def __init__(self, shared: Toolkit, env: Any) -> None:  # no super().__init__: nothing to rebuild
         self.env, self.parser, self.urgency, self.models = env, shared.parser, shared.urgency, shared.models
         self.stack, self.captions, self.digests = shared.stack, shared.captions, shared.digests
-        self.map_views, self.perception = shared.map_views, shared.perception
+        self.map_views, self.map_frontiers, self.perception = shared.map_views, shared.map_frontiers, shared.perception
 
 
 def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobStore) -> tuple[Module, CallCounter]:
