@@ -53,7 +53,7 @@ class Module:
     def ask_evidence(self, t: float, purpose: str, *questions: QuestionParsed) -> EvidenceRequested:
         """A request to Group Memory for one snapshot per question; the reply comes back with ``purpose``."""
         views = tuple(self.question_view(q) for q in questions)
-        return EvidenceRequested.model_construct(t=t, requester=self.name, purpose=purpose, questions=views)
+        return EvidenceRequested(t=t, requester=self.name, purpose=purpose, questions=views)
 
     def question_view(self, q: QuestionParsed) -> QuestionView:
         """``q.view()``, built once per parsed message (a frozen message always gives the same view)."""

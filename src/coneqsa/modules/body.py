@@ -51,16 +51,13 @@ class Body(Module):
     def on_move_command(self, msg: MoveCommand) -> Outbox:
         until = msg.t + self.config.step_seconds
         obs = self.env.step(Pose(*msg.target))
-        return [Moving.model_construct(t=msg.t, until=until), self._observed(obs, until)]
+        return [Moving(t=msg.t, until=until), self._observed(obs, until)]
 
     def _observed(self, obs: Observation, t: float) -> Observed:
         record = self.annotator.annotate(obs)
         i = obs.intrinsics
-        intr = {"width": float(i.width), "height": float(i.height), "hfov_deg": float(i.hfov_deg),
-                "height_m": float(i.height_m), "max_depth_m": float(i.max_depth_m)}
+        intr = {"width": float(i.width), "height": float(i.height), "hfov_deg": i.hfov_deg, "height_m": i.height_m,
+                "max_depth_m": i.max_depth_m}
         rgb = None if obs.rgb is None else put_array(self.blobs, obs.rgb, self.digests)
-        # Values of the fields' own types, every step (tests/test_protocol.py validates real episodes' messages).
-        return Observed.model_construct(
-            t=t, step=int(obs.step), pose=(float(obs.pose.x), float(obs.pose.y), float(obs.pose.yaw)),
-            record=record_view(record),
-            depth=put_array(self.blobs, obs.depth, self.digests), intrinsics=intr, rgb=rgb)
+        return Observed(t=t, step=obs.step, pose=(obs.pose.x, obs.pose.y, obs.pose.yaw), record=record_view(record),
+                        depth=put_array(self.blobs, obs.depth, self.digests), intrinsics=intr, rgb=rgb)

@@ -216,7 +216,7 @@ class Planner(Module):
                                   exhausted=True, reason=self.explorer.done_reason)]
         self._mode, self._target = _Mode.MOVING, target
         p = target.pose
-        return [MoveCommand.model_construct(t=msg.t, qid=qid, target=(p.x, p.y, p.yaw), reason=target.reason)]
+        return [MoveCommand(t=msg.t, qid=qid, target=(p.x, p.y, p.yaw), reason=target.reason)]
 
     def on_observed(self, msg: Observed) -> Outbox:
         before = self._pose
@@ -238,13 +238,10 @@ class Planner(Module):
         frontiers = tuple((round(f.centroid[0], 2), round(f.centroid[1], 2)) for f in summary.frontiers
                           if f.gain_m2 >= self.config.exploration.frontier_min_gain_m2)
         return [
-            # Built from values of the fields' own types (every step: validation is the cost of the
-            # message); tests/test_protocol.py decodes, and so validates, every message of real episodes.
-            StepTaken.model_construct(
-                t=msg.t, qid=qid, step=self._steps, pose=(round(p.x, 3), round(p.y, 3), round(p.yaw, 4)),
-                target=(round(target.pose.x, 3), round(target.pose.y, 3)), frontiers=frontiers),
-            MapPublished.model_construct(t=msg.t, summary=summary),
-            StopRequested.model_construct(t=msg.t, qid=qid, used_steps=self._used[qid], max_steps=self._max_steps),
+            StepTaken(t=msg.t, qid=qid, step=self._steps, pose=(round(p.x, 3), round(p.y, 3), round(p.yaw, 4)),
+                      target=(round(target.pose.x, 3), round(target.pose.y, 3)), frontiers=frontiers),
+            MapPublished(t=msg.t, summary=summary),
+            StopRequested(t=msg.t, qid=qid, used_steps=self._used[qid], max_steps=self._max_steps),
             *self._tick(msg.t),
         ]
 
@@ -255,7 +252,7 @@ class Planner(Module):
         if self._tick_at == t:
             return []
         self._tick_at = t
-        return [Tick.model_construct(t=t)]
+        return [Tick(t=t)]
 
     # ------------------------------------------------------------------------------------- the map
     def _integrate(self, msg: Observed) -> None:

@@ -96,8 +96,7 @@ class StoppingModule(TracksWaiting, Module):
         spent = req.used_steps >= req.max_steps and not req.exhausted
         reason = _reason(req, conf, self.config.tau_stop, spent, self._ungrounded(req))
         stop = bool(reason)
-        out: Outbox = [StopChecked.model_construct(t=msg.t, qid=req.qid, confidence=float(round(conf, 6)), stop=stop,
-                                                   reason=reason)]
+        out: Outbox = [StopChecked(t=msg.t, qid=req.qid, confidence=round(conf, 6), stop=stop, reason=reason)]
         if stop:
             out.append(AnswerRequested(t=msg.t, qid=req.qid, confidence=conf, used_steps=req.used_steps,
                                        budget_spent=spent, **carried_assessment(self.reasoner, a, snap)))

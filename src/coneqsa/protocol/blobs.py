@@ -86,7 +86,7 @@ def put_array(store: BlobStore, array: np.ndarray, digests: ArrayDigests | None 
     digest.update(str(a.shape).encode())
     key = digest.hexdigest()
     store.put(key, data)
-    ref = BlobRef.model_construct(sha256=key, shape=tuple(int(s) for s in a.shape), dtype=a.dtype.str)
+    ref = BlobRef(sha256=key, shape=tuple(int(s) for s in a.shape), dtype=a.dtype.str)
     if digests is not None:
         digests.put(array, ref, data)
     return ref
