@@ -295,13 +295,13 @@ class Planner(Module):
             if view is None:
                 if len(self._frontier_views) > 4096:
                     self._frontier_views.clear()
-                view = self._frontier_views[key] = FrontierView.model_construct(
+                view = self._frontier_views[key] = FrontierView(
                     centroid=f.centroid, gain_m2=f.unexplored_gain, cell=f.cell, room=room,
                     probe_rooms=probe_rooms, blocked=blocked)
             views.append(view)
             if room is not None and not blocked:
                 open_m2[room] = open_m2.get(room, 0.0) + f.unexplored_gain
-        self._summary = MapSummary.model_construct(
+        self._summary = MapSummary(
             step=self._steps, rooms_seen=tuple(sorted(amap.rooms_seen())), frontiers=tuple(views),
             open_frontier_m2={k: round(v, 3) for k, v in sorted(open_m2.items())},
             dead_ends=tuple(self.dead_ends), explored_m2=round(math.fsum([amap.explored_area_m2]), 3))
