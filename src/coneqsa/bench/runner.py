@@ -76,6 +76,11 @@ def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: s
         # What the worker holds now (modules, the dataset) lives as long as it does: the collector need not
         # walk it again at each full collection (about half of a worker's collection time).
         gc.freeze()
+        # An episode allocates millions of short-lived containers, and the collector's passes over them cost
+        # about 6 % of a worker's CPU; nearly all are freed by reference counting. The cycles (an episode's
+        # modules, about 3,000 objects) are collected between episodes instead (``_collect``).
+        gc.disable()
+        _WORKER["jobs"] = 0
 
 
 def _run_job(job: tuple[str, int]) -> Episode:
@@ -176,7 +181,21 @@ def run_episodes(
 
 
 def _run_jobs(jobs: list[tuple[str, int]]) -> list[Episode]:
-    return [_run_job(job) for job in jobs]
+    """A pool worker's task: the episodes, each followed by the collection its cycles need."""
+    out = []
+    for job in jobs:
+        out.append(_run_job(job))
+        _collect()
+    return out
+
+
+def _collect(full_every: int = 32) -> None:
+    """After an episode in a worker whose collector is off: the youngest generation (everything allocated
+    since the last call, which holds the episode's cycles), and every ``full_every`` episodes all of them,
+    so that no cycle reaching into older objects is kept for good."""
+    n = int(_WORKER.get("jobs", 0)) + 1  # type: ignore[call-overload]
+    _WORKER["jobs"] = n
+    gc.collect(2 if n % full_every == 0 else 0)
 
 
 def _by_scenario(order: list[tuple[str, int]], loose: int = 0) -> list[list[tuple[str, int]]]:
