@@ -7,6 +7,7 @@ from coneqsa.protocol import (
     EpisodeClosing,
     EpisodeDrained,
     EpisodeStart,
+    EvidenceProvided,
     IntakeReleased,
     NotSettled,
     QuestionArrived,
@@ -14,7 +15,7 @@ from coneqsa.protocol import (
     QuestionDeferred,
     Tick,
 )
-from coneqsa.runtime.kernel import Kernel, SimulatedClock
+from coneqsa.runtime.kernel import InProcessTransport, Kernel, SimulatedClock
 
 
 def _asked(qid: str, t: float) -> QuestionAsked:
@@ -129,3 +130,48 @@ def test_a_consequence_is_never_scheduled_before_its_cause():
     Kernel.in_process("ep", [Back(), Source()], on_message=lambda m: times.append(m.t)).run(
         EpisodeStart(scenario="s", max_steps=5))
     assert times == sorted(times)
+
+
+class _Asker(Module):
+    """Sends one addressed reply to each of two modules, and one to a module that is not there."""
+
+    name = "asker"
+    subscribes = (EpisodeStart,)
+
+    def on_episode_start(self, msg: EpisodeStart) -> Outbox:
+        return [EvidenceProvided(t=0.0, to=to, purpose="p", snapshots=()) for to in ("left", "right", "nobody")]
+
+
+class _Listener(Module):
+    subscribes = (EvidenceProvided,)
+
+    def __init__(self, name: str) -> None:
+        self.name = name  # type: ignore[misc]
+        super().__init__()
+        self.got: list[str] = []
+
+    def on_evidence_provided(self, msg: EvidenceProvided) -> Outbox:
+        self.got.append(msg.to)
+        return []
+
+
+class _CountingTransport(InProcessTransport):
+    def __init__(self, modules) -> None:
+        super().__init__(modules)
+        self.calls: list[tuple[str, str]] = []
+
+    def deliver(self, module: str, msg) -> list:
+        self.calls.append((module, msg.type))
+        return super().deliver(module, msg)
+
+
+def test_an_addressed_message_goes_to_its_addressee_alone() -> None:
+    left, right = _Listener("left"), _Listener("right")
+    modules = [_Asker(), left, right]
+    transport = _CountingTransport({m.name: m for m in modules})
+    Kernel("ep", [(m.name, m.subscribes) for m in modules], transport).run(EpisodeStart(scenario="s", max_steps=5))
+    assert left.got == ["left"] and right.got == ["right"]
+    # The transport was asked once per addressee: no module saw a reply meant for another, and a reply
+    # to a module that is not subscribed went nowhere.
+    assert [c for c in transport.calls if c[1] == "evidence_provided"] == [("left", "evidence_provided"),
+                                                                         ("right", "evidence_provided")]

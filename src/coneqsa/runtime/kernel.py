@@ -1,10 +1,11 @@
 """The event kernel: a heap of messages ordered by (time, phase, sequence), in the manner of SimPy.
 
 The kernel delivers each message to every module that subscribes to it (in the order the modules
-were given), then queues their outboxes. Ordering is total and deterministic: by time, then phase
-(``Phase``), then sequence. A consequence emitted at the same time and phase as its cause takes the
-cause's sequence extended by its own index, so one message's consequences are all handled before
-the next message of the moment: each decision runs to completion, depth first. How a message
+were given; a message addressed ``to`` one module, to that one only), then queues their outboxes.
+Ordering is total and deterministic: by time, then phase (``Phase``), then sequence. A consequence
+emitted at the same time and phase as its cause takes the cause's sequence extended by its own index,
+so one message's consequences are all handled before the next message of the moment: each decision
+runs to completion, depth first. How a message
 reaches a module is the transport's business (in-process here; Redis in ``runtime/redis``); how
 time passes is the clock's (simulated here; wall clock in live mode).
 """
@@ -147,6 +148,15 @@ class Kernel:
     def clock_now(self) -> float:
         return getattr(self, "_now", 0.0)
 
+    def _recipients(self, msg: Message) -> Sequence[str]:
+        """The subscribers of ``msg``'s type; of an addressed message (``to``), the addressee alone (the
+        others would ignore it: ``Module.handle``)."""
+        subs = self._subs.get(msg.type, ())
+        to = msg.__dict__.get("to")  # a field, when the type has one
+        if to is None:
+            return subs
+        return (to,) if to in subs else ()
+
     def _deliver(self, entry: _Entry) -> None:
         msg = entry.msg
         if msg.LOGGED:
@@ -154,7 +164,7 @@ class Kernel:
         if self._on_message is not None:
             self._on_message(msg)
         index = 0
-        for name in self._subs.get(msg.type, ()):
+        for name in self._recipients(msg):
             for out in self.transport.deliver(name, msg):
                 self.post(out, entry, index)
                 index += 1
@@ -167,7 +177,7 @@ class Kernel:
             self.log.append(msg)
         if self._on_message is not None:
             self._on_message(msg)
-        subs = self._subs.get(msg.type)
+        subs = self._recipients(msg)
         if subs:
             index = 0
             for outbox in self.transport.deliver_all(subs, msg):  # type: ignore[attr-defined]
