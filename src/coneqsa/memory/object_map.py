@@ -41,10 +41,17 @@ _INFEASIBLE = 1e6
 
 
 def _argmax(votes: Mapping[str, float]) -> str | None:
-    """The key with the largest vote; ties go to the alphabetically first key."""
-    if not votes:
-        return None
-    return min(votes, key=lambda k: (-votes[k], k))
+    """The key with the largest vote; ties go to the alphabetically first key.
+
+    The loop picks what ``min(votes, key=lambda k: (-votes[k], k))`` picks for votes that are not NaN;
+    with a NaN vote that expression itself decides."""
+    best, top = None, 0.0
+    for k, v in votes.items():
+        if v != v:  # NaN: tuple comparison's own rules
+            return min(votes, key=lambda k: (-votes[k], k))
+        if best is None or v > top or (v == top and k < best):
+            best, top = k, v
+    return best
 
 
 def _view_weight(det: Detection) -> float:
@@ -71,8 +78,8 @@ class ObjectTrack:
     """
 
     __slots__ = (
-        "_attr_votes", "_label_miss_log", "_label_votes", "_pos_sum", "_pos_weight", "_room_votes",
-        "first_step", "item_ids", "last_step", "max_confidence", "n_views", "track_id",
+        "_attr_votes", "_conf", "_label", "_label_miss_log", "_label_votes", "_pos", "_pos_sum", "_pos_weight",
+        "_room_votes", "first_step", "item_ids", "last_step", "max_confidence", "n_views", "track_id",
     )
 
     def __init__(self, track_id: int) -> None:
@@ -81,13 +88,17 @@ class ObjectTrack:
         self._label_miss_log: dict[str, float] = {}
         self._attr_votes: dict[str, dict[str, float]] = {}
         self._room_votes: dict[str, float] = {}
-        self._pos_sum = np.zeros(3, dtype=np.float64)
+        self._pos_sum = [0.0, 0.0, 0.0]  # Python floats: the same IEEE sums as a float64 array, cheaper
         self._pos_weight = 0.0
         self.n_views = 0
         self.max_confidence = 0.0
         self.item_ids: list[int] = []
         self.first_step: int | None = None
         self.last_step: int | None = None
+        # Worked out from the votes on first use after each absorb (the votes change nowhere else).
+        self._label: str | None = None
+        self._conf: float | None = None
+        self._pos: tuple[float, float, float] | None = None
 
     def _absorb(self, det: Detection, position: np.ndarray, record: SemanticRecord, item_id: int) -> None:
         conf = min(max(float(det.confidence), 0.0), _MAX_CONF)
@@ -99,7 +110,10 @@ class ObjectTrack:
             votes[value] = votes.get(value, 0.0) + w
         if record.room:
             self._room_votes[record.room] = self._room_votes.get(record.room, 0.0) + w
-        self._pos_sum += w * position
+        s, (x, y, z) = self._pos_sum, position.tolist()
+        s[0] += w * x
+        s[1] += w * y
+        s[2] += w * z
         self._pos_weight += w
         self.n_views += 1
         self.max_confidence = max(self.max_confidence, conf)
@@ -108,10 +122,13 @@ class ObjectTrack:
         if self.first_step is None:
             self.first_step = record.step
         self.last_step = record.step
+        self._label = self._conf = self._pos = None
 
     @property
     def label(self) -> str:
-        return _argmax(self._label_votes) or ""
+        if self._label is None:
+            self._label = _argmax(self._label_votes) or ""
+        return self._label
 
     @property
     def label_votes(self) -> dict[str, float]:
@@ -119,17 +136,26 @@ class ObjectTrack:
 
     @property
     def confidence(self) -> float:
-        label = self.label
-        total = sum(self._label_votes.values())
-        if not label or total <= 0:
-            return 0.0
-        return (1.0 - math.exp(self._label_miss_log[label])) * self._label_votes[label] / total
+        if self._conf is None:
+            label = self.label
+            total = sum(self._label_votes.values())
+            if not label or total <= 0:
+                self._conf = 0.0
+            else:
+                self._conf = (1.0 - math.exp(self._label_miss_log[label])) * self._label_votes[label] / total
+        return self._conf
 
     @property
     def position(self) -> tuple[float, float, float]:
         """Weighted mean of the detections' estimated positions (weights: confidence / (1 + distance))."""
-        p = self._pos_sum / self._pos_weight
-        return float(p[0]), float(p[1]), float(p[2])
+        if self._pos is None:
+            s, w = self._pos_sum, self._pos_weight
+            if w:
+                self._pos = s[0] / w, s[1] / w, s[2] / w
+            else:  # numpy's 0 / 0 (nan, with a warning), not Python's ZeroDivisionError
+                p = np.array(s) / w
+                self._pos = float(p[0]), float(p[1]), float(p[2])
+        return self._pos
 
     @property
     def room(self) -> str | None:
@@ -198,7 +224,9 @@ class ObjectMap:
 
     def reset(self) -> None:
         self._tracks: list[ObjectTrack] = []
-        self._positions = np.zeros((0, 3), dtype=np.float64)
+        # Track centres: the first len(tracks) rows of a buffer that doubles when full.
+        self._buffer = np.zeros((16, 3), dtype=np.float64)
+        self._positions = self._buffer[:0]
 
     def gate(self, distance_m: float, label: str = "") -> float:
         """The merge radius for a ``label`` detection made ``distance_m`` metres from the camera."""
@@ -223,14 +251,22 @@ class ObjectMap:
         out: list[int] = []
         for i, (det, tid) in enumerate(zip(dets, assigned, strict=True)):
             if tid is None:
-                tid = len(self._tracks)
-                self._tracks.append(ObjectTrack(tid))
-                self._positions = np.vstack([self._positions, np.zeros((1, 3))])
+                tid = self._new_track()
             track = self._tracks[tid]
             track._absorb(det, pos[i], record, item_id)
             self._positions[tid] = track.position
             out.append(tid)
         return out
+
+    def _new_track(self) -> int:
+        tid = len(self._tracks)
+        if tid == len(self._buffer):
+            grown = np.zeros((2 * tid, 3), dtype=np.float64)
+            grown[:tid] = self._buffer
+            self._buffer = grown
+        self._tracks.append(ObjectTrack(tid))
+        self._positions = self._buffer[:tid + 1]
+        return tid
 
     def _cost(self, dets: list[Detection], pos: np.ndarray) -> np.ndarray:
         """Floor-plane distance / gate (plus a penalty for a merely similar label), or infeasible.
@@ -244,16 +280,16 @@ class ObjectMap:
         delta = pos[:, None, :] - self._positions[None, :, :]
         dist = np.hypot(delta[..., 0], delta[..., 1])
         rise = np.abs(delta[..., 2])
-        for i, det in enumerate(dets):
-            gate = self.gate(det.distance_m, det.label)
-            z_gate = gate + 0.5 * self._height.get(det.label, 0.0)
-            for j in np.flatnonzero((dist[i] <= gate) & (rise[i] <= z_gate)):
-                track = self._tracks[j]
-                if det.label in track._label_votes:
-                    cost[i, j] = dist[i, j] / gate
-                elif (det.label in self._similar.get(track.label, ())
-                      and dist[i, j] <= gate * self.similar_gate_scale):
-                    cost[i, j] = dist[i, j] / gate + self.similar_penalty
+        gates = [self.gate(d.distance_m, d.label) for d in dets]
+        z_gates = [g + 0.5 * self._height.get(d.label, 0.0) for g, d in zip(gates, dets, strict=True)]
+        rows, cols = np.nonzero((dist <= np.array(gates)[:, None]) & (rise <= np.array(z_gates)[:, None]))
+        for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
+            label, gate, d = dets[i].label, gates[i], float(dist[i, j])
+            track = self._tracks[j]
+            if label in track._label_votes:
+                cost[i, j] = d / gate
+            elif label in self._similar.get(track.label, ()) and d <= gate * self.similar_gate_scale:
+                cost[i, j] = d / gate + self.similar_penalty
         return cost
 
     # -------------------------------------------------------------------------------------- queries
