@@ -24,6 +24,8 @@ __all__ = ["FaissRetriever", "HashingEmbedder", "TextEmbedder", "normalize_label
 _WORD = re.compile(r"[a-z0-9]+")
 #: Decimals kept when comparing scores, so that float noise cannot reorder equal scores.
 _SCORE_DECIMALS = 6
+#: Texts whose embedding a HashingEmbedder keeps (1 KiB each at the default dim).
+_ROWS_KEPT = 8192
 
 
 def normalize_label(text: str) -> str:
@@ -51,9 +53,19 @@ class HashingEmbedder:
         if dim < 1:
             raise ValidationError("invalid HashingEmbedder", [Problem("HashingEmbedder", "dim",
                                                                        f"must be >= 1, got {dim}")])
-        self.dim = int(dim)
-        self.bigram_weight = float(bigram_weight)
+        self._dim = int(dim)
+        self._weight = float(bigram_weight)
         self._buckets: dict[str, int] = {}  # feature -> bucket: a pure function of the feature and dim
+        self._rows: dict[str, np.ndarray] = {}  # text -> its row (see ``row``)
+
+    @property
+    def dim(self) -> int:
+        """Fixed at construction: the memos below depend on it."""
+        return self._dim
+
+    @property
+    def bigram_weight(self) -> float:
+        return self._weight
 
     def _bucket(self, feature: str) -> int:
         b = self._buckets.get(feature)
@@ -74,22 +86,48 @@ class HashingEmbedder:
         return den.bit_count() == 1 and n_terms * max(1.0, abs(w)) * den < 2**24
 
     def embed(self, texts: list[str]) -> np.ndarray:
-        out = np.zeros((len(texts), self.dim), dtype=np.float32)
-        for row, text in enumerate(texts):
-            words = content_words(text)
-            pairs = [f"{a} {b}" for a, b in itertools.pairwise(words)]
-            if self._exact(len(words) + len(pairs)):
-                idx = np.array([self._bucket(f) for f in (*words, *pairs)], dtype=np.int64)
-                weights = np.concatenate((np.ones(len(words)), np.full(len(pairs), self.bigram_weight)))
-                out[row] = np.bincount(idx, weights, minlength=self.dim)
-                continue
-            for w in words:
-                out[row, self._bucket(w)] += 1.0
-            for f in pairs:
-                out[row, self._bucket(f)] += self.bigram_weight
-        norms = np.linalg.norm(out, axis=1, keepdims=True)
-        np.divide(out, norms, out=out, where=norms > 0)
+        """One row per text; each row is normalised on its own, so a text embeds to the same bits alone
+        or in any batch (what lets rows be remembered by text)."""
+        out = np.empty((len(texts), self.dim), dtype=np.float32)
+        for r, text in enumerate(texts):
+            out[r] = self.row(text)
         return out
+
+    def row(self, text: str) -> np.ndarray:
+        """The read-only embedding of one text, remembered by text (a pure function of the text, ``dim``
+        and ``bigram_weight``: queries and captions recur within and across episodes)."""
+        row = self._rows.get(text)
+        if row is None:
+            if len(self._rows) >= _ROWS_KEPT:
+                self._rows.clear()
+            row = self._rows[text] = self._compute(text)
+        return row
+
+    def _compute(self, text: str) -> np.ndarray:
+        vec = np.zeros((1, self.dim), dtype=np.float32)
+        words = content_words(text)
+        pairs = [f"{a} {b}" for a, b in itertools.pairwise(words)]
+        if self._exact(len(words) + len(pairs)):
+            # Every partial sum is exact, so summing per bucket in any order gives the float32 values.
+            counts: dict[int, float] = {}
+            for f in words:
+                b = self._bucket(f)
+                counts[b] = counts.get(b, 0.0) + 1.0
+            for f in pairs:
+                b = self._bucket(f)
+                counts[b] = counts.get(b, 0.0) + self.bigram_weight
+            if counts:
+                vec[0, list(counts)] = list(counts.values())
+        else:
+            for w in words:
+                vec[0, self._bucket(w)] += 1.0
+            for f in pairs:
+                vec[0, self._bucket(f)] += self.bigram_weight
+        norms = np.linalg.norm(vec, axis=1, keepdims=True)
+        np.divide(vec, norms, out=vec, where=norms > 0)
+        row = vec[0]
+        row.flags.writeable = False
+        return row
 
 
 class FaissRetriever:

@@ -26,6 +26,7 @@ from coneqsa.errors import DatasetError, Problem
 from coneqsa.memo import BoundedMemo
 from coneqsa.memory.agent_map import ViewCells
 from coneqsa.memory.group_memory import GroupMemory
+from coneqsa.memory.retriever import HashingEmbedder
 from coneqsa.methods import MethodConfig
 from coneqsa.modules.answering import AnsweringModule
 from coneqsa.modules.base import Module
@@ -96,6 +97,7 @@ class Toolkit:
         # many of the same views): the Planner's map cells, and the simulated annotator's objects.
         self.map_views: BoundedMemo[ViewCells] = BoundedMemo(_MAP_VIEWS_KEPT)
         self.perception = PerceptionMemo()
+        self.hashing = HashingEmbedder()  # the default embedder; it remembers rows by text (pure)
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
         """The annotator factory of ``method`` on a run of profile ``perception`` (``runtime.stack``)."""
@@ -146,8 +148,9 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
                                                                 calls, name)), calls)
 
     init = Pose(scenario.init_pose.x, scenario.init_pose.y, scenario.init_pose.yaw)
+    embedder = toolkit.stack.episode_embedder(calls)
     return [
-        GroupMemoryModule(cfg.memory, GroupMemory(toolkit.stack.episode_embedder(calls))),
+        GroupMemoryModule(cfg.memory, GroupMemory(embedder if embedder is not None else toolkit.hashing)),
         Generator(scenario, method=method.name, step_seconds=cfg.body.step_seconds,
                   digest=scenario_digest(scenario, scene)),
         _body(toolkit, annotator, blobs, scene, init, seed, cfg.body, calls),
