@@ -373,30 +373,18 @@ class _ViewObjects:
 def _objects_in_view(inst: np.ndarray, depth: np.ndarray, pose: Pose, intr: CameraIntrinsics,
                      rays: tuple[np.ndarray, np.ndarray], n_obj: int, min_pixels: int) -> _ViewObjects:
     """``_ViewObjects`` of one view (nothing visible when ``top`` is -1 or names no object of the scene)."""
-    width = inst.shape[1]
-    # The object pixels grouped by instance, rows increasing within each group.
-    top, counts, pix, cmin, cmax = _group_pixels(inst.ravel(), n_obj, width)
-    visible = np.flatnonzero(counts >= min_pixels) if 0 <= top < n_obj else np.zeros(0, dtype=np.int64)
+    u, v = rays
+    top, visible, npx, groups, slot, d, d_right, d_up, dist, box = _view_pixels(
+        np.ascontiguousarray(inst).ravel(), np.ascontiguousarray(depth).ravel(), n_obj, inst.shape[1],
+        min_pixels, u, v)
     if visible.size == 0:
         none = np.zeros(0, dtype=np.int64)
         return _frozen(_ViewObjects(int(top), none, none, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4), np.int64)))
-    rows, cols = np.divmod(pix, width)
-    d = depth.ravel()[pix].astype(np.float64)
-    ends = np.cumsum(counts)
-    starts = ends - counts
-    nonempty = np.flatnonzero(counts)
-    col_min, col_max = cmin[nonempty], cmax[nonempty]
-    slot = np.searchsorted(nonempty, visible)
-    s, e = starts[visible], ends[visible]
-    npx = counts[visible]
-    dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
-    u, v = rays
-    groups = starts[nonempty]
+    # The sums stay numpy's reductions (their order of additions is numpy's).
     sum_d = np.add.reduceat(d, groups)[slot]
-    sum_r = np.add.reduceat(d * u[cols], groups)[slot]
-    sum_u = np.add.reduceat(d * v[rows], groups)[slot]
+    sum_r = np.add.reduceat(d_right, groups)[slot]
+    sum_u = np.add.reduceat(d_up, groups)[slot]
     pos = _to_world(pose, intr.height_m, sum_d / npx, sum_r / npx, sum_u / npx)
-    box = np.stack([rows[s], col_min[slot], rows[e - 1] + 1, col_max[slot] + 1], axis=1)
     return _frozen(_ViewObjects(int(top), visible, npx, dist, pos, box))
 
 
@@ -434,33 +422,66 @@ class PerceptionMemo:
 
 
 @numba.njit(cache=True)
-def _group_pixels(flat, n_obj, width):
-    """The pixels showing objects (``flat >= 0``), grouped by instance and in pixel order within each
-    group (what a stable argsort by instance gives), with each instance's pixel count and its first and
-    last column. Returns (largest instance or -1 when none, counts, pixels, first cols, last cols);
-    when the largest instance is ``n_obj`` or more, only it is meaningful."""
+def _view_pixels(flat, depth, n_obj, width, min_pixels, u, v):
+    """The pixel work of ``_objects_in_view`` in one pass of compiled loops.
+
+    The object pixels (``flat >= 0``) are grouped by instance, in pixel order within a group (what a
+    stable argsort by instance gives). Returns the largest instance (-1: none; when it is ``n_obj`` or
+    more nothing else is filled), the instances of at least ``min_pixels`` pixels and their counts, the
+    start of every non-empty group and each visible instance's place among them, per grouped pixel its
+    depth (float64) and the depth times its ray's right and up offsets (single products: what numpy's
+    elementwise ``*`` gives), per visible instance the median depth (an order statistic; the mean of
+    the middle two when even) and the box (row0, col0, row1, col1)."""
+    height = flat.size // width if width > 0 else 0
     top = -1
-    for p in range(flat.size):
-        if flat[p] > top:
-            top = flat[p]
     counts = np.zeros(n_obj, dtype=np.int64)
     col_min = np.full(n_obj, width, dtype=np.int64)
     col_max = np.full(n_obj, -1, dtype=np.int64)
+    for r in range(height):
+        base = r * width
+        for c in range(width):
+            k = flat[base + c]
+            if k > top:
+                top = k
+            if 0 <= k < n_obj:
+                counts[k] += 1
+                if c < col_min[k]:
+                    col_min[k] = c
+                if c > col_max[k]:
+                    col_max[k] = c
+    for p in range(height * width, flat.size):  # none when the image is height x width
+        if flat[p] > top:
+            top = flat[p]
     if top < 0 or top >= n_obj:
-        return top, counts, np.zeros(0, dtype=np.int64), col_min, col_max
-    for p in range(flat.size):
-        k = flat[p]
-        if k >= 0:
-            counts[k] += 1
-            c = p % width
-            if c < col_min[k]:
-                col_min[k] = c
-            if c > col_max[k]:
-                col_max[k] = c
+        empty_i = np.zeros(0, dtype=np.int64)
+        empty_f = np.zeros(0, dtype=np.float64)
+        return (top, empty_i, empty_i, empty_i, empty_i, empty_f, empty_f, empty_f, empty_f,
+                np.zeros((0, 4), dtype=np.int64))
+    n_vis = 0
+    n_groups = 0
+    for k in range(n_obj):
+        if counts[k] >= min_pixels:
+            n_vis += 1
+        if counts[k] > 0:
+            n_groups += 1
+    visible = np.empty(n_vis, dtype=np.int64)
+    slot = np.empty(n_vis, dtype=np.int64)
+    groups = np.empty(n_groups, dtype=np.int64)
+    start = np.empty(n_obj, dtype=np.int64)
     fill = np.empty(n_obj, dtype=np.int64)
     total = 0
+    i_vis = 0
+    i_group = 0
     for k in range(n_obj):
+        start[k] = total
         fill[k] = total
+        if counts[k] > 0:
+            groups[i_group] = total
+            i_group += 1
+        if counts[k] >= min_pixels:
+            visible[i_vis] = k
+            slot[i_vis] = i_group - 1
+            i_vis += 1
         total += counts[k]
     pix = np.empty(total, dtype=np.int64)
     for p in range(flat.size):
@@ -468,16 +489,64 @@ def _group_pixels(flat, n_obj, width):
         if k >= 0:
             pix[fill[k]] = p
             fill[k] += 1
-    return top, counts, pix, col_min, col_max
+    d = np.empty(total, dtype=np.float64)
+    d_right = np.empty(total, dtype=np.float64)
+    d_up = np.empty(total, dtype=np.float64)
+    has_nan = False
+    for p in range(total):
+        q = pix[p]
+        r = q // width
+        x = np.float64(depth[q])
+        has_nan = has_nan or x != x
+        d[p] = x
+        d_right[p] = x * u[q - r * width]
+        d_up[p] = x * v[r]
+    work = d.copy()  # medians select in place in this copy
+    npx = np.empty(n_vis, dtype=np.int64)
+    med = np.empty(n_vis, dtype=np.float64)
+    box = np.empty((n_vis, 4), dtype=np.int64)
+    for m in range(n_vis):
+        k = visible[m]
+        a = start[k]
+        n = counts[k]
+        h = n // 2
+        part = np.partition(d[a:a + n], h) if has_nan else _select(work[a:a + n], h)
+        if n % 2:
+            med[m] = part[h]
+        else:
+            med[m] = 0.5 * (part[:h].max() + part[h])
+        npx[m] = n
+        box[m, 0] = pix[a] // width
+        box[m, 1] = col_min[k]
+        box[m, 2] = pix[a + n - 1] // width + 1
+        box[m, 3] = col_max[k] + 1
+    return top, visible, npx, groups, slot, d, d_right, d_up, med, box
 
 
-def _median(a: np.ndarray) -> float:
-    n = a.size
-    k = n // 2
-    if n % 2:
-        return float(np.partition(a, k)[k])
-    part = np.partition(a, (k - 1, k))
-    return float(0.5 * (part[k - 1] + part[k]))
+@numba.njit(cache=True)
+def _select(a, k):
+    """Reorders ``a`` (no NaN) in place so that ``a[k]`` is its k-th smallest value and nothing before
+    it is larger (Hoare's selection); returns ``a``."""
+    lo, hi = 0, a.size - 1
+    while lo < hi:
+        pivot = a[(lo + hi) // 2]
+        i, j = lo, hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return a
 
 
 class _SceneTables:
