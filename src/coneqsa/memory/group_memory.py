@@ -79,16 +79,18 @@ class GroupMemory:
         self.scope = scope
         self._items: list[MemoryItem] = []
         self._names: list[frozenset[str]] = []
-        self._views: dict[int, TrackView] = {}
+        self._views: list[TrackView] = []  # by track id (ids are 0, 1, ... in creation order)
+        self._rooms: dict[str, int] = {}  # room label -> items taken there, in first-seen order
         # Item views by (item id, score): an item never changes, and its score for a question is the same
         # at every step, so each step's retrieval mostly finds views already built.
         self._item_views: dict[tuple[int, float, float], MemoryItemView] = {}
-        self._saw_lists: dict[tuple[str, ...], list[bool]] = {}
+        self._saw_lists: dict[tuple[str, ...], _Flags] = {}
         self._wanted: dict[tuple[str, ...], tuple[str, ...]] = {}
 
     def reset(self, scope: str | None = None) -> None:
         """Forgets everything."""
-        self._views: dict[int, TrackView] = {}
+        self._views = []
+        self._rooms = {}
         self._item_views = {}
         self._saw_lists = {}
         self.objects.reset()
@@ -116,7 +118,11 @@ class GroupMemory:
         item_id = len(self._items)
         track_ids = self.objects.add(record, item_id)
         for tid in track_ids:
-            self._views[tid] = track_view(self.objects.track(tid))
+            view = track_view(self.objects.track(tid))
+            if tid == len(self._views):
+                self._views.append(view)
+            else:
+                self._views[tid] = view
         text = item_text(record)
         self.retriever.add(item_id, text)
         item = MemoryItem(
@@ -129,6 +135,8 @@ class GroupMemory:
             track_ids=tuple(track_ids),
         )
         self._items.append(item)
+        if record.room:
+            self._rooms[record.room] = self._rooms.get(record.room, 0) + 1
         names = {normalize_label(d.label) for d in record.detections if d.label}
         if record.room:
             names.add(normalize_label(record.room))
@@ -170,10 +178,9 @@ class GroupMemory:
         if hits is None:
             if len(self._saw_lists) > 64:
                 self._saw_lists.clear()
-            hits = self._saw_lists[wanted] = []
-        for names in self._names[len(hits):]:
-            hits.append(any(t in names for t in wanted))
-        return np.array(hits, dtype=bool)
+            hits = self._saw_lists[wanted] = _Flags()
+        hits.extend(any(t in names for t in wanted) for names in self._names[len(hits):])
+        return hits.view()
 
     def retrieve(self, query: str, k: int = 5, targets: Iterable[str] = ()) -> list[MemoryItem]:
         """The ``k`` best items for ``query``; items that saw a target are boosted (module docstring)."""
@@ -183,15 +190,11 @@ class GroupMemory:
     def track_views(self, min_confidence: float = 0.0) -> tuple[TrackView, ...]:
         """Every track reaching ``min_confidence``, in creation order, as plain data (views are rebuilt
         only for the tracks a write touched)."""
-        return tuple(v for _, v in sorted(self._views.items()) if v.confidence >= min_confidence)
+        return tuple(v for v in self._views if v.confidence >= min_confidence)
 
     def views_per_room(self) -> dict[str, int]:
         """How many memory items were taken in each room label (views without a label are not counted)."""
-        out: dict[str, int] = {}
-        for item in self._items:
-            if item.record.room:
-                out[item.record.room] = out.get(item.record.room, 0) + 1
-        return out
+        return dict(self._rooms)  # counted as items are added; a copy, since snapshots keep it
 
     def item_views(self, query: str, k: int, targets: Iterable[str]) -> tuple[MemoryItemView, ...]:
         """The top-``k`` items for a question, by the retrieval rule of the module docstring."""
@@ -210,6 +213,29 @@ class GroupMemory:
                     score=value, image=it.observation_ref)
             out.append(view)
         return tuple(out)
+
+
+class _Flags:
+    """A growing boolean array (a buffer that doubles), read as a view of its filled part."""
+
+    def __init__(self) -> None:
+        self._buf = np.zeros(64, dtype=bool)
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def extend(self, flags: Iterable[bool]) -> None:
+        for f in flags:
+            if self._n == len(self._buf):
+                self._buf = np.concatenate((self._buf, np.zeros(len(self._buf), dtype=bool)))
+            self._buf[self._n] = f
+            self._n += 1
+
+    def view(self) -> np.ndarray:
+        out = self._buf[:self._n]
+        out.flags.writeable = False
+        return out
 
 
 def track_view(t: ObjectTrack) -> TrackView:

@@ -141,6 +141,7 @@ class FaissRetriever:
         self.embedder: TextEmbedder = embedder if embedder is not None else HashingEmbedder()
         self._index = faiss.IndexFlatIP(self.embedder.dim)
         self._ids: list[int] = []
+        self._id_buf = np.zeros(64, dtype=np.int64)  # ``_ids`` as an array: its first len(_ids) entries
         self._known: set[int] = set()
         self._queries: dict[str, np.ndarray] = {}
 
@@ -158,6 +159,10 @@ class FaissRetriever:
                                                                         f"{item_id} was already added")])
         vec = np.ascontiguousarray(self.embedder.embed([text]), dtype=np.float32)
         self._index.add(vec)
+        n = len(self._ids)
+        if n == len(self._id_buf):
+            self._id_buf = np.concatenate((self._id_buf, np.zeros(n, dtype=np.int64)))
+        self._id_buf[n] = int(item_id)
         self._ids.append(int(item_id))
         self._known.add(int(item_id))
 
@@ -181,7 +186,7 @@ class FaissRetriever:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.float64)
         scores, rows = self._index.search(self._query(query), n)
         ok = rows[0] >= 0
-        ids = np.asarray(self._ids, dtype=np.int64)[rows[0][ok]]
+        ids = self._id_buf[:n][rows[0][ok]]
         return ids, np.round(scores[0][ok].astype(np.float64), _SCORE_DECIMALS)
 
     def search(self, query: str, k: int) -> list[tuple[int, float]]:
