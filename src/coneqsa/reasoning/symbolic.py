@@ -129,9 +129,13 @@ class SymbolicReasoner:
         more it is worth the prior of an unknown room, whatever the room it is seen from. A relevant
         object seen within 4 m makes the frontier as promising as the object, fading with distance.
         """
-        tracks = [(t, r) for t in evidence.tracks if t.confidence >= 0.4
-                  and (r := self._memo(("label", question.object, question.landmark, question.room_type, t.label),
-                                       self.label_relevance, question, t.label)) > 0]
+        by_label: dict[str, float] = {}
+        for t in evidence.tracks:
+            if t.confidence >= 0.4 and t.label not in by_label:
+                by_label[t.label] = self._memo(("label", question.object, question.landmark, question.room_type,
+                                                t.label), self.label_relevance, question, t.label)
+        tracks = [(t.position[0], t.position[1], by_label[t.label]) for t in evidence.tracks
+                  if t.confidence >= 0.4 and by_label[t.label] > 0]
         unknown = self._memo(("room", question.room, question.object, question.landmark, None),
                              self.room_relevance, question, None)
         out = []
@@ -139,10 +143,12 @@ class SymbolicReasoner:
             fx, fy = f.centroid
             rel = max(self._memo(("room", question.room, question.object, question.landmark, f.room),
                                  self.room_relevance, question, f.room), f.opening * unknown)
-            for t, r in tracks:
-                d = math.hypot(t.position[0] - fx, t.position[1] - fy)
+            for tx, ty, r in tracks:
+                d = math.hypot(tx - fx, ty - fy)
                 if d <= 4.0:
-                    rel = max(rel, r * math.exp(-d / 2.5))
+                    v = r * math.exp(-d / 2.5)
+                    if v > rel:  # max(rel, v): the first unless the second is larger
+                        rel = v
             out.append(rel)
         visit = question.room is not None and self.needs_visit(question.object, question.room, evidence)
         return ExplorationAdvice(tuple(out), visit)
