@@ -437,18 +437,30 @@ def _view_pixels(flat, depth, n_obj, width, min_pixels, u, v):
     counts = np.zeros(n_obj, dtype=np.int64)
     col_min = np.full(n_obj, width, dtype=np.int64)
     col_max = np.full(n_obj, -1, dtype=np.int64)
+    # Runs of one instance along a row, in pixel order: counted and bounded once per run.
+    run_start = np.empty(flat.size, dtype=np.int64)
+    run_len = np.empty(flat.size, dtype=np.int64)
+    n_runs = 0
     for r in range(height):
         base = r * width
-        for c in range(width):
+        c = 0
+        while c < width:
             k = flat[base + c]
+            e = c + 1
+            while e < width and flat[base + e] == k:
+                e += 1
             if k > top:
                 top = k
             if 0 <= k < n_obj:
-                counts[k] += 1
+                counts[k] += e - c
                 if c < col_min[k]:
                     col_min[k] = c
-                if c > col_max[k]:
-                    col_max[k] = c
+                if e - 1 > col_max[k]:
+                    col_max[k] = e - 1
+                run_start[n_runs] = base + c
+                run_len[n_runs] = e - c
+                n_runs += 1
+            c = e
     for p in range(height * width, flat.size):  # none when the image is height x width
         if flat[p] > top:
             top = flat[p]
@@ -484,11 +496,13 @@ def _view_pixels(flat, depth, n_obj, width, min_pixels, u, v):
             i_vis += 1
         total += counts[k]
     pix = np.empty(total, dtype=np.int64)
-    for p in range(flat.size):
+    for i in range(n_runs):
+        p = run_start[i]
         k = flat[p]
-        if k >= 0:
-            pix[fill[k]] = p
-            fill[k] += 1
+        f = fill[k]
+        for q in range(run_len[i]):
+            pix[f + q] = p + q
+        fill[k] = f + run_len[i]
     d = np.empty(total, dtype=np.float64)
     d_right = np.empty(total, dtype=np.float64)
     d_up = np.empty(total, dtype=np.float64)
