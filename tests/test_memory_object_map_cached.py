@@ -68,3 +68,31 @@ def test_position_is_the_weighted_mean_and_the_buffer_grows() -> None:
     assert t.n_views == 2
     assert t.position == pytest.approx(((w0 * 60.0 + w1 * 60.1) / (w0 + w1), 0.0, 0.5))
     assert [u.track_id for u in om.nearby(t.position, 0.01)] == [20]
+
+
+def test_assignment_shortcut_equals_the_full_minimum_assignment() -> None:
+    """When each detection has at most one feasible track and none share one, add() skips the solver;
+    the track ids it gives are the solver's on the same cost matrix, in either case."""
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(11)
+    om = ObjectMap()
+    shortcut = solver = 0
+    for step in range(300):
+        dets = tuple(_det(str(rng.choice(["chair", "stove", "oven", "cup"])),
+                          (float(rng.uniform(0, 4)), float(rng.uniform(0, 4)), 0.5), float(rng.uniform(0.3, 1)))
+                     for _ in range(int(rng.integers(1, 5))))
+        rec = _record(step, *dets)
+        n_before = len(om)
+        cost, pairs = om._cost(list(dets), np.array([d.position for d in dets]))
+        want: list[int | None] = [None] * len(dets)
+        if cost.size:
+            for r, c in zip(*linear_sum_assignment(cost), strict=True):
+                if cost[r, c] < 1e6:
+                    want[r] = int(c)
+        unique = len({i for i, _ in pairs}) == len(pairs) == len({j for _, j in pairs})
+        shortcut, solver = shortcut + unique, solver + (not unique)
+        got = om.add(rec, step)
+        fresh = iter(range(n_before, len(om)))
+        assert got == [w if w is not None else next(fresh) for w in want]
+    assert shortcut > 20 and solver > 20  # both paths were taken

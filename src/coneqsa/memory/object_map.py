@@ -241,9 +241,14 @@ class ObjectMap:
         if not dets:
             return []
         pos = np.array([d.position for d in dets], dtype=np.float64)
-        cost = self._cost(dets, pos)
+        cost, pairs = self._cost(dets, pos)
         assigned: list[int | None] = [None] * len(dets)
-        if cost.size:
+        if len({i for i, _ in pairs}) == len(pairs) == len({j for _, j in pairs}):
+            # Every detection has at most one feasible track and no two share one: the minimum assignment
+            # takes exactly those pairs (leaving one out costs the infeasible penalty, and nothing competes).
+            for i, j in pairs:
+                assigned[i] = j
+        elif cost.size:
             rows, cols = linear_sum_assignment(cost)
             for r, c in zip(rows, cols, strict=True):
                 if cost[r, c] < _INFEASIBLE:
@@ -268,15 +273,17 @@ class ObjectMap:
         self._positions = self._buffer[:tid + 1]
         return tid
 
-    def _cost(self, dets: list[Detection], pos: np.ndarray) -> np.ndarray:
-        """Floor-plane distance / gate (plus a penalty for a merely similar label), or infeasible.
+    def _cost(self, dets: list[Detection], pos: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
+        """Floor-plane distance / gate (plus a penalty for a merely similar label), or infeasible; and the
+        feasible (detection, track) pairs.
 
         The height difference must stay within the gate plus half the label's height, since a partly
         seen object's centroid moves up and down with what is visible."""
         n_t = len(self._tracks)
         cost = np.full((len(dets), n_t), _INFEASIBLE)
+        pairs: list[tuple[int, int]] = []
         if n_t == 0:
-            return cost
+            return cost, pairs
         delta = pos[:, None, :] - self._positions[None, :, :]
         dist = np.hypot(delta[..., 0], delta[..., 1])
         rise = np.abs(delta[..., 2])
@@ -290,7 +297,10 @@ class ObjectMap:
                 cost[i, j] = d / gate
             elif label in self._similar.get(track.label, ()) and d <= gate * self.similar_gate_scale:
                 cost[i, j] = d / gate + self.similar_penalty
-        return cost
+            else:
+                continue
+            pairs.append((i, j))
+        return cost, pairs
 
     # -------------------------------------------------------------------------------------- queries
     def __len__(self) -> int:
