@@ -123,7 +123,9 @@ class HashingEmbedder:
                 vec[0, self._bucket(w)] += 1.0
             for f in pairs:
                 vec[0, self._bucket(f)] += self.bigram_weight
-        norms = np.linalg.norm(vec, axis=1, keepdims=True)
+        # np.linalg.norm(vec, axis=1, keepdims=True) for a real array, as numpy computes it (the square,
+        # the reduction, the root), without its dispatch.
+        norms = np.sqrt(np.add.reduce(vec * vec, axis=1, keepdims=True))
         np.divide(vec, norms, out=vec, where=norms > 0)
         row = vec[0]
         row.flags.writeable = False
