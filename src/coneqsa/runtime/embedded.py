@@ -98,6 +98,7 @@ class Toolkit:
         self.map_views: BoundedMemo[ViewCells] = BoundedMemo(_MAP_VIEWS_KEPT)
         self.perception = PerceptionMemo()
         self.hashing = HashingEmbedder()  # the default embedder; it remembers rows by text (pure)
+        self.commonsense = Commonsense.default()  # the reasoners' table, parsed once (its memo is pure)
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
         """The annotator factory of ``method`` on a run of profile ``perception`` (``runtime.stack``)."""
@@ -136,7 +137,7 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
         scorer = OracleScheduler(scenario, scene, toolkit.env.navgrid_for(scene), cfg.body.max_step_m)
         urgency = {q.id: q.urgency for q in scenario.questions}
 
-    commonsense = None if method.commonsense else Commonsense.flat()
+    commonsense = toolkit.commonsense if method.commonsense else Commonsense.flat()
 
     def reasoned(make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
         """The module ``make`` builds around its role's reasoner: symbolic, or (config) a model's."""
