@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coneqsa.perception.simulated import _objects_in_view, _rays, _select, _to_world, _view_pixels
+from coneqsa.perception.kernels import select, view_pixels
+from coneqsa.perception.simulated import _objects_in_view, _rays, _to_world
 from coneqsa.types import CameraIntrinsics, Pose
 
 
@@ -81,7 +82,7 @@ def test_a_view_without_objects_or_with_an_unknown_instance() -> None:
     bad[1, 2] = 5  # an instance the scene does not have: reported, nothing else
     view = _objects_in_view(bad, depth, Pose(0, 0), intr, _rays(intr), 3, 1)
     assert view.top == 5 and view.visible.size == 0
-    assert _view_pixels(bad.ravel(), depth.ravel(), 3, 5, 1, *_rays(intr))[0] == 5
+    assert view_pixels(bad.ravel(), depth.ravel(), 3, 5, 1, *_rays(intr))[0] == 5
 
 
 def test_select_puts_the_kth_value_in_place_with_nothing_larger_before_it() -> None:
@@ -90,7 +91,7 @@ def test_select_puts_the_kth_value_in_place_with_nothing_larger_before_it() -> N
         for _ in range(20):
             a = rng.integers(0, 6, size=n).astype(np.float64) if n > 3 else rng.uniform(size=n)
             for k in {0, n // 2, n - 1}:
-                part = _select(a.copy(), k)
+                part = select(a.copy(), k)
                 assert part[k] == np.sort(a)[k]
                 assert (part[:k] <= part[k]).all() and (part[k + 1:] >= part[k]).all()
                 assert np.array_equal(np.sort(part), np.sort(a))
