@@ -72,6 +72,7 @@ class _EpisodeToolkit(Toolkit):
         self.env, self.parser, self.urgency, self.models = env, shared.parser, shared.urgency, shared.models
         self.stack, self.captions, self.digests = shared.stack, shared.captions, shared.digests
         self.map_views, self.perception = shared.map_views, shared.perception
+        self.hashing, self.commonsense = shared.hashing, shared.commonsense
 
 
 def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobStore) -> tuple[Module, CallCounter]:
