@@ -21,7 +21,6 @@ import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, opposite_state
@@ -30,6 +29,7 @@ from coneqsa.memo import BoundedMemo
 from coneqsa.perception.base import Annotator
 from coneqsa.perception.caption import Seen, caption
 from coneqsa.perception.config import PROFILES, AnnotatorConfig
+from coneqsa.perception.kernels import view_pixels
 from coneqsa.perception.persistent import ObjectTraits, Phantom, object_traits, room_phantoms
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import Box, CameraIntrinsics, Detection, Observation, Pose, SemanticRecord
@@ -373,30 +373,18 @@ class _ViewObjects:
 def _objects_in_view(inst: np.ndarray, depth: np.ndarray, pose: Pose, intr: CameraIntrinsics,
                      rays: tuple[np.ndarray, np.ndarray], n_obj: int, min_pixels: int) -> _ViewObjects:
     """``_ViewObjects`` of one view (nothing visible when ``top`` is -1 or names no object of the scene)."""
-    width = inst.shape[1]
-    # The object pixels grouped by instance, rows increasing within each group.
-    top, counts, pix, cmin, cmax = _group_pixels(inst.ravel(), n_obj, width)
-    visible = np.flatnonzero(counts >= min_pixels) if 0 <= top < n_obj else np.zeros(0, dtype=np.int64)
+    u, v = rays
+    top, visible, npx, groups, slot, d, d_right, d_up, dist, box = view_pixels(
+        np.ascontiguousarray(inst).ravel(), np.ascontiguousarray(depth).ravel(), n_obj, inst.shape[1],
+        min_pixels, u, v)
     if visible.size == 0:
         none = np.zeros(0, dtype=np.int64)
         return _frozen(_ViewObjects(int(top), none, none, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4), np.int64)))
-    rows, cols = np.divmod(pix, width)
-    d = depth.ravel()[pix].astype(np.float64)
-    ends = np.cumsum(counts)
-    starts = ends - counts
-    nonempty = np.flatnonzero(counts)
-    col_min, col_max = cmin[nonempty], cmax[nonempty]
-    slot = np.searchsorted(nonempty, visible)
-    s, e = starts[visible], ends[visible]
-    npx = counts[visible]
-    dist = np.array([_median(d[a:b]) for a, b in zip(s, e, strict=True)])
-    u, v = rays
-    groups = starts[nonempty]
+    # The sums stay numpy's reductions (their order of additions is numpy's).
     sum_d = np.add.reduceat(d, groups)[slot]
-    sum_r = np.add.reduceat(d * u[cols], groups)[slot]
-    sum_u = np.add.reduceat(d * v[rows], groups)[slot]
+    sum_r = np.add.reduceat(d_right, groups)[slot]
+    sum_u = np.add.reduceat(d_up, groups)[slot]
     pos = _to_world(pose, intr.height_m, sum_d / npx, sum_r / npx, sum_u / npx)
-    box = np.stack([rows[s], col_min[slot], rows[e - 1] + 1, col_max[slot] + 1], axis=1)
     return _frozen(_ViewObjects(int(top), visible, npx, dist, pos, box))
 
 
@@ -431,53 +419,6 @@ class PerceptionMemo:
             work = self._scenes.put(scene.id, _SceneWork(scene, _SceneTables(scene), BoundedMemo(self._views_kept),
                                                          BoundedMemo(_EPISODES_KEPT)))
         return work
-
-
-@numba.njit(cache=True)
-def _group_pixels(flat, n_obj, width):
-    """The pixels showing objects (``flat >= 0``), grouped by instance and in pixel order within each
-    group (what a stable argsort by instance gives), with each instance's pixel count and its first and
-    last column. Returns (largest instance or -1 when none, counts, pixels, first cols, last cols);
-    when the largest instance is ``n_obj`` or more, only it is meaningful."""
-    top = -1
-    for p in range(flat.size):
-        if flat[p] > top:
-            top = flat[p]
-    counts = np.zeros(n_obj, dtype=np.int64)
-    col_min = np.full(n_obj, width, dtype=np.int64)
-    col_max = np.full(n_obj, -1, dtype=np.int64)
-    if top < 0 or top >= n_obj:
-        return top, counts, np.zeros(0, dtype=np.int64), col_min, col_max
-    for p in range(flat.size):
-        k = flat[p]
-        if k >= 0:
-            counts[k] += 1
-            c = p % width
-            if c < col_min[k]:
-                col_min[k] = c
-            if c > col_max[k]:
-                col_max[k] = c
-    fill = np.empty(n_obj, dtype=np.int64)
-    total = 0
-    for k in range(n_obj):
-        fill[k] = total
-        total += counts[k]
-    pix = np.empty(total, dtype=np.int64)
-    for p in range(flat.size):
-        k = flat[p]
-        if k >= 0:
-            pix[fill[k]] = p
-            fill[k] += 1
-    return top, counts, pix, col_min, col_max
-
-
-def _median(a: np.ndarray) -> float:
-    n = a.size
-    k = n // 2
-    if n % 2:
-        return float(np.partition(a, k)[k])
-    part = np.partition(a, (k - 1, k))
-    return float(0.5 * (part[k - 1] + part[k]))
 
 
 class _SceneTables:

@@ -26,6 +26,7 @@ from coneqsa.errors import DatasetError, Problem
 from coneqsa.memo import BoundedMemo
 from coneqsa.memory.agent_map import FrontierSet, ViewCells
 from coneqsa.memory.group_memory import GroupMemory
+from coneqsa.memory.retriever import HashingEmbedder
 from coneqsa.methods import MethodConfig
 from coneqsa.modules.answering import AnsweringModule
 from coneqsa.modules.base import Module
@@ -98,6 +99,8 @@ class Toolkit:
         self.map_views: BoundedMemo[ViewCells] = BoundedMemo(_MAP_VIEWS_KEPT)
         self.map_frontiers: BoundedMemo[FrontierSet] = BoundedMemo(_MAP_FRONTIERS_KEPT)
         self.perception = PerceptionMemo()
+        self.hashing = HashingEmbedder()  # the default embedder; it remembers rows by text (pure)
+        self.commonsense = Commonsense.default()  # the reasoners' table, parsed once (its memo is pure)
 
     def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
         """The annotator factory of ``method`` on a run of profile ``perception`` (``runtime.stack``)."""
@@ -136,7 +139,7 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
         scorer = OracleScheduler(scenario, scene, toolkit.env.navgrid_for(scene), cfg.body.max_step_m)
         urgency = {q.id: q.urgency for q in scenario.questions}
 
-    commonsense = None if method.commonsense else Commonsense.flat()
+    commonsense = toolkit.commonsense if method.commonsense else Commonsense.flat()
 
     def reasoned(make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
         """The module ``make`` builds around its role's reasoner: symbolic, or (config) a model's."""
@@ -148,8 +151,9 @@ def build_modules(scenario: Scenario, method: MethodConfig, toolkit: Toolkit, an
                                                                 calls, name)), calls)
 
     init = Pose(scenario.init_pose.x, scenario.init_pose.y, scenario.init_pose.yaw)
+    embedder = toolkit.stack.episode_embedder(calls)
     return [
-        GroupMemoryModule(cfg.memory, GroupMemory(toolkit.stack.episode_embedder(calls))),
+        GroupMemoryModule(cfg.memory, GroupMemory(embedder if embedder is not None else toolkit.hashing)),
         Generator(scenario, method=method.name, step_seconds=cfg.body.step_seconds,
                   digest=scenario_digest(scenario, scene)),
         _body(toolkit, annotator, blobs, scene, init, seed, cfg.body, calls),

@@ -69,9 +69,8 @@ class _EpisodeToolkit(Toolkit):
     embedder, annotator weights and model clients stay the process's."""
 
     def __init__(self, shared: Toolkit, env: Any) -> None:  # no super().__init__: nothing to rebuild
-        self.env, self.parser, self.urgency, self.models = env, shared.parser, shared.urgency, shared.models
-        self.stack, self.captions, self.digests = shared.stack, shared.captions, shared.digests
-        self.map_views, self.map_frontiers, self.perception = shared.map_views, shared.map_frontiers, shared.perception
+        vars(self).update(vars(shared))  # every memo, model client and table the process holds
+        self.env = env
 
 
 def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobStore) -> tuple[Module, CallCounter]:
