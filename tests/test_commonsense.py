@@ -42,3 +42,15 @@ def test_flat_commonsense_knows_nothing():
     assert not flat.knows("kettle")
     assert flat.room_prior("kettle", "kitchen") == flat.room_prior("kettle", "bathroom")
     assert flat.cooccurrence("stove", "refrigerator") == 0.0
+
+
+def test_the_memo_stays_bounded_and_answers_as_before(monkeypatch) -> None:
+    from coneqsa.reasoning import commonsense as cs
+
+    monkeypatch.setattr(cs, "_MEMO_KEPT", 8)
+    table = cs.Commonsense.default()
+    fresh = cs.Commonsense.default()
+    for k in range(40):
+        assert table.room_prior(f"thing {k}", "kitchen") == fresh._room_prior(f"thing {k}", "kitchen")
+        assert table.cooccurrence("stove", f"thing {k}") == fresh._cooccurrence("stove", f"thing {k}")
+        assert len(table._memo) <= 8

@@ -15,6 +15,9 @@ from types import MappingProxyType
 
 from coneqsa.catalog import ROOM_TYPES
 
+#: Room priors and co-occurrences a table remembers (each a pure function of its two names).
+_MEMO_KEPT = 65536
+
 __all__ = ["LEVELS", "UNLISTED", "Commonsense"]
 
 #: The verbal scale, as the chance of finding at least one in a room of that kind.
@@ -156,8 +159,14 @@ class Commonsense:
         key = ("prior", thing, room)
         found = self._memo.get(key)
         if found is None:
+            self._bound_memo()
             found = self._memo[key] = self._room_prior(thing, room)
         return found
+
+    def _bound_memo(self) -> None:
+        """Keeps the memo bounded: one table serves a whole process, whose labels a model may write freely."""
+        if len(self._memo) >= _MEMO_KEPT:
+            self._memo.clear()
 
     def _room_prior(self, thing: str, room: str) -> float:
         row = self.table.get(thing)
@@ -178,6 +187,7 @@ class Commonsense:
         key = ("cooccurrence", a, b)
         found = self._memo.get(key)
         if found is None:
+            self._bound_memo()
             found = self._memo[key] = self._cooccurrence(a, b)
         return found
 
