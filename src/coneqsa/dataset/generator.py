@@ -21,21 +21,23 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from coneqsa.dataset.drafts import (
+    Dependents,
     Draft,
     Facts,
+    Item,
     are_related,
     capacities,
     dependency_reason,
-    enumerate_drafts,
+    draft_items,
     is_prerequisite,
-    needs_answer_of,
+    resolve_drafts,
 )
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
 from coneqsa.dataset.slots import JOINT_TABLE, PAPER_CATEGORY_COUNTS, PAPER_LEVEL_COUNTS, Cell, slot_table
@@ -84,11 +86,13 @@ def scene_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
     return ((seed * _MAX_ATTEMPTS + attempt) * _MAX_SCENES + index) * (len(SPLITS) + 1) + code
 
 
-def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, workers: int = 1) -> Dataset:
+def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, workers: int = 1,
+                     meanwhile: Callable[[], object] | None = None) -> Dataset:
     """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring).
 
-    ``workers`` > 1 builds the houses (each a pure function of its seed) in that many forked processes;
-    the dataset does not depend on it."""
+    ``workers`` > 1 builds the houses and their draft questions (each a pure function of its seed) in
+    that many forked processes; the dataset does not depend on it. ``meanwhile`` (a caller's own set-up)
+    is called once, while those processes work, so that the two overlap."""
     code = _split_code(split)
     problems = []
     if not 1 <= n_scenes <= _MAX_SCENES:
@@ -99,23 +103,42 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     rng = np.random.default_rng([code, seed])
-    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers))
+    cells = list(slot_table(QUESTIONS_PER_SCENE * n_scenes))
+    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers, cells, meanwhile))
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=builder.build())
 
 
-def _houses(split: str, seed: int, n_scenes: int, workers: int) -> dict[int, SceneSpec]:
-    """The first draw of every scene's house, built over ``workers`` forked processes (none below 2 or
-    where fork is unavailable: the builder then draws each house when it needs it)."""
+def _houses(split: str, seed: int, n_scenes: int, workers: int, cells: list[Cell],
+            meanwhile: Callable[[], object] | None = None) -> dict[int, _House]:
+    """The first draw of every scene's house and its draft items (``draft_items``, no rng drawn), built over
+    ``workers`` forked processes (none below 2 or where fork is unavailable: the builder then draws each
+    house when it needs it). ``meanwhile`` runs here while they are built (also when none are)."""
     if workers < 2 or n_scenes < 2 or "fork" not in mp.get_all_start_methods():
+        if meanwhile is not None:
+            meanwhile()
         return {}
     seeds = [scene_seed(split, seed, i) for i in range(n_scenes)]
     ids = [_scene_id(split, seed, i) for i in range(n_scenes)]
     with ProcessPoolExecutor(min(workers, n_scenes), mp_context=mp.get_context("fork")) as pool:
-        return dict(enumerate(pool.map(_house, seeds, ids, chunksize=max(1, n_scenes // (4 * workers)))))
+        built = pool.map(_house, seeds, ids, [cells] * n_scenes, chunksize=max(1, n_scenes // (4 * workers)))
+        if meanwhile is not None:
+            try:
+                meanwhile()
+            except BaseException:
+                pool.shutdown(cancel_futures=True)  # the caller gave up: build no more houses
+                raise
+        return dict(enumerate(built))
 
 
-def _house(seed: int, scene_id: str) -> SceneSpec:
-    return generate_scene(seed, scene_id=scene_id)
+def _house(seed: int, scene_id: str, cells: list[Cell]) -> _House:
+    """A house and what it can be asked (both pure functions of the seed), as a builder process makes them."""
+    return _build_house(generate_scene(seed, scene_id=scene_id), cells)
+
+
+def _build_house(spec: SceneSpec, cells: Sequence[Cell]) -> _House:
+    grid = NavGrid.from_scene(spec)
+    return _House(spec, draft_items(Facts(spec), cells), max(1, int(3 * math.sqrt(grid.navigable_area_m2))),
+                  _start_cells(spec, grid))
 
 
 def _scene_id(split: str, seed: int, index: int) -> str:
@@ -160,12 +183,21 @@ def _count_distractors(true: int, at: int) -> list[int]:
 
 
 # ============================================================================================ builder
+@dataclass(frozen=True)
+class _House:
+    """A generated house and its draft items, before the shared rng decides any ``Choice``."""
+
+    spec: SceneSpec
+    items: dict[Cell, list[Item]]
+    max_steps: int  # the step budget: 3 x sqrt(navigable area in m2)
+    starts: tuple[np.ndarray, np.ndarray]  # x and y of the cells a scenario may start in (``_start_cells``)
+
+
 @dataclass
 class _SceneState:
     index: int
     attempt: int
-    spec: SceneSpec
-    facts: Facts
+    house: _House
     slots: list[Cell]
     drafts: dict[Cell, list[Draft]] = field(default_factory=dict)
     capacity: dict[Cell, int] = field(default_factory=dict)
@@ -179,7 +211,7 @@ class _Builder:
     """Deals the slot multiset to scenes, repairs what a scene cannot host, then writes the questions."""
 
     def __init__(self, split: str, seed: int, n_scenes: int, rng: np.random.Generator,
-                 houses: dict[int, SceneSpec] | None = None) -> None:
+                 houses: dict[int, _House] | None = None) -> None:
         self.split, self.seed, self.n, self.rng = split, seed, n_scenes, rng
         self.houses = houses or {}  # first draws built ahead (``_houses``), by scene index
         self.table = slot_table(QUESTIONS_PER_SCENE * n_scenes)
@@ -233,13 +265,13 @@ class _Builder:
 
     # ---------------------------------------------------------------------------- scenes
     def _scene(self, index: int, attempt: int, slots: list[Cell]) -> _SceneState:
-        spec = self.houses.get(index) if attempt == 0 else None
-        if spec is None:
+        house = self.houses.get(index) if attempt == 0 else None
+        if house is None:
             spec = generate_scene(scene_seed(self.split, self.seed, index, attempt),
                                   scene_id=_scene_id(self.split, self.seed, index))
-        facts = Facts(spec)
-        state = _SceneState(index, attempt, spec, facts, list(slots))
-        state.drafts = enumerate_drafts(facts, self.cells, self.rng)
+            house = _build_house(spec, self.cells)
+        state = _SceneState(index, attempt, house, list(slots))
+        state.drafts = resolve_drafts(house.items, self.rng)  # the draws enumerating them would make
         state.capacity = capacities(state.drafts)
         return state
 
@@ -320,6 +352,7 @@ class _Builder:
 
     def _dependent_pair(self, state: _SceneState) -> tuple[tuple[int, Draft], tuple[int, Draft]] | None:
         """A (prerequisite, dependent) pair of drafts for two of the scene's slots, chosen at random."""
+        index = {cell: Dependents(state.drafts[cell]) for cell in dict.fromkeys(state.slots)}
         pairs = []
         for a, cell_a in enumerate(state.slots):
             for da in state.drafts[cell_a]:
@@ -328,8 +361,7 @@ class _Builder:
                 for b, cell_b in enumerate(state.slots):
                     if b == a:
                         continue
-                    pairs.extend(((a, da), (b, db)) for db in state.drafts[cell_b]
-                                 if db.key != da.key and needs_answer_of(db, da))
+                    pairs.extend(((a, da), (b, db)) for db in index[cell_b].of(da) if db.key != da.key)
         if not pairs:
             return None
         return pairs[int(self.rng.integers(len(pairs)))]
@@ -362,15 +394,14 @@ class _Builder:
                 id=qids[k], text=d.template.render(rng, choices=choices, **d.slots), choices=choices,
                 answer=letters[k], urgency=d.template.urgency(rng), arrival_s=arrival[k],
                 category=d.template.category, meta=meta))
-        grid = NavGrid.from_scene(state.spec)
-        budget = max(1, int(3 * math.sqrt(grid.navigable_area_m2)))
-        pose = _init_pose(state.spec, grid, rng)
-        return Scenario(id=sid, scene=state.spec, max_steps=budget, init_pose=pose,
+        pose = _init_pose(state.house.starts, rng)
+        return Scenario(id=sid, scene=state.house.spec, max_steps=state.house.max_steps, init_pose=pose,
                         questions=tuple(questions))
 
 
-def _init_pose(spec: SceneSpec, grid: NavGrid, rng: np.random.Generator) -> InitPose:
-    """A random free cell of the main navigable region, in a hallway or living room when there is one."""
+def _start_cells(spec: SceneSpec, grid: NavGrid) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (x, y) of the free cells of the main navigable region in a hallway or living room, or of
+    all of that region when the house has neither."""
     rows, cols = np.nonzero(grid.labels == 0)
     xs = grid.origin[0] + (cols + 0.5) * grid.resolution
     ys = grid.origin[1] + (rows + 0.5) * grid.resolution
@@ -380,7 +411,13 @@ def _init_pose(spec: SceneSpec, grid: NavGrid, rng: np.random.Generator) -> Init
             x0, y0, x1, y1 = room.rect
             preferred |= (xs > x0) & (xs < x1) & (ys > y0) & (ys < y1)
     idx = np.nonzero(preferred)[0] if preferred.any() else np.arange(len(xs))
-    i = int(idx[int(rng.integers(len(idx)))])
+    return xs[idx], ys[idx]
+
+
+def _init_pose(starts: tuple[np.ndarray, np.ndarray], rng: np.random.Generator) -> InitPose:
+    """A random one of the start cells (``_start_cells``), facing a random way."""
+    xs, ys = starts
+    i = int(rng.integers(len(xs)))
     x, y = round(float(xs[i]), 3), round(float(ys[i]), 3)
     yaw = round(float(rng.uniform(-math.pi, math.pi)), 3)
     return InitPose(x=x, y=y, yaw=yaw)
