@@ -52,6 +52,21 @@ def _load(dataset: Path | None, scenes: int, workers: int = 1):
     return with_inline_scenes(load_dataset(dataset), dataset.parent)
 
 
+def _load_episode_code() -> None:
+    """Import what the episode workers run, and start numba (its first use costs about 0.3 s in each
+    process), here, before the workers are forked: they inherit both instead of each paying for them."""
+    import numpy as np
+
+    import coneqsa.bench.runner
+    import coneqsa.bench.tables
+    import coneqsa.perception.simulated
+    import coneqsa.runtime.embedded
+    import coneqsa.runtime.stack  # noqa: F401
+    from coneqsa.sim.navgrid import NavGrid
+
+    NavGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
+
+
 def _resume_hint() -> str:
     if not _state.argv:
         return "run the same command again with --resume"
@@ -181,20 +196,36 @@ def bench(
     config: Annotated[Path | None, CONFIG] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
-    from coneqsa.bench.checks import method_list
-    from coneqsa.bench.outdir import OutputFolder
-    from coneqsa.methods import method_names
-    from coneqsa.runtime.redis.cli import bench_runner
+    from coneqsa.bench.checks import workers_for
+    from coneqsa.dataset.generator import generate_dataset
 
-    names = method_list(methods, method_names())
-    runner = bench_runner(runtime, executor, redis)
-    if executor == "workers" and (perception is not None or config is not None):
-        raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
-                                 "--runtime redis or a local run", param_hint="--perception/--config")
-    cfg = read_config(config)
-    profile = _profile(cfg, perception)
-    folder = OutputFolder.open(out, resume=resume, force=force)
-    ds = _load(dataset, scenes, workers)
+    checked = []
+
+    def check() -> None:
+        from coneqsa.bench.checks import method_list
+        from coneqsa.bench.outdir import OutputFolder
+        from coneqsa.methods import method_names
+        from coneqsa.runtime.redis.cli import bench_runner
+
+        names = method_list(methods, method_names())
+        runner = bench_runner(runtime, executor, redis)
+        if executor == "workers" and (perception is not None or config is not None):
+            raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
+                                     "--runtime redis or a local run", param_hint="--perception/--config")
+        cfg = read_config(config)
+        profile = _profile(cfg, perception)
+        checked.append((names, runner, cfg, profile, OutputFolder.open(out, resume=resume, force=force)))
+        _load_episode_code()
+
+    # The options are checked (and the episode code loaded) while the default split's houses are built in
+    # worker processes; a given dataset is read after the checks.
+    if dataset is None:
+        ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0],
+                              meanwhile=check)
+    else:
+        check()
+        ds = _load(dataset, scenes, workers)
+    names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
                                 runner=runner, config=cfg)

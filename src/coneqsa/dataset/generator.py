@@ -119,6 +119,9 @@ def _houses(split: str, seed: int, n_scenes: int, workers: int, cells: list[Cell
         return {}
     seeds = [scene_seed(split, seed, i) for i in range(n_scenes)]
     ids = [_scene_id(split, seed, i) for i in range(n_scenes)]
+    # Each builder computes NavGrids (numba): start numba here, once, for them all to inherit (its first
+    # use costs about 0.3 s in a process).
+    NavGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
     with ProcessPoolExecutor(min(workers, n_scenes), mp_context=mp.get_context("fork")) as pool:
         built = pool.map(_house, seeds, ids, [cells] * n_scenes, chunksize=max(1, n_scenes // (4 * workers)))
         if meanwhile is not None:
