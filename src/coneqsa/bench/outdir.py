@@ -22,12 +22,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from coneqsa.bench.runner import Episode
+from coneqsa.bench.runner import Episode, log_text
 from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
 from coneqsa.methods import MethodConfig
-from coneqsa.protocol import dump_event, read_log
+from coneqsa.protocol import read_log
 
 __all__ = [
     "MANIFEST",
@@ -214,7 +214,7 @@ class OutputFolder:
         """Write one finished episode: its log, then the record naming the log's digest (that order, so a
         record never points at a half-written log)."""
         key = self._keys[(ep.method, ep.scenario)]
-        text = "".join(dump_event(e) + "\n" for e in ep.events)
+        text = log_text(ep)
         log = self._log(ep.method, ep.scenario)
         atomic_write_text(log, text)
         record = {"method": ep.method, "scenario": ep.scenario, **dataclasses.asdict(key), "steps": ep.steps,

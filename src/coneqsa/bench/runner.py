@@ -14,28 +14,100 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import overload
 
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.schema import Dataset
+from coneqsa.errors import ConEQsAError
 from coneqsa.methods import MethodConfig, same_agent
 from coneqsa.methods import method as get_method
-from coneqsa.protocol import Event
+from coneqsa.metrics import QuestionResult, question_results
+from coneqsa.protocol import Event, decode, dump_event
 
-__all__ = ["BenchRun", "Episode", "run_episodes"]
+__all__ = ["BenchRun", "Episode", "EventLog", "log_text", "run_episodes"]
+
+
+class EventLog(Sequence[Event]):
+    """An episode's events together with their log text (one ``dump_event`` line each), either made from the
+    other when first asked for. It pickles as the text alone: a worker's episode crosses to the parent as
+    one string, which is written out as it is and decoded only where its events are read."""
+
+    __slots__ = ("_events", "_text")
+
+    def __init__(self, events: Sequence[Event] | None = None, text: str | None = None) -> None:
+        if events is None and text is None:
+            raise ValueError("EventLog needs its events or their log text")
+        self._events = None if events is None else tuple(events)
+        self._text = text
+
+    @property
+    def text(self) -> str:
+        if self._text is None:
+            self._text = "".join(dump_event(e) + "\n" for e in self.events)
+        return self._text
+
+    @property
+    def events(self) -> tuple[Event, ...]:
+        if self._events is None:
+            self._events = tuple(decode(line) for line in (self._text or "").splitlines() if line)  # type: ignore[misc]
+        return self._events  # type: ignore[return-value]
+
+    def __len__(self) -> int:
+        return len(self.events)
+
+    @overload
+    def __getitem__(self, i: int) -> Event: ...
+    @overload
+    def __getitem__(self, i: slice) -> tuple[Event, ...]: ...
+    def __getitem__(self, i: int | slice) -> Event | tuple[Event, ...]:
+        return self.events[i]
+
+    def __iter__(self) -> Iterator[Event]:
+        return iter(self.events)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, EventLog):
+            return self.events == other.events
+        return isinstance(other, Sequence) and self.events == tuple(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"EventLog({len(self)} events)"
+
+    def __reduce__(self) -> tuple[type[EventLog], tuple[None, str]]:
+        return (EventLog, (None, self.text))
 
 
 @dataclass(frozen=True, slots=True)
 class Episode:
+    """One method's run on one scenario. ``results`` are ``question_results`` of the events when the worker
+    that ran it computed them (None: computed from the events where they are needed)."""
+
     method: str
     scenario_index: int
     scenario: str
-    events: tuple[Event, ...]
+    events: Sequence[Event]
     steps: int
     wall_s: float
     model_calls: dict[str, int] = field(default_factory=dict)
+    results: tuple[QuestionResult, ...] | None = None
+
+    def question_results(self) -> list[QuestionResult]:
+        """Per-question results of this episode (``coneqsa.metrics.question_results`` of its events)."""
+        if self.results is not None:
+            return list(self.results)
+        return question_results(list(self.events), scenario=self.scenario)
+
+
+def log_text(ep: Episode) -> str:
+    """The episode's log file: one ``dump_event`` line per event (as the worker sent it, when it did)."""
+    if isinstance(ep.events, EventLog):
+        return ep.events.text
+    return "".join(dump_event(e) + "\n" for e in ep.events)
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,10 +150,12 @@ def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: s
         gc.freeze()
 
 
-def _run_job(job: tuple[str, int]) -> Episode:
+def _run_job(job: tuple[str, int] | tuple[str, int, tuple[str, ...]]) -> list[Episode]:
+    """The episode of ``job`` (method, scenario index) and, relabelled, those of the job's twins (its third
+    element), each with its log text and question results, ready to cross to the parent."""
     from coneqsa.runtime.embedded import Toolkit, run_scenario
 
-    name, idx = job
+    name, idx = job[0], job[1]
     dataset: Dataset = _WORKER["dataset"]  # type: ignore[assignment]
     sc = dataset.scenarios[idx]
     config: MethodConfig = _WORKER["configs"][name]  # type: ignore[index]
@@ -90,7 +164,19 @@ def _run_job(job: tuple[str, int]) -> Episode:
     r = run_scenario(sc, config, seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
                      toolkit=kit, base_dir=_WORKER["base_dir"],  # type: ignore[arg-type]
                      annotator_factory=factory)
-    return Episode(name, idx, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
+    ep = Episode(name, idx, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
+    return [_packed(e) for e in (ep, *(relabel(ep, twin) for twin in (job[2] if len(job) > 2 else ())))]
+
+
+def _packed(ep: Episode) -> Episode:
+    """``ep`` with its events as an ``EventLog`` (sent as text) and its question results; a log that the
+    results cannot be computed from is left to fail where it is scored, as before."""
+    events = EventLog(ep.events)
+    try:
+        results: tuple[QuestionResult, ...] | None = tuple(question_results(list(events), scenario=ep.scenario))
+    except ConEQsAError:
+        results = None
+    return Episode(ep.method, ep.scenario_index, ep.scenario, events, ep.steps, ep.wall_s, ep.model_calls, results)
 
 
 def run_episodes(
@@ -138,23 +224,21 @@ def run_episodes(
         if on_done:
             on_done(ep)
 
-    def settle(ep: Episode, fresh: bool) -> None:
-        if fresh:
-            done(ep)
-        for name in copies.get((ep.method, ep.scenario_index), ()):
-            done(relabel(ep, name))
-
     for ep in list(results.values()):
-        settle(ep, fresh=False)  # a resumed run: the twins of episodes finished before
+        for name in copies.get((ep.method, ep.scenario_index), ()):
+            done(relabel(ep, name))  # a resumed run: the twins of episodes finished before
     todo = [j for j in jobs if j not in results and j[0] not in twins]  # a twin's source is run or finished
     bdir = None if base_dir is None else str(base_dir)
     # Scenario by scenario: the methods of one scene run together, while the environment still remembers
-    # that scene's moves and views (``sim.household``); a worker takes a whole scenario at a time.
-    order = sorted(todo, key=lambda j: (j[1], names.index(j[0])))
+    # that scene's moves and views (``sim.household``); a worker takes a whole scenario at a time. A job
+    # names its twins: the worker relabels its episode for them.
+    order = [(name, i, tuple(copies.get((name, i), ())))
+             for name, i in sorted(todo, key=lambda j: (j[1], names.index(j[0])))]
     if workers <= 1 or len(todo) <= 1:
         _init_worker(dataset, configs, bdir, seed, perception, config)
         for job in order:
-            settle(_run_job(job), fresh=True)
+            for ep in _run_job(job):
+                done(ep)
     else:
         ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
         # Workers inherit SIGINT ignored from the moment they start (no traceback even in a worker's first
@@ -170,20 +254,23 @@ def run_episodes(
         with pool:  # leaving the block, normally or on KeyboardInterrupt, terminates the workers
             for group in pool.imap_unordered(_run_jobs, _by_scenario(order, loose=min(workers, len(order)))):
                 for ep in group:
-                    settle(ep, fresh=True)
+                    done(ep)
     episodes = tuple(results[j] for j in jobs)
     return BenchRun(episodes, time.perf_counter() - t0, max(1, workers))
 
 
-def _run_jobs(jobs: list[tuple[str, int]]) -> list[Episode]:
-    return [_run_job(job) for job in jobs]
+def _run_jobs(jobs: list[_Job]) -> list[Episode]:
+    return [ep for job in jobs for ep in _run_job(job)]
 
 
-def _by_scenario(order: list[tuple[str, int]], loose: int = 0) -> list[list[tuple[str, int]]]:
+_Job = tuple[str, int, tuple[str, ...]]
+
+
+def _by_scenario(order: list[_Job], loose: int = 0) -> list[list[_Job]]:
     """The jobs of each scenario together, so that one worker runs all methods on a scene while its
     environment remembers the scene's moves and views (about half of them recur across methods); the
     last ``loose`` scenarios' jobs one by one, so that the workers finish together."""
-    groups: dict[int, list[tuple[str, int]]] = {}
+    groups: dict[int, list[_Job]] = {}
     for job in order:
         groups.setdefault(job[1], []).append(job)
     whole = list(groups.values())

@@ -21,12 +21,11 @@ from rich.table import Table
 from coneqsa.bench.model_calls import model_call_summary
 from coneqsa.bench.outdir import atomic_write_text
 from coneqsa.bench.paired import IDENTICAL_NOTE, PAIRED_METRICS, PairedRow, paired_json, paired_rows
-from coneqsa.bench.runner import BenchRun
+from coneqsa.bench.runner import BenchRun, log_text
 from coneqsa.dataset.io import dump_dataset
 from coneqsa.dataset.schema import DUMMY_CHOICE, Dataset
 from coneqsa.methods import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
-from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, question_results, summarize
-from coneqsa.protocol import dump_event
+from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, summarize
 
 __all__ = ["FORMATS", "MethodScore", "chance_accuracy", "format_scores", "print_tables", "score_run", "write_outputs"]
 
@@ -51,7 +50,7 @@ def score_run(run: BenchRun, methods: list[str], *, n_resamples: int = 1000, see
     out = []
     for name in methods:
         eps = run.by_method(name)
-        results = [r for e in eps for r in question_results(list(e.events), scenario=e.scenario)]
+        results = [r for e in eps for r in e.question_results()]
         cis = {k: bootstrap_ci(results, k, n_resamples=n_resamples, seed=seed) for k, _ in _SHOWN}
         out.append(MethodScore(name, summarize(results), cis, tuple(results), sum(e.steps for e in eps),
                                sum(e.wall_s for e in eps)))
@@ -212,5 +211,4 @@ def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, datas
     atomic_write_text(out_dir / "questions.csv", buf.getvalue())
     if logs:
         for ep in run.episodes:
-            atomic_write_text(out_dir / "logs" / ep.method / f"{ep.scenario}.jsonl",
-                              "".join(dump_event(e) + "\n" for e in ep.events))
+            atomic_write_text(out_dir / "logs" / ep.method / f"{ep.scenario}.jsonl", log_text(ep))

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.methods import method
-from coneqsa.metrics import question_results, summarize
+from coneqsa.metrics import summarize
 from coneqsa.modules.priority import PriorityWeights
 
 __all__ = ["COST_GRID", "GRID", "tune_cost_weight", "tune_weights"]
@@ -41,7 +41,7 @@ def tune_weights(*, split: str = "val", n_scenes: int = 40, seed: int = 0, worke
     for n, (wu, ws, wr) in enumerate(combos):
         candidate = replace(method("coneqsa"), name=f"tune-{n}", weights=PriorityWeights(wu, ws, wr, 1.0))
         run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
-        res = [r for e in run.episodes for r in question_results(list(e.events), scenario=e.scenario)]
+        res = [r for e in run.episodes for r in e.question_results()]
         s = summarize(res)
         scored.append((s.nuwl + s.ns, n, (wu, ws, wr, 1.0), s))
         if on_candidate is not None:
@@ -69,7 +69,7 @@ def tune_cost_weight(*, split: str = "val", n_scenes: int = 40, seed: int = 0, w
     for wc in COST_GRID:
         candidate = replace(base, name=f"tune-c{wc}", weights=replace(base.weights, w_c=wc))
         run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
-        s = summarize([r for e in run.episodes for r in question_results(list(e.events), scenario=e.scenario)])
+        s = summarize([r for e in run.episodes for r in e.question_results()])
         scored.append((s.nuwl_exact + s.ns, wc, s))
         if on_candidate is not None:
             on_candidate(f"w_c={wc}: NUWL-exact {s.nuwl_exact:.3f} NS {s.ns:.3f} Acc {s.acc:.3f}")
