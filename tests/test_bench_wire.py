@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from coneqsa.bench.runner import Episode, EventLog, _init_worker, _run_job, log_text, run_episodes
+from coneqsa.bench.runner import Episode, EventLog, _init_worker, _run_job, event_types, log_text, run_episodes
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.methods import method
 from coneqsa.metrics import question_results
@@ -40,6 +40,8 @@ def test_an_event_log_pickles_as_its_text_and_decodes_to_the_same_events(plain):
     assert log.text == text
     back = pickle.loads(pickle.dumps(log))
     assert back._events is None  # nothing decoded until asked
+    assert back.types == {e.type for e in events} and back._events is None  # known without decoding
+    assert EventLog(text=text).types == back.types
     assert back == log and tuple(back) == tuple(events) and len(back) == len(events)
     assert back[0] == events[0] and back[-2:] == tuple(events[-2:])
     assert len(pickle.dumps(log)) < len(pickle.dumps(tuple(events)))
@@ -59,6 +61,7 @@ def test_a_job_gives_its_episode_and_twins_packed(dataset, plain):
     assert log_text(ep) == log_text(plain[0])  # the text the parent writes, as if dumped there
     assert list(ep.results) == question_results(list(plain[0].events), scenario=ep.scenario)
     assert ep.question_results() == plain[0].question_results()  # the parent's recomputation agrees
+    assert event_types(ep) == event_types(plain[0]) and "model_call" not in event_types(ep)
     assert copy.events[0].method == "coneqsa-twin" and "coneqsa-twin" in copy.events[0].episode
     assert list(copy.results) == copy.question_results() and copy.results == ep.results
 

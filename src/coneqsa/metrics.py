@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +90,7 @@ class QuestionResult:
 
     def as_row(self) -> dict[str, str | int | float | bool]:
         """Flat values for ``csv.DictWriter(fieldnames=ROW_FIELDS)``; no answer is written as ``""``."""
-        row = asdict(self)
+        row = {name: getattr(self, name) for name in ROW_FIELDS}  # flat values: no deep copy (asdict's) needed
         row["answer"] = "" if self.answer is None else self.answer
         return row
 

@@ -14,7 +14,7 @@ import math
 from collections import Counter
 from collections.abc import Sequence
 
-from coneqsa.bench.runner import BenchRun, Episode
+from coneqsa.bench.runner import BenchRun, Episode, event_types
 
 __all__ = ["model_call_summary"]
 
@@ -58,6 +58,6 @@ def model_call_summary(run: BenchRun, methods: Sequence[str]) -> dict[str, dict[
     out = {}
     for name in methods:
         eps = run.by_method(name)
-        if any(e.type == "model_call" for ep in eps for e in ep.events):
+        if any("model_call" in event_types(ep) for ep in eps):
             out[name] = _one(eps)
     return out

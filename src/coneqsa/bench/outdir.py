@@ -17,6 +17,8 @@ import hashlib
 import json
 import os
 import shutil
+import tempfile
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +48,7 @@ MANIFEST = "manifest.json"
 OUTPUTS: tuple[str, ...] = (MANIFEST, "summary.json", "intervals.json", "questions.csv", "dataset.json",
                             "logs", "episodes", "report.html")
 _TMP = ".tmp-"
+_TRASH = f"{_TMP}removing-"  # a folder of a previous run, moved aside by ``force`` and being removed
 
 
 class OutputFolderError(ConEQsAError):
@@ -147,6 +150,7 @@ class OutputFolder:
     def __init__(self, path: Path, resume: bool, force: bool = False) -> None:
         self.path, self.resume, self.force = path, resume, force
         self._keys: dict[tuple[str, str], _Key] = {}
+        self._removing: list[threading.Thread] = []
         self.mismatched = 0  # finished episodes of this run's (method, scenario) pairs that begin() did not reuse
 
     @classmethod
@@ -177,15 +181,18 @@ class OutputFolder:
         another seed, other code, and the summaries of the previous run) is removed, so that stale files
         never mix with the new ones."""
         self.path.mkdir(parents=True, exist_ok=True)
+        for trash in self.path.glob(f"{_TRASH}*"):  # what an interrupted run had still to remove
+            shutil.rmtree(trash, ignore_errors=True)
+        for tmp in self.path.rglob(f"{_TMP}*"):
+            if not tmp.is_dir():
+                tmp.unlink()
         if self.force:
             for name in OUTPUTS:
                 target = self.path / name
                 if target.is_dir():
-                    shutil.rmtree(target)
+                    self._discard(target)
                 elif target.exists():
                     target.unlink()
-        for tmp in self.path.rglob(f"{_TMP}*"):
-            tmp.unlink()
         version = code_version()
         digests = {sc.id: scenario_digest(sc) for sc in dataset.scenarios}
         index = {sc.id: i for i, sc in enumerate(dataset.scenarios)}
@@ -195,9 +202,10 @@ class OutputFolder:
         finished = self._finished(wanted, index) if self.resume else {}
         self.mismatched = sum(1 for m, sid in wanted if self._record(m, sid).is_file()) - len(finished)
         self._remove_stale({(m, sid) for m, sid in wanted if (m, index[sid]) in finished})
+        dataset_text = dump_dataset(dataset)
         manifest = {
             "dataset": {"name": dataset.name, "split": dataset.split,
-                        "digest": hashlib.sha256(dump_dataset(dataset).encode()).hexdigest()[:16],
+                        "digest": hashlib.sha256(dataset_text.encode()).hexdigest()[:16],
                         "scenarios": len(dataset.scenarios)},
             "methods": {c.name: method_digest(c) for c in configs},
             "seed": seed,
@@ -206,9 +214,26 @@ class OutputFolder:
             "backends": backends(model_config),
         }
         atomic_write_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
-        atomic_write_text(self.path / "dataset.json", dump_dataset(dataset))
+        atomic_write_text(self.path / "dataset.json", dataset_text)
         self._keys = wanted
         return finished
+
+    def finish(self) -> None:
+        """Wait until the folders that ``begin`` moved aside (``force``) are removed."""
+        for t in self._removing:
+            t.join()
+        self._removing.clear()
+
+    def _discard(self, folder: Path) -> None:
+        """Move ``folder`` aside under a hidden name at once and remove it in a background thread: removing
+        hundreds of files written a moment before can block for a second, which the run need not wait for
+        (``finish`` waits; the interpreter too, at exit; the next ``begin`` removes what is left)."""
+        trash = Path(tempfile.mkdtemp(prefix=_TRASH, dir=self.path))
+        os.replace(folder, trash / folder.name)
+        t = threading.Thread(target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True},
+                             name=f"remove {trash}")
+        t.start()
+        self._removing.append(t)
 
     def save(self, ep: Episode) -> None:
         """Write one finished episode: its log, then the record naming the log's digest (that order, so a

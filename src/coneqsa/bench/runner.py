@@ -27,21 +27,24 @@ from coneqsa.methods import method as get_method
 from coneqsa.metrics import QuestionResult, question_results
 from coneqsa.protocol import Event, decode, dump_event
 
-__all__ = ["BenchRun", "Episode", "EventLog", "log_text", "run_episodes"]
+__all__ = ["BenchRun", "Episode", "EventLog", "event_types", "log_text", "run_episodes"]
 
 
 class EventLog(Sequence[Event]):
     """An episode's events together with their log text (one ``dump_event`` line each), either made from the
-    other when first asked for. It pickles as the text alone: a worker's episode crosses to the parent as
-    one string, which is written out as it is and decoded only where its events are read."""
+    other when first asked for. It pickles as the text (and the set of event types) alone: a worker's
+    episode crosses to the parent as one string, which is written out as it is and decoded only where its
+    events are read."""
 
-    __slots__ = ("_events", "_text")
+    __slots__ = ("_events", "_text", "_types")
 
-    def __init__(self, events: Sequence[Event] | None = None, text: str | None = None) -> None:
+    def __init__(self, events: Sequence[Event] | None = None, text: str | None = None,
+                 types: frozenset[str] | None = None) -> None:
         if events is None and text is None:
             raise ValueError("EventLog needs its events or their log text")
         self._events = None if events is None else tuple(events)
         self._text = text
+        self._types = types
 
     @property
     def text(self) -> str:
@@ -54,6 +57,13 @@ class EventLog(Sequence[Event]):
         if self._events is None:
             self._events = tuple(decode(line) for line in (self._text or "").splitlines() if line)  # type: ignore[misc]
         return self._events  # type: ignore[return-value]
+
+    @property
+    def types(self) -> frozenset[str]:
+        """The ``type`` of every event, as a set (whether a log holds some kind of event, without decoding)."""
+        if self._types is None:
+            self._types = frozenset(e.type for e in self.events)
+        return self._types
 
     def __len__(self) -> int:
         return len(self.events)
@@ -78,8 +88,8 @@ class EventLog(Sequence[Event]):
     def __repr__(self) -> str:
         return f"EventLog({len(self)} events)"
 
-    def __reduce__(self) -> tuple[type[EventLog], tuple[None, str]]:
-        return (EventLog, (None, self.text))
+    def __reduce__(self) -> tuple[type[EventLog], tuple[None, str, frozenset[str]]]:
+        return (EventLog, (None, self.text, self.types))
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,6 +111,13 @@ class Episode:
         if self.results is not None:
             return list(self.results)
         return question_results(list(self.events), scenario=self.scenario)
+
+
+def event_types(ep: Episode) -> frozenset[str]:
+    """The ``type`` of every event of ``ep``, as a set (not decoding a log that crossed as text)."""
+    if isinstance(ep.events, EventLog):
+        return ep.events.types
+    return frozenset(e.type for e in ep.events)
 
 
 def log_text(ep: Episode) -> str:

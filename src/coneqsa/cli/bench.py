@@ -133,6 +133,7 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
     scores = score_run(run, names)
     ref = {s.method: _reference(s) for s in scores} if reference else None
     write_outputs(run, scores, out, logs=False, reference=ref)
+    folder.finish()
     return run, scores
 
 
