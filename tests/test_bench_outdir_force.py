@@ -26,7 +26,10 @@ def _old_run(out: Path) -> None:
     (out / "notes.txt").write_text("mine")  # not an output: kept
 
 
-def test_force_clears_the_previous_run_and_keeps_other_files(one, tmp_path):
+@pytest.mark.parametrize("rm", [True, False])
+def test_force_clears_the_previous_run_and_keeps_other_files(one, tmp_path, monkeypatch, rm):
+    if not rm:  # no ``rm`` program: a thread removes them
+        monkeypatch.setattr("coneqsa.bench.outdir.shutil.which", lambda name: None)
     out = tmp_path / "b"
     _old_run(out)
     folder = OutputFolder.open(out, resume=False, force=True)

@@ -17,9 +17,10 @@ import hashlib
 import json
 import os
 import shutil
+import subprocess
 import tempfile
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -150,7 +151,7 @@ class OutputFolder:
     def __init__(self, path: Path, resume: bool, force: bool = False) -> None:
         self.path, self.resume, self.force = path, resume, force
         self._keys: dict[tuple[str, str], _Key] = {}
-        self._removing: list[threading.Thread] = []
+        self._removing: list[Callable[[], object]] = []
         self.mismatched = 0  # finished episodes of this run's (method, scenario) pairs that begin() did not reuse
 
     @classmethod
@@ -197,7 +198,8 @@ class OutputFolder:
         digests = {sc.id: scenario_digest(sc) for sc in dataset.scenarios}
         index = {sc.id: i for i, sc in enumerate(dataset.scenarios)}
         cfg_digest = config_digest(model_config)
-        wanted = {(c.name, sid): _Key(digests[sid], method_digest(c), seed, version, cfg_digest)
+        methods = {c.name: method_digest(c) for c in configs}
+        wanted = {(c.name, sid): _Key(digests[sid], methods[c.name], seed, version, cfg_digest)
                   for c in configs for sid in digests}
         finished = self._finished(wanted, index) if self.resume else {}
         self.mismatched = sum(1 for m, sid in wanted if self._record(m, sid).is_file()) - len(finished)
@@ -207,7 +209,7 @@ class OutputFolder:
             "dataset": {"name": dataset.name, "split": dataset.split,
                         "digest": hashlib.sha256(dataset_text.encode()).hexdigest()[:16],
                         "scenarios": len(dataset.scenarios)},
-            "methods": {c.name: method_digest(c) for c in configs},
+            "methods": methods,
             "seed": seed,
             "code_version": version,
             "config_digest": cfg_digest,
@@ -220,20 +222,29 @@ class OutputFolder:
 
     def finish(self) -> None:
         """Wait until the folders that ``begin`` moved aside (``force``) are removed."""
-        for t in self._removing:
-            t.join()
+        for wait in self._removing:
+            wait()
         self._removing.clear()
 
     def _discard(self, folder: Path) -> None:
-        """Move ``folder`` aside under a hidden name at once and remove it in a background thread: removing
+        """Move ``folder`` aside under a hidden name at once and remove it in the background: removing
         hundreds of files written a moment before can block for a second, which the run need not wait for
-        (``finish`` waits; the interpreter too, at exit; the next ``begin`` removes what is left)."""
+        (``finish`` waits; whatever an interrupted run leaves, the next ``begin`` removes).
+
+        Where there is an ``rm`` it is a process of its own (no thread alive when the episode workers are
+        forked; it finishes even after Ctrl-C), elsewhere a thread."""
         trash = Path(tempfile.mkdtemp(prefix=_TRASH, dir=self.path))
         os.replace(folder, trash / folder.name)
-        t = threading.Thread(target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True},
-                             name=f"remove {trash}")
-        t.start()
-        self._removing.append(t)
+        rm = shutil.which("rm") if os.name == "posix" else None
+        if rm is not None:
+            proc = subprocess.Popen([rm, "-rf", "--", str(trash)], stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            self._removing.append(proc.wait)
+        else:
+            t = threading.Thread(target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True},
+                                 name=f"remove {trash}")
+            t.start()
+            self._removing.append(t.join)
 
     def save(self, ep: Episode) -> None:
         """Write one finished episode: its log, then the record naming the log's digest (that order, so a
