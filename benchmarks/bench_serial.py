@@ -4,7 +4,8 @@
 The phases: the command line and the dataset generator imported, the dataset generated (the houses
 built in worker processes, the options checked and the episode code imported meanwhile), the episode
 pool started (output folder begun), the first and the last episode back, the end. Between "pool" and
-"last episode" the main process should idle; its CPU there competes with the workers for the cores.
+"last episode" the main process should idle; its CPU there competes with the workers for the cores. The
+step from the next to last group to the last is about how long one worker waited for the other at the end.
 Asserts nothing: speed is measured here, never in the tests.
 
     python benchmarks/bench_serial.py [coneqsa bench options, e.g. --workers 2 --methods coneqsa,oracle]
@@ -53,14 +54,18 @@ def main() -> None:
     multiprocessing.context.BaseContext.Pool = timed_pool
     nxt = multiprocessing.pool.IMapIterator.next
     seen = [0]
+    back: list[tuple[float, float]] = []  # when each group of episodes came back
 
     def timed_next(self, timeout=None):
         try:
             got = nxt(self, timeout)
         except StopIteration:
+            if len(back) > 1:
+                marks.append(("next to last group back", *back[-2]))
             mark("last episode back")
             raise
         seen[0] += 1
+        back.append((time.perf_counter() - t0, time.process_time() - c0))
         if seen[0] == 1:
             mark("first episode back")
         return got
