@@ -19,20 +19,16 @@ from coneqsa.dataset.templates import Template, state_phrase, state_subject, tem
 from coneqsa.sim.spec import ObjectSpec, RoomSpec, SceneSpec
 
 __all__ = [
-    "Choice",
     "Dependents",
     "Draft",
     "Enumerator",
     "Facts",
-    "Item",
     "are_related",
     "capacities",
     "dependency_reason",
-    "draft_items",
     "enumerate_drafts",
     "is_prerequisite",
     "needs_answer_of",
-    "resolve_drafts",
 ]
 
 _NEXT_TO_GAP = 0.5
@@ -118,33 +114,14 @@ class Draft:
         return self.answer.lower() if self.choice_kind == "yes_no" else None
 
 
-@dataclass(frozen=True)
-class Choice:
-    """Drafts of which one draw of the generator's rng keeps one: ``options[0]`` when ``coin`` and
-    ``rng.random() < 0.5`` (else ``options[1]``), otherwise ``options[rng.integers(len(options))]``.
-
-    Enumerating a scene's drafts thus needs no rng (a pure function of the house, so it can run
-    wherever the house is built); ``resolve_drafts`` makes the draws afterwards, in enumeration order."""
-
-    options: tuple[Draft, ...]
-    coin: bool = False
-
-    def pick(self, rng: np.random.Generator) -> Draft:
-        if self.coin:
-            return self.options[0] if rng.random() < 0.5 else self.options[1]
-        return self.options[int(rng.integers(len(self.options)))]
-
-
-#: What an enumerator yields: a draft, or drafts that one draw decides between.
-Item = Draft | Choice
-Enumerator = Callable[[Facts, Template], Iterator[Item]]
+Enumerator = Callable[[Facts, Template, np.random.Generator], Iterator[Draft]]
 
 
 def _yes_no(flag: bool) -> str:
     return "Yes" if flag else "No"
 
 
-def _exists_room(facts: Facts, t: Template) -> Iterator[Item]:
+def _exists_room(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for room in facts.spec.rooms:
         for cat in t.subjects:
             if not t.suits(cat, room.name):
@@ -156,7 +133,7 @@ def _exists_room(facts: Facts, t: Template) -> Iterator[Item]:
                              scope=(cat, room.id))
 
 
-def _exists_house(facts: Facts, t: Template) -> Iterator[Item]:
+def _exists_house(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for cat in t.subjects:
         objs = facts.by_cat.get(cat, [])
         if objs or any(_plausible(cat, r) for r in facts.spec.rooms):
@@ -174,7 +151,7 @@ def _countable(category: str, n: int) -> bool:
     return n >= 2 or CATEGORIES[category].count[1] >= 2
 
 
-def _count_room(facts: Facts, t: Template) -> Iterator[Item]:
+def _count_room(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for (room_id, cat), objs in facts.by_room_cat.items():
         room = facts.rooms[room_id]
         if t.suits(cat, room.name) and _countable(cat, len(objs)):
@@ -183,7 +160,7 @@ def _count_room(facts: Facts, t: Template) -> Iterator[Item]:
                          weight=_count_weight(len(objs)), scope=(cat, room_id))
 
 
-def _count_house(facts: Facts, t: Template) -> Iterator[Item]:
+def _count_house(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for cat, objs in facts.by_cat.items():
         if t.suits(cat) and _countable(cat, len(objs)):
             yield Draft(t, {"objs": CATEGORIES[cat].plural_name}, str(len(objs)), "count", (cat,),
@@ -191,7 +168,7 @@ def _count_house(facts: Facts, t: Template) -> Iterator[Item]:
                          weight=_count_weight(len(objs)))
 
 
-def _count_group(facts: Facts, t: Template) -> Iterator[Item]:
+def _count_group(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for group, members in facts.groups.items():
         anchor = facts.by_id.get(group)
         anchor_ref = facts.ref(anchor) if anchor is not None else None
@@ -215,26 +192,19 @@ def _other_state(state: str) -> str:
     return pair[1] if state == pair[0] else pair[0]
 
 
-def _state(facts: Facts, t: Template) -> Iterator[Item]:
+def _state(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     always_active = t.level == "high"  # safety questions ask about the dangerous state
     for o in facts.spec.objects:
         ref = facts.ref(o)
         if o.state is None or ref is None or not t.suits(o.category, facts.room_name(o)):
             continue
-        active = _active_state(o.state)
-        if always_active:
-            yield _state_draft(t, o, ref, active)
-        else:  # a coin asks about the active state or about the other one
-            yield Choice((_state_draft(t, o, ref, active), _state_draft(t, o, ref, _other_state(active))), coin=True)
+        asked = _active_state(o.state) if always_active or rng.random() < 0.5 else _other_state(_active_state(o.state))
+        slots = {"obj": state_subject(o.category, ref, asked), "state": state_phrase(o.category, asked)}
+        yield Draft(t, slots, _yes_no(o.state == asked),
+                     "yes_no", (o.category,), (o.room,), (o.id,), ("state", o.id), subject=o.id)
 
 
-def _state_draft(t: Template, o: ObjectSpec, ref: str, asked: str) -> Draft:
-    slots = {"obj": state_subject(o.category, ref, asked), "state": state_phrase(o.category, asked)}
-    return Draft(t, slots, _yes_no(o.state == asked),
-                 "yes_no", (o.category,), (o.room,), (o.id,), ("state", o.id), subject=o.id)
-
-
-def _color(facts: Facts, t: Template) -> Iterator[Item]:
+def _color(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for o in facts.spec.objects:
         ref = facts.ref(o)
         if o.color is None or ref is None or not t.suits(o.category, facts.room_name(o)):
@@ -245,7 +215,7 @@ def _color(facts: Facts, t: Template) -> Iterator[Item]:
                      subject=o.id, pool=(own, rest))
 
 
-def _where(facts: Facts, t: Template) -> Iterator[Item]:
+def _where(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     names = [r.name for r in facts.spec.rooms]
     absent = tuple(n for n in ROOM_TYPES if n not in names)
     for cat in t.subjects:
@@ -271,7 +241,7 @@ def _support_pool(answer_cats: set[str], support: ObjectSpec,
     return (fits, rest)
 
 
-def _on_top(facts: Facts, t: Template) -> Iterator[Item]:
+def _on_top(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     devices_only = t.kind == "on_top_device"
     for support_id, items in facts.on_top.items():
         s = facts.by_id[support_id]
@@ -282,14 +252,13 @@ def _on_top(facts: Facts, t: Template) -> Iterator[Item]:
         eligible = sorted(c for c in on_cats if not devices_only or CATEGORIES[c].states)
         if not eligible:
             continue
-        pool = _support_pool(on_cats, s, devices_only)
-        yield Choice(tuple(  # one of the eligible things on it, drawn, is the answer
-            Draft(t, {"obj": ref}, answer, "pick", (s.category,), (s.room,),
-                  (s.id, *(o.id for o in items if o.category == answer)), ("on", s.id), subject=s.id, pool=pool)
-            for answer in eligible))
+        answer = eligible[int(rng.integers(len(eligible)))]
+        yield Draft(t, {"obj": ref}, answer, "pick", (s.category,), (s.room,),
+                     (s.id, *(o.id for o in items if o.category == answer)), ("on", s.id), subject=s.id,
+                     pool=_support_pool(on_cats, s, devices_only))
 
 
-def _under(facts: Facts, t: Template) -> Iterator[Item]:
+def _under(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for o in facts.spec.objects:
         ref = facts.ref(o)
         if o.on is None or ref is None or not t.suits(o.category, facts.room_name(o)):
@@ -301,7 +270,7 @@ def _under(facts: Facts, t: Template) -> Iterator[Item]:
                      ("under", o.id), subject=o.id, pool=(fits, rest))
 
 
-def _next_to(facts: Facts, t: Template) -> Iterator[Item]:
+def _next_to(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for x in facts.spec.objects:
         ref = facts.ref(x)
         if not _stands_on_floor(x) or ref is None or not t.suits(x.category, facts.room_name(x)):
@@ -332,18 +301,10 @@ _ENUMERATORS: dict[str, Enumerator] = {
 
 def enumerate_drafts(facts: Facts, cells: Sequence[Cell], rng: np.random.Generator) -> dict[Cell, list[Draft]]:
     """Every draft the scene can host for each cell, template by template (``rng`` is drawn in that order)."""
-    return resolve_drafts(draft_items(facts, cells), rng)
-
-
-def draft_items(facts: Facts, cells: Sequence[Cell]) -> dict[Cell, list[Item]]:
-    """What ``enumerate_drafts`` enumerates, before any draw: a pure function of the scene and ``cells``."""
-    return {cell: [d for t in templates_for(*cell) for d in _ENUMERATORS[t.kind](facts, t)] for cell in cells}
-
-
-def resolve_drafts(items: dict[Cell, list[Item]], rng: np.random.Generator) -> dict[Cell, list[Draft]]:
-    """The drafts of ``draft_items``, each ``Choice`` decided by ``rng`` in enumeration order (so the draws,
-    and the drafts, are those of enumerating with ``rng``)."""
-    return {cell: [d.pick(rng) if isinstance(d, Choice) else d for d in ds] for cell, ds in items.items()}
+    out: dict[Cell, list[Draft]] = {}
+    for cell in cells:
+        out[cell] = [d for t in templates_for(*cell) for d in _ENUMERATORS[t.kind](facts, t, rng)]
+    return out
 
 
 def capacities(drafts: dict[Cell, list[Draft]]) -> dict[Cell, int]:

@@ -31,13 +31,11 @@ from coneqsa.dataset.drafts import (
     Dependents,
     Draft,
     Facts,
-    Item,
     are_related,
     capacities,
     dependency_reason,
-    draft_items,
+    enumerate_drafts,
     is_prerequisite,
-    resolve_drafts,
 )
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
 from coneqsa.dataset.slots import JOINT_TABLE, PAPER_CATEGORY_COUNTS, PAPER_LEVEL_COUNTS, Cell, slot_table
@@ -90,9 +88,9 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
                      meanwhile: Callable[[], object] | None = None) -> Dataset:
     """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring).
 
-    ``workers`` > 1 builds the houses and their draft questions (each a pure function of its seed) in
-    that many forked processes; the dataset does not depend on it. ``meanwhile`` (a caller's own set-up)
-    is called once, while those processes work, so that the two overlap."""
+    ``workers`` > 1 builds the houses (each a pure function of its seed) in that many forked processes;
+    the dataset does not depend on it. ``meanwhile`` (a caller's own set-up) is called once, while those
+    processes work, so that the two overlap (before anything else without them)."""
     code = _split_code(split)
     problems = []
     if not 1 <= n_scenes <= _MAX_SCENES:
@@ -103,27 +101,26 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     rng = np.random.default_rng([code, seed])
-    cells = list(slot_table(QUESTIONS_PER_SCENE * n_scenes))
-    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers, cells, meanwhile))
+    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers, meanwhile))
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=builder.build())
 
 
-def _houses(split: str, seed: int, n_scenes: int, workers: int, cells: list[Cell],
-            meanwhile: Callable[[], object] | None = None) -> dict[int, _House]:
-    """The first draw of every scene's house and its draft items (``draft_items``, no rng drawn), built over
-    ``workers`` forked processes (none below 2 or where fork is unavailable: the builder then draws each
-    house when it needs it). ``meanwhile`` runs here while they are built (also when none are)."""
+def _houses(split: str, seed: int, n_scenes: int, workers: int,
+            meanwhile: Callable[[], object] | None = None) -> dict[int, SceneSpec]:
+    """The first draw of every scene's house, built over ``workers`` forked processes (none below 2 or
+    where fork is unavailable: the builder then draws each house when it needs it); ``meanwhile`` runs
+    here while they are built.
+
+    Only the houses: a scene's drafts, built there too and sent back, cost the builders and the pickling
+    about what they save here (0.16 s for 40 scenes), and under load the builders' time is not free."""
     if workers < 2 or n_scenes < 2 or "fork" not in mp.get_all_start_methods():
         if meanwhile is not None:
             meanwhile()
         return {}
     seeds = [scene_seed(split, seed, i) for i in range(n_scenes)]
     ids = [_scene_id(split, seed, i) for i in range(n_scenes)]
-    # Each builder computes NavGrids (numba): start numba here, once, for them all to inherit (its first
-    # use costs about 0.3 s in a process).
-    NavGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
     with ProcessPoolExecutor(min(workers, n_scenes), mp_context=mp.get_context("fork")) as pool:
-        built = pool.map(_house, seeds, ids, [cells] * n_scenes, chunksize=max(1, n_scenes // (4 * workers)))
+        built = pool.map(_house, seeds, ids, chunksize=max(1, n_scenes // (4 * workers)))
         if meanwhile is not None:
             try:
                 meanwhile()
@@ -133,15 +130,8 @@ def _houses(split: str, seed: int, n_scenes: int, workers: int, cells: list[Cell
         return dict(enumerate(built))
 
 
-def _house(seed: int, scene_id: str, cells: list[Cell]) -> _House:
-    """A house and what it can be asked (both pure functions of the seed), as a builder process makes them."""
-    return _build_house(generate_scene(seed, scene_id=scene_id), cells)
-
-
-def _build_house(spec: SceneSpec, cells: Sequence[Cell]) -> _House:
-    grid = NavGrid.from_scene(spec)
-    return _House(spec, draft_items(Facts(spec), cells), max(1, int(3 * math.sqrt(grid.navigable_area_m2))),
-                  _start_cells(spec, grid))
+def _house(seed: int, scene_id: str) -> SceneSpec:
+    return generate_scene(seed, scene_id=scene_id)
 
 
 def _scene_id(split: str, seed: int, index: int) -> str:
@@ -186,21 +176,12 @@ def _count_distractors(true: int, at: int) -> list[int]:
 
 
 # ============================================================================================ builder
-@dataclass(frozen=True)
-class _House:
-    """A generated house and its draft items, before the shared rng decides any ``Choice``."""
-
-    spec: SceneSpec
-    items: dict[Cell, list[Item]]
-    max_steps: int  # the step budget: 3 x sqrt(navigable area in m2)
-    starts: tuple[np.ndarray, np.ndarray]  # x and y of the cells a scenario may start in (``_start_cells``)
-
-
 @dataclass
 class _SceneState:
     index: int
     attempt: int
-    house: _House
+    spec: SceneSpec
+    facts: Facts
     slots: list[Cell]
     drafts: dict[Cell, list[Draft]] = field(default_factory=dict)
     capacity: dict[Cell, int] = field(default_factory=dict)
@@ -214,7 +195,7 @@ class _Builder:
     """Deals the slot multiset to scenes, repairs what a scene cannot host, then writes the questions."""
 
     def __init__(self, split: str, seed: int, n_scenes: int, rng: np.random.Generator,
-                 houses: dict[int, _House] | None = None) -> None:
+                 houses: dict[int, SceneSpec] | None = None) -> None:
         self.split, self.seed, self.n, self.rng = split, seed, n_scenes, rng
         self.houses = houses or {}  # first draws built ahead (``_houses``), by scene index
         self.table = slot_table(QUESTIONS_PER_SCENE * n_scenes)
@@ -268,13 +249,13 @@ class _Builder:
 
     # ---------------------------------------------------------------------------- scenes
     def _scene(self, index: int, attempt: int, slots: list[Cell]) -> _SceneState:
-        house = self.houses.get(index) if attempt == 0 else None
-        if house is None:
+        spec = self.houses.get(index) if attempt == 0 else None
+        if spec is None:
             spec = generate_scene(scene_seed(self.split, self.seed, index, attempt),
                                   scene_id=_scene_id(self.split, self.seed, index))
-            house = _build_house(spec, self.cells)
-        state = _SceneState(index, attempt, house, list(slots))
-        state.drafts = resolve_drafts(house.items, self.rng)  # the draws enumerating them would make
+        facts = Facts(spec)
+        state = _SceneState(index, attempt, spec, facts, list(slots))
+        state.drafts = enumerate_drafts(facts, self.cells, self.rng)
         state.capacity = capacities(state.drafts)
         return state
 
@@ -397,14 +378,15 @@ class _Builder:
                 id=qids[k], text=d.template.render(rng, choices=choices, **d.slots), choices=choices,
                 answer=letters[k], urgency=d.template.urgency(rng), arrival_s=arrival[k],
                 category=d.template.category, meta=meta))
-        pose = _init_pose(state.house.starts, rng)
-        return Scenario(id=sid, scene=state.house.spec, max_steps=state.house.max_steps, init_pose=pose,
+        grid = NavGrid.from_scene(state.spec)
+        budget = max(1, int(3 * math.sqrt(grid.navigable_area_m2)))
+        pose = _init_pose(state.spec, grid, rng)
+        return Scenario(id=sid, scene=state.spec, max_steps=budget, init_pose=pose,
                         questions=tuple(questions))
 
 
-def _start_cells(spec: SceneSpec, grid: NavGrid) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (x, y) of the free cells of the main navigable region in a hallway or living room, or of
-    all of that region when the house has neither."""
+def _init_pose(spec: SceneSpec, grid: NavGrid, rng: np.random.Generator) -> InitPose:
+    """A random free cell of the main navigable region, in a hallway or living room when there is one."""
     rows, cols = np.nonzero(grid.labels == 0)
     xs = grid.origin[0] + (cols + 0.5) * grid.resolution
     ys = grid.origin[1] + (rows + 0.5) * grid.resolution
@@ -414,13 +396,7 @@ def _start_cells(spec: SceneSpec, grid: NavGrid) -> tuple[np.ndarray, np.ndarray
             x0, y0, x1, y1 = room.rect
             preferred |= (xs > x0) & (xs < x1) & (ys > y0) & (ys < y1)
     idx = np.nonzero(preferred)[0] if preferred.any() else np.arange(len(xs))
-    return xs[idx], ys[idx]
-
-
-def _init_pose(starts: tuple[np.ndarray, np.ndarray], rng: np.random.Generator) -> InitPose:
-    """A random one of the start cells (``_start_cells``), facing a random way."""
-    xs, ys = starts
-    i = int(rng.integers(len(xs)))
+    i = int(idx[int(rng.integers(len(idx)))])
     x, y = round(float(xs[i]), 3), round(float(ys[i]), 3)
     yaw = round(float(rng.uniform(-math.pi, math.pi)), 3)
     return InitPose(x=x, y=y, yaw=yaw)
