@@ -7,6 +7,7 @@ the run with the bytes an uninterrupted one writes. Plain functions, registered 
 
 from __future__ import annotations
 
+import gc
 import shlex
 import sys
 from dataclasses import replace
@@ -65,6 +66,7 @@ def _load_episode_code() -> None:
     from coneqsa.sim.navgrid import NavGrid
 
     NavGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
+    gc.freeze()  # what is loaded now lives as long as the process: no full collection need walk it again
 
 
 def _resume_hint() -> str:
@@ -219,13 +221,19 @@ def bench(
         _load_episode_code()
 
     # The options are checked (and the episode code loaded) while the default split's houses are built in
-    # worker processes; a given dataset is read after the checks.
-    if dataset is None:
-        ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0],
-                              meanwhile=check)
-    else:
-        check()
-        ds = _load(dataset, scenes, workers)
+    # worker processes; a given dataset is read after the checks. No garbage collection meanwhile: its
+    # full passes over the modules being loaded cost about 0.2 s, and those modules are frozen out of the
+    # collector's reach once loaded (``_load_episode_code``).
+    gc.disable()
+    try:
+        if dataset is None:
+            ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0],
+                                  meanwhile=check)
+        else:
+            check()
+            ds = _load(dataset, scenes, workers)
+    finally:
+        gc.enable()
     names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
