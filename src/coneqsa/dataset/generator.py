@@ -24,6 +24,7 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,9 +41,11 @@ from coneqsa.dataset.drafts import (
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
 from coneqsa.dataset.slots import JOINT_TABLE, PAPER_CATEGORY_COUNTS, PAPER_LEVEL_COUNTS, Cell, slot_table
 from coneqsa.errors import ConEQsAError, Problem, UnknownNameError, ValidationError
-from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.scenegen import generate_scene
 from coneqsa.sim.spec import SceneSpec
+
+if TYPE_CHECKING:  # imported where used: the house builders fork before numba is loaded
+    from coneqsa.sim.navgrid import NavGrid
 
 __all__ = [
     "JOINT_TABLE",
@@ -378,6 +381,8 @@ class _Builder:
                 id=qids[k], text=d.template.render(rng, choices=choices, **d.slots), choices=choices,
                 answer=letters[k], urgency=d.template.urgency(rng), arrival_s=arrival[k],
                 category=d.template.category, meta=meta))
+        from coneqsa.sim.navgrid import NavGrid
+
         grid = NavGrid.from_scene(state.spec)
         budget = max(1, int(3 * math.sqrt(grid.navigable_area_m2)))
         pose = _init_pose(state.spec, grid, rng)
