@@ -17,17 +17,20 @@ import hashlib
 import json
 import os
 import shutil
-from collections.abc import Mapping, Sequence
+import subprocess
+import tempfile
+import threading
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from coneqsa.bench.runner import Episode
+from coneqsa.bench.runner import Episode, log_text
 from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
 from coneqsa.methods import MethodConfig
-from coneqsa.protocol import dump_event, read_log
+from coneqsa.protocol import read_log
 
 __all__ = [
     "MANIFEST",
@@ -46,6 +49,7 @@ MANIFEST = "manifest.json"
 OUTPUTS: tuple[str, ...] = (MANIFEST, "summary.json", "intervals.json", "questions.csv", "dataset.json",
                             "logs", "episodes", "report.html")
 _TMP = ".tmp-"
+_TRASH = f"{_TMP}removing-"  # a folder of a previous run, moved aside by ``force`` and being removed
 
 
 class OutputFolderError(ConEQsAError):
@@ -147,6 +151,7 @@ class OutputFolder:
     def __init__(self, path: Path, resume: bool, force: bool = False) -> None:
         self.path, self.resume, self.force = path, resume, force
         self._keys: dict[tuple[str, str], _Key] = {}
+        self._removing: list[Callable[[], object]] = []
         self.mismatched = 0  # finished episodes of this run's (method, scenario) pairs that begin() did not reuse
 
     @classmethod
@@ -177,44 +182,75 @@ class OutputFolder:
         another seed, other code, and the summaries of the previous run) is removed, so that stale files
         never mix with the new ones."""
         self.path.mkdir(parents=True, exist_ok=True)
+        for trash in self.path.glob(f"{_TRASH}*"):  # what an interrupted run had still to remove
+            shutil.rmtree(trash, ignore_errors=True)
+        for tmp in self.path.rglob(f"{_TMP}*"):
+            if not tmp.is_dir():
+                tmp.unlink()
         if self.force:
             for name in OUTPUTS:
                 target = self.path / name
                 if target.is_dir():
-                    shutil.rmtree(target)
+                    self._discard(target)
                 elif target.exists():
                     target.unlink()
-        for tmp in self.path.rglob(f"{_TMP}*"):
-            tmp.unlink()
         version = code_version()
         digests = {sc.id: scenario_digest(sc) for sc in dataset.scenarios}
         index = {sc.id: i for i, sc in enumerate(dataset.scenarios)}
         cfg_digest = config_digest(model_config)
-        wanted = {(c.name, sid): _Key(digests[sid], method_digest(c), seed, version, cfg_digest)
+        methods = {c.name: method_digest(c) for c in configs}
+        wanted = {(c.name, sid): _Key(digests[sid], methods[c.name], seed, version, cfg_digest)
                   for c in configs for sid in digests}
         finished = self._finished(wanted, index) if self.resume else {}
         self.mismatched = sum(1 for m, sid in wanted if self._record(m, sid).is_file()) - len(finished)
         self._remove_stale({(m, sid) for m, sid in wanted if (m, index[sid]) in finished})
+        dataset_text = dump_dataset(dataset)
         manifest = {
             "dataset": {"name": dataset.name, "split": dataset.split,
-                        "digest": hashlib.sha256(dump_dataset(dataset).encode()).hexdigest()[:16],
+                        "digest": hashlib.sha256(dataset_text.encode()).hexdigest()[:16],
                         "scenarios": len(dataset.scenarios)},
-            "methods": {c.name: method_digest(c) for c in configs},
+            "methods": methods,
             "seed": seed,
             "code_version": version,
             "config_digest": cfg_digest,
             "backends": backends(model_config),
         }
         atomic_write_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
-        atomic_write_text(self.path / "dataset.json", dump_dataset(dataset))
+        atomic_write_text(self.path / "dataset.json", dataset_text)
         self._keys = wanted
         return finished
+
+    def finish(self) -> None:
+        """Wait until the folders that ``begin`` moved aside (``force``) are removed."""
+        for wait in self._removing:
+            wait()
+        self._removing.clear()
+
+    def _discard(self, folder: Path) -> None:
+        """Move ``folder`` aside under a hidden name at once and remove it in the background: removing
+        hundreds of files written a moment before can block for a second, which the run need not wait for
+        (``finish`` waits; whatever an interrupted run leaves, the next ``begin`` removes).
+
+        Where there is an ``rm`` it is a process of its own (no thread alive when the episode workers are
+        forked; it finishes even after Ctrl-C), elsewhere a thread."""
+        trash = Path(tempfile.mkdtemp(prefix=_TRASH, dir=self.path))
+        os.replace(folder, trash / folder.name)
+        rm = shutil.which("rm") if os.name == "posix" else None
+        if rm is not None:
+            proc = subprocess.Popen([rm, "-rf", "--", str(trash)], stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            self._removing.append(proc.wait)
+        else:
+            t = threading.Thread(target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True},
+                                 name=f"remove {trash}")
+            t.start()
+            self._removing.append(t.join)
 
     def save(self, ep: Episode) -> None:
         """Write one finished episode: its log, then the record naming the log's digest (that order, so a
         record never points at a half-written log)."""
         key = self._keys[(ep.method, ep.scenario)]
-        text = "".join(dump_event(e) + "\n" for e in ep.events)
+        text = log_text(ep)
         log = self._log(ep.method, ep.scenario)
         atomic_write_text(log, text)
         record = {"method": ep.method, "scenario": ep.scenario, **dataclasses.asdict(key), "steps": ep.steps,

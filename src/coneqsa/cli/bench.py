@@ -7,6 +7,7 @@ the run with the bytes an uninterrupted one writes. Plain functions, registered 
 
 from __future__ import annotations
 
+import gc
 import shlex
 import sys
 from dataclasses import replace
@@ -50,6 +51,22 @@ def _load(dataset: Path | None, scenes: int, workers: int = 1):
         return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0])
     existing_file(dataset, "--dataset", "CAEQs dataset file")
     return with_inline_scenes(load_dataset(dataset), dataset.parent)
+
+
+def _load_episode_code() -> None:
+    """Import what the episode workers run, and start numba (its first use costs about 0.3 s in each
+    process), here, before the workers are forked: they inherit both instead of each paying for them."""
+    import numpy as np
+
+    import coneqsa.bench.runner
+    import coneqsa.bench.tables
+    import coneqsa.perception.simulated
+    import coneqsa.runtime.embedded
+    import coneqsa.runtime.stack  # noqa: F401
+    from coneqsa.sim.navgrid import NavGrid
+
+    NavGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
+    gc.freeze()  # what is loaded now lives as long as the process: no full collection need walk it again
 
 
 def _resume_hint() -> str:
@@ -118,6 +135,7 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
     scores = score_run(run, names)
     ref = {s.method: _reference(s) for s in scores} if reference else None
     write_outputs(run, scores, out, logs=False, reference=ref)
+    folder.finish()
     return run, scores
 
 
@@ -181,20 +199,42 @@ def bench(
     config: Annotated[Path | None, CONFIG] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
-    from coneqsa.bench.checks import method_list
-    from coneqsa.bench.outdir import OutputFolder
-    from coneqsa.methods import method_names
-    from coneqsa.runtime.redis.cli import bench_runner
+    from coneqsa.bench.checks import workers_for
+    from coneqsa.dataset.generator import generate_dataset
 
-    names = method_list(methods, method_names())
-    runner = bench_runner(runtime, executor, redis)
-    if executor == "workers" and (perception is not None or config is not None):
-        raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
-                                 "--runtime redis or a local run", param_hint="--perception/--config")
-    cfg = read_config(config)
-    profile = _profile(cfg, perception)
-    folder = OutputFolder.open(out, resume=resume, force=force)
-    ds = _load(dataset, scenes, workers)
+    checked = []
+
+    def check() -> None:
+        from coneqsa.bench.checks import method_list
+        from coneqsa.bench.outdir import OutputFolder
+        from coneqsa.methods import method_names
+        from coneqsa.runtime.redis.cli import bench_runner
+
+        names = method_list(methods, method_names())
+        runner = bench_runner(runtime, executor, redis)
+        if executor == "workers" and (perception is not None or config is not None):
+            raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
+                                     "--runtime redis or a local run", param_hint="--perception/--config")
+        cfg = read_config(config)
+        profile = _profile(cfg, perception)
+        checked.append((names, runner, cfg, profile, OutputFolder.open(out, resume=resume, force=force)))
+        _load_episode_code()
+
+    # The options are checked (and the episode code loaded) while the default split's houses are built in
+    # worker processes; a given dataset is read after the checks. No garbage collection meanwhile: its
+    # full passes over the modules being loaded cost about 0.2 s, and those modules are frozen out of the
+    # collector's reach once loaded (``_load_episode_code``).
+    gc.disable()
+    try:
+        if dataset is None:
+            ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0],
+                                  meanwhile=check)
+        else:
+            check()
+            ds = _load(dataset, scenes, workers)
+    finally:
+        gc.enable()
+    names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
                                 runner=runner, config=cfg)

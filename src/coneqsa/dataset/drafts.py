@@ -19,6 +19,7 @@ from coneqsa.dataset.templates import Template, state_phrase, state_subject, tem
 from coneqsa.sim.spec import ObjectSpec, RoomSpec, SceneSpec
 
 __all__ = [
+    "Dependents",
     "Draft",
     "Enumerator",
     "Facts",
@@ -332,6 +333,31 @@ def needs_answer_of(dependent: Draft, prereq: Draft) -> bool:
     if kind == "count_room" and prereq.template.kind == "exists_room":
         return dependent.scope == prereq.scope
     return False
+
+
+_SUBJECT_KINDS = ("state", "color", "under")
+
+
+class Dependents:
+    """The drafts of one list that need a given draft's answer (``needs_answer_of``), in list order, found
+    through an index of the list by subject and scope rather than by testing every draft."""
+
+    def __init__(self, drafts: Sequence[Draft]) -> None:
+        self._drafts = tuple(drafts)
+        self._by_subject: dict[str, list[int]] = {}
+        self._by_scope: dict[tuple[str, str] | None, list[int]] = {}
+        for i, d in enumerate(self._drafts):
+            if d.template.kind in _SUBJECT_KINDS and d.subject is not None:
+                self._by_subject.setdefault(d.subject, []).append(i)
+            elif d.template.kind == "count_room":
+                self._by_scope.setdefault(d.scope, []).append(i)
+
+    def of(self, prereq: Draft) -> list[Draft]:
+        """``[d for d in drafts if needs_answer_of(d, prereq)]``."""
+        hits = {i for oid in prereq.object_ids for i in self._by_subject.get(oid, ())}
+        if prereq.template.kind == "exists_room":
+            hits.update(self._by_scope.get(prereq.scope, ()))
+        return [self._drafts[i] for i in sorted(hits)]
 
 
 def dependency_reason(prereq: Draft) -> str:

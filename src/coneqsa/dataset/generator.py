@@ -21,13 +21,15 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from coneqsa.dataset.drafts import (
+    Dependents,
     Draft,
     Facts,
     are_related,
@@ -35,14 +37,15 @@ from coneqsa.dataset.drafts import (
     dependency_reason,
     enumerate_drafts,
     is_prerequisite,
-    needs_answer_of,
 )
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
 from coneqsa.dataset.slots import JOINT_TABLE, PAPER_CATEGORY_COUNTS, PAPER_LEVEL_COUNTS, Cell, slot_table
 from coneqsa.errors import ConEQsAError, Problem, UnknownNameError, ValidationError
-from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.scenegen import generate_scene
 from coneqsa.sim.spec import SceneSpec
+
+if TYPE_CHECKING:  # imported where used: the house builders fork before numba is loaded
+    from coneqsa.sim.navgrid import NavGrid
 
 __all__ = [
     "JOINT_TABLE",
@@ -84,11 +87,13 @@ def scene_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
     return ((seed * _MAX_ATTEMPTS + attempt) * _MAX_SCENES + index) * (len(SPLITS) + 1) + code
 
 
-def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, workers: int = 1) -> Dataset:
+def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, workers: int = 1,
+                     meanwhile: Callable[[], object] | None = None) -> Dataset:
     """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring).
 
     ``workers`` > 1 builds the houses (each a pure function of its seed) in that many forked processes;
-    the dataset does not depend on it."""
+    the dataset does not depend on it. ``meanwhile`` (a caller's own set-up) is called once, while those
+    processes work, so that the two overlap (before anything else without them)."""
     code = _split_code(split)
     problems = []
     if not 1 <= n_scenes <= _MAX_SCENES:
@@ -99,19 +104,33 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     rng = np.random.default_rng([code, seed])
-    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers))
+    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers, meanwhile))
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=builder.build())
 
 
-def _houses(split: str, seed: int, n_scenes: int, workers: int) -> dict[int, SceneSpec]:
+def _houses(split: str, seed: int, n_scenes: int, workers: int,
+            meanwhile: Callable[[], object] | None = None) -> dict[int, SceneSpec]:
     """The first draw of every scene's house, built over ``workers`` forked processes (none below 2 or
-    where fork is unavailable: the builder then draws each house when it needs it)."""
+    where fork is unavailable: the builder then draws each house when it needs it); ``meanwhile`` runs
+    here while they are built.
+
+    Only the houses: a scene's drafts, built there too and sent back, cost the builders and the pickling
+    about what they save here (0.16 s for 40 scenes), and under load the builders' time is not free."""
     if workers < 2 or n_scenes < 2 or "fork" not in mp.get_all_start_methods():
+        if meanwhile is not None:
+            meanwhile()
         return {}
     seeds = [scene_seed(split, seed, i) for i in range(n_scenes)]
     ids = [_scene_id(split, seed, i) for i in range(n_scenes)]
     with ProcessPoolExecutor(min(workers, n_scenes), mp_context=mp.get_context("fork")) as pool:
-        return dict(enumerate(pool.map(_house, seeds, ids, chunksize=max(1, n_scenes // (4 * workers)))))
+        built = pool.map(_house, seeds, ids, chunksize=max(1, n_scenes // (4 * workers)))
+        if meanwhile is not None:
+            try:
+                meanwhile()
+            except BaseException:
+                pool.shutdown(cancel_futures=True)  # the caller gave up: build no more houses
+                raise
+        return dict(enumerate(built))
 
 
 def _house(seed: int, scene_id: str) -> SceneSpec:
@@ -320,6 +339,7 @@ class _Builder:
 
     def _dependent_pair(self, state: _SceneState) -> tuple[tuple[int, Draft], tuple[int, Draft]] | None:
         """A (prerequisite, dependent) pair of drafts for two of the scene's slots, chosen at random."""
+        index = {cell: Dependents(state.drafts[cell]) for cell in dict.fromkeys(state.slots)}
         pairs = []
         for a, cell_a in enumerate(state.slots):
             for da in state.drafts[cell_a]:
@@ -328,8 +348,7 @@ class _Builder:
                 for b, cell_b in enumerate(state.slots):
                     if b == a:
                         continue
-                    pairs.extend(((a, da), (b, db)) for db in state.drafts[cell_b]
-                                 if db.key != da.key and needs_answer_of(db, da))
+                    pairs.extend(((a, da), (b, db)) for db in index[cell_b].of(da) if db.key != da.key)
         if not pairs:
             return None
         return pairs[int(self.rng.integers(len(pairs)))]
@@ -362,6 +381,8 @@ class _Builder:
                 id=qids[k], text=d.template.render(rng, choices=choices, **d.slots), choices=choices,
                 answer=letters[k], urgency=d.template.urgency(rng), arrival_s=arrival[k],
                 category=d.template.category, meta=meta))
+        from coneqsa.sim.navgrid import NavGrid
+
         grid = NavGrid.from_scene(state.spec)
         budget = max(1, int(3 * math.sqrt(grid.navigable_area_m2)))
         pose = _init_pose(state.spec, grid, rng)
