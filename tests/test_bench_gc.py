@@ -47,3 +47,20 @@ def test_a_cycle_in_an_old_generation_is_freed_by_the_periodic_full_collection(c
     assert ref() is not None
     runner._collect(full_every=8)
     assert ref() is None
+
+
+def _collector_on() -> bool:
+    return gc.isenabled()
+
+
+def test_only_pool_workers_turn_the_collector_off() -> None:
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    args = (None, {}, None, 0)
+    with ctx.Pool(1, initializer=runner._init_pool_worker, initargs=args) as pool:
+        assert pool.apply(_collector_on) is False
+    # The same set-up where episodes run one after the other without ``_collect`` (``workers=1``, even in
+    # a child process of someone else's) keeps the collector on.
+    with ctx.Pool(1, initializer=runner._init_worker, initargs=args) as pool:
+        assert pool.apply(_collector_on) is True

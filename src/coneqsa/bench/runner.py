@@ -165,11 +165,16 @@ def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: s
         # What the worker holds now (modules, the dataset) lives as long as it does: the collector need not
         # walk it again at each full collection (about half of a worker's collection time).
         gc.freeze()
-        # An episode allocates millions of short-lived containers, and the collector's passes over them cost
-        # about 6 % of a worker's CPU; nearly all are freed by reference counting. The cycles (an episode's
-        # modules, about 3,000 objects) are collected between episodes instead (``_collect``).
-        gc.disable()
-        _WORKER["jobs"] = 0
+
+
+def _init_pool_worker(*args: object) -> None:
+    """``_init_worker`` in a pool worker, whose tasks are ``_run_jobs``: an episode allocates millions of
+    short-lived containers, and the collector's passes over them cost about 6 % of a worker's CPU; nearly
+    all are freed by reference counting. The cycles (an episode's modules, about 3,000 objects) are
+    collected between episodes instead (``_collect``)."""
+    _init_worker(*args)  # type: ignore[arg-type]
+    gc.disable()
+    _WORKER["jobs"] = 0
 
 
 def _run_job(job: tuple[str, int] | tuple[str, int, tuple[str, ...]]) -> list[Episode]:
@@ -268,7 +273,7 @@ def run_episodes(
         main = threading.current_thread() is threading.main_thread()  # signals can be set there only
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
-            pool = ctx.Pool(min(workers, len(order)), initializer=_init_worker,
+            pool = ctx.Pool(min(workers, len(order)), initializer=_init_pool_worker,
                             initargs=(dataset, configs, bdir, seed, perception, config))
         finally:
             if main:
