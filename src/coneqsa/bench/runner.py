@@ -113,18 +113,18 @@ class Episode:
         return question_results(list(self.events), scenario=self.scenario)
 
 
+def _log(ep: Episode) -> EventLog:
+    return ep.events if isinstance(ep.events, EventLog) else EventLog(ep.events)
+
+
 def event_types(ep: Episode) -> frozenset[str]:
     """The ``type`` of every event of ``ep``, as a set (not decoding a log that crossed as text)."""
-    if isinstance(ep.events, EventLog):
-        return ep.events.types
-    return frozenset(e.type for e in ep.events)
+    return _log(ep).types
 
 
 def log_text(ep: Episode) -> str:
     """The episode's log file: one ``dump_event`` line per event (as the worker sent it, when it did)."""
-    if isinstance(ep.events, EventLog):
-        return ep.events.text
-    return "".join(dump_event(e) + "\n" for e in ep.events)
+    return _log(ep).text
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,6 +149,9 @@ class BenchRun:
                                / steps, 3)
         return calls
 
+
+#: A job: (method, scenario index, the twins whose episodes are this one's, relabelled).
+_Job = tuple[str, int, tuple[str, ...]]
 
 # Worker-process state: set once by the pool initializer, read by each job in that process.
 _WORKER: dict[str, object] = {}
@@ -177,12 +180,12 @@ def _init_pool_worker(*args: object) -> None:
     _WORKER["jobs"] = 0
 
 
-def _run_job(job: tuple[str, int] | tuple[str, int, tuple[str, ...]]) -> list[Episode]:
-    """The episode of ``job`` (method, scenario index) and, relabelled, those of the job's twins (its third
-    element), each with its log text and question results, ready to cross to the parent."""
+def _run_job(job: _Job) -> list[Episode]:
+    """The episode of ``job`` (method, scenario index, twins) and, relabelled, those of its twins, each with
+    its log text and question results, ready to cross to the parent."""
     from coneqsa.runtime.embedded import Toolkit, run_scenario
 
-    name, idx = job[0], job[1]
+    name, idx, twins = job
     dataset: Dataset = _WORKER["dataset"]  # type: ignore[assignment]
     sc = dataset.scenarios[idx]
     config: MethodConfig = _WORKER["configs"][name]  # type: ignore[index]
@@ -192,7 +195,7 @@ def _run_job(job: tuple[str, int] | tuple[str, int, tuple[str, ...]]) -> list[Ep
                      toolkit=kit, base_dir=_WORKER["base_dir"],  # type: ignore[arg-type]
                      annotator_factory=factory)
     ep = Episode(name, idx, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
-    return [_packed(e) for e in (ep, *(relabel(ep, twin) for twin in (job[2] if len(job) > 2 else ())))]
+    return [_packed(e) for e in (ep, *(relabel(ep, twin) for twin in twins))]
 
 
 def _packed(ep: Episode) -> Episode:
@@ -302,9 +305,6 @@ def _collect(full_every: int = 32) -> None:
     n = int(_WORKER.get("jobs", 0)) + 1  # type: ignore[call-overload]
     _WORKER["jobs"] = n
     gc.collect(2 if n % full_every == 0 else 0)
-
-
-_Job = tuple[str, int, tuple[str, ...]]
 
 
 def _by_scenario(order: list[_Job], loose: int = 0) -> list[list[_Job]]:

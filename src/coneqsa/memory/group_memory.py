@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.memory.growing_array import GrowingArray
 from coneqsa.memory.object_map import ObjectMap, ObjectTrack
 from coneqsa.memory.retriever import FaissRetriever, TextEmbedder, normalize_label
 from coneqsa.protocol.evidence import MemoryItemView, TrackView
@@ -84,7 +85,7 @@ class GroupMemory:
         # Item views by (item id, score): an item never changes, and its score for a question is the same
         # at every step, so each step's retrieval mostly finds views already built.
         self._item_views: dict[tuple[int, float, float], MemoryItemView] = {}
-        self._saw_lists: dict[tuple[str, ...], _Flags] = {}
+        self._saw_lists: dict[tuple[str, ...], GrowingArray] = {}
         self._wanted: dict[tuple[str, ...], tuple[str, ...]] = {}
 
     def reset(self, scope: str | None = None) -> None:
@@ -178,9 +179,11 @@ class GroupMemory:
         if hits is None:
             if len(self._saw_lists) > 64:
                 self._saw_lists.clear()
-            hits = self._saw_lists[wanted] = _Flags()
+            hits = self._saw_lists[wanted] = GrowingArray(bool, capacity=64)
         hits.extend(any(t in names for t in wanted) for names in self._names[len(hits):])
-        return hits.view()
+        out = hits.filled
+        out.flags.writeable = False  # shared by the callers of this step
+        return out
 
     def retrieve(self, query: str, k: int = 5, targets: Iterable[str] = ()) -> list[MemoryItem]:
         """The ``k`` best items for ``query``; items that saw a target are boosted (module docstring)."""
@@ -213,29 +216,6 @@ class GroupMemory:
                     score=value, image=it.observation_ref)
             out.append(view)
         return tuple(out)
-
-
-class _Flags:
-    """A growing boolean array (a buffer that doubles), read as a view of its filled part."""
-
-    def __init__(self) -> None:
-        self._buf = np.zeros(64, dtype=bool)
-        self._n = 0
-
-    def __len__(self) -> int:
-        return self._n
-
-    def extend(self, flags: Iterable[bool]) -> None:
-        for f in flags:
-            if self._n == len(self._buf):
-                self._buf = np.concatenate((self._buf, np.zeros(len(self._buf), dtype=bool)))
-            self._buf[self._n] = f
-            self._n += 1
-
-    def view(self) -> np.ndarray:
-        out = self._buf[:self._n]
-        out.flags.writeable = False
-        return out
 
 
 def track_view(t: ObjectTrack) -> TrackView:

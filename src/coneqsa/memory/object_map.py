@@ -31,6 +31,7 @@ from scipy.optimize import linear_sum_assignment
 
 from coneqsa.catalog import CATEGORIES
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.memory.growing_array import GrowingArray
 from coneqsa.types import Detection, SemanticRecord
 
 __all__ = ["ObjectMap", "ObjectTrack", "catalog_similar_labels"]
@@ -224,9 +225,7 @@ class ObjectMap:
 
     def reset(self) -> None:
         self._tracks: list[ObjectTrack] = []
-        # Track centres: the first len(tracks) rows of a buffer that doubles when full.
-        self._buffer = np.zeros((16, 3), dtype=np.float64)
-        self._positions = self._buffer[:0]
+        self._centres = GrowingArray(np.float64, (3,))  # each track's centre, by track id
 
     def gate(self, distance_m: float, label: str = "") -> float:
         """The merge radius for a ``label`` detection made ``distance_m`` metres from the camera."""
@@ -259,19 +258,18 @@ class ObjectMap:
                 tid = self._new_track()
             track = self._tracks[tid]
             track._absorb(det, pos[i], record, item_id)
-            self._positions[tid] = track.position
+            self._centres.filled[tid] = track.position
             out.append(tid)
         return out
 
     def _new_track(self) -> int:
-        tid = len(self._tracks)
-        if tid == len(self._buffer):
-            grown = np.zeros((2 * tid, 3), dtype=np.float64)
-            grown[:tid] = self._buffer
-            self._buffer = grown
+        tid = self._centres.append((0.0, 0.0, 0.0))
         self._tracks.append(ObjectTrack(tid))
-        self._positions = self._buffer[:tid + 1]
         return tid
+
+    @property
+    def _positions(self) -> np.ndarray:
+        return self._centres.filled
 
     def _cost(self, dets: list[Detection], pos: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
         """Floor-plane distance / gate (plus a penalty for a merely similar label), or infeasible; and the

@@ -17,6 +17,7 @@ import faiss
 import numpy as np
 
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.memory.growing_array import GrowingArray
 from coneqsa.text import content_words, singular
 
 __all__ = ["FaissRetriever", "HashingEmbedder", "TextEmbedder", "normalize_label", "singular"]
@@ -142,8 +143,7 @@ class FaissRetriever:
     def __init__(self, embedder: TextEmbedder | None = None) -> None:
         self.embedder: TextEmbedder = embedder if embedder is not None else HashingEmbedder()
         self._index = faiss.IndexFlatIP(self.embedder.dim)
-        self._ids: list[int] = []
-        self._id_buf = np.zeros(64, dtype=np.int64)  # ``_ids`` as an array: its first len(_ids) entries
+        self._ids = GrowingArray(np.int64)  # item id of each index row
         self._known: set[int] = set()
         self._queries: dict[str, np.ndarray] = {}
 
@@ -161,10 +161,6 @@ class FaissRetriever:
                                                                         f"{item_id} was already added")])
         vec = np.ascontiguousarray(self.embedder.embed([text]), dtype=np.float32)
         self._index.add(vec)
-        n = len(self._ids)
-        if n == len(self._id_buf):
-            self._id_buf = np.concatenate((self._id_buf, np.zeros(n, dtype=np.int64)))
-        self._id_buf[n] = int(item_id)
         self._ids.append(int(item_id))
         self._known.add(int(item_id))
 
@@ -188,7 +184,7 @@ class FaissRetriever:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.float64)
         scores, rows = self._index.search(self._query(query), n)
         ok = rows[0] >= 0
-        ids = self._id_buf[:n][rows[0][ok]]
+        ids = self._ids.filled[rows[0][ok]]
         return ids, np.round(scores[0][ok].astype(np.float64), _SCORE_DECIMALS)
 
     def search(self, query: str, k: int) -> list[tuple[int, float]]:
@@ -196,11 +192,11 @@ class FaissRetriever:
         n = len(self._ids)
         if k <= 0 or n == 0:
             return []
-        vec = self._query(query)
+        vec, ids = self._query(query), self._ids.filled
         fetch = min(n, 2 * k + 16)
         while True:
             scores, rows = self._index.search(vec, fetch)
-            hits = [(self._ids[r], round(float(s), _SCORE_DECIMALS))
+            hits = [(int(ids[r]), round(float(s), _SCORE_DECIMALS))
                     for s, r in zip(scores[0], rows[0], strict=True) if r >= 0]
             hits.sort(key=lambda h: (-h[1], h[0]))
             # Items beyond ``fetch`` could tie with the k-th score: fetch everything in that case.

@@ -5,9 +5,9 @@ were given; a message addressed ``to`` one module, to that one only), then queue
 Ordering is total and deterministic: by time, then phase (``Phase``), then sequence. A consequence
 emitted at the same time and phase as its cause takes the cause's sequence extended by its own index,
 so one message's consequences are all handled before the next message of the moment: each decision
-runs to completion, depth first. How a message
-reaches a module is the transport's business (in-process here; Redis in ``runtime/redis``); how
-time passes is the clock's (simulated here; wall clock in live mode).
+runs to completion, depth first. How a message reaches a module is the transport's business
+(in-process here; Redis in ``runtime/redis``); how time passes is the clock's (simulated here; wall
+clock in live mode).
 """
 
 from __future__ import annotations
@@ -106,8 +106,9 @@ class Kernel:
         self.log: list[Message] = []
         self.delivered = 0
         self._on_message = on_message
-        if hasattr(transport, "deliver_all"):  # chosen once: the in-process path pays nothing per message
-            self._deliver = self._deliver_fanned_out  # type: ignore[method-assign]
+        # A fan-out transport takes all subscribers in one call; any other, one call per subscriber.
+        self._outboxes: Callable[[Sequence[str], Message], list[list[Message]]] = getattr(
+            transport, "deliver_all", self._one_by_one)
 
     @classmethod
     def in_process(cls, episode: str, modules: Sequence[Module], **kw) -> Kernel:
@@ -157,21 +158,12 @@ class Kernel:
             return subs
         return (to,) if to in subs else ()
 
-    def _deliver(self, entry: _Entry) -> None:
-        msg = entry.msg
-        if msg.LOGGED:
-            self.log.append(msg)
-        if self._on_message is not None:
-            self._on_message(msg)
-        index = 0
-        for name in self._recipients(msg):
-            for out in self.transport.deliver(name, msg):
-                self.post(out, entry, index)
-                index += 1
-        self.delivered += 1
+    def _one_by_one(self, modules: Sequence[str], msg: Message) -> list[list[Message]]:
+        return [self.transport.deliver(name, msg) for name in modules]
 
-    def _deliver_fanned_out(self, entry: _Entry) -> None:
-        """``_deliver`` over a ``FanOutTransport``: one call for all subscribers, outboxes queued in order."""
+    def _deliver(self, entry: _Entry) -> None:
+        """Log ``entry``'s message, hand it to its recipients and queue their outboxes, subscriber by
+        subscriber (posting touches only the heap, so when each outbox is queued changes nothing)."""
         msg = entry.msg
         if msg.LOGGED:
             self.log.append(msg)
@@ -180,7 +172,7 @@ class Kernel:
         subs = self._recipients(msg)
         if subs:
             index = 0
-            for outbox in self.transport.deliver_all(subs, msg):  # type: ignore[attr-defined]
+            for outbox in self._outboxes(subs, msg):
                 for out in outbox:
                     self.post(out, entry, index)
                     index += 1
