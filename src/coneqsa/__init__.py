@@ -11,7 +11,6 @@ from importlib.metadata import PackageNotFoundError, version
 
 #: public name -> the module that defines it
 _EXPORTS: dict[str, str] = {
-    "AgentConfig": "coneqsa.methods",
     "Annotator": "coneqsa.perception.base",
     "AnnotatorConfig": "coneqsa.perception.simulated",
     "BackendUnavailableError": "coneqsa.errors",
@@ -26,13 +25,15 @@ _EXPORTS: dict[str, str] = {
     "HouseholdEnv": "coneqsa.sim.household",
     "METHODS": "coneqsa.methods",
     "MessageError": "coneqsa.errors",
-    "MethodConfig": "coneqsa.methods",
+    "MethodSpec": "coneqsa.methods",
     "NavigationError": "coneqsa.errors",
     "NullAnnotator": "coneqsa.perception.simulated",
     "Observation": "coneqsa.types",
     "Pose": "coneqsa.types",
     "Question": "coneqsa.dataset.schema",
     "QuestionResult": "coneqsa.metrics",
+    "Registry": "coneqsa.methods",
+    "ResolvedMethod": "coneqsa.methods",
     "Scenario": "coneqsa.dataset.schema",
     "SceneSpec": "coneqsa.sim.spec",
     "SceneSpecError": "coneqsa.errors",
@@ -50,6 +51,7 @@ _EXPORTS: dict[str, str] = {
     "question_results": "coneqsa.metrics",
     "read_log": "coneqsa.protocol",
     "read_scene": "coneqsa.sim.spec",
+    "resolve": "coneqsa.methods",
     "results_from_log_file": "coneqsa.metrics",
     "run_scenario": "coneqsa.runtime.embedded",
     "save_dataset": "coneqsa.dataset.io",

@@ -77,19 +77,36 @@ def workers_for(asked: int, jobs: int | None = None) -> tuple[int, str | None]:
 
 
 def method_list(text: str, known: Sequence[str], option: str = "--methods") -> list[str]:
-    """Method names from 'all' or a comma-separated list; an empty or unknown name is an error listing the known."""
+    """Methods from 'all' or a comma-separated list: names (an empty or unknown one is an error listing the
+    known) and method files (entries ending in ``.toml``, read later, where their errors name the file)."""
     if text.strip() == "all":
         return list(known)
     names = [m.strip() for m in text.split(",") if m.strip()]
     if not names:
         raise ArgumentError(f"{option} {text!r}: no method named; give 'all' or names from: {', '.join(known)}")
-    unknown = [m for m in names if m not in known]
+    unknown = [m for m in names if m not in known and not m.endswith(".toml")]
     if unknown:
         what = "method" if len(unknown) == 1 else "methods"
-        raise ArgumentError(f"{option}: unknown {what} {', '.join(map(repr, unknown))}; known: {', '.join(known)}")
+        raise ArgumentError(f"{option}: unknown {what} {', '.join(map(repr, unknown))}; known: {', '.join(known)} "
+                            "(or a method file, *.toml)")
     if len(set(names)) != len(names):
         raise ArgumentError(f"{option} {text!r}: a method is named twice")
     return names
+
+
+def resolve_methods(refs: Sequence[str], option: str = "--methods") -> list:
+    """Each of ``refs`` (names or method files) resolved, every implementation loaded and parameter checked
+    before any episode starts; two methods of one name are refused."""
+    from coneqsa.methods import resolve
+
+    out = [resolve(r) for r in refs]
+    seen: dict[str, str] = {}
+    for ref, m in zip(refs, out, strict=True):
+        if m.name in seen:
+            raise ArgumentError(f"{option}: {seen[m.name]!r} and {ref!r} are both called {m.name!r}; rename one "
+                                "(the name labels logs and output folders)")
+        seen[m.name] = ref
+    return out
 
 
 def step_budget(navigable_area_m2: float) -> int:

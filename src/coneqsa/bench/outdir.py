@@ -29,7 +29,7 @@ from coneqsa.bench.runner import Episode, log_text
 from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
-from coneqsa.methods import MethodConfig
+from coneqsa.methods import ResolvedMethod
 from coneqsa.protocol import read_log
 
 __all__ = [
@@ -110,9 +110,11 @@ def code_version() -> str:
     return f"{v}+{h.hexdigest()[:12]}"
 
 
-def method_digest(config: MethodConfig) -> str:
-    """Digest of a method's whole configuration (weights, agent settings, ...), first 16 hex."""
-    text = json.dumps(dataclasses.asdict(config), sort_keys=True, default=str)
+def method_digest(method: ResolvedMethod) -> str:
+    """Digest of a method's whole normalized spec (every role's implementation and parameters, the agent
+    settings) and of where each plugin implementation comes from (distribution, version, source digest),
+    first 16 hex: a resume never keeps episodes of another method or of an older plugin."""
+    text = json.dumps({"spec": method.spec.model_dump(mode="json"), "code": method.identities()}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -173,7 +175,7 @@ class OutputFolder:
         _check_writable(path, option)
         return cls(path, resume, force)
 
-    def begin(self, dataset: Dataset, configs: Sequence[MethodConfig], seed: int,
+    def begin(self, dataset: Dataset, configs: Sequence[ResolvedMethod], seed: int,
               model_config: Any = None) -> dict[tuple[str, int], Episode]:
         """Write the manifest and ``dataset.json``; return the finished episodes that this run reuses.
         ``model_config`` is the run's ``ConeqsaConfig`` (None without ``--config``).
@@ -248,10 +250,16 @@ class OutputFolder:
 
     def save(self, ep: Episode) -> None:
         """Write one finished episode: its log, then the record naming the log's digest (that order, so a
-        record never points at a half-written log)."""
+        record never points at a half-written log). A failed episode's record says why, and has no log: a
+        resumed run runs it again."""
         key = self._keys[(ep.method, ep.scenario)]
-        text = log_text(ep)
         log = self._log(ep.method, ep.scenario)
+        if ep.failure is not None:
+            log.unlink(missing_ok=True)
+            record = {"method": ep.method, "scenario": ep.scenario, **dataclasses.asdict(key), "failure": ep.failure}
+            atomic_write_text(self._record(ep.method, ep.scenario), json.dumps(record, indent=1) + "\n")
+            return
+        text = log_text(ep)
         atomic_write_text(log, text)
         record = {"method": ep.method, "scenario": ep.scenario, **dataclasses.asdict(key), "steps": ep.steps,
                   "wall_s": ep.wall_s, "model_calls": ep.model_calls,

@@ -8,39 +8,32 @@ import concurrent.futures as cf
 import json
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 from coneqsa.bench.runner import BenchRun, Episode
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import dump_dataset, with_inline_scenes
 from coneqsa.dataset.schema import Dataset
-from coneqsa.methods import MethodConfig
-from coneqsa.methods import method as get_method
+from coneqsa.methods import MethodLike, resolve
 from coneqsa.protocol.codec import decode
 from coneqsa.runtime.redis import BrokerError, DeliveryError, Keys, connect
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
-from coneqsa.runtime.redis.workers import dataset_key, ensure_jobs_group, jobs_key, results_key
+from coneqsa.runtime.redis.workers import (
+    dataset_key,
+    ensure_jobs_group,
+    idle_workers,
+    job_fields,
+    jobs_key,
+    results_key,
+)
 
 __all__ = ["lockstep_runner", "workers_runner"]
 
 Runner = Callable[..., BenchRun]
-
-
-def _named(methods: Sequence[str | MethodConfig], who: str) -> list[tuple[str, str | None]]:
-    """(name, perception profile or None) of each method: a named method, or one whose profile only was
-    set (``bench --perception``); the services build any other ``MethodConfig`` by name, so it is refused."""
-    out = []
-    for m in methods:
-        if isinstance(m, str):
-            out.append((m, None))
-            continue
-        named = get_method(m.name)
-        if replace(named, perception=m.perception) != m:
-            raise BrokerError(f"method {m.name!r}: {who} run named methods only")
-        out.append((m.name, None if m.perception == named.perception else m.perception))
-    return out
+#: How long the bench waits without seeing any worker before it gives up (a live worker talks to Redis
+#: at least every second or so).
+NO_WORKER_S = 30.0
 
 
 def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120.0) -> Runner:
@@ -51,13 +44,12 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
     """
     keys = Keys(prefix)
 
-    def run_episodes(dataset: Dataset, methods: Sequence[str | MethodConfig], *, workers: int = 1, seed: int = 0,
+    def run_episodes(dataset: Dataset, methods: Sequence[MethodLike], *, workers: int = 1, seed: int = 0,
                      base_dir: str | Path | None = None, on_done: Callable[[Episode], None] | None = None,
                      finished: Mapping[tuple[str, int], Episode] | None = None,
                      config: ConeqsaConfig | None = None) -> BenchRun:
-        named = _named(methods, "lockstep services")
-        profiles = dict(named)
-        names = [n for n, _p in named]
+        configs = {m.name: m for m in (resolve(x) for x in methods)}
+        names = list(configs)
         client = connect(url)
         run = new_run(client, keys, url)
         jobs = [(name, i) for name in names for i in range(len(dataset.scenarios))]
@@ -66,8 +58,8 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
         def one(job: tuple[str, int]) -> Episode:
             name, i = job
             sc = dataset.scenarios[i]
-            r = run_episode(client, keys, run, sc, name, seed=seed, base_dir=base_dir, timeout_s=timeout_s, url=url,
-                            perception=profiles[name], settings=config)
+            r = run_episode(client, keys, run, sc, configs[name], seed=seed, base_dir=base_dir, timeout_s=timeout_s,
+                            url=url, settings=config)
             return Episode(name, i, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
 
         results: dict[tuple[str, int], Episode] = {j: finished[j] for j in jobs if finished and j in finished}
@@ -85,18 +77,15 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
     """A drop-in for ``bench.runner.run_episodes`` that enqueues the episodes for ``coneqsa worker``."""
     keys = Keys(prefix)
 
-    def run_episodes(dataset: Dataset, methods: Sequence[str | MethodConfig], *, workers: int = 1, seed: int = 0,
+    def run_episodes(dataset: Dataset, methods: Sequence[MethodLike], *, workers: int = 1, seed: int = 0,
                      base_dir: str | Path | None = None, on_done: Callable[[Episode], None] | None = None,
                      finished: Mapping[tuple[str, int], Episode] | None = None,
                      config: ConeqsaConfig | None = None) -> BenchRun:
         if config is not None:
             raise BrokerError("--config: `coneqsa worker` runs the symbolic backends; use --runtime redis or a "
                               "local run")
-        named = _named(methods, "workers")
-        if any(p is not None for _n, p in named):
-            raise BrokerError("--perception: `coneqsa worker` runs each method's own profile; use --runtime redis "
-                              "or a local run")
-        names = [n for n, _p in named]
+        configs = {m.name: m for m in (resolve(x) for x in methods)}
+        names = list(configs)
         client = connect(url)
         run = new_run(client, keys, url)
         ensure_jobs_group(client, keys, url)
@@ -109,28 +98,29 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
             client.set(dataset_key(keys, run), dump_dataset(inline), ex=24 * 3600)
             pipe = client.pipeline(transaction=False)
             for name, i in sorted(todo, key=lambda j: (j[1], names.index(j[0]))):
-                pipe.xadd(jobs_key(keys), {"run": run, "job": json.dumps({"method": name, "index": i, "seed": seed})},
-                          maxlen=100_000, approximate=True)
+                pipe.xadd(jobs_key(keys), job_fields(run, configs[name], i, seed), maxlen=100_000, approximate=True)
             pipe.execute()
-        cursor, deadline = b"0-0", time.monotonic() + timeout_s
+        cursor, started = b"0-0", time.monotonic()
+        deadline, checked = started + timeout_s, started
         try:
             while len(results) < len(jobs):
-                if time.monotonic() > deadline:
-                    raise DeliveryError(f"{len(jobs) - len(results)} episode(s) not done in {timeout_s:g} s "
+                now = time.monotonic()
+                missing = len(jobs) - len(results)
+                if now > deadline:
+                    raise DeliveryError(f"{missing} episode(s) not done in {timeout_s:g} s "
                                         "(is a `coneqsa worker` running on this Redis and prefix?)")
+                if now - checked > 5.0:
+                    checked = now
+                    _check_workers(client, keys, url, now - started, missing)
                 with translate(url, "collecting results"):
                     got = client.xread({results_key(keys, run): cursor}, count=16, block=1000)
                 for _s, entries in got or ():
                     for eid, f in entries:
                         cursor = eid
-                        meta = json.loads(f[b"meta"])
-                        key = (meta["method"], int(meta["index"]))
-                        if key in results:
+                        ep = _episode(json.loads(f[b"meta"]), f[b"log"], dataset)
+                        if (ep.method, ep.scenario_index) in results:
                             continue  # a reclaimed job that ran twice: same log, keep the first
-                        events = tuple(decode(line) for line in f[b"log"].split(b"\n") if line)
-                        ep = Episode(key[0], key[1], dataset.scenarios[key[1]].id, events, int(meta["steps"]),
-                                     float(meta["wall_s"]), {str(k): int(v) for k, v in meta["calls"].items()})
-                        results[key] = ep
+                        results[(ep.method, ep.scenario_index)] = ep
                         if on_done:
                             on_done(ep)
         finally:
@@ -139,3 +129,30 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
         return BenchRun(tuple(results[j] for j in jobs), time.perf_counter() - t0, max(1, workers))
 
     return run_episodes
+
+
+def _episode(meta: dict, log: bytes, dataset: Dataset) -> Episode:
+    """A worker's result as an episode; a worker that could not run the method stops the bench, naming why."""
+    name, index = str(meta["method"]), int(meta["index"])
+    sid = dataset.scenarios[index].id
+    if "error" in meta:
+        raise DeliveryError(f"{name} on {sid}: {meta['error']}")
+    if "failure" in meta:
+        return Episode(name, index, sid, (), 0, 0.0, {}, (), failure=str(meta["failure"]))
+    events = tuple(decode(line) for line in log.split(b"\n") if line)
+    return Episode(name, index, sid, events, int(meta["steps"]), float(meta["wall_s"]),
+                   {str(k): int(v) for k, v in meta["calls"].items()})
+
+
+def _check_workers(client: object, keys: Keys, url: str, waited_s: float, missing: int) -> None:
+    """Stop when no worker has been seen for ``NO_WORKER_S`` (or none ever joined in that time): the
+    episodes left cannot finish, and waiting would hang the bench."""
+    with translate(url, "checking the workers"):
+        idle = idle_workers(client, keys)
+    if idle is None and waited_s < NO_WORKER_S:
+        return
+    if idle is not None and idle < NO_WORKER_S:
+        return
+    seen = "no `coneqsa worker` ever joined" if idle is None else f"no `coneqsa worker` seen for {idle:.0f} s"
+    raise DeliveryError(f"{seen} on this Redis and prefix; {missing} episode(s) not done. Start one "
+                        "(`coneqsa worker --redis URL`) and rerun with --resume: finished episodes are kept")

@@ -22,8 +22,7 @@ from typing import overload
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
-from coneqsa.methods import MethodConfig, same_agent
-from coneqsa.methods import method as get_method
+from coneqsa.methods import ImplementationError, MethodLike, ResolvedMethod, resolve
 from coneqsa.metrics import QuestionResult, question_results
 from coneqsa.protocol import Event, decode, dump_event
 
@@ -105,6 +104,7 @@ class Episode:
     wall_s: float
     model_calls: dict[str, int] = field(default_factory=dict)
     results: tuple[QuestionResult, ...] | None = None
+    failure: str | None = None  # why the episode failed (a plugin raised): it has no events and is not scored
 
     def question_results(self) -> list[QuestionResult]:
         """Per-question results of this episode (``coneqsa.metrics.question_results`` of its events)."""
@@ -157,7 +157,7 @@ _Job = tuple[str, int, tuple[str, ...]]
 _WORKER: dict[str, object] = {}
 
 
-def _init_worker(dataset: Dataset, configs: dict[str, MethodConfig], base_dir: str | None, seed: int,
+def _init_worker(dataset: Dataset, configs: dict[str, ResolvedMethod], base_dir: str | None, seed: int,
                  perception: str = "realistic", config: ConeqsaConfig | None = None) -> None:
     from coneqsa.runtime.embedded import Toolkit
 
@@ -188,12 +188,15 @@ def _run_job(job: _Job) -> list[Episode]:
     name, idx, twins = job
     dataset: Dataset = _WORKER["dataset"]  # type: ignore[assignment]
     sc = dataset.scenarios[idx]
-    config: MethodConfig = _WORKER["configs"][name]  # type: ignore[index]
+    config: ResolvedMethod = _WORKER["configs"][name]  # type: ignore[index]
     kit: Toolkit = _WORKER["toolkit"]  # type: ignore[assignment]
-    factory = kit.annotator(config, str(_WORKER["perception"]))
-    r = run_scenario(sc, config, seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
-                     toolkit=kit, base_dir=_WORKER["base_dir"],  # type: ignore[arg-type]
-                     annotator_factory=factory)
+    try:
+        r = run_scenario(sc, config, seed=int(_WORKER["seed"]),  # type: ignore[arg-type]
+                         toolkit=kit, base_dir=_WORKER["base_dir"],  # type: ignore[arg-type]
+                         perception=str(_WORKER["perception"]))
+    except ImplementationError as exc:  # a plugin raised: this episode fails, naming it; the others go on
+        failed = Episode(name, idx, sc.id, EventLog(()), 0, 0.0, {}, (), failure=str(exc))
+        return [failed, *(relabel(failed, twin) for twin in twins)]
     ep = Episode(name, idx, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
     return [_packed(e) for e in (ep, *(relabel(ep, twin) for twin in twins))]
 
@@ -211,7 +214,7 @@ def _packed(ep: Episode) -> Episode:
 
 def run_episodes(
     dataset: Dataset,
-    methods: Sequence[str | MethodConfig],
+    methods: Sequence[MethodLike],
     *,
     workers: int = 1,
     seed: int = 0,
@@ -224,8 +227,10 @@ def run_episodes(
     """Every method on every scenario; ``on_done`` is called once per episode as soon as it finishes.
     ``perception`` is the annotator profile of methods that do not fix their own (the oracle's is perfect).
 
-    A method is a name from ``coneqsa.methods`` (an unknown one fails here, listing the known ones) or
-    a ``MethodConfig`` of one's own, e.g. a weight candidate while tuning. ``finished`` episodes, keyed by
+    A method is anything ``coneqsa.methods.resolve`` takes: a built-in or plugin name (an unknown one fails
+    here, listing the known ones), a method file, or a spec of one's own, e.g. a weight candidate while
+    tuning. An episode in which a plugin raised comes back with its ``failure`` and no events; the others
+    go on. ``finished`` episodes, keyed by
     (method, scenario index), are taken as they are and not run again (a resumed run). ``config`` (a parsed
     ``coneqsa.toml``) puts reasoning roles on models and picks the annotator, embedder and environment
     (``runtime.stack``, built once per worker process); None keeps the embedded defaults.
@@ -235,7 +240,7 @@ def run_episodes(
 
     AnnotatorConfig.profile(perception)  # an unknown profile fails here, listing the known ones
     run_profile(config, perception)  # so does a --perception that the config's annotator.profile contradicts
-    configs = {c.name: c for c in (get_method(m) if isinstance(m, str) else m for m in methods)}
+    configs = {c.name: c for c in (resolve(m) for m in methods)}
     names = list(configs)
     jobs = [(name, i) for name in names for i in range(len(dataset.scenarios))]
     t0 = time.perf_counter()
@@ -319,7 +324,7 @@ def _by_scenario(order: list[_Job], loose: int = 0) -> list[list[_Job]]:
     return whole[:cut] + [[job] for group in whole[cut:] for job in group]
 
 
-def _twins(configs: Mapping[str, MethodConfig]) -> dict[str, str]:
+def _twins(configs: Mapping[str, ResolvedMethod]) -> dict[str, str]:
     """Each method whose configuration equals an earlier method's in everything but name and description,
     mapped to that earlier method.
 
@@ -331,7 +336,7 @@ def _twins(configs: Mapping[str, MethodConfig]) -> dict[str, str]:
     names = list(configs)
     for i, name in enumerate(names):
         for earlier in names[:i]:
-            if earlier not in out and same_agent(configs[name], configs[earlier]):
+            if earlier not in out and configs[name].same_agent(configs[earlier]):
                 out[name] = earlier
                 break
     return out
@@ -353,4 +358,5 @@ def relabel(ep: Episode, method: str) -> Episode:
         if e.type == "scenario_started":
             update["method"] = method
         events.append(e.model_copy(update=update))
-    return Episode(method, ep.scenario_index, ep.scenario, tuple(events), ep.steps, ep.wall_s, dict(ep.model_calls))
+    return Episode(method, ep.scenario_index, ep.scenario, tuple(events), ep.steps, ep.wall_s, dict(ep.model_calls),
+                   failure=ep.failure)

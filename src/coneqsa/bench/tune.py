@@ -3,20 +3,20 @@
 A small grid over (w_u, w_s, w_r) with the readiness gate on (w_d = 1); the objective is
 NUWL + NS of the ``coneqsa`` method, lower is better, ties broken by the grid order. The test split
 is never used here, and the shipped defaults in ``coneqsa.modules.priority`` are this command's output.
+``best_method`` makes the winner a method (``coneqsa`` with those weights), which ``coneqsa tune
+--write-method FILE`` writes as a method file for ``bench`` and ``run``.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
-from dataclasses import replace
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import method
+from coneqsa.methods import MethodSpec, method
 from coneqsa.metrics import summarize
-from coneqsa.modules.priority import PriorityWeights
 
-__all__ = ["COST_GRID", "GRID", "tune_cost_weight", "tune_weights"]
+__all__ = ["COST_GRID", "GRID", "best_method", "tune_cost_weight", "tune_weights"]
 
 GRID: dict[str, tuple[float, ...]] = {
     "w_u": (0.5, 1.0, 2.0),
@@ -39,7 +39,7 @@ def tune_weights(*, split: str = "val", n_scenes: int = 40, seed: int = 0, worke
     scored = []
     combos = list(itertools.product(GRID["w_u"], GRID["w_s"], GRID["w_r"]))
     for n, (wu, ws, wr) in enumerate(combos):
-        candidate = replace(method("coneqsa"), name=f"tune-{n}", weights=PriorityWeights(wu, ws, wr, 1.0))
+        candidate = method("coneqsa").renamed(f"tune-{n}").with_component("pool", w_u=wu, w_s=ws, w_r=wr, w_d=1.0)
         run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
         res = [r for e in run.episodes for r in e.question_results()]
         s = summarize(res)
@@ -67,7 +67,7 @@ def tune_cost_weight(*, split: str = "val", n_scenes: int = 40, seed: int = 0, w
     base = method("coneqsa")
     scored = []
     for wc in COST_GRID:
-        candidate = replace(base, name=f"tune-c{wc}", weights=replace(base.weights, w_c=wc))
+        candidate = base.renamed(f"tune-c{wc}").with_component("pool", w_c=wc)
         run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
         s = summarize([r for e in run.episodes for r in e.question_results()])
         scored.append((s.nuwl_exact + s.ns, wc, s))
@@ -77,3 +77,10 @@ def tune_cost_weight(*, split: str = "val", n_scenes: int = 40, seed: int = 0, w
     table = [f"{obj:.4f}  w_c={wc}  nuwl_exact={s.nuwl_exact:.3f} ns={s.ns:.3f} acc={s.acc:.3f}"
              for obj, wc, s in scored]
     return scored[0][1], table
+
+
+def best_method(weights: dict[str, float], split: str, name: str = "coneqsa-tuned") -> MethodSpec:
+    """``coneqsa`` with the tuned ``weights`` (any of w_u, w_s, w_r, w_d, w_c) as a method of its own."""
+    chosen = ", ".join(f"{k} = {v}" for k, v in weights.items())
+    return method("coneqsa").renamed(name, f"coneqsa with the weights tuned on the {split} split ({chosen})"
+                                     ).with_component("pool", **weights)

@@ -16,6 +16,7 @@ from typing import Annotated
 import typer
 
 from coneqsa.cli import bench, dataset, figures, importers, parse
+from coneqsa.cli import methods as _methods_cli
 from coneqsa.cli.console import STATE as _state
 from coneqsa.cli.console import err as _err
 from coneqsa.cli.console import say as _say
@@ -54,13 +55,14 @@ def _root(
 #: Every command of the root app in the order of ``coneqsa --help``, with its name where the function's differs.
 _COMMANDS = (
     (None, dataset.generate), (None, dataset.validate), (None, figures.scene),
-    (None, bench.run), (None, bench.bench), (None, bench.tune), (None, bench.methods),
+    (None, bench.run), (None, bench.bench), (None, bench.tune),
     (None, figures.show), (None, figures.report),
     ("import-caeqs", importers.import_caeqs_cmd), ("import-explore-eqa", importers.import_explore_eqa_cmd),
     ("parse", parse.parse_command),
 )
 for _name, _cmd in _COMMANDS:
     app.command(_name)(_cmd)
+app.add_typer(_methods_cli.app, name="methods")
 app.add_typer(_config_app, name="config")
 for _cmd in (_redis_cli.serve, _redis_cli.live, _redis_cli.ask, _redis_cli.watch, _redis_cli.worker):
     app.command()(_cmd)

@@ -1,4 +1,4 @@
-"""``coneqsa run``, ``bench``, ``tune`` and ``methods``: run and score the named methods.
+"""``coneqsa run``, ``bench`` and ``tune``: run and score methods (built-in, a plugin's, or a method file).
 
 ``bench`` and ``run`` write each episode as it finishes, so that Ctrl-C keeps them and ``--resume`` ends
 the run with the bytes an uninterrupted one writes. Plain functions, registered on the app by
@@ -10,7 +10,6 @@ from __future__ import annotations
 import gc
 import shlex
 import sys
-from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -37,7 +36,10 @@ from coneqsa.cli.options import (
 )
 from coneqsa.cli.options import workers as _workers
 
-__all__ = ["bench", "methods", "run", "tune"]
+__all__ = ["bench", "run", "tune"]
+
+METHOD_FILE = typer.Option("--method-file", help="A method file (TOML; `coneqsa methods show NAME --toml` prints one "
+                           "to start from); may be given several times.", show_default=False)
 
 
 def _load(dataset: Path | None, scenes: int, workers: int = 1):
@@ -76,11 +78,23 @@ def _resume_hint() -> str:
     return shlex.join(["coneqsa", *args, *([] if "--resume" in args else ["--resume"])])
 
 
-def _reference(score) -> dict:
-    from coneqsa.methods import method
+def _reference(score, methods: dict) -> dict:
     from coneqsa.reference_protocol import reference_for
 
-    return reference_for(score.results, method(score.method))
+    return reference_for(score.results, methods[score.method])
+
+
+def _methods(text: str | None, files: list[Path] | None, option: str = "--methods") -> list:
+    """The methods a command runs: names, method files in the list, and ``--method-file`` files, resolved
+    (every implementation loaded, every parameter checked) before any work."""
+    from coneqsa.bench.checks import ArgumentError, method_list, resolve_methods
+    from coneqsa.methods import method_names
+
+    refs = method_list(text, method_names(), option) if text else []
+    refs += [str(f) for f in files or ()]
+    if not refs:
+        raise ArgumentError(f"{option}: no method given")
+    return resolve_methods(refs, option)
 
 
 def _profile(cfg, perception: Perception | None) -> str:
@@ -91,18 +105,16 @@ def _profile(cfg, perception: Perception | None) -> str:
     return run_profile(cfg, perception.value if perception is not None else None)
 
 
-def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, reference: bool = False,
+def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, reference: bool = False,
                  perception: str = "realistic", runner=None, config=None):
-    """Run ``names`` on ``ds`` into the checked ``folder``, streaming each episode; score the run.
-
-    Ctrl-C keeps every finished episode, says how to resume and exits 130."""
+    """Run the resolved ``methods`` on ``ds`` into the checked ``folder``, streaming each episode; score the
+    run. Ctrl-C keeps every finished episode, says how to resume and exits 130."""
     from coneqsa.bench.runner import run_episodes
     from coneqsa.bench.tables import score_run, write_outputs
-    from coneqsa.methods import method
 
     # Another profile than the default is resolved into each config, so that --resume never mixes profiles.
-    configs = [m if perception == "realistic" else replace(m, perception=m.perception_profile(perception))
-               for m in (method(n) for n in names)]
+    configs = [m if perception == "realistic" else m.with_perception(perception) for m in methods]
+    names = [m.name for m in configs]
     out, resume = folder.path, folder.resume
     total = len(names) * len(ds.scenarios)
     workers = _workers(workers, total)
@@ -132,11 +144,49 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
             _say(_err(), f"interrupted: {done[0]} of {total} episodes finished and kept in {out}")
             _say(_err(), f"resume with: {_resume_hint()}", wrap=False)
             raise typer.Exit(130) from None
-    scores = score_run(run, names)
-    ref = {s.method: _reference(s) for s in scores} if reference else None
+    failed = [e for e in run.episodes if e.failure is not None]
+    scored = [n for n in names if not any(e.method == n for e in failed)]
+    scores = score_run(run, scored)
+    by_name = {m.name: m for m in configs}
+    ref = {s.method: _reference(s, by_name) for s in scores} if reference else None
     write_outputs(run, scores, out, logs=False, reference=ref)
     folder.finish()
+    if failed:
+        _report_failures(failed, names, len(ds.scenarios), out)
     return run, scores
+
+
+def _report_failures(failed: list, names: list[str], n_scenarios: int, out: Path) -> None:
+    """One line per method whose episodes failed (a plugin raised): how many, the first reason; those
+    methods are left out of the tables, their other episodes are kept in ``out``. Exits 1 at the end."""
+    for name in names:
+        mine = [e for e in failed if e.method == name]
+        if mine:
+            _say(_err(), f"error: {name}: {len(mine)} of {n_scenarios} episodes failed, not scored "
+                         f"(first, {mine[0].scenario}: {mine[0].failure}); the others are kept in {out}", wrap=False)
+
+
+def _bench_runner(runtime: str, executor: str, redis: str | None):
+    """The episode runner ``coneqsa bench`` uses: None (local, embedded), lockstep or workers over Redis."""
+    from coneqsa.bench.checks import ArgumentError
+
+    if runtime not in ("embedded", "redis"):
+        raise ArgumentError(f"--runtime {runtime}: use embedded or redis")
+    if executor not in ("local", "workers"):
+        raise ArgumentError(f"--executor {executor}: use local or workers")
+    if runtime == "redis" and executor == "workers":
+        raise ArgumentError("--executor workers runs episodes embedded; use --runtime redis or --executor workers")
+    if (runtime == "redis" or executor == "workers") and redis is None:
+        raise ArgumentError(f"--runtime {runtime} --executor {executor}: needs --redis URL (or CONEQSA_REDIS)")
+    if runtime == "redis":
+        from coneqsa.bench.redis_runners import lockstep_runner
+
+        return lockstep_runner(redis)
+    if executor == "workers":
+        from coneqsa.bench.redis_runners import workers_runner
+
+        return workers_runner(redis)
+    return None
 
 
 def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None) -> None:
@@ -151,8 +201,10 @@ def _print_scores(scores, fmt: Format, title: str | None = None, chance: float |
 
 def run(
     dataset: Annotated[Path, typer.Option("--dataset", "-d", help="CAEQs dataset JSON file.")],
-    method: Annotated[str, typer.Option("--method", "-m", help="Method name (see `coneqsa methods`).")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
+    method: Annotated[str | None, typer.Option("--method", "-m", help="Method name (see `coneqsa methods`) or a "
+                                               "method file (*.toml).", show_default=False)] = None,
+    method_file: Annotated[list[Path] | None, METHOD_FILE] = None,
     workers: Annotated[int, typer.Option(min=1, help="Worker processes (at most one per core).")] = 1,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the perception noise.")] = 0,
     resume: Annotated[bool, RESUME] = False,
@@ -161,26 +213,28 @@ def run(
     perception: Annotated[Perception | None, PERCEPTION] = None,
     config: Annotated[Path | None, CONFIG] = None,
 ) -> None:
-    """Run one method on a dataset: episode logs, per-question results and the summary."""
-    from coneqsa.bench.checks import method_list
+    """Run a method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.outdir import OutputFolder
-    from coneqsa.methods import method_names
 
-    names = method_list(method, method_names(), "--method")
+    chosen = _methods(method, method_file, "--method")
     cfg = read_config(config)
     profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
     ds = _load(dataset, 0)
-    run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder, perception=profile,
+    run_, scores = _run_methods(ds, chosen, workers=workers, seed=seed, folder=folder, perception=profile,
                                 config=cfg)
-    _print_scores(scores, fmt, title=f"{', '.join(names)} on {dataset.name} (95% bootstrap CI over scenarios)")
+    names = ", ".join(m.name for m in chosen)
+    _print_scores(scores, fmt, title=f"{names} on {dataset.name} (95% bootstrap CI over scenarios)")
     _say(_info(), f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
+    _exit_if_failed(run_)
 
 
 def bench(
     dataset: Annotated[Path | None, typer.Option("--dataset", "-d",
                        help="CAEQs dataset; default: the test split (40 scenes, seed 0) generated in memory.")] = None,
-    methods: Annotated[str, typer.Option(help="'all' or a comma-separated list of method names.")] = "all",
+    methods: Annotated[str, typer.Option(help="'all', or a comma-separated list of method names and method files "
+                                         "(*.toml).")] = "all",
+    method_file: Annotated[list[Path] | None, METHOD_FILE] = None,
     workers: Annotated[int, typer.Option(min=1, help="Worker processes (at most one per core); results do not "
                                          "depend on it.")] = 1,
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/bench"),
@@ -205,16 +259,12 @@ def bench(
     checked = []
 
     def check() -> None:
-        from coneqsa.bench.checks import method_list
         from coneqsa.bench.outdir import OutputFolder
-        from coneqsa.methods import method_names
-        from coneqsa.runtime.redis.cli import bench_runner
-
-        names = method_list(methods, method_names())
-        runner = bench_runner(runtime, executor, redis)
-        if executor == "workers" and (perception is not None or config is not None):
-            raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
-                                     "--runtime redis or a local run", param_hint="--perception/--config")
+        names = _methods(methods if methods != "all" or not method_file else None, method_file)
+        runner = _bench_runner(runtime, executor, redis)
+        if executor == "workers" and config is not None:
+            raise typer.BadParameter("`coneqsa worker` runs the symbolic backends; use --runtime redis or a local "
+                                     "run", param_hint="--config")
         cfg = read_config(config)
         profile = _profile(cfg, perception)
         checked.append((names, runner, cfg, profile, OutputFolder.open(out, resume=resume, force=force)))
@@ -244,7 +294,8 @@ def bench(
     if protocol is Protocol.reference and fmt is Format.table:
         from coneqsa.reference_protocol import reference_table
 
-        _out().print(reference_table({s.method: _reference(s) for s in scores}))
+        by_name = {m.name: m for m in names}
+        _out().print(reference_table({s.method: _reference(s, by_name) for s in scores}))
     n_ep = len(run_.episodes)
     steps = sum(e.steps for e in run_.episodes)
     cpu = sum(e.wall_s for e in run_.episodes)
@@ -252,6 +303,13 @@ def bench(
     _say(info, f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s)")
     _say(info, f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
     _say(info, f"wrote {out}/: summary.json, intervals.json, questions.csv, logs/")
+    _exit_if_failed(run_)
+
+
+def _exit_if_failed(run) -> None:
+    """Exit 1 when an episode failed (``_report_failures`` said which), after everything else is written."""
+    if any(e.failure is not None for e in run.episodes):
+        raise typer.Exit(1)
 
 
 def tune(
@@ -260,13 +318,26 @@ def tune(
     seed: Annotated[int, typer.Option(min=0, help="Dataset seed.")] = 0,
     workers: Annotated[int, typer.Option(min=1, help="Worker processes (at most one per core).")] = 1,
     cost: Annotated[bool, typer.Option("--cost", help="Tune the cost weight w_c, the other weights fixed.")] = False,
+    write_method: Annotated[Path | None, typer.Option("--write-method", help="Write the winner as a method file "
+                            "(coneqsa with the tuned weights) for `bench --methods FILE` or `run --method FILE`.",
+                            show_default=False)] = None,
 ) -> None:
     """Pick the priority weights on the validation split by grid search; prints the best weights."""
     from coneqsa.bench.checks import ArgumentError
-    from coneqsa.bench.tune import COST_GRID, GRID, tune_cost_weight, tune_weights
+    from coneqsa.bench.tune import COST_GRID, GRID, best_method, tune_cost_weight, tune_weights
 
     if check_split(split) == "test":
         raise ArgumentError("--split test: weights are never chosen on the test split; use --split val")
+    if write_method is not None and write_method.suffix != ".toml":
+        raise ArgumentError(f"--write-method {write_method}: a method file ends in .toml")
+
+    def written(weights: dict[str, float]) -> None:
+        if write_method is None:
+            return
+        from coneqsa.bench.outdir import atomic_write_text
+
+        atomic_write_text(write_method, best_method(weights, split).to_toml())
+        _say(_info(), f"wrote {write_method}: run it with `coneqsa bench --methods {write_method}`", wrap=False)
     workers = _workers(workers, scenes)
     if cost:
         best_c, rows = tune_cost_weight(split=split, n_scenes=scenes, seed=seed, workers=workers,
@@ -274,6 +345,7 @@ def tune(
         for row in rows[:5]:
             _say(_out(), row)
         _say(_out(), f"best cost weight w_c = {best_c} (of {len(COST_GRID)} candidates)")
+        written({"w_c": best_c})
         return
     n = len(GRID["w_u"]) * len(GRID["w_s"]) * len(GRID["w_r"])
     with _progress() as bar:
@@ -287,11 +359,4 @@ def tune(
     for row in table[:5]:
         _say(_out(), row)
     _say(_out(), f"best weights (w_u, w_s, w_r, w_d) = {best}")
-
-
-def methods() -> None:
-    """List the named methods."""
-    from coneqsa.methods import METHODS
-
-    for m in METHODS.values():
-        _say(_out(), f"{m.name:14s} {m.description}")
+    written(dict(zip(("w_u", "w_s", "w_r", "w_d"), best, strict=True)))

@@ -1,11 +1,18 @@
-"""The Answering Module: the final letter from the question and the evidence Group Memory retrieves."""
+"""The Answering Module: the final letter from the question and the evidence Group Memory retrieves.
+
+It asks Group Memory for the evidence and the reasoner for its assessment (one score per choice), and
+its ``AnswerRule`` (the seam a method fills) picks the letter and the confidence reported with it. The
+built-in rule, ``BestChoice``, takes the reasoner's best letter. Each question is answered once.
+"""
 
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 from coneqsa.modules.base import Module, Outbox
-from coneqsa.protocol.evidence import EvidenceSnapshot
+from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView
 from coneqsa.protocol.messages import (
     Answered,
     AnswerRequested,
@@ -14,7 +21,39 @@ from coneqsa.protocol.messages import (
 )
 from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
-__all__ = ["AnsweringModule", "carried_assessment", "snapshot_digest"]
+__all__ = ["AnswerCase", "AnswerRule", "AnsweringModule", "BestChoice", "carried_assessment", "snapshot_digest"]
+
+
+@dataclass(frozen=True, slots=True)
+class AnswerCase:
+    """What an answer rule decides on: the question as parsed, the reasoner's assessment of the final
+    evidence (``scores`` empty when it was carried from the module that stopped, on the same model), the
+    steps spent on it and whether its budget ran out."""
+
+    question: QuestionView
+    assessment: Assessment
+    used_steps: int
+    budget_spent: bool
+
+
+class AnswerRule(Protocol):
+    """Picks the final answer (made once per episode; deterministic)."""
+
+    def choose(self, case: AnswerCase) -> tuple[str, float]:
+        """The letter ("A" to "D", one of the question's real choices) and the confidence to report."""
+        ...
+
+
+class BestChoice:
+    """The built-in rule: the reasoner's best letter, with its confidence."""
+
+    Params: ClassVar[type | None] = None
+
+    def __init__(self, params: object = None) -> None:
+        pass
+
+    def choose(self, case: AnswerCase) -> tuple[str, float]:
+        return case.assessment.letter, case.assessment.confidence
 
 
 def snapshot_digest(snap: EvidenceSnapshot) -> str:
@@ -26,7 +65,7 @@ def snapshot_digest(snap: EvidenceSnapshot) -> str:
 def carried_assessment(reasoner: Reasoner, a: Assessment, snap: EvidenceSnapshot) -> dict[str, object]:
     """The fields of an ``AnswerRequested`` that carry a model-backed sender's assessment of ``snap``
     (none for a symbolic reasoner, whose answer the Answering Module recomputes for free)."""
-    tag = getattr(reasoner, "reuse_tag", "")
+    tag = reasoner.reuse_tag
     return {"letter": a.letter, "memory_version": snap.memory_version, "assessed_by": tag} if tag else {}
 
 
@@ -36,9 +75,10 @@ class AnsweringModule(Module):
     name = "answering"
     subscribes = (QuestionParsed, AnswerRequested, EvidenceProvided)
 
-    def __init__(self, reasoner: Reasoner) -> None:
+    def __init__(self, reasoner: Reasoner, rule: AnswerRule | None = None) -> None:
         super().__init__()
         self.reasoner = reasoner
+        self.rule: AnswerRule = rule if rule is not None else BestChoice()
         self._questions: dict[str, QuestionParsed] = {}
         self._pending: dict[str, AnswerRequested] = {}
         self._answered: set[str] = set()
@@ -63,13 +103,14 @@ class AnsweringModule(Module):
         if req is None:
             return []
         snap = msg.snapshots[0]
-        tag = getattr(self.reasoner, "reuse_tag", "")
+        tag = self.reasoner.reuse_tag
+        q = self.question_view(self._questions[req.qid])
         if tag and req.assessed_by == tag and req.memory_version == snap.memory_version and req.letter:
             # The sender assessed this very snapshot on the same model: its letter stands (no second call).
-            self.reasoner.reused()  # type: ignore[attr-defined]
-            letter, conf = req.letter, req.confidence
+            self.reasoner.reused()
+            a = Assessment(req.letter, req.confidence, "carried")
         else:
-            a = self.reasoner.assess([AssessRequest(self.question_view(self._questions[req.qid]), snap)])[0]
-            letter, conf = a.letter, a.confidence
+            a = self.reasoner.assess([AssessRequest(q, snap)])[0]
+        letter, conf = self.rule.choose(AnswerCase(q, a, req.used_steps, req.budget_spent))
         return [Answered(t=msg.t, qid=req.qid, answer=letter, confidence=round(conf, 6),
                          direct=req.used_steps == 0, budget_spent=req.budget_spent)]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from coneqsa.reasoning.port import FrontierCandidate, Reasoner
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.types import Pose
 
-__all__ = ["ExplorationConfig", "ExplorationTarget", "Explorer", "significant"]
+__all__ = ["ExplorationConfig", "ExplorationPolicy", "ExplorationTarget", "Explorer", "significant"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,16 +60,53 @@ class ExplorationTarget:
     reason: str
 
 
+class ExplorationPolicy(Protocol):
+    """Where the Planner goes next for the question it serves (made once per episode; the Planner resets
+    it when a question is taken up; deterministic). It reads only the agent's own map, the Planner's
+    frontiers, the evidence snapshot and what its reasoner advises."""
+
+    #: Frontiers opening less unknown area than this are not worth a step (the log lists the others).
+    min_gain_m2: float
+    #: Why ``next_target`` returned None the last time ("" otherwise).
+    done_reason: str
+
+    def reset(self) -> None:
+        """Forget the previous question's navigation state."""
+        ...
+
+    def state(self) -> tuple:
+        """The navigation state as plain data (for replay checks)."""
+        ...
+
+    def next_target(self, q: QuestionView, pose: Pose, amap: AgentMap, frontiers: tuple[FrontierView, ...],
+                    evidence: EvidenceSnapshot, reasoner: Reasoner) -> ExplorationTarget | None:
+        """The next pose to step towards, or None when nothing is left to explore (say why in ``done_reason``)."""
+        ...
+
+    def reached_or_stuck(self, before: Pose, after: Pose) -> tuple[float, float] | None:
+        """The last target, once reached or when the step towards it did not move the agent: the Planner
+        records it as a dead end."""
+        ...
+
+    def look_around(self, pose: Pose) -> ExplorationTarget:
+        """A step that turns in place (taken once before giving up)."""
+        ...
+
+
 def significant(frontiers: tuple[FrontierView, ...], min_gain_m2: float) -> list[FrontierView]:
     """The frontiers worth a step: opening at least ``min_gain_m2`` and not a known dead end."""
     return [f for f in frontiers if f.gain_m2 >= min_gain_m2 and not f.blocked]
 
 
 class Explorer:
-    """The Planner's navigation state for the question being served; see the module docstring."""
+    """The built-in exploration policy (``frontier``): the navigation state for the question being served
+    and the rules of the module docstring."""
 
-    def __init__(self, reasoner: Reasoner, config: ExplorationConfig = ExplorationConfig()) -> None:
-        self.reasoner, self.config = reasoner, config
+    Params: ClassVar[type] = ExplorationConfig
+
+    def __init__(self, params: ExplorationConfig = ExplorationConfig()) -> None:
+        self.config = params
+        self.min_gain_m2 = params.frontier_min_gain_m2
         self.reset()
 
     def reset(self) -> None:
@@ -98,7 +136,7 @@ class Explorer:
         return None
 
     def next_target(self, q: QuestionView, pose: Pose, amap: AgentMap, frontiers: tuple[FrontierView, ...],
-                    evidence: EvidenceSnapshot) -> ExplorationTarget | None:
+                    evidence: EvidenceSnapshot, reasoner: Reasoner) -> ExplorationTarget | None:
         """The next pose to step towards, or None when nothing is left to explore or approach (then
         ``done_reason`` says why)."""
         self.done_reason = ""
@@ -106,7 +144,7 @@ class Explorer:
         if target is None and self._room_done(q, frontiers, evidence):
             self.done_reason = f"the {q.room} is explored: no frontier left in it"
         elif target is None:
-            target = self._frontier_or_room(q, pose, amap, frontiers, evidence)
+            target = self._frontier_or_room(q, pose, amap, frontiers, evidence, reasoner)
             if target is None:
                 self.done_reason = "no frontier left"
         self.last_target = None if target is None else (target.pose.x, target.pose.y)
@@ -167,7 +205,7 @@ class Explorer:
 
     # ----------------------------------------------------------------------------------- frontiers
     def _frontier_or_room(self, q: QuestionView, pose: Pose, amap: AgentMap, frontiers: tuple[FrontierView, ...],
-                          evidence: EvidenceSnapshot) -> ExplorationTarget | None:
+                          evidence: EvidenceSnapshot, reasoner: Reasoner) -> ExplorationTarget | None:
         """The best frontier by gain, relevance and distance (the last one is kept while still open),
         else the question's room when it needs a visit.
 
@@ -179,7 +217,7 @@ class Explorer:
         shares = [cfg.elsewhere_share if _elsewhere(f, q.room, evidence.views_per_room) else 1.0 for f in open_]
         cands = [FrontierCandidate(f.centroid, f.room, share * min(1.0, f.gain_m2 / cfg.frontier_opening_m2))
                  for f, share in zip(open_, shares, strict=True)]
-        advice = self.reasoner.advise(q, cands, evidence)
+        advice = reasoner.advise(q, cands, evidence)
         if not open_:
             return self._visit_room(q, pose, amap, evidence) if advice.visit_room else None
         max_gain = max(f.gain_m2 for f in open_) or 1.0

@@ -1,8 +1,10 @@
 """The Finishing Module: answer from Group Memory when it already holds the evidence (zero steps).
 
 It checks a question when it arrives, when the Planner selects it, and, on its own, every waiting
-question whenever memory changes (one batched reasoner call). With ``enabled=False`` (the sequential
-baselines) every question goes to the pool and nothing is re-checked. When the Stopping Module's
+question whenever memory changes (one batched reasoner call). Its ``SettleRule`` (the seam a method
+fills) says whether an assessment settles a question; the built-in ``ThresholdSettle`` answers at
+``tau_direct`` confidence or above. Without a rule (``NoFinishing``: the sequential baselines) every
+question goes to the pool and nothing is re-checked. When the Stopping Module's
 model already assessed the waiting questions for it in the same step (``Prechecked``), the re-check of
 those very snapshots takes those assessments instead of asking again.
 """
@@ -10,10 +12,11 @@ those very snapshots takes those assessments instead of asking again.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 from coneqsa.modules.answering import carried_assessment, snapshot_digest
 from coneqsa.modules.base import Module, Outbox
-from coneqsa.protocol.evidence import EvidenceSnapshot
+from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView
 from coneqsa.protocol.messages import (
     Answered,
     AnswerRequested,
@@ -34,7 +37,8 @@ from coneqsa.protocol.messages import (
 )
 from coneqsa.reasoning.port import Assessment, AssessRequest, Reasoner
 
-__all__ = ["FinishingConfig", "FinishingModule", "TracksWaiting", "Waiting"]
+__all__ = ["FinishingConfig", "FinishingModule", "NoFinishing", "SettleRule", "ThresholdSettle", "TracksWaiting",
+           "Waiting"]
 
 
 @dataclass(slots=True)
@@ -76,12 +80,40 @@ class TracksWaiting:
         return []
 
 
+class SettleRule(Protocol):
+    """Whether memory already answers a question (made once per episode; deterministic)."""
+
+    def settles(self, question: QuestionView, assessment: Assessment, used_steps: int) -> bool:
+        """True to answer now from the evidence assessed (``used_steps`` 0: a direct answer, no step)."""
+        ...
+
+
 @dataclass(frozen=True, slots=True)
 class FinishingConfig:
     """``tau_direct``: memory answers a question at or above this confidence."""
 
-    enabled: bool = True
     tau_direct: float = 0.8
+
+
+class ThresholdSettle:
+    """The built-in rule: settled at ``tau_direct`` confidence or above."""
+
+    Params: ClassVar[type] = FinishingConfig
+
+    def __init__(self, params: FinishingConfig = FinishingConfig()) -> None:
+        self.tau_direct = params.tau_direct
+
+    def settles(self, question: QuestionView, assessment: Assessment, used_steps: int) -> bool:
+        return assessment.confidence >= self.tau_direct
+
+
+class NoFinishing:
+    """No Finishing Module (the sequential baselines): every question is explored for, never re-checked."""
+
+    Params: ClassVar[type | None] = None
+
+    def __init__(self, params: object = None) -> None:
+        pass
 
 
 class FinishingModule(TracksWaiting, Module):
@@ -89,9 +121,12 @@ class FinishingModule(TracksWaiting, Module):
     subscribes = (QuestionParsed, SettleRequested, MemoryChanged, PoolUpdated, Selected, Preempted, Answered,
                   StepTaken, EvidenceProvided, Prechecked)
 
-    def __init__(self, reasoner: Reasoner, config: FinishingConfig = FinishingConfig()) -> None:
+    def __init__(self, reasoner: Reasoner, rule: SettleRule | NoFinishing | None = None) -> None:
+        """``rule``: None for ``ThresholdSettle`` with its default; a ``NoFinishing`` switches the module off."""
         super().__init__()
-        self.reasoner, self.config = reasoner, config
+        self.reasoner = reasoner
+        self.rule = rule if rule is not None else ThresholdSettle()
+        self.enabled = not isinstance(self.rule, NoFinishing)
         self._questions: dict[str, QuestionParsed] = {}
         self._wait = Waiting()
         self._used: dict[str, int] = {}
@@ -103,7 +138,7 @@ class FinishingModule(TracksWaiting, Module):
 
     # ----------------------------------------------------------------------------- what it tracks
     def on_prechecked(self, msg: Prechecked) -> Outbox:
-        tag = getattr(self.reasoner, "reuse_tag", "")
+        tag = self.reasoner.reuse_tag
         if tag and msg.assessed_by == tag:  # only the newest step's, and only from this module's model
             self._carried = {i.qid: i for i in msg.items}
         return []
@@ -115,18 +150,18 @@ class FinishingModule(TracksWaiting, Module):
     # ------------------------------------------------------------------------------------ checks
     def on_question_parsed(self, msg: QuestionParsed) -> Outbox:
         self._questions[msg.qid] = msg
-        if not self.config.enabled:
+        if not self.enabled:
             return [QuestionDeferred(t=msg.t, qid=msg.qid)]
         return [self._request(msg.t, f"arrival:{msg.qid}", (msg.qid,))]
 
     def on_settle_requested(self, msg: SettleRequested) -> Outbox:
-        if not self.config.enabled:
+        if not self.enabled:
             return [NotSettled(t=msg.t, qid=msg.qid)]
         return [self._request(msg.t, f"settle:{msg.qid}", (msg.qid,))]
 
     def on_memory_changed(self, msg: MemoryChanged) -> Outbox:
         waiting = self._wait.questions()
-        if not self.config.enabled or not waiting:
+        if not self.enabled or not waiting:
             return []
         return [self._request(msg.t, f"recheck:{msg.version}", waiting)]
 
@@ -160,6 +195,6 @@ class FinishingModule(TracksWaiting, Module):
             for r in reqs:
                 c = self._carried.get(r.question.qid)
                 if c is not None and c.snapshot == snapshot_digest(r.evidence):
-                    self.reasoner.carry(r, Assessment(c.letter, c.confidence, c.reason))  # type: ignore[attr-defined]
+                    self.reasoner.carry(r, Assessment(c.letter, c.confidence, c.reason))
         return {r.question.qid: a for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)
-                if a.confidence >= self.config.tau_direct}
+                if self.rule.settles(r.question, a, self._used.get(r.question.qid, 0))}

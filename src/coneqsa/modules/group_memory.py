@@ -9,6 +9,7 @@ room, and the latest map summary the Planner published.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.modules.base import Module, Outbox
@@ -40,6 +41,9 @@ class GroupMemoryConfig:
 
 
 class GroupMemoryModule(Module):
+    """The built-in Group Memory (``group-memory``); a method's ``[memory]`` sets its ``Params``."""
+
+    Params: ClassVar[type] = GroupMemoryConfig
     name = "memory"
     subscribes = (Observed, MapPublished, MemoryReset, EvidenceRequested, EpisodeClosing)
 

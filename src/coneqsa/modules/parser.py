@@ -1,23 +1,28 @@
 """The Parser module: question text to urgency, scope, targets and structure, plus inferred dependencies.
 
 It owns the history of parsed questions of the scenario (dependency inference links a new question
-to earlier ones). It never sees the annotated urgency: its input is the text and the choices. A parser
-whose roles share one model (``combined``) reads a question and its dependencies in one request. The
-agent takes questions in between steps: one heard while moving is parsed when the step is over.
+to earlier ones). It never sees the annotated urgency: its input is the text and the choices. It asks
+one ``Understanding`` (``reasoning/port.py``) for a question's reading and dependencies together, one
+request when a model serves both roles. The agent takes questions in between steps: one heard while
+moving is parsed when the step is over.
+
+A method's ``[parser]`` names a ``QuestionParser`` class (``parse(text, choices) -> ParsedQuestion``,
+with an ``infer`` of its own for dependencies, else the rule below); ``rules`` is the built-in one.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.messages import IntakeReleased, Moving, QuestionAsked, QuestionParsed
 from coneqsa.reasoning.dependencies import infer_dependencies
 from coneqsa.reasoning.parsing import ParsedQuestion
-from coneqsa.reasoning.port import DependencyInferer, QuestionParser
+from coneqsa.reasoning.port import Understanding
 
-__all__ = ["ParserModule", "RuleDependencies"]
+__all__ = ["ParserModule", "RuleDependencies", "RuleParser"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,14 +33,24 @@ class RuleDependencies:
         return infer_dependencies(new, earlier)
 
 
+class RuleParser:
+    """The built-in parser (``rules``): the rule-based reading of ``reasoning/parsing.py`` with the urgency
+    classifier, and ``RuleDependencies``; each bench process builds it once (the classifier is trained on
+    the shipped examples), or puts its roles on the models a ``coneqsa.toml`` names."""
+
+    Params: ClassVar[type | None] = None
+
+    def __init__(self, params: object = None) -> None:
+        pass
+
+
 class ParserModule(Module):
     name = "parser"
     subscribes = (QuestionAsked, Moving, IntakeReleased)
 
-    def __init__(self, parser: QuestionParser, dependencies: DependencyInferer | None = None) -> None:
+    def __init__(self, understanding: Understanding) -> None:
         super().__init__()
-        self._parser = parser
-        self._deps = dependencies
+        self._understanding = understanding
         self._history: list[tuple[str, ParsedQuestion]] = []
         self._moving_until: float | None = None
         self._held: list[QuestionAsked] = []
@@ -59,11 +74,7 @@ class ParserModule(Module):
         return [self._parse(q, msg.t) for q in held]
 
     def _parse(self, msg: QuestionAsked, t: float) -> QuestionParsed:
-        if getattr(self._parser, "combined", False):  # one model reads it and its dependencies at once
-            p, deps = self._parser.understand(msg.qid, msg.text, msg.choices, self._history)  # type: ignore[attr-defined]
-        else:
-            p = self._parser.parse(msg.text, msg.choices)
-            deps = self._deps.infer((msg.qid, p), self._history) if self._deps is not None else []
+        p, deps = self._understanding.understand(msg.qid, msg.text, msg.choices, self._history)
         self._history.append((msg.qid, p))
         return QuestionParsed(t=t, qid=msg.qid, text=msg.text, choices=msg.choices, urgency=p.urgency,
                               scope=p.scope, kind=p.kind, targets=tuple(sorted(p.targets)), object=p.object,

@@ -11,14 +11,14 @@ the Stopping Module asked. The look-around (turn in place before giving up) is t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
 from coneqsa.memory.agent_map import AgentMap
 from coneqsa.modules.base import Module, Outbox
-from coneqsa.modules.exploration import ExplorationConfig, ExplorationTarget, Explorer, near_any
+from coneqsa.modules.exploration import ExplorationPolicy, ExplorationTarget, Explorer, near_any
 from coneqsa.protocol.blobs import BlobStore, get_array
 from coneqsa.protocol.evidence import FrontierView, MapSummary
 from coneqsa.protocol.messages import (
@@ -45,7 +45,7 @@ from coneqsa.protocol.messages import (
 from coneqsa.reasoning.port import Reasoner
 from coneqsa.types import CameraIntrinsics, Observation, Pose
 
-__all__ = ["Planner", "PlannerConfig"]
+__all__ = ["PLANNER_SETTINGS", "Planner", "PlannerConfig"]
 
 _NO_INSTANCE = np.zeros((0, 0), dtype=np.int32)
 _PROBE_NEAR = ((0.0, 0.0), (0.3, 0.0), (-0.3, 0.0), (0.0, 0.3), (0.0, -0.3))
@@ -55,18 +55,27 @@ _PROBES = np.array((*_PROBE_NEAR, *_PROBE_AROUND), dtype=np.float64)
 
 @dataclass(frozen=True, slots=True)
 class PlannerConfig:
-    """Selection and exploration settings.
+    """The Planner's own settings (a method file's ``[planner]`` section holds them beside its
+    exploration policy's parameters).
 
-    ``shared_memory``: False starts every question with empty memory (Explore-EQA). ``preemptive``:
-    switch to a question whose priority beats the current one by more than ``preempt_margin``.
-    ``min_one_step``: a question explores at least one step (the sequential baselines).
+    ``shared_memory``: False starts every question with empty memory (Explore-EQA). ``preempt``: switch
+    to a question whose score beats the current one by more than ``preempt_margin`` (never while the
+    pool ranks by arrival). ``min_one_step``: a question explores at least one step (the sequential
+    baselines).
     """
 
     shared_memory: bool = True
-    preemptive: bool = True
+    preempt: bool = True
     preempt_margin: float = 0.25
     min_one_step: bool = False
-    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.preempt_margin) and self.preempt_margin >= 0):
+            raise ValueError(f"preempt_margin must be a finite number >= 0, got {self.preempt_margin!r}")
+
+
+#: The keys of a ``[planner]`` section that are the Planner's, not its exploration policy's.
+PLANNER_SETTINGS: tuple[str, ...] = ("shared_memory", "preempt", "preempt_margin", "min_one_step")
 
 
 class _Mode(Enum):
@@ -82,10 +91,12 @@ class Planner(Module):
     subscribes = (EpisodeStart, QuestionParsed, PoolUpdated, Tick, NotSettled, Answered, EvidenceProvided,
                   Observed, EpisodeDrained)
 
-    def __init__(self, reasoner: Reasoner, blobs: BlobStore, config: PlannerConfig = PlannerConfig()) -> None:
+    def __init__(self, reasoner: Reasoner, blobs: BlobStore, config: PlannerConfig = PlannerConfig(),
+                 explorer: ExplorationPolicy | None = None) -> None:
+        """``explorer``: the exploration policy (None: the built-in ``Explorer`` with its defaults)."""
         super().__init__()
-        self.config, self.blobs = config, blobs
-        self.explorer = Explorer(reasoner, config.exploration)
+        self.config, self.blobs, self.reasoner = config, blobs, reasoner
+        self.explorer: ExplorationPolicy = explorer if explorer is not None else Explorer()
         self.map = AgentMap()
         self.dead_ends: list[tuple[float, float]] = []
         self._scenario, self._max_steps = "", 1
@@ -150,7 +161,7 @@ class Planner(Module):
         if self._mode is not _Mode.IDLE:
             return []
         out: Outbox = []
-        if self._current is not None and self.config.preemptive:
+        if self._current is not None and self.config.preempt:
             better = self._should_preempt(self._current)
             if better is not None:
                 out.append(Preempted(t=msg.t, qid=self._current, by=better))
@@ -207,7 +218,8 @@ class Planner(Module):
         qid = self._current
         q = self.question_view(self._questions[qid])
         pose = self._pose
-        target = self.explorer.next_target(q, pose, self.map, self._summary.frontiers, msg.snapshots[0])
+        target = self.explorer.next_target(q, pose, self.map, self._summary.frontiers, msg.snapshots[0],
+                                            self.reasoner)
         if target is None and (not self._looked_around or (self._used.get(qid, 0) == 0 and self.config.min_one_step)):
             target = self.explorer.look_around(pose)
         if target is None:
@@ -236,7 +248,7 @@ class Planner(Module):
         summary = self._publish()
         p = self._pose
         frontiers = tuple((round(f.centroid[0], 2), round(f.centroid[1], 2)) for f in summary.frontiers
-                          if f.gain_m2 >= self.config.exploration.frontier_min_gain_m2)
+                          if f.gain_m2 >= self.explorer.min_gain_m2)
         return [
             StepTaken(t=msg.t, qid=qid, step=self._steps, pose=(round(p.x, 3), round(p.y, 3), round(p.yaw, 4)),
                       target=(round(target.pose.x, 3), round(target.pose.y, 3)), frontiers=frontiers),

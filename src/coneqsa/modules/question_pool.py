@@ -5,14 +5,15 @@ when it has no open prerequisite and *pending* otherwise; answering (``remove``)
 it, so its dependants become ready once all their prerequisites are resolved. Priorities are
 recomputed for every question whenever one arrives, leaves or changes status.
 
-Selection (``top``): in priority mode the highest priority first; in FIFO mode (``fifo=True``, the
-sequential baselines and ``wo-priority``) the earliest arrival first. Ties break by arrival time, then
+The scores come from the pool's ``Scheduler`` (``scheduling.py``: the paper's priority by default).
+Selection (``top``): the highest score first, or, for a scheduler whose order is "arrival" (FIFO: the
+sequential baselines and ``wo-priority``), the earliest arrival first. Ties break by arrival time, then
 qid, so the order never depends on insertion order or hashing. Readiness gates selection whenever the
-dependency weight is on (``w_d > 0``), in both modes: a pending question is never chosen while the
-question that finds its object is open. With ``w_d = 0`` (the ``wo-dependency`` ablation) the
-dependency check is off: statuses are still kept and reported, but any question may be chosen.
-(With a hard gate and ``w_d > 0`` every candidate is ready, so ``w_d`` cannot reorder candidates;
-what it switches is the gate.)
+scheduler's ``gate`` is on (the priority score: ``w_d > 0``), in both orders: a pending question is
+never chosen while the question that finds its object is open. With the gate off (the
+``wo-dependency`` ablation) the dependency check is off: statuses are still kept and reported, but any
+question may be chosen. (With a hard gate and ``w_d > 0`` every candidate is ready, so ``w_d`` cannot
+reorder candidates; what it switches is the gate.)
 
 Pure: no clock, no I/O; the caller says when things happen. ``QuestionPoolModule`` is the module
 around it: it takes deferred questions, resolves answered ones and publishes the ranking.
@@ -21,15 +22,16 @@ around it: it takes deferred questions, resolves answered ones and publishes the
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Set
-from dataclasses import dataclass, replace
-from typing import Literal, Protocol
+from collections.abc import Iterable
+from dataclasses import replace
+from typing import Literal
 
 import networkx as nx
 
 from coneqsa.errors import DependencyCycleError, Problem, UnknownNameError, ValidationError
 from coneqsa.modules.base import Module, Outbox
-from coneqsa.modules.priority import DEFAULT_WEIGHTS, PriorityWeights, expected_steps, priority, reward_term
+from coneqsa.modules.priority import expected_steps
+from coneqsa.modules.scheduling import PooledQuestion, PoolView, PriorityScheduler, Scheduler
 from coneqsa.protocol.evidence import MapSummary
 from coneqsa.protocol.messages import (
     Answered,
@@ -42,61 +44,10 @@ from coneqsa.protocol.messages import (
     QuestionDeferred,
     QuestionParsed,
 )
-from coneqsa.types import Pose
 
-__all__ = ["ParsedLike", "PoolConfig", "PoolScorer", "PooledQuestion", "QuestionPool", "QuestionPoolModule"]
+__all__ = ["PooledQuestion", "QuestionPool", "QuestionPoolModule"]
 
 Status = Literal["ready", "pending"]
-
-
-class ParsedLike(Protocol):
-    """What the pool needs from a parsed question (``coneqsa.reasoning.parsing.ParsedQuestion`` fits)."""
-
-    @property
-    def urgency(self) -> float: ...
-    @property
-    def scope(self) -> str: ...
-    @property
-    def targets(self) -> Set[str]: ...
-    @property
-    def kind(self) -> str: ...
-
-
-@dataclass(frozen=True, slots=True)
-class PooledQuestion:
-    """One active question as the pool sees it.
-
-    ``urgency`` is the Parser's estimate (never the annotation). ``status`` and ``priority`` are set by
-    the pool, whatever the caller passes.
-    """
-
-    qid: str
-    text: str
-    arrival_t: float
-    urgency: float
-    scope: Literal["local", "global"]
-    targets: frozenset[str]
-    kind: str
-    status: Status = "ready"
-    priority: float = 0.0
-
-    def __post_init__(self) -> None:
-        problems = []
-        if not self.qid:
-            problems.append(Problem("PooledQuestion", "qid", "must not be empty"))
-        if not (isinstance(self.urgency, int | float) and 0.0 <= self.urgency <= 1.0):
-            problems.append(Problem(self.qid, "urgency", f"must be in [0, 1], got {self.urgency!r}"))
-        if self.scope not in ("local", "global"):
-            problems.append(Problem(self.qid, "scope", f"must be 'local' or 'global', got {self.scope!r}"))
-        if not (isinstance(self.arrival_t, int | float) and math.isfinite(self.arrival_t)):
-            problems.append(Problem(self.qid, "arrival_t", f"must be finite, got {self.arrival_t!r}"))
-        if problems:
-            raise ValidationError("invalid pooled question", problems)
-
-    @classmethod
-    def from_parsed(cls, qid: str, text: str, arrival_t: float, parsed: ParsedLike) -> PooledQuestion:
-        return cls(qid, text, float(arrival_t), float(parsed.urgency), parsed.scope,  # type: ignore[arg-type]
-                   frozenset(parsed.targets), parsed.kind)
 
 
 def _content(q: PooledQuestion) -> tuple:
@@ -110,29 +61,36 @@ def _invalid(where: str, field: str, reason: str) -> ValidationError:
 class QuestionPool:
     """Active questions, their dependency DAG (networkx) and priorities; see the module docstring."""
 
-    def __init__(self, weights: PriorityWeights = DEFAULT_WEIGHTS, *, fifo: bool = False,
-                 score: Callable[[PooledQuestion, Status], float] | None = None) -> None:
-        """``score`` replaces the four-term priority (the ``oracle`` bound's own rule); None keeps it."""
-        self._weights = weights
-        self._fifo = fifo
-        self._score = score
+    def __init__(self, scheduler: Scheduler | None = None) -> None:
+        """``scheduler`` scores the questions (None: the paper's priority with the tuned weights)."""
+        self._scheduler: Scheduler = scheduler if scheduler is not None else PriorityScheduler()
+        self._fifo = self._scheduler.order == "arrival"
         self._questions: dict[str, PooledQuestion] = {}
         self._graph: nx.DiGraph = nx.DiGraph()
         # Each question's descendants in the graph, kept until the graph changes (every change below
         # sets it back to None).
-        self._descendants: dict[str, set[str]] | None = None
+        self._descendants: dict[str, frozenset[str]] | None = None
         self._resolved: set[str] = set()
         self._costs: dict[str, float] = {}
+        self._position: tuple[float, float] | None = None
+        self._summary = MapSummary()
+        self._max_steps = 1
 
     # --- reading -----------------------------------------------------------------------------------
 
     @property
-    def weights(self) -> PriorityWeights:
-        return self._weights
+    def scheduler(self) -> Scheduler:
+        return self._scheduler
 
     @property
     def fifo(self) -> bool:
+        """Whether questions are ranked by arrival (the scheduler's order), not by score."""
         return self._fifo
+
+    @property
+    def gate(self) -> bool:
+        """Whether a pending question is never selected (the scheduler's ``gate``)."""
+        return self._scheduler.gate
 
     def __len__(self) -> int:
         return len(self._questions)
@@ -170,7 +128,7 @@ class QuestionPool:
 
     def top(self) -> PooledQuestion | None:
         """The question to explore for next (see the module docstring), or None when the pool is empty."""
-        gate = self._weights.w_d > 0
+        gate = self._scheduler.gate
         for q in self.ranked():
             if not gate or q.status == "ready":
                 return q
@@ -256,42 +214,45 @@ class QuestionPool:
 
     def set_costs(self, costs: dict[str, float]) -> None:
         """The expected cost (step budgets, >= 0) of active questions, used from the next ``recompute``;
-        a question without one costs 0. Only matters with ``w_c > 0``."""
+        a question without one costs 0. Only read by a scheduler that ``uses_costs``."""
         for qid, c in costs.items():
             if not (isinstance(c, int | float) and math.isfinite(c) and c >= 0):
                 raise _invalid("QuestionPool.set_costs", "cost", f"{qid!r}: must be a finite number >= 0, got {c!r}")
         self._costs = dict(costs)
 
-    def recompute(self) -> None:
-        """Recompute every status (from the DAG) and every priority (reward depends on the others)."""
-        current = list(self._questions.values())
-        for q in current:
-            status: Status = "pending" if self._graph.in_degree(q.qid) > 0 else "ready"
-            if self._score is not None:
-                p = self._score(q, status)
-            else:
-                reward = reward_term(q.targets, (o.targets for o in current if o.qid != q.qid))
-                p = priority(q.urgency, q.scope, reward, status, self._weights, cost=self._costs.get(q.qid, 0.0))
-            self._questions[q.qid] = replace(q, status=status, priority=p)
-        if self._weights.w_d > 0 and self._score is None:
-            self._inherit()
+    def set_context(self, *, position: tuple[float, float] | None = None, summary: MapSummary | None = None,
+                    max_steps: int | None = None) -> None:
+        """What the scheduler sees of the agent from the next ``recompute``: where it is, its latest map
+        summary and the step budget."""
+        if position is not None:
+            self._position = position
+        if summary is not None:
+            self._summary = summary
+        if max_steps is not None:
+            self._max_steps = max_steps
 
-    def _inherit(self) -> None:
-        """Priority inheritance: a prerequisite is at least as urgent as any question waiting for it.
-
-        With the readiness gate on, an urgent question that waits for a less urgent one would
-        otherwise be stuck behind anything that outranks its prerequisite (a priority inversion);
-        exploring for the prerequisite is exploring for the urgent question too.
-        """
-        base = {qid: q.priority for qid, q in self._questions.items()}
-        if_ready = {qid: q.priority + (self._weights.w_d if q.status == "pending" else 0.0)
-                    for qid, q in self._questions.items()}
+    def view(self) -> PoolView:
+        """The pool as its scheduler reads it (statuses fresh from the DAG; see ``PoolView``)."""
         if self._descendants is None:
-            self._descendants = {qid: nx.descendants(self._graph, qid) for qid in self._graph}
-        for qid, q in self._questions.items():
-            waiting = [if_ready[d] for d in self._descendants[qid]]
-            if waiting and max(waiting) > base[qid]:
-                self._questions[qid] = replace(q, priority=max(waiting))
+            self._descendants = {qid: frozenset(nx.descendants(self._graph, qid)) for qid in self._graph}
+        questions = tuple(replace(q, status="pending" if self._graph.in_degree(q.qid) > 0 else "ready")
+                          for q in self._questions.values())
+        return PoolView(questions=questions,
+                        prerequisites={q.qid: tuple(sorted(self._graph.predecessors(q.qid))) for q in questions},
+                        waiting_for=self._descendants,
+                        costs=self._costs, position=self._position, summary=self._summary,
+                        max_steps=self._max_steps)
+
+    def recompute(self) -> None:
+        """Recompute every status (from the DAG) and every score (the scheduler's; a score may depend on
+        the other questions)."""
+        view = self.view()
+        scores = self._scheduler.scores(view)
+        for q in view.questions:
+            p = scores[q.qid]
+            if not (isinstance(p, int | float) and math.isfinite(p)):
+                raise _invalid("Scheduler.scores", "score", f"{q.qid!r}: must be a finite number, got {p!r}")
+            self._questions[q.qid] = replace(q, priority=p)
 
     def _known(self, qid: str) -> str:
         if qid not in self._questions:
@@ -302,37 +263,20 @@ class QuestionPool:
         return qid
 
 
-class PoolScorer(Protocol):
-    """A scoring rule that replaces the priority score (the ``oracle`` bound's); told where the agent is."""
-
-    def observe(self, pose: Pose) -> None: ...
-    def score(self, q: PooledQuestion, status: Status) -> float: ...
-
-
-@dataclass(frozen=True, slots=True)
-class PoolConfig:
-    """How the pool orders questions: the priority weights, or arrival order (``fifo``)."""
-
-    weights: PriorityWeights = DEFAULT_WEIGHTS
-    fifo: bool = False
-
-
 class QuestionPoolModule(Module):
     """The Question Pool as a module: deferred questions in, the ranking out after every change.
 
-    ``scorer`` and ``urgency`` are for the ``oracle`` bound only: its own rule and the annotated urgency.
-    With a cost weight (``w_c > 0``) it also hears the agent's pose and the Planner's map summary (agent
-    knowledge, never the scene) and re-ranks after every step.
+    Its scheduler (``scheduling.py``) scores the questions. For a scheduler that ``uses_costs`` it also
+    hears the agent's pose and the Planner's map summary (agent knowledge, never the scene), estimates
+    each question's cost and re-ranks after every step.
     """
 
     name = "pool"
     subscribes = (EpisodeStart, QuestionParsed, QuestionDeferred, Answered, Observed, MapPublished)
 
-    def __init__(self, config: PoolConfig = PoolConfig(), *, scorer: PoolScorer | None = None,
-                 urgency: dict[str, float] | None = None) -> None:
+    def __init__(self, scheduler: Scheduler | None = None) -> None:
         super().__init__()
-        self.config, self._scorer, self._urgency = config, scorer, urgency or {}
-        self.pool = QuestionPool(config.weights, fifo=config.fifo, score=None if scorer is None else scorer.score)
+        self.pool = QuestionPool(scheduler)
         self._questions: dict[str, QuestionParsed] = {}
         self._max_steps = 1
         self._xy: tuple[float, float] | None = None
@@ -345,17 +289,19 @@ class QuestionPoolModule(Module):
 
     @property
     def _costed(self) -> bool:
-        return self.config.weights.w_c > 0 and self._scorer is None and not self.config.fifo
+        return self.pool.scheduler.uses_costs and not self.pool.fifo
 
     def on_episode_start(self, msg: EpisodeStart) -> Outbox:
         self._max_steps = msg.max_steps
+        self.pool.set_context(max_steps=msg.max_steps)
         return []
 
     def on_map_published(self, msg: MapPublished) -> Outbox:
-        if not self._costed or msg.summary == self._summary:
+        if msg.summary == self._summary:
             return []
         self._summary = msg.summary
-        if not len(self.pool):
+        self.pool.set_context(summary=msg.summary)
+        if not self._costed or not len(self.pool):
             return []
         before = self.pool.priorities()
         self._refresh_costs()
@@ -380,17 +326,15 @@ class QuestionPoolModule(Module):
 
     def on_observed(self, msg: Observed) -> Outbox:
         self._xy = (float(msg.pose[0]), float(msg.pose[1]))
-        if self._scorer is not None:
-            self._scorer.observe(Pose(*msg.pose))
+        self.pool.set_context(position=self._xy)
         return []
 
     def on_question_deferred(self, msg: QuestionDeferred) -> Outbox:
         if msg.qid in self.pool or self.pool.is_resolved(msg.qid):
             return []
         q = self._questions[msg.qid]
-        urgency = self._urgency.get(q.qid, q.urgency)
-        pooled = PooledQuestion(q.qid, q.text, float(q.t), float(urgency), q.scope, frozenset(q.targets), q.kind)
-        deps = tuple(d for d in q.depends_on if d in self.pool) if self.config.weights.w_d > 0 else ()
+        pooled = PooledQuestion(q.qid, q.text, float(q.t), float(q.urgency), q.scope, frozenset(q.targets), q.kind)
+        deps = tuple(d for d in q.depends_on if d in self.pool) if self.pool.gate else ()
         self._refresh_costs(extra=q.qid)
         added = self.pool.add(pooled, deps)
         return [Enqueued(t=msg.t, qid=q.qid, priority=round(added.priority, 6), status=added.status,
@@ -405,4 +349,4 @@ class QuestionPoolModule(Module):
     def _ranking(self, t: float) -> PoolUpdated:
         entries = tuple(PoolEntry(qid=q.qid, priority=q.priority, status=q.status, arrival_t=q.arrival_t)
                         for q in self.pool.ranked())
-        return PoolUpdated(t=t, entries=entries, gate=self.config.weights.w_d > 0, fifo=self.config.fifo)
+        return PoolUpdated(t=t, entries=entries, gate=self.pool.gate, fifo=self.pool.fifo)

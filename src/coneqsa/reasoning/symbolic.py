@@ -28,7 +28,7 @@ from coneqsa.catalog import CATEGORIES
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView, TrackView
 from coneqsa.reasoning.commonsense import Commonsense
-from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FrontierCandidate
+from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FreeCalls, FrontierCandidate
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.text import number_value
 
@@ -106,7 +106,7 @@ class _Choices:
         return self.valid[0] if self.valid else 0
 
 
-class SymbolicReasoner:
+class SymbolicReasoner(FreeCalls):
     """The offline reasoner over evidence snapshots; see the module docstring."""
 
     def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None) -> None:
@@ -169,6 +169,7 @@ class SymbolicReasoner:
         """
         ch = _Choices(q.choices)
         kind = q.kind
+        alternatives: dict[int, float] = {}
         if kind == "existence":
             i, conf, why = self._existence(q, ch, ev)
         elif kind == "counting":
@@ -176,12 +177,13 @@ class SymbolicReasoner:
         elif kind in ("state", "color"):
             i, conf, why = self._attribute(q, ch, ev)
         elif kind == "location":
-            i, conf, why = self._location(q, ch, ev)
+            i, conf, why = self._location(q, ch, ev, alternatives)
         else:
-            i, conf, why = self._relation(q, ch, ev)
+            i, conf, why = self._relation(q, ch, ev, alternatives)
         if i is None:
             i, conf = ch.first(), 0.0
-        return Assessment(LETTERS[i], float(min(max(conf, 0.0), 1.0)), why)
+        conf = float(min(max(conf, 0.0), 1.0))
+        return Assessment(LETTERS[i], conf, why, _scores(len(ch.raw), i, conf, alternatives))
 
     def room_relevance(self, q: QuestionView, room_label: str | None) -> float:
         """How likely exploring a room labelled so helps the question, in [0, 1] (unknown room: 0.3)."""
@@ -327,18 +329,28 @@ class SymbolicReasoner:
     def _attribute_prior(self, q: QuestionView, ch: _Choices) -> int | None:
         return ch.no() if q.kind == "state" else None
 
-    def _location(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
+    def _location(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot, alternatives: dict[int, float]):
+        for t in self._in_room(self._seen(ev, q.object), q.room)[1:]:  # other rooms the object was seen in
+            j = self._room_choice(ch, t.room) if t.room is not None else None
+            if j is not None:
+                alternatives[j] = max(alternatives.get(j, 0.0), t.confidence)
         track = self._best_object(q, ev)
         if track is None:
             return self._likely_room(q, ch), 0.0, "object not seen"
         room = track.room
         if room is None:
             return None, 0.0, "room unknown"
+        i = self._room_choice(ch, room)
+        return i, (track.confidence if i is not None else 0.0), f"in {room}"
+
+    @staticmethod
+    def _room_choice(ch: _Choices, room: str) -> int | None:
+        """The choice that names ``room`` (exactly, or its words, or its type)."""
         i = ch.index_of(lambda c: c == room.lower() or c == f"the {room.lower()}")
         if i is None:
             rtype = room_type_of(room)
             i = ch.containing(room) or (ch.containing(rtype) if rtype else None)
-        return i, (track.confidence if i is not None else 0.0), f"in {room}"
+        return i
 
     def _likely_room(self, q: QuestionView, ch: _Choices) -> int | None:
         """Best guess for an unseen object: the choice whose room type usually holds it (commonsense)."""
@@ -350,7 +362,7 @@ class SymbolicReasoner:
             scored.append((-prior, i))
         return min(scored)[1] if scored else None
 
-    def _relation(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
+    def _relation(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot, alternatives: dict[int, float]):
         """What stands on / next to the anchor, or (``asks == "reference"``) what the anchor stands on."""
         anchor_label = q.landmark or q.object
         anchors = self._in_room(self._seen(ev, anchor_label), q.room)
@@ -365,11 +377,22 @@ class SymbolicReasoner:
                        exclude=anchor.track_id, min_confidence=self.config.min_track_conf * 0.8)
         if below:
             near = [t for t in near if t.position[2] < anchor.position[2]]
+        found = None
         for t in near:
             i = ch.containing(t.label)
-            if i is not None:
-                return i, min(t.confidence, anchor.confidence), f"{t.label} {rel} {anchor.label}"
-        return None, 0.3 * anchor.confidence, "nothing among the choices by the anchor"
+            if i is None:
+                continue
+            if found is None:
+                found = i, min(t.confidence, anchor.confidence), f"{t.label} {rel} {anchor.label}"
+            elif i != found[0]:  # other choices by the anchor, farther away
+                alternatives[i] = max(alternatives.get(i, 0.0), min(t.confidence, anchor.confidence))
+        return found or (None, 0.3 * anchor.confidence, "nothing among the choices by the anchor")
+
+
+def _scores(n: int, best: int, conf: float, alternatives: dict[int, float]) -> tuple[float, ...]:
+    """Each choice's support: the best one's confidence, an alternative's own evidence (at most the
+    best's, so the best stays first), 0 for the rest."""
+    return tuple(conf if j == best else min(float(alternatives.get(j, 0.0)), conf) for j in range(n))
 
 
 def _nearby(tracks: Sequence[TrackView], position: tuple[float, float, float], radius: float, *,

@@ -24,6 +24,8 @@ from coneqsa.reasoning.port import (
     FrontierCandidate,
     QuestionParser,
     Reasoner,
+    SeparateRoles,
+    Understanding,
 )
 
 __all__ = ["AssessmentMemo", "CallCounter", "CountingParser", "CountingReasoner"]
@@ -65,8 +67,11 @@ class CallCounter:
     def counts(self) -> dict[str, int]:
         return dict(sorted(self.calls.items()))
 
-    def parser(self, parser: QuestionParser) -> CountingParser:
-        return CountingParser(parser, self)
+    def parser(self, parser: QuestionParser | Understanding, dependencies: object = None) -> CountingParser:
+        """The Parser module's port, counted: ``parser`` itself when it reads a question and its
+        dependencies in one request (a model's ``understand``), else ``parser`` then ``dependencies``."""
+        one = parser if getattr(parser, "combined", None) is not None else SeparateRoles(parser, dependencies)  # type: ignore[arg-type]
+        return CountingParser(one, self)
 
 
 @dataclass(slots=True)
@@ -145,19 +150,12 @@ class CountingReasoner:
 
 @dataclass(slots=True)
 class CountingParser:
-    inner: QuestionParser
+    """The Parser module's ``Understanding``, counting one ``parse`` call per question."""
+
+    inner: Understanding
     counter: CallCounter
-
-    @property
-    def combined(self) -> bool:
-        """Whether the inner parser reads a question and its dependencies in one request (``understand``)."""
-        return getattr(self.inner, "combined", None) is not None
-
-    def parse(self, text: str, choices: Sequence[str] = ()) -> ParsedQuestion:
-        self.counter.add("parse")
-        return self.inner.parse(text, choices)
 
     def understand(self, qid: str, text: str, choices: Sequence[str],
                    earlier: Sequence[tuple[str, ParsedQuestion]]) -> tuple[ParsedQuestion, list[str]]:
         self.counter.add("parse")
-        return self.inner.understand(qid, text, choices, earlier)  # type: ignore[attr-defined]
+        return self.inner.understand(qid, text, choices, earlier)

@@ -18,7 +18,6 @@ from typing import Any
 from coneqsa.config.models import ConeqsaConfig, EmbedderSettings, EnvironmentSettings
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.memory.retriever import TextEmbedder
-from coneqsa.methods import MethodConfig
 from coneqsa.perception.base import Annotator
 from coneqsa.perception.simulated import PerceptionMemo, annotator_factory
 from coneqsa.sim.spec import SceneSpec
@@ -140,13 +139,14 @@ class Stack:
     def environment(self) -> Any:
         return build_environment(None if self.config is None else self.config.environment)
 
-    def annotator(self, method: MethodConfig, perception: str = DEFAULT_PROFILE,
+    def annotator(self, method: Any, perception: str = DEFAULT_PROFILE,
                   captioner: Any = None, memo: PerceptionMemo | None = None) -> AnnotatorFactory:
-        """The annotator factory of ``method`` on a run of ``perception`` (see the module docstring);
+        """The annotator factory of ``method`` (a method with ``agent`` settings) on a run of ``perception``
+        (see the module docstring);
         ``captioner``: the YOLO annotator's captions (default ``LabelCaptioner``); ``memo``: the simulated
         annotators' shared per-scene and per-view work."""
         if self.annotator_kind == "simulated":
-            return annotator_factory(method.perception_profile(run_profile(self.config, perception)), memo)
+            return annotator_factory(method.agent.perception_profile(run_profile(self.config, perception)), memo)
         from coneqsa.perception.caption import LabelCaptioner
         from coneqsa.perception.yolo import YoloAnnotator
 

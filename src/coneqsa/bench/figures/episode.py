@@ -29,7 +29,7 @@ def scheduling_table() -> dict[str, str]:
     the timeline explains a wait by FIFO order or by the priorities accordingly."""
     from coneqsa.methods import METHODS
 
-    return {name: m.scheduling for name, m in METHODS.items()}
+    return {name: "fifo" if m.pool.use == "fifo" else "priority" for name, m in METHODS.items()}
 
 
 def _title(ep: EpisodeLog, ctx: SceneContext) -> str:

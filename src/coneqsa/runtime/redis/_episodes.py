@@ -1,20 +1,21 @@
 """What a service needs to build its module of one episode: the episode config the coordinator writes.
 
-The roles are the modules of ``runtime.embedded.build_modules``, in the same order; a service builds
-the episode's modules exactly as the embedded runtime does and keeps the one of its role, so both
-runtimes run the same handlers on the same inputs.
+The config carries the method's whole spec (normalized) and where each plugin implementation comes
+from, so a service builds exactly the module the embedded runtime builds for its role, and only that
+one (``runtime.assembly.build_module``); a service that lacks a plugin, or holds another version of it,
+refuses the episode with one line naming it.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.schema import Scenario
-from coneqsa.methods import method as get_method
+from coneqsa.errors import Problem
+from coneqsa.methods import MethodError, MethodSpec, ResolvedMethod, resolve
 from coneqsa.modules.answering import AnsweringModule
 from coneqsa.modules.base import Module
 from coneqsa.modules.body import Body
@@ -26,12 +27,13 @@ from coneqsa.modules.planner import Planner
 from coneqsa.modules.question_pool import QuestionPoolModule
 from coneqsa.modules.stopping import StoppingModule
 from coneqsa.protocol.blobs import BlobStore
+from coneqsa.runtime.assembly import build_module
 from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules, episode_seed
+from coneqsa.runtime.embedded import Toolkit, episode
 
 __all__ = ["ROLES", "EpisodeConfig", "build_role", "episode_id", "subscriptions"]
 
-#: Module classes by role, in delivery order (the order of ``build_modules``; a test keeps them equal).
+#: Module classes by role, in delivery order (``runtime.assembly.MODULE_ROLES``; a test keeps them equal).
 ROLES: dict[str, type[Module]] = {c.name: c for c in (
     GroupMemoryModule, Generator, Body, ParserModule, FinishingModule, QuestionPoolModule, Planner,
     StoppingModule, AnsweringModule)}
@@ -47,21 +49,38 @@ def episode_id(scenario: str, method: str) -> str:
 
 
 class EpisodeConfig(BaseModel):
-    """One episode: a named method, the scenario with its scene inline, and the run's seed; the run's
-    perception profile when the method does not fix its own (``bench --perception``), and its parsed
-    ``coneqsa.toml`` when reasoning roles run on models (``bench --config``: key variable names, never keys)."""
+    """One episode: the method's normalized spec with the identity of each role's implementation (a
+    plugin's distribution, version and source digest), the scenario with its scene inline, the run's seed,
+    and its parsed ``coneqsa.toml`` when reasoning roles run on models (``bench --config``: key variable
+    names, never keys). The run's perception profile is in the spec (``ResolvedMethod.with_perception``)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    method: str = Field(min_length=1)
+    method: MethodSpec
+    code: dict[str, str] = Field(default_factory=dict)
     seed: int
     scenario: Scenario
-    perception: str | None = None
     settings: ConeqsaConfig | None = None
+
+    @classmethod
+    def of(cls, method: ResolvedMethod, scenario: Scenario, seed: int,
+           settings: ConeqsaConfig | None = None) -> EpisodeConfig:
+        return cls(method=method.spec, code=method.identities(), seed=seed, scenario=scenario, settings=settings)
 
     @property
     def episode(self) -> str:
-        return episode_id(self.scenario.id, self.method)
+        return episode_id(self.scenario.id, self.method.name)
+
+    def resolved(self) -> ResolvedMethod:
+        """The method built here as the coordinator built it: refused, naming the role and the code, when
+        this process lacks a plugin or holds other code for one."""
+        m = resolve(self.method)
+        theirs = {r: c for r, c in self.code.items() if c != m.identities().get(r)}
+        if theirs:
+            raise MethodError("other code", [Problem(
+                f"method {m.name}", f"{r}.use", f"the run uses {c}, this process has {m.identities().get(r)}; "
+                "install the same version of the plugin here") for r, c in sorted(theirs.items())])
+        return m
 
 
 class _EpisodeToolkit(Toolkit):
@@ -74,15 +93,8 @@ class _EpisodeToolkit(Toolkit):
 
 
 def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobStore) -> tuple[Module, CallCounter]:
-    """The ``role`` module of the episode, built as ``run_scenario`` builds it (an unknown method fails),
-    and the counter of its model calls."""
-    method = get_method(config.method)
-    if config.perception is not None:
-        method = replace(method, perception=config.perception)
-    scene = toolkit.scene_of(config.scenario)
-    seed = episode_seed(scene, config.seed)
+    """The ``role`` module of the episode, built as ``run_scenario`` builds it and nothing else (a method
+    this process cannot build fails, naming why), and the counter of its model calls."""
     kit = _EpisodeToolkit(toolkit, toolkit.stack.environment()) if role == "body" else toolkit
-    annotator = toolkit.annotator(method)(scene, seed)
-    calls = CallCounter()
-    modules = build_modules(config.scenario, method, kit, annotator, scene, seed, blobs, calls)
-    return next(m for m in modules if m.name == role), calls
+    ep = episode(config.scenario, config.resolved(), kit, seed=config.seed, blobs=blobs)
+    return build_module(role, ep), ep.calls

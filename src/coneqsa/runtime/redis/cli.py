@@ -19,7 +19,7 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["ask", "bench_runner", "live", "serve", "watch", "worker"]
+__all__ = ["ask", "live", "serve", "watch", "worker"]
 
 _ENV = "CONEQSA_REDIS"
 
@@ -116,12 +116,16 @@ def live(
                                            "prefix) instead of in this process.")] = False,
     config: Annotated[Path | None, typer.Option("--config", help="coneqsa.toml: which reasoning roles run on "
                                                 "models.")] = None,
+    method: Annotated[str, typer.Option("--method", "-m", help="The method the agent runs: a name (see `coneqsa "
+                                        "methods`) or a method file (*.toml).")] = "coneqsa",
 ) -> None:
     """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask`."""
+    from coneqsa.methods import resolve
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
     from coneqsa.runtime.redis.live import run_live
 
+    chosen = resolve(method)  # before connecting: an unknown method or a bad file is one line
     cfg = None
     if config is not None:  # checked before connecting: a bad file is one line, and no Redis is touched
         from coneqsa.reasoning.openai.backends import read_config
@@ -132,7 +136,7 @@ def live(
     signal.signal(signal.SIGTERM, lambda *_: stopping.update(now=True))
     signal.signal(signal.SIGINT, lambda *_: stopping.update(now=True))
     log = run_live(client, Keys(prefix), seed=scene, speed=speed, duration_s=duration, url=redis, say=_say,
-                   stop=lambda: stopping["now"], services=services, config=cfg)
+                   stop=lambda: stopping["now"], services=services, config=cfg, method=chosen)
     answered = sum(1 for e in log if e.type == "answered")
     _say(f"live: stopped; {answered} question(s) answered")
 
@@ -171,29 +175,6 @@ def watch(
     with contextlib.suppress(KeyboardInterrupt):
         watch_events(connect(redis), Keys(prefix), say=lambda line: print(line, flush=True), timeout_s=timeout,
                      url=redis, steps=steps)
-
-
-def bench_runner(runtime: str, executor: str, redis: str | None):
-    """The episode runner ``coneqsa bench`` uses: None (local, embedded), lockstep or workers over Redis."""
-    from coneqsa.bench.checks import ArgumentError
-
-    if runtime not in ("embedded", "redis"):
-        raise ArgumentError(f"--runtime {runtime}: use embedded or redis")
-    if executor not in ("local", "workers"):
-        raise ArgumentError(f"--executor {executor}: use local or workers")
-    if runtime == "redis" and executor == "workers":
-        raise ArgumentError("--executor workers runs episodes embedded; use --runtime redis or --executor workers")
-    if (runtime == "redis" or executor == "workers") and redis is None:
-        raise ArgumentError(f"--runtime {runtime} --executor {executor}: needs --redis URL (or CONEQSA_REDIS)")
-    if runtime == "redis":
-        from coneqsa.bench.redis_runners import lockstep_runner
-
-        return lockstep_runner(redis)
-    if executor == "workers":
-        from coneqsa.bench.redis_runners import workers_runner
-
-        return workers_runner(redis)
-    return None
 
 
 def worker(

@@ -20,13 +20,12 @@ from typing import Any
 
 from coneqsa.dataset.schema import DUMMY_CHOICE, InitPose, Question, Scenario
 from coneqsa.errors import Problem, ValidationError
-from coneqsa.methods import method as get_method
-from coneqsa.protocol.blobs import MemoryBlobStore
+from coneqsa.methods import MethodLike, ResolvedMethod, resolve
 from coneqsa.protocol.codec import decode, to_line
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeDrained, EpisodeStart, QuestionAsked
-from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules
+from coneqsa.runtime.assembly import MODULE_ROLES, build_module
+from coneqsa.runtime.embedded import Toolkit, episode
 from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, subscriptions
@@ -159,22 +158,20 @@ def _live_keys(keys: Keys) -> tuple[str, str, str]:
     return f"{keys.prefix}:live:ask", f"{keys.prefix}:live:events", f"{keys.prefix}:live:qids"
 
 
-def _in_process(sc: Scenario, method: str, seed: int, config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
+def _in_process(sc: Scenario, method: ResolvedMethod, seed: int,
+                config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
     """The episode's modules in this process (the generator aside: people ask the questions)."""
-    m, kit = get_method(method), Toolkit(config)
-    scene = kit.scene_of(sc)
-    modules = [x for x in build_modules(sc, m, kit, kit.annotator(m)(scene, seed), scene, seed,
-                                        MemoryBlobStore(), CallCounter()) if x.name != "generator"]
+    ep = episode(sc, method, Toolkit(config), seed=seed)
+    modules = [build_module(role, ep) for role in MODULE_ROLES if role != "generator"]
     return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
 
 
-def _on_services(client: Any, keys: Keys, sc: Scenario, method: str, seed: int, url: str,
+def _on_services(client: Any, keys: Keys, sc: Scenario, method: ResolvedMethod, seed: int, url: str,
                  ttl_s: int, config: Any = None) -> tuple[RedisTransport, list[tuple[str, tuple]], list[str]]:
     """The episode on the services of ``keys.prefix`` (`coneqsa serve all`), as a lockstep run of its own:
     its config in Redis, the kernel's transport over the streams; and the run's keys, to delete at the end."""
-    get_method(method)  # an unknown name fails here
     run = new_run(client, keys, url)
-    episode = EpisodeConfig(method=method, seed=seed, scenario=sc, settings=config)
+    episode = EpisodeConfig.of(method, sc, seed, config)
     ensure_groups(client, keys, url)
     with translate(url, "writing the live episode config"):
         client.set(keys.episode(run, episode.episode), episode.model_dump_json(), ex=ttl_s)
@@ -184,15 +181,17 @@ def _on_services(client: Any, keys: Keys, sc: Scenario, method: str, seed: int, 
     return RedisTransport(client, keys, run, episode.episode, url=url), subs, run_keys
 
 
-def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: str = "coneqsa",
+def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: MethodLike = "coneqsa",
              duration_s: float | None = None, url: str = "", say: Callable[[str], None] = print,
              stop: Callable[[], bool] = lambda: False, services: bool = False,
              ttl_s: int = 24 * 3600, config: Any = None) -> list[Message]:
     """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions; the
     modules run in this process, or with ``services`` on `coneqsa serve all` (same prefix). ``config`` (a
-    ``ConeqsaConfig``) puts reasoning roles on models, as in ``run`` and ``bench``."""
+    ``ConeqsaConfig``) puts reasoning roles on models, as in ``run`` and ``bench``. ``method``: a name, a
+    method file or a spec (resolved here: a bad one fails before anything starts)."""
     ask_key, events_key, _ = _live_keys(keys)
     sc = live_scenario(seed)
+    method = resolve(method)
     run_keys: list[str] = []
     if services:
         transport, subs, run_keys = _on_services(client, keys, sc, method, seed, url, ttl_s, config)
@@ -223,7 +222,7 @@ def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, met
                     out.append(q)
         return out
 
-    kernel = LiveKernel(f"{sc.id}/{method}", subs, transport, on_message=publish)
+    kernel = LiveKernel(f"{sc.id}/{method.name}", subs, transport, on_message=publish)
     t_end = None if duration_s is None else time.monotonic() + duration_s
     where = f"on the services of prefix {keys.prefix!r}" if services else "in this process"
     say(f"live: exploring scene {seed} ({sc.id}) {where}, {speed:g} simulated s per wall s; waiting for questions")

@@ -20,7 +20,7 @@ from typing import Any
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
-from coneqsa.methods import method as get_method
+from coneqsa.methods import MethodLike, resolve
 from coneqsa.perception.config import AnnotatorConfig
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
@@ -144,19 +144,20 @@ def _inline(scenario: Scenario, base_dir: str | Path | None) -> Scenario:
     return scenario
 
 
-def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: str, *, seed: int = 0,
+def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: MethodLike, *, seed: int = 0,
                 base_dir: str | Path | None = None, timeout_s: float = 120.0, ttl_s: int = 3600,
                 url: str = "", perception: str | None = None, settings: ConeqsaConfig | None = None) -> EpisodeResult:
     """One episode in lockstep over the services of ``keys.prefix``; its keys are deleted afterwards.
-    ``perception`` overrides the method's profile; ``settings`` (a parsed ``coneqsa.toml``) puts reasoning
-    roles on models in the services."""
+    ``method``: a name, a method file or a spec (its whole spec travels to the services); ``perception``
+    the run's profile for a method that does not fix its own; ``settings`` (a parsed ``coneqsa.toml``)
+    puts reasoning roles on models in the services."""
     t0 = time.perf_counter()
-    get_method(method)  # an unknown name fails here, listing the known ones
+    resolved = resolve(method)  # an unknown name or a bad parameter fails here, before anything is sent
     if perception is not None:
         AnnotatorConfig.profile(perception)  # an unknown profile fails here, listing the known ones
-    config = EpisodeConfig(method=method, seed=seed, scenario=_inline(scenario, base_dir), perception=perception,
-                           settings=settings)
-    episode = episode_id(scenario.id, method)
+        resolved = resolved.with_perception(perception)
+    config = EpisodeConfig.of(resolved, _inline(scenario, base_dir), seed, settings)
+    episode = episode_id(scenario.id, resolved.name)
     run_keys = [keys.episode(run, episode), keys.reply(run, episode), keys.calls(run, episode),
                 *(keys.log(run, episode, r) for r in ROLES)]
     ensure_groups(client, keys, url)
@@ -173,4 +174,5 @@ def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: s
         with translate(url, "cleaning up the episode"):
             client.delete(*run_keys)
     steps = sum(1 for e in log if e.type == "step_taken")
-    return EpisodeResult(scenario.id, method, tuple(log), steps, time.perf_counter() - t0, dict(sorted(calls.items())))
+    return EpisodeResult(scenario.id, resolved.name, tuple(log), steps, time.perf_counter() - t0,
+                         dict(sorted(calls.items())))

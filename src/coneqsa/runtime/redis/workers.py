@@ -6,6 +6,12 @@ runtime and, in one MULTI, XADD its log to the run's results stream and XACK the
 heartbeats its job (XCLAIM to itself, resetting the idle time) while the episode runs, so only a
 dead worker's job goes idle: another worker reclaims it with XAUTOCLAIM and runs it again. Episodes
 are deterministic, so a job run twice gives the same log; the bench keeps the first result.
+
+A job carries its method's whole spec and the identity of each role's code: a worker that lacks a
+plugin (or holds another version of it) answers the job with an error naming it instead of running
+it, and one whose plugin raises answers with the episode's failure; either way the bench hears at once.
+The bench also watches the workers group: when no worker has been seen for a while, it stops with a
+message rather than waiting for results that cannot come (``idle_workers``).
 """
 
 from __future__ import annotations
@@ -20,14 +26,17 @@ from typing import Any
 
 from coneqsa.dataset.io import load_dataset
 from coneqsa.dataset.schema import Dataset
-from coneqsa.methods import method as get_method
+from coneqsa.errors import ConEQsAError
+from coneqsa.methods import ImplementationError, MethodSpec, ResolvedMethod
 from coneqsa.protocol.codec import to_line
 from coneqsa.runtime.embedded import Toolkit, run_scenario
 from coneqsa.runtime.redis._client import translate
+from coneqsa.runtime.redis._episodes import EpisodeConfig
 from coneqsa.runtime.redis._errors import BrokerError
 from coneqsa.runtime.redis._keys import Keys
 
-__all__ = ["GROUP", "Worker", "dataset_key", "ensure_jobs_group", "jobs_key", "results_key"]
+__all__ = ["GROUP", "Worker", "dataset_key", "ensure_jobs_group", "idle_workers", "job_fields", "jobs_key",
+           "results_key"]
 
 GROUP = "workers"
 
@@ -51,6 +60,26 @@ def ensure_jobs_group(client: Any, keys: Keys, url: str) -> None:
         except Exception as exc:
             if "BUSYGROUP" not in str(exc):
                 raise
+
+
+def job_fields(run: str, method: ResolvedMethod, index: int, seed: int) -> dict[str, str]:
+    """The jobs-stream entry of one episode: the run, and the method's spec with its code's identity."""
+    job = {"method": method.spec.model_dump(mode="json"), "code": method.identities(), "index": index, "seed": seed}
+    return {"run": run, "job": json.dumps(job)}
+
+
+def idle_workers(client: Any, keys: Keys) -> float | None:
+    """Seconds since the most recently seen worker of the group last talked to Redis (a live one reads or
+    heartbeats at least every few seconds), or None when no worker ever joined."""
+    try:
+        consumers = client.xinfo_consumers(jobs_key(keys), GROUP)
+    except Exception as exc:  # no group yet
+        if "NOGROUP" in str(exc) or "no such key" in str(exc):
+            return None
+        raise
+    if not consumers:
+        return None
+    return min(float(c["idle"]) for c in consumers) / 1000.0
 
 
 class Worker:
@@ -93,33 +122,47 @@ class Worker:
         try:
             run = fields[b"run"].decode()
             job = json.loads(fields[b"job"])
-            name, index, seed = str(job["method"]), int(job["index"]), int(job["seed"])
+            spec = MethodSpec.model_validate(job["method"])
+            code = {str(k): str(v) for k, v in dict(job.get("code") or {}).items()}
+            name, index, seed = spec.name, int(job["index"]), int(job["seed"])
             if not Keys.valid_run(run):
                 raise ValueError("bad run id")
             ds = self._dataset(run)
             sc = ds.scenarios[index]
-        except (KeyError, ValueError, TypeError, IndexError) as exc:
+        except (KeyError, ValueError, TypeError, IndexError, ConEQsAError) as exc:
             with translate(self._url, "dead-lettering a job"):
                 self.client.xadd(self.keys.dead, {"role": "worker", "stream": jobs_key(self.keys), "entry": eid,
                                                   "reason": f"bad job: {exc}"[:2000]}, maxlen=10_000, approximate=True)
                 self.client.xack(jobs_key(self.keys), GROUP, eid)
             return
+        try:
+            method = EpisodeConfig(method=spec, code=code, seed=seed, scenario=sc).resolved()
+        except ConEQsAError as exc:  # a plugin this worker lacks, or other code for it: the bench stops, naming it
+            self._log(f"worker: cannot run {name}: {exc}")
+            self._answer(run, eid, {"method": name, "index": index, "error": f"worker {self.name}: {exc}"}, "")
+            return
         beat = threading.Event()
         hb = threading.Thread(target=self._heartbeat, args=(eid, beat), daemon=True)
         hb.start()
         try:
-            r = run_scenario(sc, get_method(name), seed=seed, toolkit=self.toolkit)
+            r = run_scenario(sc, method, seed=seed, toolkit=self.toolkit)
+        except ImplementationError as exc:  # the plugin raised: this episode fails, naming it
+            self._answer(run, eid, {"method": name, "index": index, "failure": str(exc)}, "")
+            return
         finally:
             beat.set()
             hb.join()
         result = {"method": name, "index": index, "steps": r.steps, "wall_s": r.wall_s, "calls": r.model_calls}
+        self._answer(run, eid, result, "\n".join(to_line(e) for e in r.events))
+        self.done += 1
+
+    def _answer(self, run: str, eid: bytes, meta: dict, log: str) -> None:
+        """The job's result on the run's results stream and the job acknowledged, in one MULTI."""
         with translate(self._url, "writing a result"), self.client.pipeline(transaction=True) as p:
-            p.xadd(results_key(self.keys, run), {"meta": json.dumps(result),
-                                              "log": "\n".join(to_line(e) for e in r.events)})
+            p.xadd(results_key(self.keys, run), {"meta": json.dumps(meta), "log": log})
             p.expire(results_key(self.keys, run), 24 * 3600)
             p.xack(jobs_key(self.keys), GROUP, eid)
             p.execute()
-        self.done += 1
 
     def _heartbeat(self, eid: bytes, stop: threading.Event) -> None:
         """Keep the job ours while it runs: XCLAIM to ourselves resets its idle time."""

@@ -1,0 +1,185 @@
+"""One episode's modules, built from its method: each role's implementation inside the module that hosts it.
+
+The hosts are the paper's boxes (``modules/``); a method (``coneqsa.methods``) says which implementation
+plays each role. Every module is built by ``build_module(role, episode)`` alone, so a Redis service
+builds only the module it serves, exactly as the embedded runtime builds it. Each reasoning module has
+its own reasoner (symbolic, or a model's when a ``coneqsa.toml`` puts its role on one); none shares
+state with another.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from coneqsa.dataset.io import scenario_digest
+from coneqsa.dataset.schema import Scenario
+from coneqsa.memory.group_memory import GroupMemory
+from coneqsa.methods import ResolvedMethod
+from coneqsa.modules.answering import AnsweringModule
+from coneqsa.modules.base import Module
+from coneqsa.modules.body import Body, BodyConfig
+from coneqsa.modules.finishing import FinishingModule, NoFinishing
+from coneqsa.modules.generator import Generator
+from coneqsa.modules.parser import ParserModule, RuleDependencies, RuleParser
+from coneqsa.modules.planner import Planner
+from coneqsa.modules.question_pool import QuestionPoolModule
+from coneqsa.modules.stopping import StoppingModule
+from coneqsa.perception.base import Annotator
+from coneqsa.protocol.blobs import BlobStore
+from coneqsa.reasoning.commonsense import Commonsense
+from coneqsa.reasoning.parsing import Parser
+from coneqsa.reasoning.port import Reasoner
+from coneqsa.reasoning.symbolic import SymbolicReasoner
+from coneqsa.runtime.calls import CallCounter, CountingReasoner
+from coneqsa.runtime.oracle import GroundTruth
+from coneqsa.types import Pose
+
+if TYPE_CHECKING:
+    from coneqsa.runtime.embedded import Toolkit
+
+__all__ = ["MODULE_ROLES", "Episode", "build_module", "build_modules"]
+
+#: Every module of an episode, by name, in delivery order (Group Memory first: it is written before
+#: anyone reads it).
+MODULE_ROLES: tuple[str, ...] = ("memory", "generator", "body", "parser", "finishing", "pool", "planner",
+                                 "stopping", "answering")
+
+
+@dataclass
+class Episode:
+    """What building one episode's modules needs: the scenario, its resolved method, the process's
+    toolkit, the scene and the episode's noise seed, its blob store and call counter. ``annotator`` is
+    made only when the body is built."""
+
+    scenario: Scenario
+    method: ResolvedMethod
+    toolkit: Toolkit
+    scene: Any
+    seed: int
+    blobs: BlobStore
+    calls: CallCounter
+    annotator: Callable[[], Annotator]
+    _truth: GroundTruth | None = field(default=None, repr=False)
+
+    def truth(self) -> GroundTruth:
+        """The episode's ground truth, for a bound's implementation only (the registry hands it over)."""
+        if self._truth is None:
+            self._truth = GroundTruth(self.scenario, self.scene, self.toolkit.env, self.method.agent.max_step_m)
+        return self._truth
+
+    def make(self, role: str) -> Any:
+        """A fresh instance of ``role``'s implementation for this episode."""
+        impl = self.method.implementation(role)
+        return self.method.make(role, self.truth() if impl.reads_ground_truth else None)
+
+    def reasoned(self, make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
+        """The module ``make`` builds around ``role``'s reasoner: symbolic, or (config) a model's."""
+        kit, calls = self.toolkit, self.calls
+        commonsense = kit.commonsense if self.method.agent.commonsense else Commonsense.flat()
+        symbolic = SymbolicReasoner(commonsense=commonsense)
+        models = kit.models
+        if models is None or not models.uses_model(role):
+            return make(CountingReasoner(symbolic, calls, name))
+        return models.logged(lambda sink: make(CountingReasoner(models.reasoner(role, sink, self.blobs, symbolic),
+                                                                calls, name)), calls)
+
+
+def build_module(role: str, ep: Episode) -> Module:
+    """The module called ``role`` (one of ``MODULE_ROLES``) of episode ``ep``."""
+    return _BUILDERS[role](ep)
+
+
+def build_modules(ep: Episode) -> list[Module]:
+    """Every module of episode ``ep``, in delivery order."""
+    return [build_module(role, ep) for role in MODULE_ROLES]
+
+
+def _memory(ep: Episode) -> Module:
+    embedder = ep.toolkit.stack.episode_embedder(ep.calls)
+    impl = ep.method.implementation("memory")
+    return impl.obj(ep.method.params("memory"), GroupMemory(embedder if embedder is not None else ep.toolkit.hashing))
+
+
+def _generator(ep: Episode) -> Module:
+    return Generator(ep.scenario, method=ep.method.name, step_seconds=ep.method.agent.step_seconds,
+                     digest=scenario_digest(ep.scenario, ep.scene))
+
+
+def _body(ep: Episode) -> Module:
+    """The Body; a YOLO annotator's captions go to the captions role's model when the config puts it on
+    one (its calls then reach the episode log), else stay with its ``LabelCaptioner``."""
+    kit, agent, sc = ep.toolkit, ep.method.agent, ep.scenario
+    config = BodyConfig(step_seconds=agent.step_seconds, max_step_m=agent.max_step_m)
+    init = Pose(sc.init_pose.x, sc.init_pose.y, sc.init_pose.yaw)
+    annotator = ep.annotator()
+    captions = kit.captions
+    if captions is None or not hasattr(annotator, "captioner"):
+        return Body(kit.env, annotator, ep.blobs, scene=ep.scene, init_pose=init, seed=ep.seed, config=config,
+                    digests=kit.digests)
+
+    def make(sink) -> Module:
+        annotator.captioner = captions.captioner(sink, annotator.captioner)  # type: ignore[attr-defined]
+        return Body(kit.env, annotator, ep.blobs, scene=ep.scene, init_pose=init, seed=ep.seed, config=config,
+                    digests=kit.digests)
+
+    return captions.logged(make, ep.calls)
+
+
+def _parser(ep: Episode) -> Module:
+    """The Parser: the built-in rules (symbolic, or with its parse, urgency and dependency roles on the
+    config's models), or the method's own parser with its ``infer`` or the dependency rule."""
+    kit, calls = ep.toolkit, ep.calls
+    if ep.method.implementation("parser").obj is not RuleParser:
+        own = ep.make("parser")
+        deps = own if hasattr(own, "infer") else RuleDependencies()
+        return ParserModule(calls.parser(own, deps))
+    models = kit.models
+    if models is None or not any(models.uses_model(r) for r in ("parse", "urgency", "dependencies")):
+        return ParserModule(calls.parser(kit.parser, RuleDependencies()))
+
+    def make(sink) -> Module:
+        est = models.urgency(sink, kit.urgency)
+        parser = models.parser(sink, kit.parser, est) or (kit.parser if est is kit.urgency else Parser(est))
+        return ParserModule(calls.parser(parser, models.dependencies(sink) or RuleDependencies()))
+
+    return models.logged(make, calls)
+
+
+def _finishing(ep: Episode) -> Module:
+    return ep.reasoned(lambda r: FinishingModule(r, ep.make("finishing")), "finishing", "finishing")
+
+
+def _pool(ep: Episode) -> Module:
+    return QuestionPoolModule(ep.make("pool"))
+
+
+def _planner(ep: Episode) -> Module:
+    """The Planner with the method's exploration policy, its map sharing the toolkit's memos of map views
+    and frontiers."""
+    kit = ep.toolkit
+
+    def make(r: Reasoner) -> Module:
+        planner = Planner(r, ep.blobs, ep.method.host("planner"), ep.make("planner"))
+        planner.map.view_memo = kit.map_views
+        planner.map.frontier_memo = kit.map_frontiers
+        return planner
+
+    return ep.reasoned(make, "frontier_relevance", "relevance")
+
+
+def _stopping(ep: Episode) -> Module:
+    finishing = ep.method.implementation("finishing").obj is not NoFinishing
+    return ep.reasoned(lambda r: StoppingModule(r, ep.make("stopping"), recheck_waiting=finishing),
+                       "stopping", "stopping")
+
+
+def _answering(ep: Episode) -> Module:
+    return ep.reasoned(lambda r: AnsweringModule(r, ep.make("answering")), "answering", "answering")
+
+
+_BUILDERS: dict[str, Callable[[Episode], Module]] = {
+    "memory": _memory, "generator": _generator, "body": _body, "parser": _parser, "finishing": _finishing,
+    "pool": _pool, "planner": _planner, "stopping": _stopping, "answering": _answering,
+}
