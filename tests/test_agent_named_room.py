@@ -119,7 +119,7 @@ def _frontier(room: str) -> FrontierView:
 
 
 def test_a_named_room_with_no_frontier_left_ends_the_search():
-    e = Explorer(SymbolicReasoner())
+    e = Explorer()
     other = (_frontier("bedroom"),)
     seen = EvidenceSnapshot(qid="q1", memory_version=1, views_per_room={"kitchen": 3, "bedroom": 2},
                             map=MapSummary(rooms_seen=("bedroom", "kitchen"), frontiers=other))
@@ -129,7 +129,7 @@ def test_a_named_room_with_no_frontier_left_ends_the_search():
     few = seen.model_copy(update={"views_per_room": {"kitchen": 1}})
     assert not e._room_done(_q("kitchen"), other, few)
     assert not e._room_done(_q(None), other, seen)
-    e.next_target(_q("kitchen"), Pose(0.0, 0.0), AgentMap(origin=(-20.0, -20.0)), other, seen)
+    e.next_target(_q("kitchen"), Pose(0.0, 0.0), AgentMap(origin=(-20.0, -20.0)), other, seen, SymbolicReasoner())
     assert "kitchen" in e.done_reason
 
 
@@ -138,10 +138,10 @@ def test_a_look_alike_of_the_object_is_approached_for_a_room_named_question():
     amap = AgentMap(origin=(-20.0, -20.0))
     oven = TrackView(track_id=7, label="oven", confidence=0.8, position=(3.0, 0.0, 0.5), room="kitchen", n_views=1)
     ev = EvidenceSnapshot(qid="q1", memory_version=1, tracks=(oven,))
-    e = Explorer(SymbolicReasoner())
+    e = Explorer()
     # With no free cell mapped there is nowhere to look from: the track is given up, not looped on.
     assert e._approach(_q("kitchen"), Pose(0.0, 0.0), amap, (), ev) is None
     assert 7 in e.approached
     # Without a named room the look-alike is not the question's object.
-    e2 = Explorer(SymbolicReasoner())
+    e2 = Explorer()
     assert e2._approach(_q(None), Pose(0.0, 0.0), amap, (), ev) is None and 7 not in e2.approached

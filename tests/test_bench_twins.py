@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import pytest
 
 from coneqsa.bench.runner import _twins, run_episodes
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import method, method_names
+from coneqsa.methods import method, method_names, resolve
 from coneqsa.protocol import dump_event
 
 
@@ -24,18 +22,22 @@ def _lines(ep) -> list[str]:
 
 def test_twins_pair_only_equal_configurations():
     base = method("coneqsa")
-    configs = {"a": replace(base, name="a"), "b": replace(base, name="b", description="other words"),
-               "c": replace(base, name="c", preempt_margin=base.preempt_margin + 0.1)}
-    assert _twins(configs) == {"b": "a"}
+    configs = {"a": resolve(base.renamed("a")), "b": resolve(base.renamed("b", "other words")),
+               "c": resolve(base.renamed("c").with_component("planner", preempt_margin=0.35)),
+               # the same agent, its default written out: normalized, the two are equal
+               "d": resolve(base.renamed("d").with_component("stopping", tau_stop=0.8)),
+               # another implementation with the same parameters is another agent
+               "e": resolve(base.renamed("e").with_component("pool", use="fifo"))}
+    assert _twins(configs) == {"b": "a", "d": "a"}
     # Every named method paired with another really configures the same agent.
-    named = {n: method(n) for n in method_names()}
+    named = {n: resolve(n) for n in method_names()}
     for twin, source in _twins(named).items():
-        assert replace(named[twin], name=source, description=named[source].description) == named[source]
+        assert named[twin].spec.renamed(source, named[source].description) == named[source].spec
 
 
 def test_relabelled_twin_logs_equal_running_it(dataset):
     base = method("coneqsa")
-    twin = replace(base, name="coneqsa-twin", description="the same agent under another name")
+    twin = base.renamed("coneqsa-twin", "the same agent under another name")
     seen: list[str] = []
     both = run_episodes(dataset, [base, twin], on_done=lambda ep: seen.append(ep.method))
     alone = run_episodes(dataset, [twin])  # alone: nothing to pair with, so it really runs
@@ -49,7 +51,7 @@ def test_relabelled_twin_logs_equal_running_it(dataset):
 
 def test_resumed_source_gives_its_twins(dataset):
     base = method("coneqsa")
-    twin = replace(base, name="coneqsa-twin", description="the same agent under another name")
+    twin = base.renamed("coneqsa-twin", "the same agent under another name")
     first = run_episodes(dataset, [base])
     finished = {(e.method, e.scenario_index): e for e in first.episodes}
     ran: list[str] = []

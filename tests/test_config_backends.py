@@ -18,11 +18,8 @@ from coneqsa.config import ConeqsaConfig, load_config
 from coneqsa.config.models import AnnotatorSettings, EnvironmentSettings
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.errors import ConEQsAError
-from coneqsa.methods import method as get_method
-from coneqsa.protocol.blobs import MemoryBlobStore
 from coneqsa.protocol.messages import EpisodeStart
-from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules, episode_seed
+from coneqsa.runtime.embedded import Toolkit, build_modules, episode, episode_seed
 from coneqsa.runtime.kernel import Kernel
 from coneqsa.runtime.stack import run_profile
 
@@ -82,10 +79,8 @@ def test_bench_with_the_minilm_embedder_retrieves_on_minilm(tmp_path: Path) -> N
 def _episode(config: ConeqsaConfig | None) -> tuple[tuple[str, ...], object]:
     """One coneqsa episode on a generated scene: its questions' texts and its Group Memory at the end."""
     sc = generate_dataset("test", n_scenes=1, seed=3).scenarios[0]
-    kit, m = Toolkit(config), get_method("coneqsa")
-    scene = kit.scene_of(sc)
-    seed = episode_seed(scene, 0)
-    modules = build_modules(sc, m, kit, kit.annotator(m)(scene, seed), scene, seed, MemoryBlobStore(), CallCounter())
+    kit = Toolkit(config)
+    modules = build_modules(episode(sc, "coneqsa", kit))
     Kernel.in_process("wire", modules).run(EpisodeStart(scenario=sc.id, max_steps=sc.max_steps))
     return tuple(q.text for q in sc.questions), modules[0].memory
 

@@ -6,7 +6,8 @@ import pytest
 
 from coneqsa.errors import ValidationError
 from coneqsa.modules.priority import DEFAULT_WEIGHTS, PAPER_WEIGHTS, PriorityWeights, expected_steps, priority
-from coneqsa.modules.question_pool import PoolConfig, PooledQuestion, QuestionPool, QuestionPoolModule
+from coneqsa.modules.question_pool import PooledQuestion, QuestionPool, QuestionPoolModule
+from coneqsa.modules.scheduling import PriorityScheduler
 from coneqsa.protocol.evidence import FrontierView, MapSummary
 from coneqsa.protocol.messages import (
     EpisodeStart,
@@ -53,7 +54,7 @@ def test_cost_lowers_the_priority_only_when_weighted() -> None:
 
 
 def test_pool_puts_the_cheaper_of_two_equal_questions_first() -> None:
-    pool = QuestionPool(PriorityWeights(1.0, 0.0, 0.0, 1.0, 1.0))
+    pool = QuestionPool(PriorityScheduler(PriorityWeights(1.0, 0.0, 0.0, 1.0, 1.0)))
     for qid, t in (("far", 0.0), ("near", 1.0)):
         pool.add(PooledQuestion(qid, qid, t, 0.5, "local", frozenset(), "existence"))
     assert pool.top().qid == "far"  # equal priorities: the earlier arrival
@@ -70,7 +71,7 @@ def _parsed(qid: str, room: str | None) -> QuestionParsed:
 
 
 def _module(w_c: float) -> QuestionPoolModule:
-    m = QuestionPoolModule(PoolConfig(weights=PriorityWeights(1.0, 0.0, 0.0, 1.0, w_c)))
+    m = QuestionPoolModule(PriorityScheduler(PriorityWeights(1.0, 0.0, 0.0, 1.0, w_c)))
     m.handle(EpisodeStart(id="start", scenario="s", max_steps=20))
     m.handle(Observed.model_construct(id="obs-0", type="observed", t=0.0, step=0, pose=(0.0, 0.0, 0.0)))
     return m

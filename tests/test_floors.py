@@ -22,7 +22,7 @@ import pytest
 
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Scenario
-from coneqsa.methods import FLOORS, method
+from coneqsa.methods import FLOORS, method, resolve
 from coneqsa.metrics import question_results
 from coneqsa.runtime.embedded import Toolkit, run_scenario
 
@@ -64,9 +64,9 @@ def _by_category(results, chance) -> dict[str, tuple[float, float, int]]:
 def test_floor_methods_exist_and_see_nothing():
     assert FLOORS == ("blind", "prior-only")
     for name in FLOORS:
-        m = method(name)
-        assert m.perception == "none" and not m.oracle
-    assert not method("blind").commonsense and method("prior-only").commonsense
+        m = resolve(name)
+        assert m.agent.perception == "none" and not m.bound
+    assert not method("blind").agent.commonsense and method("prior-only").agent.commonsense
 
 
 def test_blind_scores_chance_in_every_category(floors):

@@ -9,13 +9,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.dataset.io import resolve_scene
-from coneqsa.methods import method
+from coneqsa.methods import resolve as method
 from coneqsa.modules.base import Module
 from coneqsa.perception.simulated import AnnotatorConfig, SimulatedAnnotator
 from coneqsa.protocol import EpisodeStart, MemoryBlobStore, Message, Observed
-from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules, episode_seed
+from coneqsa.runtime.embedded import Toolkit, build_modules, episode
 from coneqsa.runtime.kernel import InProcessTransport, Kernel
 
 CASES = (("coneqsa", 8), ("explore-eqa", 1), ("oracle", 2))
@@ -47,15 +45,12 @@ def episodes() -> dict[tuple[str, int], Episode]:
     out = {}
     for name, i in CASES:
         sc, m = scenarios[i], method(name)
-        scene = resolve_scene(sc)
-        seed = episode_seed(scene, 0)
         blobs = MemoryBlobStore()
-        cfg = AnnotatorConfig.perfect() if m.oracle else AnnotatorConfig()
+        cfg = AnnotatorConfig.perfect() if m.agent.perception == "perfect" else AnnotatorConfig()
 
-        def build(sc=sc, m=m, scene=scene, seed=seed, blobs=blobs, cfg=cfg):
-            mods = build_modules(sc, m, kit, SimulatedAnnotator(scene, cfg, seed=seed), scene, seed, blobs,
-                                 CallCounter())
-            return {x.name: x for x in mods}
+        def build(sc=sc, m=m, blobs=blobs, cfg=cfg):
+            ep = episode(sc, m, kit, annotator_factory=lambda s, sd: SimulatedAnnotator(s, cfg, seed=sd), blobs=blobs)
+            return {x.name: x for x in build_modules(ep)}
 
         mods = build()
         rec = Recording(mods)

@@ -8,7 +8,7 @@ import pytest
 
 from coneqsa.bench.paired import IDENTICAL_NOTE, paired_rows
 from coneqsa.errors import UnknownNameError, ValidationError
-from coneqsa.methods import METHODS, TABLE_II, TABLE_II_PAPER, identical_by_construction, method
+from coneqsa.methods import METHODS, TABLE_II, TABLE_II_PAPER, identical_by_construction, resolve
 from coneqsa.metrics import QuestionResult, bootstrap_ci, paired_bootstrap_diff
 from coneqsa.modules.priority import DEFAULT_WEIGHTS, PAPER_WEIGHTS, TERMS
 
@@ -66,10 +66,16 @@ def test_a_zero_weight_ablation_is_the_full_method_itself(term: str) -> None:
     assert not identical_by_construction(f"wo-{term}-paper", "coneqsa-paper-weights")  # every paper weight > 0
 
 
+def _weights(name: str):
+    m = resolve(name)
+    assert m.spec.pool.use == "priority"
+    return m.params("pool")
+
+
 def test_paper_table_uses_the_paper_weights_with_one_term_off() -> None:
-    assert method("coneqsa-paper-weights").weights == PAPER_WEIGHTS == type(PAPER_WEIGHTS)(1, 1, 1, 3, 0)
+    assert _weights("coneqsa-paper-weights") == PAPER_WEIGHTS == type(PAPER_WEIGHTS)(1, 1, 1, 3, 0)
     for term in TERMS:
-        w = method(f"wo-{term}-paper").weights
+        w = _weights(f"wo-{term}-paper")
         for f in fields(w):
             expected = 0.0 if f.name == f"w_{term[0]}" else getattr(PAPER_WEIGHTS, f.name)
             assert getattr(w, f.name) == expected
@@ -78,10 +84,10 @@ def test_paper_table_uses_the_paper_weights_with_one_term_off() -> None:
 
 
 def test_reference_method_is_the_authors_configuration() -> None:
-    ref = method("coneqsa-reference")
-    assert ref.weights == PAPER_WEIGHTS and ref.scheduling == "priority" and ref.finishing
-    assert not ref.planner().shared_memory and not ref.planner().preemptive
-    assert method("coneqsa").planner().preemptive  # the switch is the method's, not global
+    ref = resolve("coneqsa-reference")
+    assert _weights("coneqsa-reference") == PAPER_WEIGHTS and ref.finishing
+    assert not ref.host("planner").shared_memory and not ref.host("planner").preempt
+    assert resolve("coneqsa").host("planner").preempt  # the switch is the method's, not global
 
 
 class _Score:

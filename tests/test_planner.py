@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 
 from coneqsa.modules.exploration import Explorer, near_any
-from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.types import Pose
 
 
 def _explorer() -> Explorer:
-    return Explorer(SymbolicReasoner())
+    return Explorer()
 
 
 def test_a_frontier_reached_without_opening_becomes_a_dead_end():

@@ -3,6 +3,7 @@ import pytest
 from coneqsa.errors import DependencyCycleError, UnknownNameError, ValidationError
 from coneqsa.modules.priority import PriorityWeights, priority
 from coneqsa.modules.question_pool import PooledQuestion, QuestionPool
+from coneqsa.modules.scheduling import FifoScheduler, PriorityScheduler
 
 W = PriorityWeights(w_u=1.0, w_s=0.5, w_r=0.5, w_d=1.0)
 
@@ -18,7 +19,7 @@ def snapshot(pool):
 
 
 def test_pending_becomes_ready_when_prerequisite_answered():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("find", targets={"laptop"}, kind="location"))
     added = pool.add(q("state", targets={"laptop"}, kind="state", u=0.5), depends_on=["find"])
     assert added.status == "pending" and pool.status("state") == "pending"
@@ -30,7 +31,7 @@ def test_pending_becomes_ready_when_prerequisite_answered():
 
 
 def test_ready_only_when_all_prerequisites_resolved():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("a"))
     pool.add(q("b"))
     pool.add(q("c"), depends_on=["a", "b"])
@@ -41,7 +42,7 @@ def test_ready_only_when_all_prerequisites_resolved():
 
 
 def test_dependency_on_answered_question_is_satisfied_and_unknown_is_refused():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("a"))
     pool.remove("a")
     assert pool.add(q("b"), depends_on=["a"]).status == "ready"
@@ -51,7 +52,7 @@ def test_dependency_on_answered_question_is_satisfied_and_unknown_is_refused():
 
 
 def test_cycle_is_refused_and_pool_unchanged():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("a", targets={"x"}))
     pool.add(q("b", targets={"x"}), depends_on=["a"])
     pool.add(q("c"), depends_on=["b"])
@@ -69,7 +70,7 @@ def test_cycle_is_refused_and_pool_unchanged():
 
 
 def test_ranking_ties_are_deterministic():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     for qid, t in [("z", 5.0), ("m", 0.0), ("b", 0.0), ("high", 9.0)]:
         pool.add(q(qid, t=t, u=0.9 if qid == "high" else 0.15))
     assert [x.qid for x in pool.ranked()] == ["high", "b", "m", "z"]
@@ -77,7 +78,7 @@ def test_ranking_ties_are_deterministic():
 
 
 def test_fifo_mode_orders_by_arrival_not_priority():
-    pool = QuestionPool(W, fifo=True)
+    pool = QuestionPool(FifoScheduler(W))
     pool.add(q("late_urgent", u=0.95, t=120.0))
     pool.add(q("early", u=0.1, t=0.0))
     pool.add(q("early_b", u=0.1, t=0.0))
@@ -88,8 +89,8 @@ def test_fifo_mode_orders_by_arrival_not_priority():
 
 
 def test_fifo_respects_readiness_only_with_dependency_weight():
-    gated = QuestionPool(W, fifo=True)
-    free = QuestionPool(W.without("dependency"), fifo=True)
+    gated = QuestionPool(FifoScheduler(W))
+    free = QuestionPool(FifoScheduler(W.without("dependency")))
     for pool in (gated, free):
         pool.add(q("later", t=10.0))
         pool.add(q("first", t=0.0), depends_on=["later"])
@@ -98,7 +99,7 @@ def test_fifo_respects_readiness_only_with_dependency_weight():
 
 
 def test_should_preempt_uses_margin():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("cur", u=0.15))
     assert pool.should_preempt("cur", margin=0.1) is None  # it is the top itself
     pool.add(q("urgent", u=0.85, t=120.0))
@@ -113,7 +114,7 @@ def test_should_preempt_uses_margin():
 
 
 def test_recompute_after_arrival_and_answer_changes_reward():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("a", targets={"kitchen", "stove"}))
     p_alone = pool.priorities()["a"]
     assert p_alone == pytest.approx(priority(0.15, "global", 0, "ready", W))
@@ -127,7 +128,7 @@ def test_recompute_after_arrival_and_answer_changes_reward():
 
 
 def test_re_adding_a_held_question_is_a_no_op_and_other_content_is_refused():
-    pool = QuestionPool(W)
+    pool = QuestionPool(PriorityScheduler(W))
     pool.add(q("a"))
     pool.add(q("b"), depends_on=["a"])
     before = (pool.priorities(), pool.prerequisites("b"))
@@ -145,14 +146,14 @@ def test_validation():
         q("bad", u=1.5)
     with pytest.raises(ValidationError, match="scope"):
         q("bad", scope="near")
-    assert QuestionPool(W).top() is None
+    assert QuestionPool(PriorityScheduler(W)).top() is None
 
 
 def test_prerequisite_inherits_the_priority_of_an_urgent_dependant():
     """Priority inheritance: finding the kettle is as urgent as "is the kettle on?", so a medium
     question arriving meanwhile does not jump ahead of the prerequisite (no priority inversion)."""
     W0 = PriorityWeights(w_u=1.0, w_s=0.0, w_r=0.0, w_d=1.0)
-    pool = QuestionPool(W0)
+    pool = QuestionPool(PriorityScheduler(W0))
     pool.add(q("find", u=0.1, kind="existence"))
     pool.add(q("hazard", u=0.9, kind="state"), depends_on=["find"])
     pool.add(q("medium", u=0.5, kind="state"))
@@ -161,8 +162,8 @@ def test_prerequisite_inherits_the_priority_of_an_urgent_dependant():
     assert pool.get("medium").priority < pool.get("find").priority
     assert pool.top().qid == "find"
     # With the dependency check off there is no gate, hence nothing to inherit.
-    off = QuestionPool(PriorityWeights(w_u=1.0, w_s=0.0, w_r=0.0, w_d=0.0))
+    off = QuestionPool(PriorityScheduler(PriorityWeights(w_u=1.0, w_s=0.0, w_r=0.0, w_d=0.0)))
     off.add(q("find", u=0.1))
     off.add(q("hazard", u=0.9), depends_on=["find"])
-    assert off.get("find").priority == pytest.approx(priority(0.1, "global", 0, "ready", off.weights))
+    assert off.get("find").priority == pytest.approx(priority(0.1, "global", 0, "ready", off.scheduler.weights))
     assert off.top().qid == "hazard"

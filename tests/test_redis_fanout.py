@@ -11,12 +11,9 @@ import pytest
 
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.errors import MessageError
-from coneqsa.methods import method
-from coneqsa.protocol.blobs import MemoryBlobStore
 from coneqsa.protocol.codec import decode, to_line
 from coneqsa.protocol.messages import EpisodeStart, QuestionAsked, Tick
-from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules, episode_seed
+from coneqsa.runtime.embedded import Toolkit, build_modules, episode
 from coneqsa.runtime.kernel import InProcessTransport, Kernel
 from coneqsa.runtime.redis._wire import decode_outbox, entries, outbox_json, wire
 
@@ -37,10 +34,7 @@ class FanOut:
 
 
 def _modules(sc, name: str, kit: Toolkit):
-    m = method(name)
-    scene = kit.scene_of(sc)
-    seed = episode_seed(scene, 0)
-    return build_modules(sc, m, kit, kit.annotator(m)(scene, seed), scene, seed, MemoryBlobStore(), CallCounter())
+    return build_modules(episode(sc, name, kit))
 
 
 @pytest.mark.parametrize("name", ["coneqsa", "explore-eqa"])

@@ -24,11 +24,10 @@ if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
 from coneqsa.bench.redis_runners import lockstep_runner
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.methods import METHODS, method
-from coneqsa.protocol.blobs import MemoryBlobStore
 from coneqsa.protocol.codec import encode, to_line
 from coneqsa.protocol.messages import QuestionAsked
-from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules, run_scenario
+from coneqsa.runtime.assembly import MODULE_ROLES
+from coneqsa.runtime.embedded import Toolkit, build_modules, episode, run_scenario
 from coneqsa.runtime.redis import BrokerError, BrokerUnreachableError, Keys, connect, redact
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig
 from coneqsa.runtime.redis.lockstep import RedisTransport, new_run, run_episode
@@ -112,8 +111,8 @@ def _embedded(dataset, kit, i: int, name: str) -> list[str]:
 # --------------------------------------------------------------------------------------- no services
 def test_roles_are_the_embedded_modules_in_delivery_order(dataset, kit):
     sc = dataset.scenarios[0]
-    mods = build_modules(sc, method("coneqsa"), kit, None, sc.scene, 0, MemoryBlobStore(), CallCounter())
-    assert [m.name for m in mods] == list(ROLES)
+    mods = build_modules(episode(sc, "coneqsa", kit))
+    assert [m.name for m in mods] == list(ROLES) == list(MODULE_ROLES)
     assert [type(m) for m in mods] == list(ROLES.values())
 
 
@@ -161,7 +160,7 @@ def test_a_message_delivered_twice_changes_nothing_twice_and_a_new_consumer_repl
     second = Service("parser", client, keys, config=ServiceConfig(block_ms=50), toolkit=kit, consumer="b")
     client.xadd(stream, {"m": encode(q[1]), "run": run})
     assert second.run_once() == 1
-    both = build_modules(sc, method("coneqsa"), kit, None, sc.scene, 0, MemoryBlobStore(), CallCounter())
+    both = build_modules(episode(sc, "coneqsa", kit))
     parser = next(m for m in both if m.name == "parser")
     parser.handle(q[0])
     parser.handle(q[1])

@@ -109,9 +109,10 @@ def test_answering_module_never_answers_a_question_twice(kit, test_split):
     # A second request for an answered question is refused at the module, even with a new id.
     from coneqsa.modules.parser import ParserModule
     from coneqsa.protocol import EvidenceSnapshot
+    from coneqsa.reasoning.port import SeparateRoles
     from coneqsa.reasoning.symbolic import SymbolicReasoner
 
-    (parsed,) = ParserModule(kit.parser).handle(
+    (parsed,) = ParserModule(SeparateRoles(kit.parser)).handle(
         QuestionAsked(qid="x", text="Is the stove on?", choices=("Yes", "No", "C", "D")))
     module = AnsweringModule(SymbolicReasoner())
     module.handle(parsed)

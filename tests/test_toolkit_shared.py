@@ -4,21 +4,13 @@ results), and a method without commonsense still gets the flat table."""
 from __future__ import annotations
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.dataset.io import resolve_scene
 from coneqsa.methods import method, method_names
-from coneqsa.perception.simulated import SimulatedAnnotator
-from coneqsa.protocol import MemoryBlobStore
-from coneqsa.runtime.calls import CallCounter
-from coneqsa.runtime.embedded import Toolkit, build_modules, episode_seed
+from coneqsa.runtime.embedded import Toolkit, build_modules, episode
 
 
 def _modules(kit: Toolkit, name: str) -> dict:
     sc = generate_dataset("test", 1, 0).scenarios[0]
-    scene = resolve_scene(sc)
-    seed = episode_seed(scene, 0)
-    mods = build_modules(sc, method(name), kit, SimulatedAnnotator(scene, seed=seed), scene, seed,
-                         MemoryBlobStore(), CallCounter())
-    return {m.name: m for m in mods}
+    return {m.name: m for m in build_modules(episode(sc, name, kit))}
 
 
 def test_episodes_share_the_toolkit_embedder_and_table() -> None:
@@ -29,7 +21,7 @@ def test_episodes_share_the_toolkit_embedder_and_table() -> None:
     assert second["memory"].memory.retriever.embedder is kit.hashing
     for mods in (first, second):
         assert mods["stopping"].reasoner.inner.commonsense is kit.commonsense
-    flat = [n for n in method_names() if not method(n).commonsense]
+    flat = [n for n in method_names() if not method(n).agent.commonsense]
     if flat:
         table = _modules(kit, flat[0])["stopping"].reasoner.inner.commonsense
         assert table is not kit.commonsense and not table.table

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from coneqsa.dataset.io import scenario_digest
 from coneqsa.dataset.schema import Scenario
@@ -34,10 +34,8 @@ from coneqsa.reasoning.port import Reasoner
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.runtime.calls import CallCounter, CountingReasoner
 from coneqsa.runtime.oracle import GroundTruth
+from coneqsa.runtime.toolkit import Toolkit
 from coneqsa.types import Pose
-
-if TYPE_CHECKING:
-    from coneqsa.runtime.embedded import Toolkit
 
 __all__ = ["MODULE_ROLES", "Episode", "build_module", "build_modules"]
 
