@@ -51,6 +51,6 @@ def test_a_yolo_config_gives_each_episode_an_annotator_on_the_process_model(tmp_
     method = get_method("coneqsa")
     a, b = stack.annotator(method)(None, 0), stack.annotator(method)(None, 1)  # type: ignore[arg-type]
     assert isinstance(a, YoloAnnotator) and isinstance(b, YoloAnnotator)
-    assert a._model is b._model is stack.yolo_model and a is not b
+    assert a._model is b._model and a is not b  # one model, loaded once by the stack
     assert a.confidence == 0.5 and isinstance(a.captioner, LabelCaptioner)
     assert stack.episode_embedder(object()) is None  # hashing: Group Memory's own default

@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 
 import pydantic
 
+from coneqsa.config.backends import BACKENDS
 from coneqsa.config.models import (
     ROLES,
     AnnotatorSettings,
@@ -34,8 +35,7 @@ __all__ = ["ConfigError", "load_config", "parse_config"]
 
 _WHERE = "config"
 #: Why ``annotator.kind = "vlm"`` is refused.
-VLM_UNAVAILABLE = ("'vlm' (a VLM as the whole annotator, no detector) has no adapter yet; use 'yolo' with "
-                   "roles.captions on a model, or 'simulated'")
+VLM_UNAVAILABLE = BACKENDS[("annotator", "vlm")].refused
 _SECTIONS: dict[str, type[pydantic.BaseModel]] = {
     "cache": CacheSettings, "circuit_breaker": CircuitSettings, "annotator": AnnotatorSettings,
     "embedder": EmbedderSettings, "environment": EnvironmentSettings,
@@ -166,16 +166,6 @@ def _resolved_sections(sections: dict[str, Any], base: Path, roles: Mapping[str,
     return out
 
 
-#: (section, kind) -> the modules it imports, the extra that brings them, and how to get them.
-_NEEDS: dict[tuple[str, str], tuple[tuple[str, ...], str]] = {
-    ("annotator", "yolo"): (("ultralytics",), "pip install 'coneqsa[yolo]'"),
-    ("embedder", "minilm"): (("sentence_transformers",), "pip install 'coneqsa[minilm]'"),
-    ("embedder", "clip"): (("open_clip", "torch"), "pip install 'coneqsa[clip]'"),
-    ("environment", "habitat"): (("habitat_sim", "quaternion"), "habitat-sim 0.3.x from conda (README, 'The "
-                                 "paper's stack'), then pip install 'coneqsa[habitat]'"),
-}
-
-
 def module_installed(name: str) -> bool:
     """Whether ``name`` can be imported here (found, not imported: nothing heavy loads)."""
     return importlib.util.find_spec(name) is not None
@@ -187,7 +177,8 @@ def _missing_backends(sections: Mapping[str, Any], problems: list[Problem],
     bad = {p.field.split(".")[0] for p in problems}
     for section in ("annotator", "embedder", "environment"):
         kind = sections[section].kind
-        modules, how = _NEEDS.get((section, kind), ((), ""))
+        chosen = BACKENDS[(section, kind)]
+        modules, how = chosen.needs, chosen.install
         if section in bad:
             continue
         if section == "embedder" and kind == "minilm" and sections[section].model_dir is None:

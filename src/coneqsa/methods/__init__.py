@@ -24,7 +24,7 @@ from coneqsa.methods.spec import DEFAULTS, ROLES, AgentSettings, Component, Meth
 __all__ = ["BOUNDS", "BUILTIN", "DEFAULTS", "ENTRY_POINT_GROUPS", "FLOORS", "METHODS", "ROLES", "TABLE_I", "TABLE_II",
            "TABLE_II_PAPER", "AgentSettings", "Component", "Implementation", "ImplementationError", "MethodError",
            "MethodLike", "MethodSpec", "Registry", "ResolvedMethod", "identical_by_construction", "is_method_file",
-           "method", "method_names", "resolve"]
+           "builtin_methods", "method", "method_names", "resolve"]
 
 #: The built-in methods by name (specs as written; ``resolve`` normalizes them).
 METHODS: dict[str, MethodSpec] = builtin_methods()

@@ -89,7 +89,8 @@ class _Entry(NamedTuple):
 
 
 class Kernel:
-    """Runs one episode: ``run(first)`` until nothing is due, then ``EpisodeDrained``; returns the log."""
+    """Runs one episode: ``run(first)`` until nothing is due, then ``EpisodeDrained``; returns the log.
+    ``post`` and ``step`` are the two moves ``run`` is made of, for a driver of its own (live mode)."""
 
     def __init__(self, episode: str, subscriptions: Sequence[tuple[str, tuple[type[Message], ...]]],
                  transport: Transport, *, clock: Clock | None = None,
@@ -131,20 +132,32 @@ class Kernel:
         heapq.heappush(self._heap, _Entry(stamped.t, int(phase), key, stamped))
 
     def run(self, first: Message) -> list[Message]:
+        """Post ``first`` and deliver until nothing is due; then ``EpisodeDrained``, and what it causes."""
         self.post(first)
         drained = False
         while True:
-            if not self._heap:
-                if drained:
-                    break
-                drained = True
-                self.post(EpisodeDrained(t=self.clock_now()))
+            if self.step():
                 continue
-            entry = heapq.heappop(self._heap)
-            self.clock.advance_to(entry.t)
-            self._now = entry.t
-            self._deliver(entry)
+            if drained:
+                break
+            drained = True
+            self.post(EpisodeDrained(t=self.clock_now()))
         return self.log
+
+    def step(self) -> bool:
+        """Deliver the next message (the clock advanced to its time) and queue what it causes; False when
+        nothing is queued. ``run`` is a loop over it; live mode drives it on a wall clock."""
+        if not self._heap:
+            return False
+        entry = heapq.heappop(self._heap)
+        self.clock.advance_to(entry.t)
+        self._now = entry.t
+        self._deliver(entry)
+        return True
+
+    def next_due(self) -> float | None:
+        """The time of the next queued message, or None when nothing is queued."""
+        return self._heap[0].t if self._heap else None
 
     def clock_now(self) -> float:
         return getattr(self, "_now", 0.0)

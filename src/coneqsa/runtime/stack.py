@@ -15,7 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from coneqsa.config.models import ConeqsaConfig, EmbedderSettings, EnvironmentSettings
+from coneqsa.config.backends import backend
+from coneqsa.config.models import AnnotatorSettings, ConeqsaConfig, EmbedderSettings, EnvironmentSettings
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.memory.retriever import TextEmbedder
 from coneqsa.perception.base import Annotator
@@ -23,7 +24,9 @@ from coneqsa.perception.simulated import PerceptionMemo, annotator_factory
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import CameraIntrinsics
 
-__all__ = ["DEFAULT_PROFILE", "CountingEmbedder", "Stack", "build_embedder", "build_environment", "run_profile"]
+__all__ = ["DEFAULT_PROFILE", "CountingEmbedder", "Stack", "build_embedder", "build_environment", "builtin_environment",
+           "clip_embedder", "habitat_environment", "hashing_embedder", "minilm_embedder", "run_profile",
+           "simulated_annotator", "yolo_annotator"]
 
 #: ``--perception``'s default: the run profile a file's ``annotator.profile`` overrides.
 DEFAULT_PROFILE = "realistic"
@@ -46,17 +49,30 @@ def run_profile(config: ConeqsaConfig | None, perception: str | None = None) -> 
 
 
 def build_environment(settings: EnvironmentSettings | None) -> Any:
-    """A fresh environment of ``settings`` (None: the built-in simulator with its own camera)."""
+    """A fresh environment of ``settings`` (None: the built-in simulator with its own camera), built by
+    the backend its kind names (``config.backends``)."""
+    return backend("environment", "builtin" if settings is None else settings.kind).builder()(settings)
+
+
+def build_embedder(settings: EmbedderSettings | None) -> TextEmbedder | None:
+    """The retrieval embedder of ``settings``; None for ``hashing`` (Group Memory's own default)."""
+    return backend("embedder", "hashing" if settings is None else settings.kind).builder()(settings)
+
+
+# ------------------------------------------------------- the builders ``config.backends`` names
+def builtin_environment(settings: EnvironmentSettings | None) -> Any:
     from coneqsa.sim.household import HouseholdEnv
 
-    if settings is None or settings.kind == "builtin":
-        if settings is None:
-            return HouseholdEnv()
-        base = CameraIntrinsics()
-        intr = CameraIntrinsics(width=settings.width or base.width, height=settings.height or base.height,
-                                hfov_deg=settings.hfov_deg or base.hfov_deg,
-                                height_m=settings.camera_height_m or base.height_m)
-        return HouseholdEnv(intr) if intr != base else HouseholdEnv()
+    if settings is None:
+        return HouseholdEnv()
+    base = CameraIntrinsics()
+    intr = CameraIntrinsics(width=settings.width or base.width, height=settings.height or base.height,
+                            hfov_deg=settings.hfov_deg or base.hfov_deg,
+                            height_m=settings.camera_height_m or base.height_m)
+    return HouseholdEnv(intr) if intr != base else HouseholdEnv()
+
+
+def habitat_environment(settings: EnvironmentSettings) -> Any:
     from coneqsa.envs.habitat import HabitatEnv, HabitatSettings
 
     given = {k: v for k, v in (("width", settings.width), ("height", settings.height),
@@ -67,20 +83,50 @@ def build_environment(settings: EnvironmentSettings | None) -> Any:
                                       gpu_device_id=settings.gpu_device_id, **given))
 
 
-def build_embedder(settings: EmbedderSettings | None) -> TextEmbedder | None:
-    """The retrieval embedder of ``settings``; None for ``hashing`` (Group Memory's own default)."""
-    if settings is None or settings.kind == "hashing":
-        return None
-    if settings.kind == "minilm":
-        from coneqsa.memory.embedders.minilm import MiniLMEmbedder
+def hashing_embedder(settings: EmbedderSettings | None) -> None:
+    return None  # Group Memory's own default, shared through the Toolkit
 
-        return MiniLMEmbedder(settings.model_dir, device=settings.device)
+
+def minilm_embedder(settings: EmbedderSettings) -> TextEmbedder:
+    from coneqsa.memory.embedders.minilm import MiniLMEmbedder
+
+    return MiniLMEmbedder(settings.model_dir, device=settings.device)
+
+
+def clip_embedder(settings: EmbedderSettings) -> TextEmbedder:
     from coneqsa.memory.embedders.clip import ClipEmbedder
 
     if settings.checkpoint is None:
         raise ValidationError("no CLIP checkpoint", [Problem(
             "config", "embedder.checkpoint", "required for kind 'clip' (a local open_clip checkpoint)")])
     return ClipEmbedder(settings.checkpoint, arch=settings.arch, device=settings.device)
+
+
+#: An annotator backend, loaded: (the episode's profile, the simulated memo, a captioner) -> its factory.
+Annotators = Callable[[str, "PerceptionMemo | None", Any], AnnotatorFactory]
+
+
+def simulated_annotator(settings: AnnotatorSettings | None) -> Annotators:
+    return lambda profile, memo, _captioner: annotator_factory(profile, memo)
+
+
+def yolo_annotator(settings: AnnotatorSettings) -> Annotators:
+    """The YOLO weights loaded once; each episode's annotator shares them (captions: the captions role's
+    model when the config puts it on one, else ``LabelCaptioner``)."""
+    from coneqsa.perception.caption import LabelCaptioner
+    from coneqsa.perception.yolo import YoloAnnotator, load_yolo
+
+    if settings.weights is None:
+        raise ValidationError("no YOLO weights", [Problem("config", "annotator.weights",
+                                                          "required for kind 'yolo' (a local .pt file)")])
+    model = load_yolo(settings.weights)
+
+    def make(_profile: str, _memo: PerceptionMemo | None, captioner: Any) -> AnnotatorFactory:
+        cap = captioner if captioner is not None else LabelCaptioner()
+        return lambda _scene, _seed: YoloAnnotator(settings.weights or "", confidence=settings.confidence,
+                                                    device=settings.device, captioner=cap, model=model)
+
+    return make
 
 
 class CountingEmbedder:
@@ -105,26 +151,17 @@ class Stack:
 
     config: ConeqsaConfig | None
     embedder: TextEmbedder | None
-    yolo_model: Any = None
+    annotators: Annotators
 
     @classmethod
     def build(cls, config: ConeqsaConfig | None) -> Stack:
-        """Load what the config names (the embedder, YOLO's weights) once; None: the defaults."""
+        """Load what the config names (the embedder, the annotator's weights) once; None: the defaults."""
         if config is None:
-            return cls(None, None)
-        yolo = None
-        if config.annotator.kind == "yolo":
-            from coneqsa.perception.yolo import load_yolo
-
-            if config.annotator.weights is None:
-                raise ValidationError("no YOLO weights", [Problem("config", "annotator.weights",
-                                                                  "required for kind 'yolo' (a local .pt file)")])
-            yolo = load_yolo(config.annotator.weights)
-        elif config.annotator.kind == "vlm":
-            from coneqsa.config.loader import VLM_UNAVAILABLE
-
-            raise ValidationError("no VLM annotator", [Problem("config", "annotator.kind", VLM_UNAVAILABLE)])
-        return cls(config, build_embedder(config.embedder), yolo)
+            return cls(None, None, simulated_annotator(None))
+        chosen = backend("annotator", config.annotator.kind)
+        if chosen.refused:
+            raise ValidationError(f"no {chosen.kind} annotator", [Problem("config", "annotator.kind", chosen.refused)])
+        return cls(config, build_embedder(config.embedder), chosen.builder()(config.annotator))
 
     @property
     def annotator_kind(self) -> str:
@@ -142,15 +179,7 @@ class Stack:
     def annotator(self, method: Any, perception: str = DEFAULT_PROFILE,
                   captioner: Any = None, memo: PerceptionMemo | None = None) -> AnnotatorFactory:
         """The annotator factory of ``method`` (a method with ``agent`` settings) on a run of ``perception``
-        (see the module docstring);
-        ``captioner``: the YOLO annotator's captions (default ``LabelCaptioner``); ``memo``: the simulated
-        annotators' shared per-scene and per-view work."""
-        if self.annotator_kind == "simulated":
-            return annotator_factory(method.agent.perception_profile(run_profile(self.config, perception)), memo)
-        from coneqsa.perception.caption import LabelCaptioner
-        from coneqsa.perception.yolo import YoloAnnotator
-
-        ann = self.config.annotator  # type: ignore[union-attr]
-        model, cap = self.yolo_model, captioner if captioner is not None else LabelCaptioner()
-        return lambda _scene, _seed: YoloAnnotator(ann.weights or "", confidence=ann.confidence, device=ann.device,
-                                                    captioner=cap, model=model)
+        (see the module docstring); ``captioner``: the YOLO annotator's captions (default
+        ``LabelCaptioner``); ``memo``: the simulated annotators' shared per-scene and per-view work."""
+        return self.annotators(method.agent.perception_profile(run_profile(self.config, perception)), memo,
+                               captioner)

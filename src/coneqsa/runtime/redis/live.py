@@ -9,7 +9,6 @@ answer) and ``watch`` (for people) read. Question text is data: bounded, no cont
 
 from __future__ import annotations
 
-import heapq
 import json
 import math
 import time
@@ -100,14 +99,15 @@ Intake = Callable[[float], list[QuestionAsked]]
 
 
 class LiveKernel(Kernel):
-    """The kernel's loop on a wall clock, with questions arriving from outside while it waits."""
+    """The kernel driven on a wall clock (``Kernel.step`` when a message is due), with questions arriving
+    from outside while it waits."""
 
     def run_live(self, first: Message, intake: Intake, clock: WallClock, *, stop: Callable[[], bool]) -> list[Message]:
         self.post(first)
         closing, polled = False, -1.0
         while True:
-            due = self._heap[0].t if self._heap else math.inf
-            wait = min(clock.wall_until(due) if math.isfinite(due) else 0.5, 0.5)
+            due = self.next_due()
+            wait = min(clock.wall_until(due) if due is not None else 0.5, 0.5)
             asked: list[QuestionAsked] = []
             if not closing and (wait > 0 or time.monotonic() - polled > 0.02):
                 asked, polled = intake(wait), time.monotonic()
@@ -120,15 +120,13 @@ class LiveKernel(Kernel):
                 closing = True
                 self.post(EpisodeDrained(t=now))
                 continue
-            if not self._heap:
+            if due is None:
                 if closing:
                     return self.log
                 continue
-            if clock.now() + 1e-9 < self._heap[0].t and not closing:
+            if clock.now() + 1e-9 < due and not closing:
                 continue
-            entry = heapq.heappop(self._heap)
-            self._now = entry.t
-            self._deliver(entry)
+            self.step()
 
 
 def live_scenario(seed: int) -> Scenario:

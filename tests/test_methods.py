@@ -1,0 +1,162 @@
+"""Methods as values: specs from and to TOML, implementations by name, bad input named, plugins found."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from coneqsa.bench.outdir import method_digest
+from coneqsa.errors import UnknownNameError
+from coneqsa.methods import (
+    ROLES,
+    MethodError,
+    MethodSpec,
+    Registry,
+    builtin_methods,
+    method,
+    method_names,
+    resolve,
+)
+from coneqsa.methods.registry import BUILTIN
+
+PLUGIN = '''
+from dataclasses import dataclass
+from typing import ClassVar
+
+
+@dataclass(frozen=True)
+class FirstParams:
+    bonus: float = 1.0
+
+
+class FirstCome:
+    """Scores by arrival: the earliest first (a toy scheduler)."""
+
+    Params: ClassVar[type] = FirstParams
+    gate = True
+    uses_costs = False
+    order = "score"
+
+    def __init__(self, params):
+        self.bonus = params.bonus
+
+    def scores(self, view):
+        return {q.qid: self.bonus - q.arrival_t for q in view.questions}
+
+
+class Exploding(FirstCome):
+    def scores(self, view):
+        raise ZeroDivisionError("the plugin divided by zero")
+
+
+def methods():
+    from coneqsa.methods import method
+    return [method("coneqsa").renamed("first-come", "coneqsa, first come first served by score")
+            .with_component("pool", use="first-come", bonus=2.0)]
+'''
+
+
+@pytest.fixture
+def plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Registry:
+    """A plugin package on sys.path, registered through (stand-in) entry points as an installed one is."""
+    pkg = tmp_path / "toy_plugin"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(textwrap.dedent(PLUGIN))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    eps = {"coneqsa.pool": [md.EntryPoint("first-come", "toy_plugin:FirstCome", "coneqsa.pool"),
+                            md.EntryPoint("exploding", "toy_plugin:Exploding", "coneqsa.pool")],
+           "coneqsa.methods": [md.EntryPoint("toy", "toy_plugin:methods", "coneqsa.methods")]}
+    return Registry(entry_points=lambda group: eps.get(group, []), builtin_methods=builtin_methods)
+
+
+def test_every_built_in_method_round_trips_through_its_method_file() -> None:
+    for name in method_names():
+        m = resolve(name)
+        again = resolve(MethodSpec.from_toml(m.spec.to_toml(), f"{name}.toml"))
+        assert again.spec == m.spec and method_digest(again) == method_digest(m)
+        assert set(m.parts) == set(ROLES)
+
+
+def test_a_method_file_names_only_what_differs_and_defaults_fill_the_rest(tmp_path: Path) -> None:
+    f = tmp_path / "mine.toml"
+    f.write_text('name = "mine"\n[stopping]\nuse = "confidence"\ntau_stop = 0.9\n[pool]\nuse = "priority"\nw_u = 2\n')
+    mine = resolve(f)
+    base = resolve("coneqsa")
+    assert mine.params("stopping").tau_stop == 0.9 and mine.params("pool").w_u == 2.0  # an int is a float here
+    assert mine.spec.planner == base.spec.planner and mine.spec.memory == base.spec.memory
+    assert not mine.same_agent(base)
+    assert resolve(method("coneqsa").renamed("copy")).same_agent(base)
+
+
+@pytest.mark.parametrize(("body", "field", "reason"), [
+    ('name = "x"\n[pool]\nuse = "cheapest"\n', "pool.use", "unknown pool implementation 'cheapest'; known: fifo"),
+    ('name = "x"\n[pool]\nuse = "no_such_module_here:Sched"\n', "pool.use", "cannot import 'no_such_module_here'"),
+    ('name = "x"\n[stopping]\nuse = "confidence"\ntau_stop = "high"\n', "stopping.tau_stop", "valid number"),
+    ('name = "x"\n[stopping]\nuse = "confidence"\ntau = 0.9\n', "stopping.tau", "unknown parameter"),
+    ('name = "x"\n[pool]\nuse = "priority"\nw_u = -1.0\n', "pool", "w_u: must be a finite number >= 0"),
+    ('name = "x"\n[agent]\nperception = "blurry"\n', "agent.perception", "'blurry' is not one of"),
+    ('name = "a b"\n', "name", "letters, digits"),
+    ('name = "x"\n[stoping]\nuse = "confidence"\n', "stoping", "unknown field"),
+    ('name = "x"\n[pool\nuse = "priority"\n', "TOML", "line 2"),
+])
+def test_a_bad_method_file_is_one_line_naming_the_file_the_field_and_the_reason(tmp_path: Path, body: str,
+                                                                                field: str, reason: str) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text(body)
+    with pytest.raises(MethodError) as err:
+        resolve(f)
+    lines = str(err.value).splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f"error: {f}: {field}: ") and reason in lines[0], lines[0]
+
+
+def test_an_unknown_method_lists_the_known_ones() -> None:
+    with pytest.raises(UnknownNameError, match="unknown method 'conesqa'; known: .*coneqsa"):
+        method("conesqa")
+    with pytest.raises(MethodError, match="^error: nowhere.toml: file: No such file or directory$"):
+        method("nowhere.toml")
+
+
+def test_built_in_names_are_the_registry_table() -> None:
+    reg = Registry(entry_points=lambda group: [])
+    for role in ROLES:
+        assert reg.names(role) == tuple(BUILTIN[role])
+        for name in BUILTIN[role]:
+            assert reg.implementation(role, name).builtin
+
+
+def test_a_plugin_is_found_by_its_entry_points_and_by_its_dotted_path(plugin: Registry) -> None:
+    assert "first-come" in plugin.names("pool")
+    assert "first-come" in plugin.methods() and plugin.origin_of("coneqsa") == "built-in"
+    m = plugin.resolve(plugin.method("first-come"))
+    assert m.params("pool").bonus == 2.0 and m.plugins() == {"pool": "first-come (plugin)"}
+    dotted = plugin.resolve(method("coneqsa").renamed("d").with_component("pool", use="toy_plugin:FirstCome"))
+    assert dotted.implementation("pool").obj is m.implementation("pool").obj
+    with pytest.raises(MethodError, match=r"pool\.bonus: Input should be a valid number"):
+        plugin.resolve(method("coneqsa").renamed("d").with_component("pool", use="first-come", bonus="big"))
+
+
+def test_the_method_digest_covers_a_plugins_code(plugin: Registry, tmp_path: Path) -> None:
+    first = method_digest(plugin.resolve(plugin.method("first-come")))
+    src = tmp_path / "toy_plugin" / "__init__.py"
+    src.write_text(src.read_text() + "\n# a new version of the plugin\n")
+    again = Registry(entry_points=lambda g: [], builtin_methods=builtin_methods)
+    spec = method("coneqsa").renamed("first-come", "coneqsa, first come first served by score")
+    changed = method_digest(again.resolve(spec.with_component("pool", use="toy_plugin:FirstCome", bonus=2.0)))
+    assert changed != first
+
+
+def test_a_plugin_that_raises_fails_its_episode_naming_itself_and_the_others_finish(plugin: Registry) -> None:
+    from coneqsa.bench.runner import run_episodes
+    from coneqsa.dataset.generator import generate_dataset
+
+    ds = generate_dataset("test", 2, 0)
+    bad = plugin.resolve(method("coneqsa").renamed("boom").with_component("pool", use="exploding"))
+    run = run_episodes(ds, ["explore-eqa", bad])
+    failed = run.by_method("boom")
+    assert [e.failure is not None for e in failed] == [True, True]
+    assert "pool implementation 'exploding' (plugin) raised ZeroDivisionError in scores()" in failed[0].failure
+    assert all(e.failure is None and e.events for e in run.by_method("explore-eqa"))
