@@ -4,13 +4,12 @@ their question results, the twins relabelled there; the parent writes and scores
 from __future__ import annotations
 
 import pickle
-from dataclasses import replace
 
 import pytest
 
 from coneqsa.bench.runner import Episode, EventLog, _init_worker, _run_job, event_types, log_text, run_episodes
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import method
+from coneqsa.methods import method, resolve
 from coneqsa.metrics import question_results
 from coneqsa.protocol import dump_event
 
@@ -52,8 +51,8 @@ def test_an_event_log_pickles_as_its_text_and_decodes_to_the_same_events(plain):
 
 
 def test_a_job_gives_its_episode_and_twins_packed(dataset, plain):
-    twin = replace(method("coneqsa"), name="coneqsa-twin")
-    _init_worker(dataset, {"coneqsa": method("coneqsa"), "coneqsa-twin": twin}, None, 0)
+    twin = resolve(method("coneqsa").renamed("coneqsa-twin"))
+    _init_worker(dataset, {"coneqsa": resolve("coneqsa"), "coneqsa-twin": twin}, None, 0)
     got = _run_job(("coneqsa", 1, ("coneqsa-twin",)))
     assert [e.method for e in got] == ["coneqsa", "coneqsa-twin"]
     ep, copy = (pickle.loads(pickle.dumps(e)) for e in got)

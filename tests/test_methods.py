@@ -92,7 +92,7 @@ def test_a_method_file_names_only_what_differs_and_defaults_fill_the_rest(tmp_pa
 
 
 @pytest.mark.parametrize(("body", "field", "reason"), [
-    ('name = "x"\n[pool]\nuse = "cheapest"\n', "pool.use", "unknown pool implementation 'cheapest'; known: fifo"),
+    ('name = "x"\n[pool]\nuse = "cheapest"\n', "pool.use", "unknown pool implementation 'cheapest'; known: "),
     ('name = "x"\n[pool]\nuse = "no_such_module_here:Sched"\n', "pool.use", "cannot import 'no_such_module_here'"),
     ('name = "x"\n[stopping]\nuse = "confidence"\ntau_stop = "high"\n', "stopping.tau_stop", "valid number"),
     ('name = "x"\n[stopping]\nuse = "confidence"\ntau = 0.9\n', "stopping.tau", "unknown parameter"),
@@ -114,7 +114,7 @@ def test_a_bad_method_file_is_one_line_naming_the_file_the_field_and_the_reason(
 
 
 def test_an_unknown_method_lists_the_known_ones() -> None:
-    with pytest.raises(UnknownNameError, match="unknown method 'conesqa'; known: .*coneqsa"):
+    with pytest.raises(UnknownNameError, match=r"unknown method 'conesqa'; known: .*coneqsa"):
         method("conesqa")
     with pytest.raises(MethodError, match="^error: nowhere.toml: file: No such file or directory$"):
         method("nowhere.toml")

@@ -29,7 +29,7 @@ from coneqsa.bench.runner import Episode, log_text
 from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
-from coneqsa.methods import ResolvedMethod
+from coneqsa.methods import MethodLike, ResolvedMethod, resolve
 from coneqsa.protocol import read_log
 
 __all__ = [
@@ -175,7 +175,7 @@ class OutputFolder:
         _check_writable(path, option)
         return cls(path, resume, force)
 
-    def begin(self, dataset: Dataset, configs: Sequence[ResolvedMethod], seed: int,
+    def begin(self, dataset: Dataset, configs: Sequence[MethodLike], seed: int,
               model_config: Any = None) -> dict[tuple[str, int], Episode]:
         """Write the manifest and ``dataset.json``; return the finished episodes that this run reuses.
         ``model_config`` is the run's ``ConeqsaConfig`` (None without ``--config``).
@@ -196,6 +196,7 @@ class OutputFolder:
                     self._discard(target)
                 elif target.exists():
                     target.unlink()
+        configs = [resolve(c) for c in configs]
         version = code_version()
         digests = {sc.id: scenario_digest(sc) for sc in dataset.scenarios}
         index = {sc.id: i for i, sc in enumerate(dataset.scenarios)}

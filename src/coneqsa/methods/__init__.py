@@ -8,6 +8,7 @@ docs/extending.md is their guide.
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 from coneqsa.methods.builtin import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, builtin_methods
@@ -21,10 +22,27 @@ from coneqsa.methods.registry import (
 )
 from coneqsa.methods.spec import DEFAULTS, ROLES, AgentSettings, Component, MethodError, MethodSpec
 
+#: The seams a plugin implements (its role's Protocol) and the data each sees, by the module defining them;
+#: loaded when first asked for (PEP 562), so that ``import coneqsa.methods`` stays light.
+SEAMS: dict[str, str] = {
+    **dict.fromkeys(("Scheduler", "PoolView", "PooledQuestion", "PriorityScheduler", "FifoScheduler"),
+                    "coneqsa.modules.scheduling"),
+    **dict.fromkeys(("StopRule", "StopCase", "Progress", "ConfidenceStop"), "coneqsa.modules.stopping"),
+    **dict.fromkeys(("AnswerRule", "AnswerCase", "BestChoice"), "coneqsa.modules.answering"),
+    **dict.fromkeys(("SettleRule", "ThresholdSettle", "NoFinishing"), "coneqsa.modules.finishing"),
+    **dict.fromkeys(("ExplorationPolicy", "ExplorationTarget", "Explorer"), "coneqsa.modules.exploration"),
+    **dict.fromkeys(("Assessment", "QuestionParser", "DependencyInferer", "Reasoner", "FrontierCandidate",
+                     "ExplorationAdvice"), "coneqsa.reasoning.port"),
+    "ParsedQuestion": "coneqsa.reasoning.parsing",
+    **dict.fromkeys(("QuestionView", "EvidenceSnapshot", "TrackView", "FrontierView", "MapSummary"),
+                    "coneqsa.protocol.evidence"),
+    "GroundTruth": "coneqsa.runtime.oracle",
+}
+
 __all__ = ["BOUNDS", "BUILTIN", "DEFAULTS", "ENTRY_POINT_GROUPS", "FLOORS", "METHODS", "ROLES", "TABLE_I", "TABLE_II",
            "TABLE_II_PAPER", "AgentSettings", "Component", "Implementation", "ImplementationError", "MethodError",
            "MethodLike", "MethodSpec", "Registry", "ResolvedMethod", "identical_by_construction", "is_method_file",
-           "builtin_methods", "method", "method_names", "resolve"]
+           "builtin_methods", "method", "method_names", "resolve", *sorted(SEAMS)]
 
 #: The built-in methods by name (specs as written; ``resolve`` normalizes them).
 METHODS: dict[str, MethodSpec] = builtin_methods()
@@ -64,3 +82,12 @@ def identical_by_construction(a: MethodLike, b: MethodLike) -> bool:
     """Whether ``a`` and ``b`` configure the same agent (only name and description differ): an ablation
     of a term whose weight is already 0 is ``b`` itself, so its numbers say nothing."""
     return resolve(a).same_agent(resolve(b))
+
+
+def __getattr__(name: str) -> object:
+    module = SEAMS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'coneqsa.methods' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
