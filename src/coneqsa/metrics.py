@@ -20,7 +20,7 @@ Benchmark numbers are means over all questions of all scenarios; the bootstrap r
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,8 +94,35 @@ class QuestionResult:
         row["answer"] = "" if self.answer is None else self.answer
         return row
 
+    @classmethod
+    def from_row(cls, row: Mapping[str, str]) -> QuestionResult:
+        """The result ``as_row`` wrote, read back from text (a ``questions.csv`` row): floats round-trip
+        exactly. A missing or malformed value raises ``ValueError`` naming the field."""
+        values: dict[str, object] = {}
+        for name in ROW_FIELDS:
+            text = row.get(name)
+            if text is None:
+                raise ValueError(f"field {name!r} is missing")
+            try:
+                values[name] = _FROM_TEXT[cls.__dataclass_fields__[name].type](text)
+            except ValueError:
+                raise ValueError(f"field {name!r}: {text!r} is not a {cls.__dataclass_fields__[name].type}") from None
+        return cls(**values)  # type: ignore[arg-type]
+
 
 ROW_FIELDS: tuple[str, ...] = tuple(QuestionResult.__dataclass_fields__)
+
+
+def _bool(text: str) -> bool:
+    if text not in ("True", "False"):
+        raise ValueError(text)
+    return text == "True"
+
+
+# How ``from_row`` reads each field type of ``QuestionResult`` (annotations are strings here).
+_FROM_TEXT: dict[object, Callable[[str], object]] = {
+    "str": str, "int": int, "float": float, "bool": _bool, "str | None": lambda t: t or None,
+}
 
 # The per-question value whose question-weighted mean is each metric.
 _VALUE: dict[str, Callable[[QuestionResult], float]] = {

@@ -12,6 +12,7 @@ leaves whole files only; an episode counts as finished when its record
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import hashlib
 import json
@@ -30,17 +31,21 @@ from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
 from coneqsa.methods import MethodConfig
+from coneqsa.metrics import ROW_FIELDS, QuestionResult
 from coneqsa.protocol import read_log
 
 __all__ = [
     "MANIFEST",
     "OutputFolder",
     "OutputFolderError",
+    "RunFolder",
     "atomic_write_text",
     "backends",
     "code_version",
     "config_digest",
+    "dataset_digest",
     "method_digest",
+    "read_run_folder",
     "write_dataset_streamed",
 ]
 
@@ -108,6 +113,16 @@ def code_version() -> str:
     except PackageNotFoundError:
         v = "0"
     return f"{v}+{h.hexdigest()[:12]}"
+
+
+def dataset_digest(dataset: Dataset) -> str:
+    """The digest ``manifest.json`` records for a dataset (of ``dump_dataset``'s text, first 16 hex): two runs
+    with the same digest ran on the same scenarios, scenes and questions."""
+    return _text_digest(dump_dataset(dataset))
+
+
+def _text_digest(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def method_digest(config: MethodConfig) -> str:
@@ -207,7 +222,7 @@ class OutputFolder:
         dataset_text = dump_dataset(dataset)
         manifest = {
             "dataset": {"name": dataset.name, "split": dataset.split,
-                        "digest": hashlib.sha256(dataset_text.encode()).hexdigest()[:16],
+                        "digest": _text_digest(dataset_text),
                         "scenarios": len(dataset.scenarios)},
             "methods": methods,
             "seed": seed,
@@ -300,6 +315,57 @@ class OutputFolder:
             for p in sorted((self.path / sub).glob(f"*/*{suffix}")):
                 if (p.parent.name, p.name[: -len(suffix)]) not in keep:
                     p.unlink()
+
+
+@dataclass(frozen=True, slots=True)
+class RunFolder:
+    """A finished bench or run folder as read back: its manifest's dataset and seed, and each method's
+    per-question results (``questions.csv``, in the order written)."""
+
+    path: Path
+    dataset_name: str
+    dataset_digest: str
+    scenarios: int
+    seed: int
+    config_digest: str | None
+    results: dict[str, tuple[QuestionResult, ...]]
+
+    @property
+    def methods(self) -> tuple[str, ...]:
+        return tuple(self.results)
+
+
+def read_run_folder(path: Path) -> RunFolder:
+    """Read ``manifest.json`` and ``questions.csv`` of a finished run (a run writes questions.csv last, so an
+    interrupted one has none); anything missing or malformed is an ``OutputFolderError`` naming the file."""
+    manifest_path, questions_path = path / MANIFEST, path / "questions.csv"
+    for p in (manifest_path, questions_path):
+        if not p.is_file():
+            what = "not a finished bench or run folder" if path.is_dir() else "not a folder"
+            raise OutputFolderError(f"{p}: not found ({path} is {what})")
+    try:
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+        ds = manifest["dataset"]
+        name, digest, n, seed = str(ds["name"]), str(ds["digest"]), int(ds["scenarios"]), int(manifest["seed"])
+        cfg = manifest.get("config_digest")
+        methods = [str(m) for m in manifest["methods"]]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise OutputFolderError(f"{manifest_path}: malformed manifest ({type(exc).__name__}: {exc})") from None
+    results: dict[str, list[QuestionResult]] = {m: [] for m in methods}
+    with questions_path.open(newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        if reader.fieldnames is None or list(reader.fieldnames) != ["method", *ROW_FIELDS]:
+            raise OutputFolderError(f"{questions_path}: unexpected header (not written by this coneqsa)")
+        for line, row in enumerate(reader, start=2):
+            try:
+                r = QuestionResult.from_row(row)
+            except ValueError as exc:
+                raise OutputFolderError(f"{questions_path}:{line}: {exc}") from None
+            if row["method"] not in results:
+                raise OutputFolderError(f"{questions_path}:{line}: method {row['method']!r} is not in {MANIFEST}")
+            results[row["method"]].append(r)
+    return RunFolder(path, name, digest, n, seed, None if cfg is None else str(cfg),
+                     {m: tuple(rs) for m, rs in results.items() if rs})
 
 
 def _check_writable(path: Path, option: str) -> None:

@@ -27,7 +27,8 @@ from coneqsa.dataset.schema import DUMMY_CHOICE, Dataset
 from coneqsa.methods import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
 from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, summarize
 
-__all__ = ["FORMATS", "MethodScore", "chance_accuracy", "format_scores", "print_tables", "score_run", "write_outputs"]
+__all__ = ["FORMATS", "MethodScore", "chance_accuracy", "format_scores", "paired_groups", "print_tables", "score_run",
+           "write_outputs"]
 
 _SHOWN = (("acc", "Acc ↑"), ("dar", "DAR ↑"), ("dar_on_arrival", "DAR-arrival ↑"), ("ns", "NS ↓"), ("nuwl", "NUWL ↓"),
           ("nuwl_printed", "NUWL-printed ↓"), ("nuwl_exact", "NUWL-exact ↓"))
@@ -136,11 +137,20 @@ def _groups(scores: list[MethodScore]) -> list[tuple[str, tuple[str, ...]]]:
     return [(title, names) for title, names in groups if any(s.method in names for s in scores)]
 
 
+def paired_groups(scores: list[MethodScore], paired_base: str | None = None) -> list[tuple[str, ...]]:
+    """The method lists of ``paired.json``, each base first: Table II's two (tuned and paper's weights) by
+    default; with ``paired_base``, that method against every other method of the run."""
+    if paired_base is None:
+        return list(_ABLATION_TABLES)
+    return [(paired_base, *(s.method for s in scores if s.method != paired_base))]
+
+
 def print_tables(scores: list[MethodScore], console: Console, *, title: str | None = None,
-                 chance: float | None = None) -> None:
+                 chance: float | None = None, paired_base: str | None = None) -> None:
     """Table I (ConEQsA vs sequential baselines), Table II (ablations), the oracle bound, then the floors (no
     perception) with the accuracy of chance when ``chance`` is given, each as wide as the console allows;
-    with ``title``, every method in one table of that title (``run``)."""
+    with ``title``, every method in one table of that title (``run``). With ``paired_base``, last, every
+    other method's paired difference to that one."""
     groups = [(title, tuple(s.method for s in scores))] if title is not None else _groups(scores)
     for head, names in groups:
         t = _table(head, scores, names, console.width)
@@ -152,6 +162,10 @@ def print_tables(scores: list[MethodScore], console: Console, *, title: str | No
                     console.print(p)
             if head == _FLOORS_TITLE and chance is not None:
                 console.print(f"chance (a uniform guess among the real choices): Acc {chance:.3f}")
+    if paired_base is not None:
+        p = _paired_table(paired_rows(scores, paired_groups(scores, paired_base)[0]), console.width)
+        if p is not None:
+            console.print(p)
 
 
 #: Output formats of the score tables: rich tables for people, the others for scripts.
@@ -184,11 +198,13 @@ def format_scores(scores: list[MethodScore], fmt: str) -> str:
 
 
 def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, dataset: Dataset | None = None,
-                  *, logs: bool = True, reference: dict[str, dict] | None = None) -> None:
-    """``summary.json`` (deterministic bytes), ``intervals.json``, ``questions.csv``, every episode log (unless
-    ``logs`` is False: a streamed run wrote them as they finished), and ``dataset.json`` (scenes inline) so
-    that figures can draw each episode's floor plan. Each file is written whole or not at all. ``reference``
-    (method -> the authors' metrics) is written as each method's ``reference`` object."""
+                  *, logs: bool = True, reference: dict[str, dict] | None = None,
+                  paired_base: str | None = None) -> None:
+    """``summary.json`` (deterministic bytes), ``intervals.json``, ``paired.json`` (``paired_groups``: Table II's,
+    or every method against ``paired_base``), ``questions.csv``, every episode log (unless ``logs`` is False:
+    a streamed run wrote them as they finished), and ``dataset.json`` (scenes inline) so that figures can draw
+    each episode's floor plan. Each file is written whole or not at all. ``reference`` (method -> the
+    authors' metrics) is written as each method's ``reference`` object."""
     out_dir.mkdir(parents=True, exist_ok=True)
     if dataset is not None:
         atomic_write_text(out_dir / "dataset.json", dump_dataset(dataset))
@@ -200,7 +216,7 @@ def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, datas
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     intervals = {s.method: {k: list(v) for k, v in sorted(s.intervals.items())} for s in scores}
     atomic_write_text(out_dir / "intervals.json", json.dumps(intervals, indent=2) + "\n")
-    paired = {names[0]: paired_json(paired_rows(scores, names)) for names in _ABLATION_TABLES}
+    paired = {names[0]: paired_json(paired_rows(scores, names)) for names in paired_groups(scores, paired_base)}
     atomic_write_text(out_dir / "paired.json", json.dumps(paired, indent=2) + "\n")
     buf = io.StringIO(newline="")
     w = csv.DictWriter(buf, fieldnames=["method", *ROW_FIELDS])

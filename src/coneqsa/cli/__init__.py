@@ -1,7 +1,7 @@
 """The ``coneqsa`` command line: generate and validate CAEQs data, draw scenes, run and score methods.
 
 This module holds the app, its global options and ``main``; each group of commands lives in a module of
-its own (``dataset``, ``importers``, ``parse``, ``bench``, ``figures``) as plain functions registered
+its own (``dataset``, ``importers``, ``parse``, ``bench``, ``compare``, ``figures``) as plain functions registered
 here in the order ``coneqsa --help`` lists them. Heavy imports happen inside each command so that
 ``coneqsa --help`` stays instant. Paths and options are checked before any work starts, and every error
 of our own or of the option parser prints as one line naming the option and what to do (``--debug``
@@ -15,7 +15,7 @@ from typing import Annotated
 
 import typer
 
-from coneqsa.cli import bench, dataset, figures, importers, parse
+from coneqsa.cli import bench, compare, dataset, figures, importers, parse
 from coneqsa.cli.console import STATE as _state
 from coneqsa.cli.console import err as _err
 from coneqsa.cli.console import say as _say
@@ -54,7 +54,7 @@ def _root(
 #: Every command of the root app in the order of ``coneqsa --help``, with its name where the function's differs.
 _COMMANDS = (
     (None, dataset.generate), (None, dataset.validate), (None, figures.scene),
-    (None, bench.run), (None, bench.bench), (None, bench.tune), (None, bench.methods),
+    (None, bench.run), (None, bench.bench), (None, compare.compare), (None, bench.tune), (None, bench.methods),
     (None, figures.show), (None, figures.report),
     ("import-caeqs", importers.import_caeqs_cmd), ("import-explore-eqa", importers.import_explore_eqa_cmd),
     ("parse", parse.parse_command),

@@ -91,8 +91,15 @@ def _profile(cfg, perception: Perception | None) -> str:
     return run_profile(cfg, perception.value if perception is not None else None)
 
 
+def _configs(methods, perception: str) -> list:
+    """The ``MethodConfig``s of ``methods`` for a run of ``perception``: another profile than the default is
+    resolved into each config, so that --resume never mixes profiles."""
+    return [m if perception == "realistic" else replace(m, perception=m.perception_profile(perception))
+            for m in methods]
+
+
 def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, reference: bool = False,
-                 perception: str = "realistic", runner=None, config=None):
+                 perception: str = "realistic", runner=None, config=None, paired_base: str | None = None):
     """Run ``names`` on ``ds`` into the checked ``folder``, streaming each episode; score the run.
 
     Ctrl-C keeps every finished episode, says how to resume and exits 130."""
@@ -100,9 +107,7 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
     from coneqsa.bench.tables import score_run, write_outputs
     from coneqsa.methods import method
 
-    # Another profile than the default is resolved into each config, so that --resume never mixes profiles.
-    configs = [m if perception == "realistic" else replace(m, perception=m.perception_profile(perception))
-               for m in (method(n) for n in names)]
+    configs = _configs([method(n) for n in names], perception)
     out, resume = folder.path, folder.resume
     total = len(names) * len(ds.scenarios)
     workers = _workers(workers, total)
@@ -134,16 +139,17 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
             raise typer.Exit(130) from None
     scores = score_run(run, names)
     ref = {s.method: _reference(s) for s in scores} if reference else None
-    write_outputs(run, scores, out, logs=False, reference=ref)
+    write_outputs(run, scores, out, logs=False, reference=ref, paired_base=paired_base)
     folder.finish()
     return run, scores
 
 
-def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None) -> None:
+def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None,
+                  paired_base: str | None = None) -> None:
     from coneqsa.bench.tables import format_scores, print_tables
 
     if fmt is Format.table:
-        print_tables(scores, _out(), title=title, chance=chance)
+        print_tables(scores, _out(), title=title, chance=chance, paired_base=paired_base)
     else:
         sys.stdout.write(format_scores(scores, fmt.value))
         sys.stdout.flush()
@@ -197,6 +203,9 @@ def bench(
     redis: Annotated[str | None, typer.Option("--redis", envvar="CONEQSA_REDIS", show_default=False,
                      help="Redis URL for --runtime redis or --executor workers.")] = None,
     config: Annotated[Path | None, CONFIG] = None,
+    paired_base: Annotated[str | None, typer.Option("--paired-base", show_default=False,
+                           help="The method every other method of the run is paired with in paired.json (and "
+                           "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
@@ -205,12 +214,15 @@ def bench(
     checked = []
 
     def check() -> None:
-        from coneqsa.bench.checks import method_list
+        from coneqsa.bench.checks import ArgumentError, method_list
         from coneqsa.bench.outdir import OutputFolder
         from coneqsa.methods import method_names
         from coneqsa.runtime.redis.cli import bench_runner
 
         names = method_list(methods, method_names())
+        if paired_base is not None and paired_base not in names:
+            raise ArgumentError(f"--paired-base {paired_base!r}: not among the methods of this run "
+                                f"({', '.join(names)}); add it to --methods")
         runner = bench_runner(runtime, executor, redis)
         if executor == "workers" and (perception is not None or config is not None):
             raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
@@ -237,10 +249,10 @@ def bench(
     names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
-                                runner=runner, config=cfg)
+                                runner=runner, config=cfg, paired_base=paired_base)
     from coneqsa.bench.tables import chance_accuracy
 
-    _print_scores(scores, fmt, chance=chance_accuracy(ds))
+    _print_scores(scores, fmt, chance=chance_accuracy(ds), paired_base=paired_base)
     if protocol is Protocol.reference and fmt is Format.table:
         from coneqsa.reference_protocol import reference_table
 
@@ -251,7 +263,7 @@ def bench(
     info = _info()
     _say(info, f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s)")
     _say(info, f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
-    _say(info, f"wrote {out}/: summary.json, intervals.json, questions.csv, logs/")
+    _say(info, f"wrote {out}/: summary.json, intervals.json, paired.json, questions.csv, logs/")
 
 
 def tune(
