@@ -127,11 +127,15 @@ def compare(
     """Compare two methods on the same dataset and seeds: B minus A on Acc, DAR, DAR@arrival, NS and the NUWL
     readings, paired-bootstrap 95% intervals, a verdict per metric, per-scenario wins and losses.
 
-    A and B are each a method name (run now on --dataset, a folder side's dataset, or the generated split), a
-    bench/run output folder holding one method (runs/a), or FOLDER:METHOD (runs/bench:wo-priority). A bare
-    method name is always the method; write ./NAME for a folder of that name. The bootstrap resamples
-    scenarios, the same for A and B, a scenario's seeds together; with one seed it is the bench's
-    (paired.json). Sides run on other datasets or seeds are refused.
+    A side is a method name (run now), a bench/run folder of one method (runs/a), or FOLDER:METHOD (runs/b:coneqsa).
+
+    A bare method name is always the method: write ./NAME for a folder of that name.
+
+    Methods run now use --dataset, else a folder side's dataset.json, else the generated test split (--scenes).
+
+    The bootstrap resamples scenarios, the same for A and B, each with all its seeds; one seed: as paired.json.
+
+    Sides run on another dataset or with other seeds are refused.
     """
     from coneqsa.bench.checks import ArgumentError, output_file
     from coneqsa.bench.compare import ComparisonError, Side, check_comparable, comparison_json, comparison_tables
