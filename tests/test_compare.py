@@ -117,6 +117,13 @@ def test_a_method_run_now_on_another_dataset_is_refused_before_it_runs(bench_dir
 def test_other_seeds_are_refused(bench_dir, tmp_path):
     r = coneqsa("compare", f"{bench_dir}:coneqsa", f"{bench_dir}:wo-priority", "--seeds", "0-1")
     assert r.returncode == 1 and "--seeds 0-1" in r.stderr and "seed 0 only" in r.stderr
+    other = tmp_path / "seed1"
+    shutil.copytree(bench_dir, other)
+    manifest = json.loads((other / "manifest.json").read_text())
+    (other / "manifest.json").write_text(json.dumps({**manifest, "seed": 1}))
+    r = coneqsa("compare", f"{bench_dir}:coneqsa", f"{other}:coneqsa")
+    assert r.returncode == 1 and r.stderr.count("\n") == 1 and "not run with the same seeds" in r.stderr
+    assert f"{bench_dir}:coneqsa (seeds 0)" in r.stderr and f"{other}:coneqsa (seeds 1)" in r.stderr
     a = Side("a", "m", "x", "d", (0, 1), ())
     with pytest.raises(ComparisonError, match="same seeds"):
         check_comparable(a, Side("b", "m", "x", "d", (0, 2), ()))

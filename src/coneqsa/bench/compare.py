@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from rich import box
 from rich.table import Table
@@ -105,6 +105,9 @@ class Tally:
 
 @dataclass(frozen=True, slots=True)
 class Comparison:
+    """B minus A: a ``MetricDiff`` per metric of ``COMPARED_METRICS``, a ``Tally`` per ``TALLIED_METRICS``, and the
+    bootstrap that made the intervals."""
+
     a: Side
     b: Side
     diffs: tuple[MetricDiff, ...]
@@ -113,7 +116,6 @@ class Comparison:
     n_resamples: int
     bootstrap_seed: int
     level: float = 0.95
-    notes: tuple[str, ...] = field(default_factory=tuple)
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -162,8 +164,7 @@ def check_comparable(a: Side, b: Side) -> None:
                               "were not run with the same seeds; compare runs of the same seeds (--seeds)")
 
 
-def compare(a: Side, b: Side, *, n_resamples: int = 1000, seed: int = 0, level: float = 0.95,
-            notes: Sequence[str] = ()) -> Comparison:
+def compare(a: Side, b: Side, *, n_resamples: int = 1000, seed: int = 0, level: float = 0.95) -> Comparison:
     """B minus A on every metric of ``COMPARED_METRICS``, each interval from the same scenario resamples as
     ``paired.json``'s (``seed``, ``n_resamples``), and the per-scenario tallies of ``TALLIED_METRICS``."""
     check_comparable(a, b)
@@ -175,7 +176,7 @@ def compare(a: Side, b: Side, *, n_resamples: int = 1000, seed: int = 0, level: 
     per_a = {s.scenario: s.summary.as_dict() for s in scenario_metrics(a.results)}
     per_b = {s.scenario: s.summary.as_dict() for s in scenario_metrics(b.results)}
     tallies = tuple(_tally(m, per_a, per_b) for m in TALLIED_METRICS)
-    return Comparison(a, b, tuple(diffs), tallies, len(per_a), n_resamples, seed, level, tuple(notes))
+    return Comparison(a, b, tuple(diffs), tallies, len(per_a), n_resamples, seed, level)
 
 
 def _tally(metric: str, per_a: dict[str, dict[str, float | int]], per_b: dict[str, dict[str, float | int]]) -> Tally:
@@ -213,7 +214,6 @@ def comparison_json(c: Comparison) -> dict[str, object]:
                                "verdict": d.verdict(c.a.label, c.b.label)} for d in c.diffs},
         "per_scenario": {t.metric: {"b_better": list(t.b_better), "a_better": list(t.a_better), "ties": t.ties}
                          for t in c.tallies},
-        "notes": list(c.notes),
     }
 
 

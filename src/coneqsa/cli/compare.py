@@ -156,7 +156,7 @@ def compare(
         if given:
             raise ArgumentError(f"{given[0]}: A and B are both folders, nothing runs now; drop {given[0]}")
         for side in sides:
-            if sorted(side.seeds) != sorted(run_seeds):
+            if seeds is not None and sorted(side.seeds) != sorted(run_seeds):
                 raise ComparisonError(f"--seeds {seeds}: {side.label} was run with seed {side.seeds[0]} only")
         check_comparable(*sides)
     else:
@@ -165,6 +165,8 @@ def compare(
         cfg = read_config(config)
         profile = _profile(cfg, perception)
         source = dataset if dataset is not None else (folders[0].path / "dataset.json" if folders else None)
+        if dataset is None and source is not None and not source.is_file():
+            raise ArgumentError(f"{folders[0].path}: has no dataset.json to run {names[0]} on; pass --dataset")
         ds = _load(source, scenes, workers)
         where = f"run now, {'seed' if len(run_seeds) == 1 else 'seeds'} {','.join(map(str, run_seeds))}"
         sides = [s if s is not None else Side(arg.text, arg.text, where, dataset_digest(ds), run_seeds, (),
