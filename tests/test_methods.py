@@ -116,7 +116,7 @@ def test_a_bad_method_file_is_one_line_naming_the_file_the_field_and_the_reason(
 def test_an_unknown_method_lists_the_known_ones() -> None:
     with pytest.raises(UnknownNameError, match=r"unknown method 'conesqa'; known: .*coneqsa"):
         method("conesqa")
-    with pytest.raises(MethodError, match="^error: nowhere.toml: file: No such file or directory$"):
+    with pytest.raises(MethodError, match=r"^error: nowhere\.toml: file: No such file or directory$"):
         method("nowhere.toml")
 
 

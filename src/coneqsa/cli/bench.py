@@ -105,15 +105,20 @@ def _profile(cfg, perception: Perception | None) -> str:
     return run_profile(cfg, perception.value if perception is not None else None)
 
 
+def _configs(methods: list, perception: str) -> list:
+    """The resolved ``methods`` for a run of ``perception``: another profile than the default is fixed into
+    each, so that --resume never mixes profiles."""
+    return [m if perception == "realistic" else m.with_perception(perception) for m in methods]
+
+
 def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, reference: bool = False,
-                 perception: str = "realistic", runner=None, config=None):
+                 perception: str = "realistic", runner=None, config=None, paired_base: str | None = None):
     """Run the resolved ``methods`` on ``ds`` into the checked ``folder``, streaming each episode; score the
     run. Ctrl-C keeps every finished episode, says how to resume and exits 130."""
     from coneqsa.bench.runner import run_episodes
     from coneqsa.bench.tables import score_run, write_outputs
 
-    # Another profile than the default is resolved into each config, so that --resume never mixes profiles.
-    configs = [m if perception == "realistic" else m.with_perception(perception) for m in methods]
+    configs = _configs(methods, perception)
     names = [m.name for m in configs]
     out, resume = folder.path, folder.resume
     total = len(names) * len(ds.scenarios)
@@ -149,7 +154,7 @@ def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, referenc
     scores = score_run(run, scored)
     by_name = {m.name: m for m in configs}
     ref = {s.method: _reference(s, by_name) for s in scores} if reference else None
-    write_outputs(run, scores, out, logs=False, reference=ref)
+    write_outputs(run, scores, out, logs=False, reference=ref, paired_base=paired_base)
     folder.finish()
     if failed:
         _report_failures(failed, names, len(ds.scenarios), out)
@@ -189,11 +194,12 @@ def _bench_runner(runtime: str, executor: str, redis: str | None):
     return None
 
 
-def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None) -> None:
+def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None,
+                  paired_base: str | None = None) -> None:
     from coneqsa.bench.tables import format_scores, print_tables
 
     if fmt is Format.table:
-        print_tables(scores, _out(), title=title, chance=chance)
+        print_tables(scores, _out(), title=title, chance=chance, paired_base=paired_base)
     else:
         sys.stdout.write(format_scores(scores, fmt.value))
         sys.stdout.flush()
@@ -251,6 +257,9 @@ def bench(
     redis: Annotated[str | None, typer.Option("--redis", envvar="CONEQSA_REDIS", show_default=False,
                      help="Redis URL for --runtime redis or --executor workers.")] = None,
     config: Annotated[Path | None, CONFIG] = None,
+    paired_base: Annotated[str | None, typer.Option("--paired-base", show_default=False,
+                           help="The method every other method of the run is paired with in paired.json (and "
+                           "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
@@ -259,8 +268,13 @@ def bench(
     checked = []
 
     def check() -> None:
+        from coneqsa.bench.checks import ArgumentError
         from coneqsa.bench.outdir import OutputFolder
+
         names = _methods(methods if methods != "all" or not method_file else None, method_file)
+        if paired_base is not None and paired_base not in [m.name for m in names]:
+            raise ArgumentError(f"--paired-base {paired_base!r}: not among the methods of this run "
+                                f"({', '.join(m.name for m in names)}); add it to --methods")
         runner = _bench_runner(runtime, executor, redis)
         if executor == "workers" and config is not None:
             raise typer.BadParameter("`coneqsa worker` runs the symbolic backends; use --runtime redis or a local "
@@ -287,10 +301,10 @@ def bench(
     names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
-                                runner=runner, config=cfg)
+                                runner=runner, config=cfg, paired_base=paired_base)
     from coneqsa.bench.tables import chance_accuracy
 
-    _print_scores(scores, fmt, chance=chance_accuracy(ds))
+    _print_scores(scores, fmt, chance=chance_accuracy(ds), paired_base=paired_base)
     if protocol is Protocol.reference and fmt is Format.table:
         from coneqsa.reference_protocol import reference_table
 
@@ -302,7 +316,7 @@ def bench(
     info = _info()
     _say(info, f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s)")
     _say(info, f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
-    _say(info, f"wrote {out}/: summary.json, intervals.json, questions.csv, logs/")
+    _say(info, f"wrote {out}/: summary.json, intervals.json, paired.json, questions.csv, logs/")
     _exit_if_failed(run_)
 
 
