@@ -55,12 +55,12 @@ def test_coneqsa_lists_the_plugin_methods_beside_the_built_in_ones() -> None:
 
 
 def test_the_plugins_rules_are_the_ones_that_run() -> None:
+    from coneqsa_example_plugin.scheduler import CheapestFirst
+    from coneqsa_example_plugin.stopping import MarginStop
+
     from coneqsa.dataset.generator import generate_dataset
     from coneqsa.methods import resolve
     from coneqsa.runtime.embedded import run_scenario
-
-    from coneqsa_example_plugin.scheduler import CheapestFirst
-    from coneqsa_example_plugin.stopping import MarginStop
 
     m = resolve("cheapest-first")
     assert m.implementation("pool").obj is CheapestFirst and m.plugins()["pool"].startswith("cheapest-first")

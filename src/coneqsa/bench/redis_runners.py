@@ -22,9 +22,9 @@ from coneqsa.runtime.redis.lockstep import new_run, run_episode
 from coneqsa.runtime.redis.workers import (
     dataset_key,
     ensure_jobs_group,
-    idle_workers,
     job_fields,
     jobs_key,
+    live_workers,
     results_key,
 )
 
@@ -73,8 +73,10 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
     return run_episodes
 
 
-def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600.0) -> Callable[..., BenchRun]:
-    """A drop-in for ``bench.runner.run_episodes`` that enqueues the episodes for ``coneqsa worker``."""
+def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600.0,
+                   no_worker_s: float = NO_WORKER_S) -> Callable[..., BenchRun]:
+    """A drop-in for ``bench.runner.run_episodes`` that enqueues the episodes for ``coneqsa worker``; it
+    gives up when no worker has been seen for ``no_worker_s``."""
     keys = Keys(prefix)
 
     def run_episodes(dataset: Dataset, methods: Sequence[MethodLike], *, workers: int = 1, seed: int = 0,
@@ -101,7 +103,7 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
                 pipe.xadd(jobs_key(keys), job_fields(run, configs[name], i, seed), maxlen=100_000, approximate=True)
             pipe.execute()
         cursor, started = b"0-0", time.monotonic()
-        deadline, checked = started + timeout_s, started
+        deadline, checked, seen = started + timeout_s, started, started
         try:
             while len(results) < len(jobs):
                 now = time.monotonic()
@@ -109,9 +111,9 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
                 if now > deadline:
                     raise DeliveryError(f"{missing} episode(s) not done in {timeout_s:g} s "
                                         "(is a `coneqsa worker` running on this Redis and prefix?)")
-                if now - checked > 5.0:
+                if now - checked > min(5.0, no_worker_s / 4):
                     checked = now
-                    _check_workers(client, keys, url, now - started, missing)
+                    seen = _check_workers(client, keys, url, now, seen, missing, no_worker_s)
                 with translate(url, "collecting results"):
                     got = client.xread({results_key(keys, run): cursor}, count=16, block=1000)
                 for _s, entries in got or ():
@@ -144,15 +146,15 @@ def _episode(meta: dict, log: bytes, dataset: Dataset) -> Episode:
                    {str(k): int(v) for k, v in meta["calls"].items()})
 
 
-def _check_workers(client: object, keys: Keys, url: str, waited_s: float, missing: int) -> None:
-    """Stop when no worker has been seen for ``NO_WORKER_S`` (or none ever joined in that time): the
-    episodes left cannot finish, and waiting would hang the bench."""
+def _check_workers(client: object, keys: Keys, url: str, now: float, seen: float, missing: int,
+                   limit_s: float) -> float:
+    """When a worker was last seen alive (``now`` if one is); stops the bench when none has been for
+    ``limit_s``: the episodes left cannot finish, and waiting would hang it."""
     with translate(url, "checking the workers"):
-        idle = idle_workers(client, keys)
-    if idle is None and waited_s < NO_WORKER_S:
-        return
-    if idle is not None and idle < NO_WORKER_S:
-        return
-    seen = "no `coneqsa worker` ever joined" if idle is None else f"no `coneqsa worker` seen for {idle:.0f} s"
-    raise DeliveryError(f"{seen} on this Redis and prefix; {missing} episode(s) not done. Start one "
-                        "(`coneqsa worker --redis URL`) and rerun with --resume: finished episodes are kept")
+        if live_workers(client, keys):
+            return now
+    if now - seen < limit_s:
+        return seen
+    raise DeliveryError(f"no `coneqsa worker` alive on this Redis and prefix for {now - seen:.0f} s; {missing} "
+                        "episode(s) not done. Start one (`coneqsa worker --redis URL`) and rerun with --resume: "
+                        "finished episodes are kept")

@@ -10,8 +10,9 @@ are deterministic, so a job run twice gives the same log; the bench keeps the fi
 A job carries its method's whole spec and the identity of each role's code: a worker that lacks a
 plugin (or holds another version of it) answers the job with an error naming it instead of running
 it, and one whose plugin raises answers with the episode's failure; either way the bench hears at once.
-The bench also watches the workers group: when no worker has been seen for a while, it stops with a
-message rather than waiting for results that cannot come (``idle_workers``).
+Each worker keeps a key of its own alive (``P:worker:<name>``, a few seconds' TTL, renewed while it
+waits and while it runs an episode); the bench stops with a message when no such key has been seen for a
+while, rather than waiting for results that cannot come (``live_workers``).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from coneqsa.runtime.redis._episodes import EpisodeConfig
 from coneqsa.runtime.redis._errors import BrokerError
 from coneqsa.runtime.redis._keys import Keys
 
-__all__ = ["GROUP", "Worker", "dataset_key", "ensure_jobs_group", "idle_workers", "job_fields", "jobs_key",
+__all__ = ["GROUP", "Worker", "dataset_key", "ensure_jobs_group", "job_fields", "jobs_key", "live_workers",
            "results_key"]
 
 GROUP = "workers"
@@ -68,18 +69,13 @@ def job_fields(run: str, method: ResolvedMethod, index: int, seed: int) -> dict[
     return {"run": run, "job": json.dumps(job)}
 
 
-def idle_workers(client: Any, keys: Keys) -> float | None:
-    """Seconds since the most recently seen worker of the group last talked to Redis (a live one reads or
-    heartbeats at least every few seconds), or None when no worker ever joined."""
-    try:
-        consumers = client.xinfo_consumers(jobs_key(keys), GROUP)
-    except Exception as exc:  # no group yet
-        if "NOGROUP" in str(exc) or "no such key" in str(exc):
-            return None
-        raise
-    if not consumers:
-        return None
-    return min(float(c["idle"]) for c in consumers) / 1000.0
+def alive_key(keys: Keys, name: str) -> str:
+    return f"{keys.prefix}:worker:{name}"
+
+
+def live_workers(client: Any, keys: Keys) -> int:
+    """How many workers have renewed their alive key within its TTL (any machine, this prefix)."""
+    return sum(1 for _ in client.scan_iter(match=f"{keys.prefix}:worker:*", count=100))
 
 
 class Worker:
@@ -94,7 +90,12 @@ class Worker:
         self._log = log or (lambda _line: None)
         self.done = 0
         self.stopped = False
+        self._alive_s = max(10, int(3 * claim_idle_ms / 1000))  # outlives the longest gap between two beats
         ensure_jobs_group(client, keys, url)
+
+    def beat(self) -> None:
+        """Renew this worker's alive key (what the bench watches)."""
+        self.client.set(alive_key(self.keys, self.name), "1", ex=self._alive_s)
 
     def serve(self) -> None:
         while not self.stopped:
@@ -106,6 +107,7 @@ class Worker:
 
     def run_once(self, block_ms: int = 1000) -> int:
         with translate(self._url, "taking a job"):
+            self.beat()
             _n, claimed, *_ = self.client.xautoclaim(jobs_key(self.keys), GROUP, self.name, self.claim_idle_ms,
                                                      "0-0", count=1)
             entries = [(e, f) for e, f in claimed if f]
@@ -169,6 +171,7 @@ class Worker:
         while not stop.wait(self.claim_idle_ms / 4000):
             try:
                 self.client.xclaim(jobs_key(self.keys), GROUP, self.name, 0, [eid], justid=True)
+                self.beat()
             except Exception as exc:  # a missed beat only risks a duplicate run, which is harmless
                 self._log(f"worker: heartbeat failed: {type(exc).__name__}")
 
