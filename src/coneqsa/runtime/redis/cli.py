@@ -28,11 +28,17 @@ def _say(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+# Help text is rich markup: square brackets would be read as tags, so the URL's optional parts are in words.
+_Redis = Annotated[str, typer.Option("--redis", envvar=_ENV, show_default=False,
+                   help="Redis URL: redis://host:port/db (optionally user:password@ before the host), rediss:// "
+                   "for TLS, unix:///path.sock; printed with the password as ***.")]
+_Prefix = Annotated[str, typer.Option(help="Key prefix of the deployment.")]
+
+
 def serve(
     role: Annotated[str, typer.Argument(help="A module role (memory, generator, body, parser, finishing, pool, "
                                         "planner, stopping, answering) or 'all' (one process each).")],
-    redis: Annotated[str, typer.Option("--redis", envvar=_ENV, show_default=False,
-                     help="Redis URL: redis://[user:password@]host[:port][/db], rediss:// for TLS.")],
+    redis: _Redis,
     prefix: Annotated[str, typer.Option(help="Key prefix of the deployment (coordinators must use the same).")]
     = "coneqsa",
     claim_idle_ms: Annotated[int, typer.Option(min=100, help="Reclaim a dead consumer's entries after this idle "
@@ -98,11 +104,6 @@ def _supervise(roles: list[str], url: str, extra: list[str]) -> None:
             p.wait(timeout=10)
         except subprocess.TimeoutExpired:
             p.kill()
-
-
-_Redis = Annotated[str, typer.Option("--redis", envvar=_ENV, show_default=False,
-                   help="Redis URL: redis://[user:password@]host[:port][/db], rediss:// for TLS.")]
-_Prefix = Annotated[str, typer.Option(help="Key prefix of the deployment.")]
 
 
 def live(
