@@ -70,10 +70,25 @@ def _load_episode_code() -> None:
 
 
 def _resume_hint() -> str:
+    """The command line again with ``--resume``; a URL's password shown as ``***`` (then said so)."""
+    from coneqsa.runtime.redis import redact
+
     if not _state.argv:
         return "run the same command again with --resume"
     args = [a for a in _state.argv if a != "--force"]
-    return shlex.join(["coneqsa", *args, *([] if "--resume" in args else ["--resume"])])
+    shown = [_hidden(a, redact) for a in args]
+    hint = shlex.join(["coneqsa", *shown, *([] if "--resume" in args else ["--resume"])])
+    if shown != args:
+        hint += "  (the password is shown as ***: type it in, or set CONEQSA_REDIS and leave --redis out)"
+    return hint
+
+
+def _hidden(arg: str, redact) -> str:
+    """A command-line word with the password of any URL in it (``URL`` or ``--opt=URL``) redacted."""
+    if "://" not in arg:
+        return arg
+    name, eq, value = arg.partition("=") if arg.startswith("--") else ("", "", arg)
+    return f"{name}{eq}{redact(value)}"
 
 
 def _reference(score) -> dict:

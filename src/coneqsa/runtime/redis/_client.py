@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from typing import Any
-from urllib.parse import parse_qs, urlsplit, urlunsplit
+from urllib.parse import parse_qs, parse_qsl, urlsplit, urlunsplit
 
 from coneqsa.errors import BackendUnavailableError
 from coneqsa.runtime.redis._errors import BrokerError, BrokerUnreachableError
@@ -36,17 +36,17 @@ def _redis() -> Any:
 
 
 def redact(url: str) -> str:
-    """``url`` with its password (if any) replaced by ``***``; safe to print."""
+    """``url`` with its password (in the user part, or a ``password=`` query value) replaced by ``***``;
+    safe to print, whatever else is wrong with the URL (a bad port, say)."""
     try:
         parts = urlsplit(url)
     except ValueError:
         return "<unparsable Redis URL>"
-    if parts.password is None:
-        return url
-    user = parts.username or ""
-    host = parts.hostname or ""
-    port = f":{parts.port}" if parts.port else ""
-    return urlunsplit((parts.scheme, f"{user}:***@{host}{port}", parts.path, parts.query, parts.fragment))
+    userinfo, at, host = parts.netloc.rpartition("@")
+    netloc = f"{userinfo.partition(':')[0]}:***@{host}" if at and ":" in userinfo else parts.netloc
+    query = "&".join(f"{name}=***" if name.lower() == "password" else f"{name}{eq}{value}"
+                     for name, eq, value in (p.partition("=") for p in parts.query.split("&"))) if parts.query else ""
+    return urlunsplit((parts.scheme, netloc, parts.path, query, parts.fragment))
 
 
 @contextlib.contextmanager
@@ -67,10 +67,14 @@ def translate(url: str, doing: str) -> Iterator[None]:
 def _scrub(text: str, url: str) -> str:
     """Belt and braces: remove the password should a lower library ever echo it."""
     try:
-        pw = urlsplit(url).password
+        parts = urlsplit(url)
     except ValueError:
         return text
-    return text.replace(pw, "***") if pw else text
+    secrets = [parts.password, *(v for n, v in parse_qsl(parts.query) if n.lower() == "password")]
+    for pw in secrets:
+        if pw:
+            text = text.replace(pw, "***")
+    return text
 
 
 def connect(url: str, *, timeout_s: float = 10.0) -> Any:
