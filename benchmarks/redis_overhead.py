@@ -31,7 +31,7 @@ from coneqsa.runtime.embedded import Toolkit, run_scenario
 from coneqsa.runtime.redis import Keys, connect
 from coneqsa.runtime.redis._episodes import EpisodeConfig
 from coneqsa.runtime.redis._wire import Lane, entries
-from coneqsa.runtime.redis.live import ask
+from coneqsa.runtime.redis.live_clients import ask
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
 from coneqsa.runtime.redis.testing import LocalRedis
 

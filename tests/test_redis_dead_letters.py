@@ -144,3 +144,37 @@ def test_fan_out_returns_outboxes_in_subscriber_order_and_a_dead_letter_stops_th
     assert time.monotonic() - t0 < 10.0  # far below the 30 s timeout
     assert [json.loads(f[b"m"])["id"] for _, f in client.xrange(keys.stream("question_asked"))] == ["e#1"]
     transport.close()
+
+
+def test_unusable_reply_entries_are_dead_lettered_and_the_coordinator_waits_for_the_real_reply(client):
+    """Entries someone else wrote on a reply stream (no id, not UTF-8, a reply nothing awaits, a bad status,
+    outboxes that do not decode) never end the episode: each is dead-lettered with its reason and said in
+    one line, and the real reply is the one delivered."""
+    keys, run = Keys("badreply"), "r1"
+    lines: list[str] = []
+    transport = RedisTransport(client, keys, run, "e", timeout_s=30.0, log=lines.append)
+    reply = keys.reply(run, "e")
+    asked = QuestionAsked(t=1.0, qid="q", text="Is the stove on?", choices=("Yes", "No"), id="e#1", episode="e")
+    bad = [
+        {"x": "1"},
+        {"id": b"\xff\xfe", "role": "pool", "status": "ok", "outbox": "[]"},
+        {"id": "e#9", "role": "pool", "status": "ok", "outbox": "[]"},
+        {"id": "e#1", "role": "pool", "status": "maybe", "outbox": "[]"},
+        {"id": "e#1", "role": "pool", "status": "ok", "outbox": b"\xff\xfe not json"},
+        {"id": "e#1", "role": "pool", "status": "ok", "outbox": '[{"type": "no_such_message"}]'},
+        {"id": "e#1", "role": "pool", "status": "ok"},
+    ]
+    for fields in bad:
+        client.xadd(reply, fields)
+    client.xadd(reply, {"id": "e#1", "role": "pool", "status": "ok", "outbox": outbox_json([Tick(t=2.0)])})
+    assert transport.deliver_all(["pool"], asked) == [[Tick(t=2.0)]]
+    transport.close()
+    assert transport.skipped == len(bad) == len(lines)
+    dead = [f for _, f in client.xrange(keys.dead)]
+    assert len(dead) == len(bad) and all(f[b"role"] == b"coordinator" and f[b"stream"] == reply.encode()
+                                         for f in dead)
+    reasons = [f[b"reason"].decode() for f in dead]
+    assert "no UTF-8 'id' and 'role'" in reasons[0] and "no UTF-8 'id' and 'role'" in reasons[1]
+    assert "no message in flight awaits" in reasons[2] and "neither 'ok' nor 'dead'" in reasons[3]
+    assert all("outbox does not decode" in r for r in reasons[4:]), reasons
+    assert all(ln.startswith("coordinator: skipped entry ") and reply in ln and "\n" not in ln for ln in lines)

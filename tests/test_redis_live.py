@@ -11,7 +11,7 @@ import time
 import pytest
 
 from coneqsa.errors import ValidationError
-from coneqsa.runtime.redis.live import check_question, question_problems
+from coneqsa.runtime.redis.live_entry import check_question, question_problems
 from coneqsa.runtime.redis.testing import LocalRedis
 
 

@@ -1,11 +1,14 @@
 """The bench's episode runners over Redis: lockstep (the kernel drives `coneqsa serve all`) and workers
 (whole episodes run by `coneqsa worker`). Both are drop-ins for ``bench.runner.run_episodes``: same
-arguments, same ``BenchRun``, results keyed by (method, scenario index) whatever the order."""
+arguments, same ``BenchRun``, results keyed by (method, scenario index) whatever the order. An entry of a
+run's reply or results stream that cannot be read is dead-lettered and reported in one line on stderr;
+the run goes on waiting for the real one."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import json
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
@@ -15,6 +18,7 @@ from coneqsa.bench.runner import BenchRun, Episode
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import dump_dataset, with_inline_scenes
 from coneqsa.dataset.schema import Dataset
+from coneqsa.errors import MessageError
 from coneqsa.methods import MethodConfig
 from coneqsa.methods import method as get_method
 from coneqsa.protocol.codec import decode
@@ -26,6 +30,10 @@ from coneqsa.runtime.redis.workers import dataset_key, ensure_jobs_group, jobs_k
 __all__ = ["lockstep_runner", "workers_runner"]
 
 Runner = Callable[..., BenchRun]
+
+
+def _warn(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
 
 
 def _named(methods: Sequence[str | MethodConfig], who: str) -> list[tuple[str, str | None]]:
@@ -67,7 +75,7 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
             name, i = job
             sc = dataset.scenarios[i]
             r = run_episode(client, keys, run, sc, name, seed=seed, base_dir=base_dir, timeout_s=timeout_s, url=url,
-                            perception=profiles[name], settings=config)
+                            perception=profiles[name], settings=config, log=_warn)
             return Episode(name, i, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
 
         results: dict[tuple[str, int], Episode] = {j: finished[j] for j in jobs if finished and j in finished}
@@ -123,13 +131,13 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
                 for _s, entries in got or ():
                     for eid, f in entries:
                         cursor = eid
-                        meta = json.loads(f[b"meta"])
-                        key = (meta["method"], int(meta["index"]))
+                        ep = _result(f, dataset, names)
+                        if isinstance(ep, str):
+                            _unreadable(client, keys, results_key(keys, run), eid, f, ep, url)
+                            continue
+                        key = (ep.method, ep.scenario_index)
                         if key in results:
                             continue  # a reclaimed job that ran twice: same log, keep the first
-                        events = tuple(decode(line) for line in f[b"log"].split(b"\n") if line)
-                        ep = Episode(key[0], key[1], dataset.scenarios[key[1]].id, events, int(meta["steps"]),
-                                     float(meta["wall_s"]), {str(k): int(v) for k, v in meta["calls"].items()})
                         results[key] = ep
                         if on_done:
                             on_done(ep)
@@ -139,3 +147,28 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
         return BenchRun(tuple(results[j] for j in jobs), time.perf_counter() - t0, max(1, workers))
 
     return run_episodes
+
+
+def _result(fields: dict[bytes, bytes], dataset: Dataset, names: Sequence[str]) -> Episode | str:
+    """The episode a worker wrote on the results stream, or why the entry cannot be read."""
+    try:
+        meta = json.loads(fields[b"meta"])
+        key = (str(meta["method"]), int(meta["index"]))
+        if key[0] not in names or not 0 <= key[1] < len(dataset.scenarios):
+            return f"a result for {key}, which this run did not ask for"
+        events = tuple(decode(line, where="log") for line in fields[b"log"].split(b"\n") if line)
+        return Episode(key[0], key[1], dataset.scenarios[key[1]].id, events, int(meta["steps"]),
+                       float(meta["wall_s"]), {str(k): int(v) for k, v in meta["calls"].items()})
+    except MessageError as exc:
+        return f"its log does not decode: {exc.problems[0] if exc.problems else exc}"
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:  # ValueError: JSON, UTF-8, numbers
+        return f"not a worker's result ({type(exc).__name__}: {str(exc)[:120]})"
+
+
+def _unreadable(client, keys: Keys, stream: str, eid: bytes, fields: dict[bytes, bytes], reason: str, url: str) -> None:
+    """Dead-letter an entry of a run's stream that cannot be read, and say so on stderr."""
+    _warn(f"bench: skipped entry {eid.decode(errors='replace')} of {stream}: {reason}")
+    payload = b" ".join(k + b"=" + v[:256] for k, v in fields.items())[:1024]
+    with translate(url, "dead-lettering a result"):
+        client.xadd(keys.dead, {"role": "bench", "stream": stream, "entry": eid, "reason": reason[:2000],
+                                "payload": payload}, maxlen=10_000, approximate=True)

@@ -74,3 +74,8 @@ class Keys:
 
     def blob(self, sha: str) -> str:
         return f"{self.prefix}:blob:{sha}"
+
+    def live(self, name: str) -> str:
+        """Live mode's keys: ``ask`` (questions in, group ``live``), ``events`` (out), ``qids`` (the question
+        id counter), ``agent`` (the lease of the one live agent of the deployment)."""
+        return f"{self.prefix}:live:{name}"

@@ -118,7 +118,8 @@ def live(
     config: Annotated[Path | None, typer.Option("--config", help="coneqsa.toml: which reasoning roles run on "
                                                 "models.")] = None,
 ) -> None:
-    """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask`."""
+    """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask` (one agent per
+    prefix; questions it took in and did not answer are answered by the next one)."""
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
     from coneqsa.runtime.redis.live import run_live
@@ -146,16 +147,20 @@ def ask(
     timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the answer.")] = 120.0,
     prefix: _Prefix = "coneqsa",
 ) -> None:
-    """Ask the live agent a question and print the answer when it comes."""
+    """Ask the live agent a question; print the answer, its confidence, how it came, and what the agent did
+    not understand of the question."""
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
-    from coneqsa.runtime.redis.live import ask as ask_question
-    from coneqsa.runtime.redis.live import check_question
+    from coneqsa.runtime.redis.live_clients import ask as ask_question
+    from coneqsa.runtime.redis.live_clients import reply_lines
+    from coneqsa.runtime.redis.live_entry import check_question
 
     opts = [c.strip() for c in choices.split(",")]
     check_question(text, opts, user)  # before connecting: a bad question is refused at once
-    letter, choice = ask_question(connect(redis), Keys(prefix), text, opts, user=user, timeout_s=timeout, url=redis)
-    print(f"{letter}: {choice}", flush=True)
+    reply = ask_question(connect(redis), Keys(prefix), text, opts, user=user, timeout_s=timeout, url=redis,
+                         report=_say)
+    for line in reply_lines(reply):
+        print(line, flush=True)
 
 
 def watch(
@@ -167,11 +172,11 @@ def watch(
     """Print arrivals, priorities, selections, preemptions and answers of the live agent as they happen."""
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
-    from coneqsa.runtime.redis.live import watch as watch_events
+    from coneqsa.runtime.redis.live_clients import watch as watch_events
 
     with contextlib.suppress(KeyboardInterrupt):
         watch_events(connect(redis), Keys(prefix), say=lambda line: print(line, flush=True), timeout_s=timeout,
-                     url=redis, steps=steps)
+                     url=redis, steps=steps, report=_say)
 
 
 def bench_runner(runtime: str, executor: str, redis: str | None):

@@ -8,18 +8,24 @@ returns the outboxes in the kernel's subscriber order; the kernel queues them ex
 runtime does, hence the same logs byte for byte. Each round trip is one write on a ``Lane`` (XDEL of
 the replies already read, in batches of 64; the XADD, the first time; a blocking XREAD), so the reply
 stream holds only what is in flight and a few more. Messages travel in the wire form of ``_wire``.
+
+A reply entry the coordinator cannot use (no readable id or role, a reply no message in flight awaits,
+an unknown status, an outbox that does not decode) is dead-lettered with the reason, and the coordinator
+goes on waiting for the real reply: an entry someone else wrote on the reply stream never ends the episode.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
+from coneqsa.errors import MessageError
 from coneqsa.methods import method as get_method
 from coneqsa.perception.config import AnnotatorConfig
 from coneqsa.protocol.envelope import Message
@@ -36,6 +42,14 @@ from coneqsa.runtime.redis.service import ensure_groups
 __all__ = ["RedisTransport", "new_run", "run_episode"]
 
 
+@dataclass(frozen=True, slots=True)
+class _Reply:
+    """A service's reply to one (message, role): its outbox, or why the service dead-lettered the message."""
+
+    outbox: list[Message] | None
+    error: str = ""
+
+
 def new_run(client: Any, keys: Keys, url: str = "") -> str:
     """A fresh run id (``r<n>`` from a counter: unique in the deployment, never random)."""
     with translate(url, "opening a run"):
@@ -46,17 +60,20 @@ class RedisTransport:
     """The kernel's ``FanOutTransport`` over Redis for one episode of one run (see the module docstring)."""
 
     def __init__(self, client: Any, keys: Keys, run: str, episode: str, *, timeout_s: float = 120.0,
-                 maxlen: int = 100_000, url: str = "") -> None:
+                 maxlen: int = 100_000, url: str = "", log: Callable[[str], None] | None = None) -> None:
         self.client, self.keys, self.run, self.episode = client, keys, run, episode
         self.timeout_s, self.maxlen, self._url = timeout_s, maxlen, url
         self.reply_key = keys.reply(run, episode)
         self._lane = Lane(client)
         self._published: str | None = None
-        self._replies: dict[tuple[str, str], dict[bytes, bytes]] = {}
+        self._replies: dict[tuple[str, str], _Reply] = {}
+        self._awaited: frozenset[tuple[str, str]] = frozenset()
         self._done: set[tuple[str, str]] = set()
         self._cursor = b"0-0"
         self._read_ids: list[bytes] = []
+        self._log = log or (lambda _line: None)
         self.sent = 0
+        self.skipped = 0  # reply entries dead-lettered as unusable
 
     def deliver(self, module: str, msg: Message) -> list[Message]:
         return self.deliver_all((module,), msg)[0]
@@ -81,10 +98,11 @@ class RedisTransport:
         message was dead-lettered (that role is returned); each round trip also deletes the replies
         already read and, the first time, adds the message: one write, one reply."""
         missing = [(msg.id, r) for r in roles]
+        self._awaited = frozenset(missing)
         while True:
             got = [self._replies.get(k) for k in missing]
             dead = next((r for (_i, r), f in zip(missing, got, strict=True)
-                         if f is not None and f.get(b"status") != b"ok"), None)
+                         if f is not None and f.outbox is None), None)
             if dead is not None or all(f is not None for f in got):
                 return dead
             left = deadline - time.monotonic()
@@ -109,11 +127,10 @@ class RedisTransport:
     def _outbox(self, msg: Message, role: str) -> list[Message]:
         key = (msg.id, role)
         self._done.add(key)
-        fields = self._replies.pop(key)
-        if fields.get(b"status") != b"ok":
-            err = fields.get(b"error", b"").decode(errors="replace")
-            raise DeliveryError(f"the {role} service dead-lettered {msg.type} {msg.id}: {err}")
-        return decode_outbox(fields[b"outbox"], where=f"reply of {role}")
+        reply = self._replies.pop(key)
+        if reply.outbox is None:
+            raise DeliveryError(f"the {role} service dead-lettered {msg.type} {msg.id}: {reply.error}")
+        return reply.outbox
 
     def _exchange(self, send: tuple | None, block_ms: int) -> None:
         cmds: list[tuple] = []
@@ -130,9 +147,46 @@ class RedisTransport:
         for _stream, eid, fields in entries(res[-1]):
             self._cursor = eid
             self._read_ids.append(eid)
+            self._take(eid, fields)
+
+    def _take(self, eid: bytes, fields: dict[bytes, bytes]) -> None:
+        """Keep a reply to a (message, role) in flight; drop a duplicate's; dead-letter what is unusable."""
+        problem = self._keep(fields)
+        if problem is not None:
+            self._unusable(eid, fields, problem)
+
+    def _keep(self, fields: dict[bytes, bytes]) -> str | None:
+        """Store the reply in ``fields`` when it is one awaited; else why it is unusable (None: a duplicate)."""
+        try:
             k = (fields[b"id"].decode(), fields[b"role"].decode())
-            if k not in self._done and k not in self._replies:  # a duplicate's reply is dropped
-                self._replies[k] = fields
+        except (KeyError, UnicodeDecodeError):
+            return "no UTF-8 'id' and 'role' fields"
+        if k in self._done or k in self._replies:
+            return None  # a duplicate's reply is dropped
+        if k not in self._awaited:
+            return f"a reply to {k[0][:80]!r} from {k[1][:40]!r}, which no message in flight awaits"
+        status = fields.get(b"status")
+        if status == b"dead":
+            self._replies[k] = _Reply(None, fields.get(b"error", b"").decode(errors="replace"))
+            return None
+        if status != b"ok":
+            return "status is neither 'ok' nor 'dead'"
+        try:
+            self._replies[k] = _Reply(decode_outbox(fields[b"outbox"], where=f"reply of {k[1]}"))
+        except (KeyError, ValueError, MessageError) as exc:  # ValueError: not JSON at all
+            why = f"{exc.problems[0]}" if isinstance(exc, MessageError) and exc.problems else repr(exc)[:200]
+            return f"its outbox does not decode: {why}"
+        return None
+
+    def _unusable(self, eid: bytes, fields: dict[bytes, bytes], reason: str) -> None:
+        """Dead-letter an unusable reply entry (the services' dead-letter stream), say so, and go on."""
+        self.skipped += 1
+        payload = b" ".join(k + b"=" + v[:256] for k, v in fields.items())[:1024]
+        self._log(f"coordinator: skipped entry {eid.decode(errors='replace')} of {self.reply_key}: {reason}")
+        with translate(self._url, "dead-lettering a reply"):
+            self.client.xadd(self.keys.dead, {"role": "coordinator", "stream": self.reply_key, "entry": eid,
+                                              "run": self.run, "reason": reason[:2000], "payload": payload},
+                             maxlen=10_000, approximate=True)
 
     def close(self) -> None:
         self._lane.close()
@@ -146,10 +200,11 @@ def _inline(scenario: Scenario, base_dir: str | Path | None) -> Scenario:
 
 def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: str, *, seed: int = 0,
                 base_dir: str | Path | None = None, timeout_s: float = 120.0, ttl_s: int = 3600,
-                url: str = "", perception: str | None = None, settings: ConeqsaConfig | None = None) -> EpisodeResult:
+                url: str = "", perception: str | None = None, settings: ConeqsaConfig | None = None,
+                log: Callable[[str], None] | None = None) -> EpisodeResult:
     """One episode in lockstep over the services of ``keys.prefix``; its keys are deleted afterwards.
     ``perception`` overrides the method's profile; ``settings`` (a parsed ``coneqsa.toml``) puts reasoning
-    roles on models in the services."""
+    roles on models in the services; ``log`` hears of reply entries skipped as unusable."""
     t0 = time.perf_counter()
     get_method(method)  # an unknown name fails here, listing the known ones
     if perception is not None:
@@ -162,9 +217,9 @@ def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: s
     ensure_groups(client, keys, url)
     with translate(url, "writing the episode config"):
         client.set(keys.episode(run, episode), config.model_dump_json(), ex=ttl_s)
-    transport = RedisTransport(client, keys, run, episode, timeout_s=timeout_s, url=url)
+    transport = RedisTransport(client, keys, run, episode, timeout_s=timeout_s, url=url, log=log)
     try:
-        log = Kernel(episode, subscriptions(), transport).run(
+        events = Kernel(episode, subscriptions(), transport).run(
             EpisodeStart(scenario=scenario.id, max_steps=scenario.max_steps))
         with translate(url, "reading the model calls"):
             calls = {k.decode(): int(v) for k, v in client.hgetall(keys.calls(run, episode)).items()}
@@ -172,5 +227,6 @@ def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: s
         transport.close()
         with translate(url, "cleaning up the episode"):
             client.delete(*run_keys)
-    steps = sum(1 for e in log if e.type == "step_taken")
-    return EpisodeResult(scenario.id, method, tuple(log), steps, time.perf_counter() - t0, dict(sorted(calls.items())))
+    steps = sum(1 for e in events if e.type == "step_taken")
+    return EpisodeResult(scenario.id, method, tuple(events), steps, time.perf_counter() - t0,
+                         dict(sorted(calls.items())))
