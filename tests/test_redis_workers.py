@@ -68,3 +68,39 @@ def test_two_workers_one_killed_mid_episode_give_the_local_bench(tmp_path, redis
     local, remote = _files(tmp_path / "local"), _files(tmp_path / "w")
     assert Path("summary.json") in local and local.keys() == remote.keys()
     assert [f for f in local if local[f] != remote[f]] == []
+
+
+def test_unreadable_entries_on_the_results_stream_are_dead_lettered_and_the_bench_goes_on(tmp_path, capsys,
+                                                                                           redis_server_binary):
+    """Entries another program left on a run's results stream never end the bench: each is dead-lettered
+    and said on stderr in one line, and the episodes are the ones the worker ran."""
+    import threading
+
+    from coneqsa.bench.redis_runners import workers_runner
+    from coneqsa.dataset.generator import generate_dataset
+    from coneqsa.runtime.redis import Keys, connect
+    from coneqsa.runtime.redis.workers import Worker
+
+    srv = LocalRedis(tmp_path / "redis").start()
+    try:
+        client, keys = connect(srv.url), Keys("res")
+        results = "res:run:r1:results"  # the first run of a fresh prefix
+        bad = [{"x": "1"}, {"meta": "not json", "log": ""}, {"meta": json.dumps({"method": "coneqsa"}), "log": ""},
+               {"meta": json.dumps({"method": "nope", "index": 0, "steps": 1, "wall_s": 0, "calls": {}}), "log": ""},
+               {"meta": json.dumps({"method": "coneqsa", "index": 0, "steps": 1, "wall_s": 0, "calls": {}}),
+                "log": "{not a message}"}]
+        for fields in bad:
+            client.xadd(results, fields)
+        worker = Worker(connect(srv.url), keys, url=srv.url)
+        th = threading.Thread(target=worker.serve, daemon=True)
+        th.start()
+        run = workers_runner(srv.url, prefix="res", timeout_s=120)(generate_dataset("test", 1, 0), ["coneqsa"])
+        worker.stopped = True
+        th.join(timeout=30)
+        dead = [f for _, f in client.xrange(keys.dead)]
+    finally:
+        srv.stop()
+    assert [(e.method, e.scenario_index) for e in run.episodes] == [("coneqsa", 0)] and run.episodes[0].events
+    assert len(dead) == len(bad) and all(f[b"role"] == b"bench" for f in dead)
+    said = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("bench: skipped entry ")]
+    assert len(said) == len(bad) and all(results in ln for ln in said), said
