@@ -55,7 +55,7 @@ def test_the_live_agent_asks_the_configured_model_server(tmp_path: Path):
             live.send_signal(2)
             live.communicate(timeout=30)
         assert ask.returncode == 0, err
-        assert out.strip() in ("A: Yes", "B: No")
+        assert out.splitlines()[0] in ("A: Yes", "B: No"), out  # then its confidence and how it came
     finally:
         for p in procs:
             if p.poll() is None:

@@ -77,7 +77,8 @@ def test_two_clients_three_questions_all_answered_and_the_urgent_one_preempts(tm
             if p.poll() is None:
                 p.kill()
         srv.stop()
-    assert all(re.fullmatch(r"[A-D]: .+", a) for a in answers.values()), answers
+    assert all(re.fullmatch(r"[A-D]: .+", a.splitlines()[0]) for a in answers.values()), answers
+    assert all(a.splitlines()[1].startswith("  confidence ") for a in answers.values()), answers
     qids = dict(re.findall(r"arrived\s+(\S+)\s+'([^']+)'", shown))
     bob_q = next(q for q, text in qids.items() if text == "Is the stove on?")
     assert len(qids) == 3 and len(re.findall(r"answered\s+(\S+)", shown)) == 3, shown

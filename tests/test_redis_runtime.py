@@ -319,7 +319,7 @@ def test_live_mode_on_the_services_answers_a_question(services, server, client):
         ask = subprocess.run([*cli, "ask", "Is there a stove in the kitchen?", "--user", "carol", "--timeout", "100"],
                              env=env, capture_output=True, text=True, timeout=120)
         assert ask.returncode == 0, ask.stderr
-        assert re.fullmatch(r"[AB]: (Yes|No)", ask.stdout.strip())
+        assert re.fullmatch(r"[AB]: (Yes|No)", ask.stdout.splitlines()[0]), ask.stdout  # then how it came
         logs = {role: list(client.scan_iter(f"coneqsa:run:*:log:live-3/coneqsa:{role}"))
                 for role in ("parser", "answering", "body", "generator")}
         handled = {role: [json.loads(f[b"m"])["type"] for k in ks for _, f in client.xrange(k)]
