@@ -1,11 +1,14 @@
 """The bench's episode runners over Redis: lockstep (the kernel drives `coneqsa serve all`) and workers
 (whole episodes run by `coneqsa worker`). Both are drop-ins for ``bench.runner.run_episodes``: same
-arguments, same ``BenchRun``, results keyed by (method, scenario index) whatever the order."""
+arguments, same ``BenchRun``, results keyed by (method, scenario index) whatever the order. An entry of a
+run's reply or results stream that cannot be read is dead-lettered and reported in one line on stderr;
+the run goes on waiting for the real one."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import json
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -14,6 +17,7 @@ from coneqsa.bench.runner import BenchRun, Episode
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import dump_dataset, with_inline_scenes
 from coneqsa.dataset.schema import Dataset
+from coneqsa.errors import MessageError
 from coneqsa.methods import MethodLike, resolve
 from coneqsa.protocol.codec import decode
 from coneqsa.runtime.redis import BrokerError, DeliveryError, Keys, connect
@@ -31,9 +35,13 @@ from coneqsa.runtime.redis.workers import (
 __all__ = ["lockstep_runner", "workers_runner"]
 
 Runner = Callable[..., BenchRun]
-#: How long the bench waits without seeing any worker before it gives up (a live worker talks to Redis
-#: at least every second or so).
+#: How long the bench waits without seeing any worker before it gives up (a live worker renews its alive
+#: key every second or so).
 NO_WORKER_S = 30.0
+
+
+def _warn(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
 
 
 def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120.0) -> Runner:
@@ -59,7 +67,7 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
             name, i = job
             sc = dataset.scenarios[i]
             r = run_episode(client, keys, run, sc, configs[name], seed=seed, base_dir=base_dir, timeout_s=timeout_s,
-                            url=url, settings=config)
+                            url=url, settings=config, log=_warn)
             return Episode(name, i, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
 
         results: dict[tuple[str, int], Episode] = {j: finished[j] for j in jobs if finished and j in finished}
@@ -119,10 +127,14 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
                 for _s, entries in got or ():
                     for eid, f in entries:
                         cursor = eid
-                        ep = _episode(json.loads(f[b"meta"]), f[b"log"], dataset)
-                        if (ep.method, ep.scenario_index) in results:
+                        ep = _result(f, dataset, names)
+                        if isinstance(ep, str):
+                            _unreadable(client, keys, results_key(keys, run), eid, f, ep, url)
+                            continue
+                        key = (ep.method, ep.scenario_index)
+                        if key in results:
                             continue  # a reclaimed job that ran twice: same log, keep the first
-                        results[(ep.method, ep.scenario_index)] = ep
+                        results[key] = ep
                         if on_done:
                             on_done(ep)
         finally:
@@ -133,17 +145,36 @@ def workers_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 3600
     return run_episodes
 
 
-def _episode(meta: dict, log: bytes, dataset: Dataset) -> Episode:
-    """A worker's result as an episode; a worker that could not run the method stops the bench, naming why."""
-    name, index = str(meta["method"]), int(meta["index"])
-    sid = dataset.scenarios[index].id
-    if "error" in meta:
-        raise DeliveryError(f"{name} on {sid}: {meta['error']}")
-    if "failure" in meta:
-        return Episode(name, index, sid, (), 0, 0.0, {}, (), failure=str(meta["failure"]))
-    events = tuple(decode(line) for line in log.split(b"\n") if line)
-    return Episode(name, index, sid, events, int(meta["steps"]), float(meta["wall_s"]),
-                   {str(k): int(v) for k, v in meta["calls"].items()})
+def _result(fields: dict[bytes, bytes], dataset: Dataset, names: Sequence[str]) -> Episode | str:
+    """The episode a worker wrote on the results stream, or why the entry cannot be read. A worker that could
+    not run the method (it lacks a plugin, say) stops the bench, naming why; a plugin that raised gives the
+    episode's failure."""
+    try:
+        meta = json.loads(fields[b"meta"])
+        key = (str(meta["method"]), int(meta["index"]))
+        if key[0] not in names or not 0 <= key[1] < len(dataset.scenarios):
+            return f"a result for {key}, which this run did not ask for"
+        sid = dataset.scenarios[key[1]].id
+        if "error" in meta:
+            raise DeliveryError(f"{key[0]} on {sid}: {meta['error']}")
+        if "failure" in meta:
+            return Episode(key[0], key[1], sid, (), 0, 0.0, {}, (), failure=str(meta["failure"]))
+        events = tuple(decode(line, where="log") for line in fields[b"log"].split(b"\n") if line)
+        return Episode(key[0], key[1], sid, events, int(meta["steps"]), float(meta["wall_s"]),
+                       {str(k): int(v) for k, v in meta["calls"].items()})
+    except MessageError as exc:
+        return f"its log does not decode: {exc.problems[0] if exc.problems else exc}"
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:  # ValueError: JSON, UTF-8, numbers
+        return f"not a worker's result ({type(exc).__name__}: {str(exc)[:120]})"
+
+
+def _unreadable(client, keys: Keys, stream: str, eid: bytes, fields: dict[bytes, bytes], reason: str, url: str) -> None:
+    """Dead-letter an entry of a run's stream that cannot be read, and say so on stderr."""
+    _warn(f"bench: skipped entry {eid.decode(errors='replace')} of {stream}: {reason}")
+    payload = b" ".join(k + b"=" + v[:256] for k, v in fields.items())[:1024]
+    with translate(url, "dead-lettering a result"):
+        client.xadd(keys.dead, {"role": "bench", "stream": stream, "entry": eid, "reason": reason[:2000],
+                                "payload": payload}, maxlen=10_000, approximate=True)
 
 
 def _check_workers(client: object, keys: Keys, url: str, now: float, seen: float, missing: int,

@@ -28,11 +28,17 @@ def _say(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+# Help text is rich markup: square brackets would be read as tags, so the URL's optional parts are in words.
+_Redis = Annotated[str, typer.Option("--redis", envvar=_ENV, show_default=False,
+                   help="Redis URL: redis://host:port/db (optionally user:password@ before the host), rediss:// "
+                   "for TLS, unix:///path.sock; printed with the password as ***.")]
+_Prefix = Annotated[str, typer.Option(help="Key prefix of the deployment.")]
+
+
 def serve(
     role: Annotated[str, typer.Argument(help="A module role (memory, generator, body, parser, finishing, pool, "
                                         "planner, stopping, answering) or 'all' (one process each).")],
-    redis: Annotated[str, typer.Option("--redis", envvar=_ENV, show_default=False,
-                     help="Redis URL: redis://[user:password@]host[:port][/db], rediss:// for TLS.")],
+    redis: _Redis,
     prefix: Annotated[str, typer.Option(help="Key prefix of the deployment (coordinators must use the same).")]
     = "coneqsa",
     claim_idle_ms: Annotated[int, typer.Option(min=100, help="Reclaim a dead consumer's entries after this idle "
@@ -100,11 +106,6 @@ def _supervise(roles: list[str], url: str, extra: list[str]) -> None:
             p.kill()
 
 
-_Redis = Annotated[str, typer.Option("--redis", envvar=_ENV, show_default=False,
-                   help="Redis URL: redis://[user:password@]host[:port][/db], rediss:// for TLS.")]
-_Prefix = Annotated[str, typer.Option(help="Key prefix of the deployment.")]
-
-
 def live(
     redis: _Redis,
     scene: Annotated[int, typer.Option(help="Seed of the built-in house to explore.")] = 0,
@@ -119,7 +120,8 @@ def live(
     method: Annotated[str, typer.Option("--method", "-m", help="The method the agent runs: a name (see `coneqsa "
                                         "methods`) or a method file (*.toml).")] = "coneqsa",
 ) -> None:
-    """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask`."""
+    """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask` (one agent per
+    prefix; questions it took in and did not answer are answered by the next one)."""
     from coneqsa.methods import resolve
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
@@ -149,16 +151,20 @@ def ask(
     timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the answer.")] = 120.0,
     prefix: _Prefix = "coneqsa",
 ) -> None:
-    """Ask the live agent a question and print the answer when it comes."""
+    """Ask the live agent a question; print the answer, its confidence, how it came, and what the agent did
+    not understand of the question."""
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
-    from coneqsa.runtime.redis.live import ask as ask_question
-    from coneqsa.runtime.redis.live import check_question
+    from coneqsa.runtime.redis.live_clients import ask as ask_question
+    from coneqsa.runtime.redis.live_clients import reply_lines
+    from coneqsa.runtime.redis.live_entry import check_question
 
     opts = [c.strip() for c in choices.split(",")]
     check_question(text, opts, user)  # before connecting: a bad question is refused at once
-    letter, choice = ask_question(connect(redis), Keys(prefix), text, opts, user=user, timeout_s=timeout, url=redis)
-    print(f"{letter}: {choice}", flush=True)
+    reply = ask_question(connect(redis), Keys(prefix), text, opts, user=user, timeout_s=timeout, url=redis,
+                         report=_say)
+    for line in reply_lines(reply):
+        print(line, flush=True)
 
 
 def watch(
@@ -170,11 +176,11 @@ def watch(
     """Print arrivals, priorities, selections, preemptions and answers of the live agent as they happen."""
     from coneqsa.runtime.redis._client import connect
     from coneqsa.runtime.redis._keys import Keys
-    from coneqsa.runtime.redis.live import watch as watch_events
+    from coneqsa.runtime.redis.live_clients import watch as watch_events
 
     with contextlib.suppress(KeyboardInterrupt):
         watch_events(connect(redis), Keys(prefix), say=lambda line: print(line, flush=True), timeout_s=timeout,
-                     url=redis, steps=steps)
+                     url=redis, steps=steps, report=_say)
 
 
 def worker(
