@@ -160,3 +160,52 @@ def test_a_plugin_that_raises_fails_its_episode_naming_itself_and_the_others_fin
     assert [e.failure is not None for e in failed] == [True, True]
     assert "pool implementation 'exploding' (plugin) raised ZeroDivisionError in scores()" in failed[0].failure
     assert all(e.failure is None and e.events for e in run.by_method("explore-eqa"))
+
+
+def test_the_built_in_implementations_pass_their_conformance_checks() -> None:
+    from coneqsa.methods import checker
+    from coneqsa.modules.answering import BestChoice
+    from coneqsa.modules.scheduling import FifoScheduler, PriorityScheduler
+    from coneqsa.modules.stopping import ConfidenceStop
+
+    checker.check_scheduler(PriorityScheduler)
+    checker.check_scheduler(FifoScheduler)
+    checker.check_stop_rule(ConfidenceStop)
+    checker.check_answer_rule(BestChoice)
+
+
+def test_the_conformance_checks_catch_what_breaks_a_protocol() -> None:
+    from coneqsa.errors import ConformanceError
+    from coneqsa.methods import checker
+    from coneqsa.modules.scheduling import PriorityScheduler
+
+    class Forgetful(PriorityScheduler):
+        def scores(self, view):
+            return dict(list(super().scores(view).items())[:1])
+
+    class Restless(PriorityScheduler):
+        calls = 0
+
+        def scores(self, view):
+            Restless.calls += 1
+            return {q.qid: float(Restless.calls) for q in view.questions}
+
+    class Chatty:
+        def due(self, progress):
+            return 1
+
+        def decide(self, case):
+            return ""
+
+    class Padder:
+        def choose(self, case):
+            return "D" if len(case.question.choices) < 4 else "E", 0.5
+
+    with pytest.raises(ConformanceError, match="scores"):
+        checker.check_scheduler(Forgetful)
+    with pytest.raises(ConformanceError, match="other scores"):
+        checker.check_scheduler(Restless)
+    with pytest.raises(ConformanceError, match="must return a bool"):
+        checker.check_stop_rule(Chatty)
+    with pytest.raises(ConformanceError, match="not one of the question's choices"):
+        checker.check_answer_rule(Padder)

@@ -110,3 +110,13 @@ def test_embedded_redis_lockstep_and_workers_give_the_same_bytes(tmp_path: Path)
         assert got.keys() == want.keys(), name
         assert [f for f in want if want[f] != got[f]] == [], name
     shutil.rmtree(tmp_path / "redis", ignore_errors=True)
+
+
+def test_the_plugins_classes_pass_coneqsas_conformance_checks() -> None:
+    from coneqsa.methods.checker import check_scheduler, check_stop_rule
+
+    from coneqsa_example_plugin.scheduler import CheapestFirst, CheapestFirstParams
+    from coneqsa_example_plugin.stopping import MarginParams, MarginStop
+
+    check_scheduler(lambda: CheapestFirst(CheapestFirstParams()))
+    check_stop_rule(lambda: MarginStop(MarginParams()))
