@@ -17,6 +17,7 @@ if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
     pytest.importorskip("redis", reason="the redis extra is not installed")
 
 from coneqsa.dataset.generator import generate_dataset
+from coneqsa.methods import resolve
 from coneqsa.modules.parser import ParserModule
 from coneqsa.protocol.codec import encode
 from coneqsa.protocol.messages import QuestionAsked, Tick
@@ -44,7 +45,7 @@ def kit():
 def _episode(client, keys: Keys, run: str) -> tuple[EpisodeConfig, list[QuestionAsked]]:
     """An episode config in Redis, and two of its questions as the coordinator would stamp them."""
     sc = generate_dataset("test", 1, 0).scenarios[0]
-    cfg = EpisodeConfig(method="coneqsa", seed=0, scenario=sc)
+    cfg = EpisodeConfig.of(resolve("coneqsa"), sc, 0)
     client.set(keys.episode(run, cfg.episode), cfg.model_dump_json())
     qs = [QuestionAsked(t=0.0, qid=f"q{i}", text=q.text, choices=q.choices, id=f"{cfg.episode}#{i}",
                         episode=cfg.episode) for i, q in enumerate(sc.questions[:2])]

@@ -23,7 +23,7 @@ if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
 
 from coneqsa.bench.redis_runners import lockstep_runner
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import METHODS, method
+from coneqsa.methods import METHODS, method, resolve
 from coneqsa.protocol.codec import encode, to_line
 from coneqsa.protocol.messages import QuestionAsked
 from coneqsa.runtime.assembly import MODULE_ROLES
@@ -142,7 +142,7 @@ def test_a_message_delivered_twice_changes_nothing_twice_and_a_new_consumer_repl
     """The parser handles a question once; the same entry again leaves its state as it was; a fresh
     consumer of the role (a restart) rebuilds the same state from the episode's input log."""
     keys, run, sc = Keys("dup"), "r1", dataset.scenarios[0]
-    cfg = EpisodeConfig(method="coneqsa", seed=0, scenario=sc)
+    cfg = EpisodeConfig.of(resolve("coneqsa"), sc, 0)
     client.set(keys.episode(run, cfg.episode), cfg.model_dump_json())
     first = Service("parser", client, keys, config=ServiceConfig(block_ms=50), toolkit=kit, consumer="a")
     stream = keys.stream("question_asked")

@@ -12,7 +12,7 @@ if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
     pytest.importorskip("redis", reason="the redis extra is not installed")
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import method
+from coneqsa.methods import method, resolve
 from coneqsa.protocol.codec import encode, to_line
 from coneqsa.protocol.messages import QuestionAsked
 from coneqsa.runtime.embedded import Toolkit, run_scenario
@@ -84,7 +84,7 @@ def test_an_acl_user_limited_to_the_prefix_runs_a_service_and_its_password_never
         assert "s3cret-pw" not in str(denied.value) and "alice:***@" in str(denied.value)
         keys, run = Keys("acl"), "r1"
         sc = generate_dataset("test", 1, 0).scenarios[0]
-        cfg = EpisodeConfig(method="coneqsa", seed=0, scenario=sc)
+        cfg = EpisodeConfig.of(resolve("coneqsa"), sc, 0)
         client.set(keys.episode(run, cfg.episode), cfg.model_dump_json())
         svc = Service("parser", client, keys, config=ServiceConfig(block_ms=50), toolkit=kit, url=url)
         q = sc.questions[0]

@@ -11,13 +11,14 @@ from coneqsa.dataset.schema import DUMMY_CHOICE
 from coneqsa.modules.parser import ParserModule
 from coneqsa.protocol.messages import QuestionAsked, QuestionParsed
 from coneqsa.reasoning.parsing import Parser
+from coneqsa.reasoning.port import SeparateRoles
 from coneqsa.reasoning.understanding import Understanding
 
 
 @pytest.fixture(scope="module")
 def read():
     """``notes`` of a question as the live agent's Parser module reads it (choices padded, as live pads them)."""
-    module, understanding = ParserModule(Parser()), Understanding()
+    module, understanding = ParserModule(SeparateRoles(Parser())), Understanding()
 
     def notes(text: str, choices: tuple[str, ...] = ("Yes", "No")) -> tuple[str, ...]:
         padded = (*choices, *[DUMMY_CHOICE] * (4 - len(choices)))
