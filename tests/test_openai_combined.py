@@ -18,11 +18,12 @@ pytest.importorskip("pytest_httpserver")
 
 from werkzeug import Request, Response
 
-from coneqsa.config.models import ConeqsaConfig, RoleSettings
+from coneqsa.config.models import CircuitSettings, ConeqsaConfig, RoleSettings
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.reasoning.checker import check_reasoner, sample_requests
 from coneqsa.reasoning.dependencies import infer_dependencies
 from coneqsa.reasoning.openai.backends import REASONING_ROLES, ModelBackends
+from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN
 from coneqsa.reasoning.openai.caller import CallSink
 from coneqsa.reasoning.openai.testing import completion, symbolic_completion
 from coneqsa.reasoning.parsing import Parser
@@ -138,8 +139,11 @@ def test_a_malformed_combined_reply_is_retried_then_every_part_falls_back(httpse
     got = _understood(_models(_config(httpserver.url_for("/v1"), max_retries=1)), sink)
     assert got == _separately()  # symbolic parse, the classifier, the rule
     records = sink.drain()
-    assert all(r["faults"] == ("malformed", "malformed") and r["fallback"] == "malformed" for r in records)
-    assert len(httpserver.log) == 2 * len(records)
+    failures = CircuitSettings().failures  # then the server's circuit is open: garbage counts as no reply
+    tried, refused = records[:failures], records[failures:]
+    assert all(r["faults"] == ("malformed", "malformed") and r["fallback"] == "malformed" for r in tried)
+    assert refused and all(r["fallback"] == CIRCUIT_OPEN for r in refused)
+    assert len(httpserver.log) == 2 * failures
 
 
 # ----------------------------------------------------------------------------------- stop_recheck

@@ -65,30 +65,30 @@ def test_the_breaker_opens_after_k_failures_probes_once_and_closes_on_a_reply():
     b = CircuitBreaker(failures=3, cooldown_s=10.0, clock=clock)
     for _ in range(2):
         assert b.permit() == "call"
-        b.record("call", alive=False)
+        b.record("call", ok=False)
     assert not b.is_open
-    b.record(b.permit(), alive=False)
+    b.record(b.permit(), ok=False)
     assert b.is_open and b.permit() == "refuse"
     clock.now += 9.9
     assert b.permit() == "refuse"
     clock.now += 0.2
     assert b.permit() == "probe"
     assert b.permit() == "refuse"  # one probe at a time
-    b.record("probe", alive=False)  # still dead: another whole cool-down
+    b.record("probe", ok=False)  # still dead: another whole cool-down
     assert b.is_open and b.permit() == "refuse"
     clock.now += 10.0
     assert b.permit() == "probe"
-    b.record("probe", alive=True)
+    b.record("probe", ok=True)
     assert not b.is_open and b.permit() == "call"
-    b.record("call", alive=True)
-    b.record(b.permit(), alive=False)
+    b.record("call", ok=True)
+    b.record(b.permit(), ok=False)
     assert not b.is_open  # the count of consecutive failures restarted at the reply
 
 
 def test_a_disabled_breaker_always_calls():
     b = CircuitBreaker(failures=1, cooldown_s=1.0, enabled=False)
     for _ in range(5):
-        b.record(b.permit(), alive=False)
+        b.record(b.permit(), ok=False)
     assert b.permit() == "call" and not b.is_open
 
 

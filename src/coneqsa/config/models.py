@@ -38,7 +38,8 @@ class RoleSettings(_Frozen):
     """One reasoning role: the embedded symbolic reasoner, or a model behind an OpenAI-compatible API.
 
     ``api_key_env`` is the NAME of the environment variable holding the key, never the key itself;
-    leave it out for a local server that takes no key.
+    leave it out for a local server that takes no key. ``max_retry_after_s`` bounds the wait a 429 or 503
+    asks for with Retry-After: a longer one is not waited for (the call falls back at once).
     """
 
     backend: Literal["symbolic", "openai"] = "symbolic"
@@ -49,6 +50,7 @@ class RoleSettings(_Frozen):
     timeout_s: float = Field(60.0, gt=0.0)
     concurrency: int = Field(4, ge=1)
     max_retries: int = Field(3, ge=0)
+    max_retry_after_s: float = Field(10.0, ge=0.0, allow_inf_nan=False)
 
     @property
     def endpoint(self) -> tuple[str, str, str | None]:
@@ -64,9 +66,10 @@ class CacheSettings(_Frozen):
 
 
 class CircuitSettings(_Frozen):
-    """The circuit breaker of each model server: after ``failures`` consecutive calls that got no reply
-    (after their retries), calls to that server fall back at once for ``cooldown_s`` seconds; then one
-    probe request decides whether it is back. ``enabled = false`` always asks the server."""
+    """The circuit breaker of each model server: after ``failures`` consecutive calls that got no usable
+    reply (after their retries: no answer, or answers that fail validation), calls to that server fall back
+    at once for ``cooldown_s`` seconds; then one probe request decides whether it is back. ``enabled =
+    false`` always asks the server."""
 
     enabled: bool = True
     failures: int = Field(3, ge=1)

@@ -47,7 +47,7 @@ _MODEL_ROLES = (*REASONING_ROLES, "captions")
 def _endpoint(r: RoleSettings) -> Endpoint:
     return Endpoint(base_url=r.base_url or "", model=r.model or "", api_key_env=r.api_key_env,
                     temperature=r.temperature, timeout_s=r.timeout_s, max_retries=r.max_retries,
-                    concurrency=r.concurrency)
+                    concurrency=r.concurrency, max_retry_after_s=r.max_retry_after_s)
 
 
 class ModelBackends:

@@ -1,11 +1,14 @@
 """A circuit breaker per model server, so that a dead server costs a few requests, not a run's worth.
 
-After ``failures`` consecutive calls whose every request failed on the way (HTTP 429/5xx, timeouts,
-lost connections, after the retries), the server's circuit opens: for ``cooldown_s`` seconds every
-call to it goes straight to the symbolic fallback (fault ``circuit-open``) without a request. Then
-one call is let through as a probe, with a single request and no retries (half-open): a usable reply
-closes the circuit, a failure opens it for another cool-down. A reply that arrives but fails
-validation shows the server alive, so it does not count as a failure. The clock is injected.
+After ``failures`` consecutive calls that ended without a usable reply (after their retries: every
+request failed on the way, with HTTP 429/5xx, a timeout or a lost connection, or its replies were not
+JSON, broke the schema or named no valid option), the server's circuit opens: for ``cooldown_s``
+seconds every call to it goes straight to the symbolic fallback (fault ``circuit-open``) without a
+request. Then one call is let through as a probe, with a single request and no retries (half-open): a
+usable reply closes the circuit, a failure opens it for another cool-down. A server that answers only
+garbage is as useless as a dead one, and as slow to ask, so it counts the same; a rate limit the
+caller could wait out (Retry-After within its bound) ends in a usable reply and counts as none.
+The clock is injected.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ class _State:
 
 
 class CircuitBreaker:
-    """Thread-safe: ``permit()`` before a call, then ``record(permit, server_alive)`` after it."""
+    """Thread-safe: ``permit()`` before a call, then ``record(permit, ok=...)`` after it."""
 
     def __init__(self, failures: int = 3, cooldown_s: float = 30.0, *, enabled: bool = True,
                  clock: Callable[[], float] = time.monotonic) -> None:
@@ -61,15 +64,15 @@ class CircuitBreaker:
             s.probing = True
             return "probe"
 
-    def record(self, permit: Permit, *, alive: bool) -> None:
-        """The outcome of a permitted call: ``alive`` when some request got a reply from the server."""
+    def record(self, permit: Permit, *, ok: bool) -> None:
+        """The outcome of a permitted call: ``ok`` when it got a usable reply (one that validated)."""
         if not self.enabled or permit == "refuse":
             return
         with self._lock:
             s = self._s
             if permit == "probe":
                 s.probing = False
-            if alive:
+            if ok:
                 s.consecutive, s.open_until = 0, None
                 return
             s.consecutive += 1

@@ -4,8 +4,12 @@
 reasoner (the caller does that). Every call leaves one ``ModelCall`` record in the sink, with the
 faults met on the way and the fallback reason; the runtime moves the records into the episode log.
 A request is retried (up to ``max_retries`` times) on a retryable transport fault and on a reply
-that fails validation; the wait between tries comes from ``backoff_s`` through the injected ``sleep``.
-The client's circuit breaker (``breaker.py``) may answer a call without a request (``circuit-open``).
+that fails validation, after ``backoff_s`` (or a 503's Retry-After) through the injected ``sleep``. A
+429 with Retry-After is rate limiting, not a fault of the server: it is waited out without spending a
+retry (each wait the longer of Retry-After and the backoff), while the call's waits stay within the
+endpoint's ``max_retry_after_s`` in all; one that would go past it ends the call (fallback ``429``).
+The client's circuit breaker (``breaker.py``) may answer a call without a request (``circuit-open``);
+each call that tried tells it whether it ended with a usable reply.
 A combined request (several roles in one reply) validates to ``Parts``: a part that breaks its role's
 rules falls back alone, without a retry, and the record's ``fallback`` names it (``urgency:off-schema``).
 """
@@ -76,6 +80,35 @@ class CallSink:
         return out
 
 
+@dataclass(slots=True)
+class _Tries:
+    """What one call has left of its retries and of its wait for Retry-After; each method gives the wait
+    before the next request, or None when the call must stop."""
+
+    retries: int
+    wait_left: float
+    rng: random.Random
+    spent: int = 0
+    rate_waits: int = 0
+
+    def after_rate_limit(self, retry_after_s: float) -> float | None:
+        self.rate_waits += 1
+        wait = max(retry_after_s, backoff_s(self.rate_waits, self.rng))
+        if wait > self.wait_left:
+            return None
+        self.wait_left -= wait
+        return wait
+
+    def after_fault(self, retry_after_s: float | None = None) -> float | None:
+        if self.spent >= self.retries:
+            return None
+        self.spent += 1
+        if retry_after_s is not None and retry_after_s <= self.wait_left:
+            self.wait_left -= retry_after_s
+            return retry_after_s
+        return backoff_s(self.spent, self.rng)
+
+
 class RoleCaller:
     """Calls one role's model through ``client`` with its prompt and schema (see the module docstring)."""
 
@@ -111,9 +144,10 @@ class RoleCaller:
                 sink.count("model_circuit_open")
                 entry = CacheEntry(None, (CIRCUIT_OPEN,), 0, 0, 0, 0.0)
             else:
-                retries = 0 if permit == "probe" else self.client.endpoint.max_retries
-                value, entry, replied = self._request(message, validate, sink, retries)
-                self.client.breaker.record(permit, alive=replied)
+                probe = permit == "probe"  # one request: no retry, no wait
+                tries = _Tries(0 if probe else ep.max_retries, 0.0 if probe else ep.max_retry_after_s, self._rng)
+                value, entry = self._request(message, validate, sink, tries)
+                self.client.breaker.record(permit, ok=value is not None)
             self.cache.put(key, entry)  # a failure is an outcome too: a replay must log it the same
         fallback = None if value is not None else (entry.faults[-1] if entry.faults else "no-reply")
         faults = entry.faults
@@ -139,20 +173,18 @@ class RoleCaller:
             return None
 
     def _request(self, message: Rendered, validate: Callable[[str], T], sink: CallSink,
-                 retries: int) -> tuple[T | None, CacheEntry, bool]:
-        """The call's value (None: fall back), its cache entry, and whether any request got a reply."""
+                 tries: _Tries) -> tuple[T | None, CacheEntry]:
+        """The call's value (None: fall back) and its cache entry."""
         messages = [{"role": "system", "content": self.prompt.system}, {"role": "user", "content": message.content()}]
         faults: list[str] = []
         attempts = p_tok = c_tok = 0
         latency = 0.0
         reply: str | None = None
         value: T | None = None
-        retry_after: float | None = None
-        replied = False
-        for attempt in range(retries + 1):
-            if attempt:
-                self._sleep(backoff_s(attempt, self._rng, retry_after_s=retry_after))
-            retry_after = None
+        wait: float | None = None
+        while True:
+            if wait is not None:
+                self._sleep(wait)
             attempts += 1
             sink.count("model_requests")
             t0 = time.perf_counter()
@@ -161,21 +193,23 @@ class RoleCaller:
             except ModelTransportError as exc:
                 latency += time.perf_counter() - t0
                 faults.append(exc.fault)
-                retry_after = exc.retry_after_s
-                if not exc.retryable:
-                    break
-                continue
+                if exc.rate_limited:
+                    wait = tries.after_rate_limit(exc.retry_after_s or 0.0)
+                else:
+                    wait = tries.after_fault(exc.retry_after_s) if exc.retryable else None
             except ModelReplyError as exc:
                 latency += time.perf_counter() - t0
                 faults.append(exc.fault)
-                replied = True
-                continue
-            replied = True
-            latency += raw.latency_s
-            p_tok += raw.prompt_tokens
-            c_tok += raw.completion_tokens
-            value = self._validated(raw.text, validate, faults)
-            if value is not None:
-                reply = raw.text
+                wait = tries.after_fault()
+            else:
+                latency += raw.latency_s
+                p_tok += raw.prompt_tokens
+                c_tok += raw.completion_tokens
+                value = self._validated(raw.text, validate, faults)
+                if value is not None:
+                    reply = raw.text
+                    break
+                wait = tries.after_fault()
+            if wait is None:
                 break
-        return value, CacheEntry(reply, tuple(faults), attempts, p_tok, c_tok, latency), replied
+        return value, CacheEntry(reply, tuple(faults), attempts, p_tok, c_tok, latency)

@@ -2,14 +2,18 @@
 
 The ``openai`` client is imported lazily (``pip install 'coneqsa[openai]'``) and its own retries are
 off: ``ChatClient.send`` sends exactly one request and translates every failure into a
-``ModelTransportError`` (``retryable`` for 429, 5xx, timeouts and lost connections) or returns the raw
-reply text. ``backoff_s`` gives the wait before a retry: the server's Retry-After when it sent one,
-else exponential backoff with jitter drawn from a seeded generator. The API key is read from the
-named environment variable when the client is built and is never logged, cached or put in an error.
+``ModelTransportError`` (``retryable`` for 429, 5xx, timeouts and lost connections) or a
+``ModelReplyError`` (a body that is not JSON, or JSON that is not a chat completion), or returns the raw
+reply text: no exception of the ``openai`` client or of a JSON decoder leaves it. ``backoff_s`` is the
+exponential backoff with jitter (drawn from a seeded generator) between retries; a 429 or 503 carries
+the server's Retry-After. The API key is read from the named environment variable when the client
+is built and is never logged, cached or put in an error.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import random
 import threading
@@ -36,6 +40,7 @@ class Endpoint:
     timeout_s: float = 60.0
     max_retries: int = 3
     concurrency: int = 4
+    max_retry_after_s: float = 10.0  # the most one call waits in all for the server's Retry-After
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,12 +53,9 @@ class RawReply:
     latency_s: float
 
 
-def backoff_s(attempt: int, rng: random.Random, *, retry_after_s: float | None = None,
-              base_s: float = 0.5, cap_s: float = 30.0) -> float:
-    """The wait before retry number ``attempt`` (from 1): Retry-After when given (capped), else
-    ``base_s * 2**(attempt-1)`` with full jitter in [50%, 100%] of it."""
-    if retry_after_s is not None:
-        return min(max(retry_after_s, 0.0), cap_s)
+def backoff_s(attempt: int, rng: random.Random, *, base_s: float = 0.5, cap_s: float = 30.0) -> float:
+    """The exponential backoff before retry number ``attempt`` (from 1): ``base_s * 2**(attempt-1)``,
+    capped at ``cap_s``, with full jitter in [50%, 100%] of it (the caller weighs Retry-After against it)."""
     full = min(base_s * 2 ** (attempt - 1), cap_s)
     return full * (0.5 + 0.5 * rng.random())
 
@@ -67,13 +69,39 @@ def _openai() -> Any:
 
 
 def _retry_after(headers: Mapping[str, str] | None) -> float | None:
+    """The wait in seconds a 429 or 503 asks for (``retry-after-ms``, else ``retry-after`` in seconds);
+    None when absent or not a finite number >= 0 (an HTTP date is not read: it would need the wall clock)."""
     if not headers:
         return None
-    raw = headers.get("retry-after")
+    for name, scale in (("retry-after-ms", 0.001), ("retry-after", 1.0)):
+        raw = headers.get(name)
+        try:
+            value = float(raw) * scale if raw is not None else None
+        except ValueError:
+            value = None
+        if value is not None and math.isfinite(value) and value >= 0:
+            return value
+    return None
+
+
+def _reply_text(resp: Any) -> str:
+    """The text of the first choice of a chat completion, or ``ModelReplyError`` ("malformed") when the
+    server's JSON is not one (the client does not validate it: any shape may arrive)."""
     try:
-        return float(raw) if raw is not None else None
-    except ValueError:
-        return None
+        text = resp.choices[0].message.content
+    except (AttributeError, IndexError, KeyError, TypeError):
+        text = None
+    if not isinstance(text, str):
+        raise ModelReplyError("the reply is not a chat completion with text content", "malformed")
+    return text
+
+
+def _tokens(usage: Any, name: str) -> int:
+    """A usage count, 0 when the server left it out or sent something that is not a count."""
+    value = getattr(usage, name, 0)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        return 0
+    return int(value)
 
 
 class ChatClient:
@@ -124,11 +152,16 @@ class ChatClient:
         except oa.APIResponseValidationError:
             raise ModelReplyError(f"{self.endpoint.model}: the response is not a chat completion", "malformed") \
                 from None
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):  # the body, decoded by the client
+            raise ModelReplyError(f"{self.endpoint.model}: the response body from {self.endpoint.base_url} is not "
+                                  "JSON", "malformed") from None
+        except oa.OpenAIError as exc:  # any other failure of the client: ours, named, not retried
+            raise ModelTransportError(f"{self.endpoint.model}: {type(exc).__name__} from {self.endpoint.base_url}",
+                                      "client-error", retryable=False) from None
         latency = time.perf_counter() - t0
-        choices = getattr(resp, "choices", None)
-        text = choices[0].message.content if choices else None
-        if not isinstance(text, str):
-            raise ModelReplyError(f"{self.endpoint.model}: the reply has no text content", "malformed")
+        try:
+            text = _reply_text(resp)
+        except ModelReplyError as exc:
+            raise ModelReplyError(f"{self.endpoint.model}: {exc}", exc.fault) from None
         usage = getattr(resp, "usage", None)
-        return RawReply(text, int(getattr(usage, "prompt_tokens", 0) or 0),
-                        int(getattr(usage, "completion_tokens", 0) or 0), latency)
+        return RawReply(text, _tokens(usage, "prompt_tokens"), _tokens(usage, "completion_tokens"), latency)

@@ -33,6 +33,11 @@ class ModelTransportError(ModelError):
         self.retryable = retryable
         self.retry_after_s = retry_after_s
 
+    @property
+    def rate_limited(self) -> bool:
+        """An HTTP 429 that said when to come back: the server is alive and asks for a wait."""
+        return self.fault == "429" and self.retry_after_s is not None
+
 
 class ModelReplyError(ModelError):
     """A reply arrived but cannot be used: not JSON ("malformed"), off the schema ("off-schema"), or

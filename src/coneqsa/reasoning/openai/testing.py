@@ -4,7 +4,10 @@ reasoner would, by decoding the request's JSON data block and running the offlin
 ``symbolic_completion(body)`` turns one request body into a chat completion (role from the
 ``response_format`` schema name and the system prompt); ``SymbolicServer`` serves it over HTTP on
 loopback (stdlib ``http.server``, threaded), or answers every request with one HTTP status
-(``fail_status=500``) to exercise the fallbacks. Token counts are a rough 4 characters per token.
+(``fail_status=500``) to exercise the fallbacks. ``garbage_completion`` is the opposite double: a
+well-formed chat completion whose content no role can use (``GARBAGE`` kinds: text that is not JSON, JSON
+off every role's schema, letters outside the question's options). Token counts are a rough 4
+characters per token.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from dataclasses import replace
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
+from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import QuestionView
 from coneqsa.reasoning.dependencies import infer_dependencies
 from coneqsa.reasoning.openai.render import assess_snapshots, data_block, unpack_evidence
@@ -25,10 +29,13 @@ from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.reasoning.urgency import UrgencyClassifier
 from coneqsa.reasoning.vocabulary import split_inline_choices
 
-__all__ = ["SymbolicServer", "completion", "request_role", "request_text", "symbolic_completion"]
+__all__ = ["GARBAGE", "SymbolicServer", "completion", "garbage_completion", "request_role", "request_text",
+           "symbolic_completion"]
 
 _ROLES = ("finishing", "stopping", "answering", "frontier_relevance", "parse", "urgency", "dependencies", "captions",
           "understand", "stop_recheck")
+#: The kinds of unusable content ``garbage_completion`` gives, and the fault each is recorded as.
+GARBAGE: dict[str, str] = {"text": "malformed", "schema": "off-schema", "letter": "invalid-option"}
 
 
 def request_text(body: dict) -> str:
@@ -118,6 +125,34 @@ def symbolic_completion(body: dict, _cache: dict[str, _Symbolic] = {}) -> dict: 
     if "r" not in _cache:
         _cache["r"] = _Symbolic()
     return _cache["r"].answer(body)
+
+
+def _outside(question: dict) -> str:
+    """A letter the question does not offer: a padding option's, else one past the last."""
+    pads = [LETTERS[i] for i, c in enumerate(question["choices"]) if c.strip() == DUMMY_CHOICE]
+    return pads[0] if pads else "E"
+
+
+def garbage_completion(body: dict, kind: str) -> dict:
+    """A chat completion whose content fails validation for the request's role: ``kind`` "text" (not
+    JSON), "schema" (an object of none of the role's fields) or "letter" (each question answered with a
+    letter outside its options: "invalid-option", or "off-schema" where only "E" is outside; a role that
+    answers no question gets the "schema" garbage)."""
+    if kind == "text":
+        return completion("I think the answer is probably A.", body)
+    role = request_role(body)
+    if kind == "letter" and role in ("finishing", "stopping", "answering", "stop_recheck"):
+        data = data_block(request_text(body))
+        answers = {x["question"]["qid"]: {"qid": x["question"]["qid"], "letter": _outside(x["question"]),
+                                          "confidence": 0.9, "reason": "sure"} for x in data["questions"]}
+        if role == "stop_recheck":
+            out: dict = {r: {"answers": [answers[q] for q in qids]} for r, qids in data["roles"].items()}
+        else:
+            out = {"answers": list(answers.values())}
+        return completion(json.dumps(out), body)
+    if kind not in GARBAGE:
+        raise ValueError(f"unknown garbage kind {kind!r}; known: {', '.join(GARBAGE)}")
+    return completion(json.dumps({"answer": "A", "note": "not what was asked"}), body)
 
 
 class SymbolicServer:
