@@ -104,14 +104,14 @@ def test_good_replies_on_every_role_give_the_embedded_answers(httpserver, scenar
 
 def test_429_with_retry_after_then_success(httpserver, scenario, embedded):
     httpserver.expect_oneshot_request(PATH).respond_with_json({"error": {"message": "slow down"}}, status=429,
-                                                               headers={"Retry-After": "7"})
+                                                               headers={"Retry-After": "4"})
     httpserver.expect_request(PATH).respond_with_handler(_delegate)
     sleeps = _Sleeps()
     got = _run(scenario, _config(httpserver.url_for("/v1")), sleeps)
     _complete(got, scenario)
     first = _calls(got, "answering")[0]
     assert first.faults == ("429",) and first.attempts == 2 and first.fallback is None
-    assert sleeps == [7.0]
+    assert sleeps == [4.0]
     assert _answers(got) == _answers(embedded)
 
 

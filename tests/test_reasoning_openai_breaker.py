@@ -85,6 +85,17 @@ def test_the_breaker_opens_after_k_failures_probes_once_and_closes_on_a_reply():
     assert not b.is_open  # the count of consecutive failures restarted at the reply
 
 
+def test_a_rate_limit_the_call_could_not_wait_out_opens_the_circuit_at_once():
+    clock = _Clock()
+    b = CircuitBreaker(failures=3, cooldown_s=10.0, clock=clock)
+    b.record(b.permit(), ok=False, rate_limited=True)
+    assert b.is_open and b.permit() == "refuse"
+    clock.now += 10.0
+    assert b.permit() == "probe"
+    b.record("probe", ok=True)
+    assert not b.is_open
+
+
 def test_a_disabled_breaker_always_calls():
     b = CircuitBreaker(failures=1, cooldown_s=1.0, enabled=False)
     for _ in range(5):

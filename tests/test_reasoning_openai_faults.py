@@ -39,7 +39,7 @@ def _delegate(request: Request) -> Response:
 
 
 def _run(scenario, url: str, *, roles=("answering",), max_retries: int = 2, failures: int = 3,
-         max_retry_after_s: float = 10.0, sleeps: _Sleeps | None = None):
+         max_retry_after_s: float = 5.0, sleeps: _Sleeps | None = None):
     rs = RoleSettings(backend="openai", base_url=url, model="test-model", max_retries=max_retries,
                       max_retry_after_s=max_retry_after_s)
     cfg = ConeqsaConfig(roles={r: rs for r in roles}, circuit_breaker=CircuitSettings(failures=failures))
@@ -85,8 +85,11 @@ def test_a_server_answering_garbage_opens_the_circuit(httpserver, scenario, embe
                                  content_type="application/json"))
     roles = ASSESS_ROLES if kind == "letter" else REASONING_ROLES
     failures, retries = 3, 2
-    got = _run(scenario, httpserver.url_for("/v1"), roles=roles, max_retries=retries, failures=failures)
+    sleeps = _Sleeps()
+    got = _run(scenario, httpserver.url_for("/v1"), roles=roles, max_retries=retries, failures=failures,
+               sleeps=sleeps)
     assert _answers(got) == _answers(embedded)
+    assert sleeps == []  # a reply that arrived is asked again at once: waiting would not mend it
     calls = _calls(got)
     assert len(calls) > 10 * failures
     # K calls tried with all their retries; then the circuit stays open (the clock never moves)
@@ -107,27 +110,28 @@ def _rate_limited(httpserver, times: int, retry_after: str) -> None:
 
 
 def test_a_429_with_retry_after_is_waited_out_without_spending_a_retry_or_opening(httpserver, scenario, embedded):
-    _rate_limited(httpserver, 3, "2")
+    _rate_limited(httpserver, 2, "2")
     sleeps = _Sleeps()
     # no retries, and a breaker that opens on the first failed call: only waiting can save the call
     got = _run(scenario, httpserver.url_for("/v1"), max_retries=0, failures=1, sleeps=sleeps)
     first, *rest = _calls(got)
-    assert first.faults == ("429",) * 3 and first.attempts == 4 and first.fallback is None
-    assert sleeps == [2.0, 2.0, 2.0]
+    assert first.faults == ("429",) * 2 and first.attempts == 3 and first.fallback is None
+    assert sleeps == [2.0, 2.0]  # 4 s of the default 5
     assert all(c.fallback is None and c.attempts == 1 for c in rest)  # never opened
     assert _answers(got) == _answers(embedded)
 
 
-def test_an_absurd_retry_after_is_not_waited_for(httpserver, scenario, embedded):
+def test_an_absurd_retry_after_is_not_waited_for_and_opens_the_circuit(httpserver, scenario, embedded):
     httpserver.expect_request(PATH).respond_with_json({"error": {"message": "come back tomorrow"}}, status=429,
                                                       headers={"Retry-After": "86400"})
     sleeps = _Sleeps()
     got = _run(scenario, httpserver.url_for("/v1"), max_retries=3, failures=3, sleeps=sleeps)
     assert sleeps == []  # nothing waited, let alone a day
-    calls = _calls(got)
-    assert [c.fallback for c in calls[:3]] == ["429"] * 3 and all(c.attempts == 1 for c in calls[:3])
-    assert {c.fallback for c in calls[3:]} == {CIRCUIT_OPEN}  # then the breaker counted it: open
-    assert len(httpserver.log) == 3
+    first, *rest = _calls(got)
+    assert first.fallback == "429" and first.attempts == 1
+    # the server asked not to be called for now: the circuit opens at once, not after 3 such calls
+    assert rest and {c.fallback for c in rest} == {CIRCUIT_OPEN}
+    assert len(httpserver.log) == 1
     assert _answers(got) == _answers(embedded)
 
 
@@ -135,11 +139,11 @@ def test_rate_limit_waits_stop_at_the_bound(httpserver, scenario, embedded):
     httpserver.expect_request(PATH).respond_with_json({"error": {"message": "rate limited"}}, status=429,
                                                       headers={"Retry-After": "3"})
     sleeps = _Sleeps()
-    got = _run(scenario, httpserver.url_for("/v1"), max_retries=5, failures=2, max_retry_after_s=7.0,
-               sleeps=sleeps)
-    calls = _calls(got)
-    # each call waits 3 s twice (6 of its 7 s), then a third wait would pass the bound: it falls back
-    assert [c.attempts for c in calls[:2]] == [3, 3] and [c.fallback for c in calls[:2]] == ["429", "429"]
-    assert sleeps == [3.0, 3.0] * 2 and sum(sleeps) <= 2 * 7.0
-    assert {c.fallback for c in calls[2:]} == {CIRCUIT_OPEN}
+    got = _run(scenario, httpserver.url_for("/v1"), max_retries=5, max_retry_after_s=7.0, sleeps=sleeps)
+    first, *rest = _calls(got)
+    # the call waits 3 s twice (6 of its 7 s); a third wait would pass the bound: it falls back, and the
+    # circuit opens (a rate limit it cannot wait out), its retries unspent
+    assert first.attempts == 3 and first.faults == ("429",) * 3 and first.fallback == "429"
+    assert sleeps == [3.0, 3.0]
+    assert rest and {c.fallback for c in rest} == {CIRCUIT_OPEN}
     assert _answers(got) == _answers(embedded)

@@ -5,18 +5,22 @@ Only methods whose episodes ran roles on models get an entry, so the default (sy
 summary is unchanged. Calls and tokens come from the logs (a replayed run shows the recorded
 figures); ``requests_sent`` and ``cache_hits`` from the run's counters (a replayed run sends none; on a
 cold cache, requests are calls plus retries, less calls that a cache hit or an open circuit answered).
-A combined request (``understand``, ``stop_recheck``) is one call of its own role.
+A combined request (``understand``, ``stop_recheck``) is one call of its own role. ``fallback_count``
+sums a run's fallbacks over its methods, for the warning (and the limit) of ``coneqsa bench`` and
+``run``: a run whose model calls fell back must not pass for one that asked its models.
 """
 
 from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 from coneqsa.bench.runner import BenchRun, Episode, event_types
+from coneqsa.errors import ConEQsAError
 
-__all__ = ["model_call_summary"]
+__all__ = ["FallbackCount", "TooManyFallbacksError", "fallback_count", "model_call_summary"]
 
 #: Roles called while exploring (per step) rather than once per question.
 _STEP_ROLES = ("finishing", "stopping", "stop_recheck", "frontier_relevance")
@@ -39,6 +43,7 @@ def _one(episodes: Sequence[Episode]) -> dict[str, object]:
         "requests_sent": counts.get("model_requests", 0),
         "cache_hits": counts.get("model_cache_hits", 0),
         "fallbacks": sum(fallbacks.values()),
+        "fallback_rate": round(sum(fallbacks.values()) / max(len(calls), 1), 4),
         "fallback_reasons": dict(sorted(fallbacks.items())),
         "faults": dict(sorted(faults.items())),
         "prompt_tokens": sum(c.prompt_tokens for c in calls),
@@ -61,3 +66,43 @@ def model_call_summary(run: BenchRun, methods: Sequence[str]) -> dict[str, dict[
         if any("model_call" in event_types(ep) for ep in eps):
             out[name] = _one(eps)
     return out
+
+
+class TooManyFallbacksError(ConEQsAError):
+    """More of a run's model calls fell back than ``--max-fallback-rate`` allows (its outputs are written)."""
+
+
+@dataclass(frozen=True, slots=True)
+class FallbackCount:
+    """How many of a run's model calls fell back, and why (each ``model_call`` record's ``fallback``)."""
+
+    calls: int
+    fallbacks: int
+    reasons: tuple[tuple[str, int], ...]  # the most frequent first
+
+    @property
+    def rate(self) -> float:
+        return self.fallbacks / self.calls if self.calls else 0.0
+
+    def line(self) -> str:
+        """The warning, e.g. 552 of 555 model calls fell back to the symbolic reasoner (circuit-open 549, ...)."""
+        why = ", ".join(f"{reason} {n}" for reason, n in self.reasons)
+        return f"{self.fallbacks} of {self.calls} model calls fell back to the symbolic reasoner ({why})"
+
+    def check(self, max_rate: float | None) -> None:
+        """``TooManyFallbacksError`` when the share of calls that fell back is above ``max_rate``."""
+        if max_rate is not None and self.rate > max_rate:
+            raise TooManyFallbacksError(f"--max-fallback-rate {max_rate:g}: {self.fallbacks} of {self.calls} model "
+                                        f"calls fell back, a rate of {self.rate:.4g} (the outputs are written)")
+
+
+def fallback_count(costs: Mapping[str, Mapping[str, object]]) -> FallbackCount | None:
+    """The fallbacks of ``model_call_summary``'s methods together; None when no method called a model."""
+    if not costs:
+        return None
+    reasons: Counter[str] = Counter()
+    for c in costs.values():
+        reasons.update(c["fallback_reasons"])  # type: ignore[arg-type]
+    calls = sum(int(c["model_calls"]) for c in costs.values())  # type: ignore[call-overload]
+    ranked = tuple(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])))
+    return FallbackCount(calls, sum(reasons.values()), ranked)

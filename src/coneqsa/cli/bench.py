@@ -26,6 +26,7 @@ from coneqsa.cli.options import (
     CONFIG,
     FORCE,
     FORMAT,
+    MAX_FALLBACK_RATE,
     MAX_SCENES,
     PERCEPTION,
     RESUME,
@@ -139,6 +140,29 @@ def _run_methods(ds, names: list[str], *, workers: int, seed: int, folder, refer
     return run, scores
 
 
+def _fallback_rate_needs_config(max_rate: float | None, config: Path | None) -> None:
+    if max_rate is not None and config is None:
+        from coneqsa.bench.checks import ArgumentError
+
+        raise ArgumentError("--max-fallback-rate: without --config no role runs on a model; pass a config whose "
+                            "roles use models, or leave the option out")
+
+
+def _report_fallbacks(run_, names: list[str], cfg, max_rate: float | None) -> None:
+    """A warning on stderr (shown even with --quiet) when model calls fell back; an error (exit 1) when more
+    of them did than ``max_rate``. Nothing when no role ran on a model (nor any work without a config)."""
+    if cfg is None:
+        return
+    from coneqsa.bench.model_calls import fallback_count, model_call_summary
+
+    count = fallback_count(model_call_summary(run_, names))
+    if count is None:
+        return
+    if count.fallbacks:
+        _say(_err(), f"warning: {count.line()}; see model_calls in summary.json", wrap=False)
+    count.check(max_rate)
+
+
 def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None) -> None:
     from coneqsa.bench.tables import format_scores, print_tables
 
@@ -160,6 +184,7 @@ def run(
     fmt: Annotated[Format, FORMAT] = Format.table,
     perception: Annotated[Perception | None, PERCEPTION] = None,
     config: Annotated[Path | None, CONFIG] = None,
+    max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
 ) -> None:
     """Run one method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.checks import method_list
@@ -167,6 +192,7 @@ def run(
     from coneqsa.methods import method_names
 
     names = method_list(method, method_names(), "--method")
+    _fallback_rate_needs_config(max_fallback_rate, config)
     cfg = read_config(config)
     profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
@@ -175,6 +201,7 @@ def run(
                                 config=cfg)
     _print_scores(scores, fmt, title=f"{', '.join(names)} on {dataset.name} (95% bootstrap CI over scenarios)")
     _say(_info(), f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
+    _report_fallbacks(run_, names, cfg, max_fallback_rate)
 
 
 def bench(
@@ -197,6 +224,7 @@ def bench(
     redis: Annotated[str | None, typer.Option("--redis", envvar="CONEQSA_REDIS", show_default=False,
                      help="Redis URL for --runtime redis or --executor workers.")] = None,
     config: Annotated[Path | None, CONFIG] = None,
+    max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
@@ -211,6 +239,7 @@ def bench(
         from coneqsa.runtime.redis.cli import bench_runner
 
         names = method_list(methods, method_names())
+        _fallback_rate_needs_config(max_fallback_rate, config)
         runner = bench_runner(runtime, executor, redis)
         if executor == "workers" and (perception is not None or config is not None):
             raise typer.BadParameter("`coneqsa worker` runs each method by name on the symbolic backends; use "
@@ -252,6 +281,7 @@ def bench(
     _say(info, f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s)")
     _say(info, f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
     _say(info, f"wrote {out}/: summary.json, intervals.json, questions.csv, logs/")
+    _report_fallbacks(run_, names, cfg, max_fallback_rate)
 
 
 def tune(

@@ -13,8 +13,8 @@ import typer
 
 from coneqsa.cli.console import err, say
 
-__all__ = ["CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_SCENES", "PERCEPTION", "RESUME", "SPLITS",
-           "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
+__all__ = ["CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION", "RESUME",
+           "SPLITS", "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
 
 #: The generator's splits (``coneqsa.dataset.generator.SPLITS``; a test keeps the two equal).
 SPLITS: tuple[str, ...] = ("test", "val", "train")
@@ -50,6 +50,9 @@ RESUME = typer.Option("--resume", help="Keep the finished episodes in --out that
 FORCE = typer.Option("--force", help="Clear the results already in --out first.")
 FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
 CONFIG = typer.Option("--config", help="coneqsa.toml: which reasoning roles run on models.")
+MAX_FALLBACK_RATE = typer.Option("--max-fallback-rate", min=0.0, max=1.0, show_default=False,
+                                 help="With --config: exit 1 (the outputs written) when more than this share of the "
+                                 "model calls fell back to the symbolic reasoner; 0 makes any fallback an error.")
 
 
 def check_split(split: str, option: str = "--split") -> str:

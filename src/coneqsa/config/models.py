@@ -38,8 +38,8 @@ class RoleSettings(_Frozen):
     """One reasoning role: the embedded symbolic reasoner, or a model behind an OpenAI-compatible API.
 
     ``api_key_env`` is the NAME of the environment variable holding the key, never the key itself;
-    leave it out for a local server that takes no key. ``max_retry_after_s`` bounds the wait a 429 or 503
-    asks for with Retry-After: a longer one is not waited for (the call falls back at once).
+    leave it out for a local server that takes no key. ``max_retry_after_s`` bounds what one call waits, in
+    all, for the Retry-After of 429s: a rate limit it cannot wait out ends the call and opens the circuit.
     """
 
     backend: Literal["symbolic", "openai"] = "symbolic"
@@ -50,7 +50,7 @@ class RoleSettings(_Frozen):
     timeout_s: float = Field(60.0, gt=0.0)
     concurrency: int = Field(4, ge=1)
     max_retries: int = Field(3, ge=0)
-    max_retry_after_s: float = Field(10.0, ge=0.0, allow_inf_nan=False)
+    max_retry_after_s: float = Field(5.0, ge=0.0, allow_inf_nan=False)
 
     @property
     def endpoint(self) -> tuple[str, str, str | None]:

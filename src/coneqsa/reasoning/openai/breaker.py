@@ -6,9 +6,10 @@ JSON, broke the schema or named no valid option), the server's circuit opens: fo
 seconds every call to it goes straight to the symbolic fallback (fault ``circuit-open``) without a
 request. Then one call is let through as a probe, with a single request and no retries (half-open): a
 usable reply closes the circuit, a failure opens it for another cool-down. A server that answers only
-garbage is as useless as a dead one, and as slow to ask, so it counts the same; a rate limit the
-caller could wait out (Retry-After within its bound) ends in a usable reply and counts as none.
-The clock is injected.
+garbage is as useless as a dead one, and as slow to ask, so it counts the same. A rate limit the caller
+waited out (Retry-After within its bound) ended in a usable reply and counts as none; one it could not
+wait out opens the circuit at once, since the server has asked not to be called for now. The clock is
+injected.
 """
 
 from __future__ import annotations
@@ -64,8 +65,9 @@ class CircuitBreaker:
             s.probing = True
             return "probe"
 
-    def record(self, permit: Permit, *, ok: bool) -> None:
-        """The outcome of a permitted call: ``ok`` when it got a usable reply (one that validated)."""
+    def record(self, permit: Permit, *, ok: bool, rate_limited: bool = False) -> None:
+        """The outcome of a permitted call: ``ok`` when it got a usable reply (one that validated);
+        ``rate_limited`` when a 429 it could not wait out ended it (the circuit opens at once)."""
         if not self.enabled or permit == "refuse":
             return
         with self._lock:
@@ -76,5 +78,5 @@ class CircuitBreaker:
                 s.consecutive, s.open_until = 0, None
                 return
             s.consecutive += 1
-            if permit == "probe" or s.consecutive >= self.failures:
+            if permit == "probe" or rate_limited or s.consecutive >= self.failures:
                 s.open_until = self._clock() + self.cooldown_s

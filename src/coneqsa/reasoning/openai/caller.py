@@ -3,13 +3,14 @@
 ``RoleCaller.call`` returns the validated value, or None when the call must fall back to the symbolic
 reasoner (the caller does that). Every call leaves one ``ModelCall`` record in the sink, with the
 faults met on the way and the fallback reason; the runtime moves the records into the episode log.
-A request is retried (up to ``max_retries`` times) on a retryable transport fault and on a reply
-that fails validation, after ``backoff_s`` (or a 503's Retry-After) through the injected ``sleep``. A
-429 with Retry-After is rate limiting, not a fault of the server: it is waited out without spending a
-retry (each wait the longer of Retry-After and the backoff), while the call's waits stay within the
-endpoint's ``max_retry_after_s`` in all; one that would go past it ends the call (fallback ``429``).
-The client's circuit breaker (``breaker.py``) may answer a call without a request (``circuit-open``);
-each call that tried tells it whether it ended with a usable reply.
+A request is retried (up to ``max_retries`` times) on a retryable transport fault, after ``backoff_s``
+(or a 503's Retry-After) through the injected ``sleep``, and at once on a reply that fails validation
+(the server answered: waiting would not mend the reply). A 429 with Retry-After is rate limiting, not a
+fault of the server: it is waited out without spending a retry (the first wait as asked, later ones at
+least the backoff) while the call's waits stay within the endpoint's ``max_retry_after_s`` in all; one
+that would go past it ends the call (fallback ``429``). The client's circuit breaker (``breaker.py``)
+may answer a call without a request (``circuit-open``); each call that tried tells it whether it ended
+with a usable reply, and whether a rate limit it could not wait out refused it (the circuit opens at once).
 A combined request (several roles in one reply) validates to ``Parts``: a part that breaks its role's
 rules falls back alone, without a retry, and the record's ``fallback`` names it (``urgency:off-schema``).
 """
@@ -83,18 +84,21 @@ class CallSink:
 @dataclass(slots=True)
 class _Tries:
     """What one call has left of its retries and of its wait for Retry-After; each method gives the wait
-    before the next request, or None when the call must stop."""
+    before the next request, or None when the call must stop (``refused`` once a rate limit stopped it)."""
 
     retries: int
     wait_left: float
     rng: random.Random
     spent: int = 0
     rate_waits: int = 0
+    refused: bool = False
 
     def after_rate_limit(self, retry_after_s: float) -> float | None:
-        self.rate_waits += 1
-        wait = max(retry_after_s, backoff_s(self.rate_waits, self.rng))
+        self.rate_waits += 1  # from the second wait on, at least the backoff: a Retry-After of 0 cannot hammer
+        floor = backoff_s(self.rate_waits - 1, self.rng) if self.rate_waits > 1 else 0.0
+        wait = max(retry_after_s, floor)
         if wait > self.wait_left:
+            self.refused = True
             return None
         self.wait_left -= wait
         return wait
@@ -107,6 +111,13 @@ class _Tries:
             self.wait_left -= retry_after_s
             return retry_after_s
         return backoff_s(self.spent, self.rng)
+
+    def after_unusable_reply(self) -> float | None:
+        """A reply arrived but failed validation: ask again at once (waiting does not mend a reply)."""
+        if self.spent >= self.retries:
+            return None
+        self.spent += 1
+        return 0.0
 
 
 class RoleCaller:
@@ -147,7 +158,7 @@ class RoleCaller:
                 probe = permit == "probe"  # one request: no retry, no wait
                 tries = _Tries(0 if probe else ep.max_retries, 0.0 if probe else ep.max_retry_after_s, self._rng)
                 value, entry = self._request(message, validate, sink, tries)
-                self.client.breaker.record(permit, ok=value is not None)
+                self.client.breaker.record(permit, ok=value is not None, rate_limited=tries.refused)
             self.cache.put(key, entry)  # a failure is an outcome too: a replay must log it the same
         fallback = None if value is not None else (entry.faults[-1] if entry.faults else "no-reply")
         faults = entry.faults
@@ -183,7 +194,7 @@ class RoleCaller:
         value: T | None = None
         wait: float | None = None
         while True:
-            if wait is not None:
+            if wait:
                 self._sleep(wait)
             attempts += 1
             sink.count("model_requests")
@@ -200,7 +211,7 @@ class RoleCaller:
             except ModelReplyError as exc:
                 latency += time.perf_counter() - t0
                 faults.append(exc.fault)
-                wait = tries.after_fault()
+                wait = tries.after_unusable_reply()
             else:
                 latency += raw.latency_s
                 p_tok += raw.prompt_tokens
@@ -209,7 +220,7 @@ class RoleCaller:
                 if value is not None:
                     reply = raw.text
                     break
-                wait = tries.after_fault()
+                wait = tries.after_unusable_reply()
             if wait is None:
                 break
         return value, CacheEntry(reply, tuple(faults), attempts, p_tok, c_tok, latency)

@@ -40,7 +40,7 @@ class Endpoint:
     timeout_s: float = 60.0
     max_retries: int = 3
     concurrency: int = 4
-    max_retry_after_s: float = 10.0  # the most one call waits in all for the server's Retry-After
+    max_retry_after_s: float = 5.0  # the most one call waits in all for a 429's Retry-After
 
 
 @dataclass(frozen=True, slots=True)
