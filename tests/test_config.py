@@ -200,6 +200,21 @@ def test_ping_failure_is_one_line_without_the_key_and_exits_1(tmp_path: Path, ht
     assert len(httpserver.log) == 1  # no retries on a ping
 
 
+@pytest.mark.parametrize(("content_type", "body", "detail"), [
+    ("application/json", "<html>502 Bad Gateway</html>", "the reply is not JSON"),
+    ("text/html", "<html>502 Bad Gateway</html>", "the reply is not a chat completion"),
+])
+def test_ping_of_a_server_that_answers_no_chat_completion_fails_in_one_line(tmp_path: Path, httpserver,
+                                                                            content_type, body, detail) -> None:
+    pytest.importorskip("openai")
+    httpserver.expect_request("/v1/chat/completions").respond_with_data(body, content_type=content_type)
+    res = coneqsa("config", "check", str(_ping_config(tmp_path, httpserver.url_for("/v1"))), "--ping",
+                  env={"H3TEST_KEY": SECRET})
+    assert res.returncode == 1 and "internal error" not in res.stderr, res.stderr
+    fails = [line for line in res.stdout.splitlines() if line.startswith("FAIL")]
+    assert len(fails) == 1 and detail in fails[0]
+
+
 def test_ping_reports_an_unreachable_server(tmp_path: Path) -> None:
     pytest.importorskip("openai")
     import socket

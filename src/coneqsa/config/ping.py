@@ -56,7 +56,12 @@ def ping_endpoints(config: ConeqsaConfig, *, environ: Mapping[str, str] | None =
                 model=model, messages=[{"role": "user", "content": "Reply with the word OK."}],
                 max_tokens=1, temperature=0.0,
             )
-            ok, detail = True, f"answered as {reply.model or model}"
+            if getattr(reply, "choices", None):
+                ok, detail = True, f"answered as {getattr(reply, 'model', None) or model}"
+            else:
+                detail = "the reply is not a chat completion"
+        except (ValueError, RecursionError):  # the client decoding a body that is not JSON
+            detail = "the reply is not JSON"
         except openai.APIStatusError as exc:
             detail = f"HTTP {exc.status_code}: {exc.message}"
         except openai.APITimeoutError:
