@@ -97,7 +97,7 @@ class _Tries:
         self.rate_waits += 1  # from the second wait on, at least the backoff: a Retry-After of 0 cannot hammer
         floor = backoff_s(self.rate_waits - 1, self.rng) if self.rate_waits > 1 else 0.0
         wait = max(retry_after_s, floor)
-        if wait > self.wait_left:
+        if self.wait_left <= 0 or wait > self.wait_left:  # (a probe, with nothing to wait, sends one request)
             self.refused = True
             return None
         self.wait_left -= wait
