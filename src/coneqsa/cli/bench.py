@@ -25,6 +25,7 @@ from coneqsa.cli.options import (
     CONFIG,
     FORCE,
     FORMAT,
+    MAX_FALLBACK_RATE,
     MAX_SCENES,
     PERCEPTION,
     RESUME,
@@ -209,6 +210,29 @@ def _bench_runner(runtime: str, executor: str, redis: str | None):
     return None
 
 
+def _fallback_rate_needs_config(max_rate: float | None, config: Path | None) -> None:
+    if max_rate is not None and config is None:
+        from coneqsa.bench.checks import ArgumentError
+
+        raise ArgumentError("--max-fallback-rate: without --config no role runs on a model; pass a config whose "
+                            "roles use models, or leave the option out")
+
+
+def _report_fallbacks(run_, names: list[str], cfg, max_rate: float | None) -> None:
+    """A warning on stderr (shown even with --quiet) when model calls fell back; an error (exit 1) when more
+    of them did than ``max_rate``. Nothing when no role ran on a model (nor any work without a config)."""
+    if cfg is None:
+        return
+    from coneqsa.bench.model_calls import fallback_count, model_call_summary
+
+    count = fallback_count(model_call_summary(run_, names))
+    if count is None:
+        return
+    if count.fallbacks:
+        _say(_err(), f"warning: {count.line()}; see model_calls in summary.json", wrap=False)
+    count.check(max_rate)
+
+
 def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None,
                   paired_base: str | None = None) -> None:
     from coneqsa.bench.tables import format_scores, print_tables
@@ -233,11 +257,13 @@ def run(
     fmt: Annotated[Format, FORMAT] = Format.table,
     perception: Annotated[Perception | None, PERCEPTION] = None,
     config: Annotated[Path | None, CONFIG] = None,
+    max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
 ) -> None:
     """Run a method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.outdir import OutputFolder
 
     chosen = _methods(method, method_file, "--method")
+    _fallback_rate_needs_config(max_fallback_rate, config)
     cfg = read_config(config)
     profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
@@ -247,6 +273,7 @@ def run(
     names = ", ".join(m.name for m in chosen)
     _print_scores(scores, fmt, title=f"{names} on {dataset.name} (95% bootstrap CI over scenarios)")
     _say(_info(), f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
+    _report_fallbacks(run_, [m.name for m in chosen], cfg, max_fallback_rate)
     _exit_if_failed(run_)
 
 
@@ -275,6 +302,7 @@ def bench(
     paired_base: Annotated[str | None, typer.Option("--paired-base", show_default=False,
                            help="The method every other method of the run is paired with in paired.json (and "
                            "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
+    max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
@@ -290,6 +318,7 @@ def bench(
         if paired_base is not None and paired_base not in [m.name for m in names]:
             raise ArgumentError(f"--paired-base {paired_base!r}: not among the methods of this run "
                                 f"({', '.join(m.name for m in names)}); add it to --methods")
+        _fallback_rate_needs_config(max_fallback_rate, config)
         runner = _bench_runner(runtime, executor, redis)
         if executor == "workers" and config is not None:
             raise typer.BadParameter("`coneqsa worker` runs the symbolic backends; use --runtime redis or a local "
@@ -332,6 +361,7 @@ def bench(
     _say(info, f"{n_ep} episodes, {steps} steps in {run_.wall_s:.1f} s wall on {run_.workers} worker(s)")
     _say(info, f"{cpu / max(n_ep, 1):.3f} s per episode, {1000 * cpu / max(steps, 1):.2f} ms per step")
     _say(info, f"wrote {out}/: summary.json, intervals.json, paired.json, questions.csv, logs/")
+    _report_fallbacks(run_, [m.name for m in names], cfg, max_fallback_rate)
     _exit_if_failed(run_)
 
 
