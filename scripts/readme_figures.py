@@ -161,7 +161,7 @@ def reference_numbers(bench: Bench, name: str, *, order_branch: bool | None = No
     """What the authors' evaluator gives ``name``'s episodes (``--protocol reference``), from questions.csv;
     ``order_branch`` forces one NUWL formula (None: the one the authors use for that method)."""
     from coneqsa.methods import method
-    from coneqsa.reference_protocol import reference_metrics, records_from_results, uses_order_branch
+    from coneqsa.reference_protocol import records_from_results, reference_metrics, uses_order_branch
 
     results = [_result(r) for r in bench.questions[name]]
     order = uses_order_branch(method(name)) if order_branch is None else order_branch
@@ -189,7 +189,8 @@ def _result(row: dict[str, str]):
 
 
 def _paper_table(bench: Bench, rows: Sequence[PaperRow], extra: Sequence[str] = ()) -> list[str]:
-    head = ["Paper's row", "ours", *(f"{h} {w}" for h in ("Acc ↑", "DAR ↑", "NS ↓", "NUWL ↓") for w in ("ours", "paper"))]
+    heads = ("Acc ↑", "DAR ↑", "NS ↓", "NUWL ↓")
+    head = ["Paper's row", "ours", *(f"{h} {w}" for h in heads for w in ("ours", "paper"))]
     body = []
     for p in rows:
         if p.ours not in bench.summary:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import os
 import re
@@ -16,7 +17,7 @@ from PIL import Image
 
 from coneqsa.bench.figures import draw_timeline, episode_figure, find_scene, frame_steps
 from coneqsa.errors import MessageError
-from coneqsa.metrics import METRICS
+from coneqsa.metrics import SUMMARY_METRICS
 from coneqsa.protocol import (
     Answered,
     Enqueued,
@@ -31,6 +32,9 @@ from coneqsa.protocol import (
 from coneqsa.timeline import pool_at, read_episode
 
 METHODS = ["coneqsa", "explore-eqa"]
+#: The small bench also runs an ablation that is coneqsa by construction (wo-scope: its tuned weight is 0), one
+#: that is not, both Table II bases, a bound and a floor, so that the report has every table of the terminal.
+BENCH_METHODS = [*METHODS, "wo-scope", "wo-urgency", "coneqsa-paper-weights", "wo-urgency-paper", "oracle", "blind"]
 CHROMIUM = Path("/usr/bin/chromium")
 
 
@@ -48,8 +52,8 @@ def bench_dir(tmp_path_factory) -> Path:
     from coneqsa.dataset.generator import generate_dataset
 
     ds = generate_dataset("test", 2, 0)
-    run = run_episodes(ds, METHODS)
-    scores = score_run(run, METHODS, n_resamples=200)
+    run = run_episodes(ds, BENCH_METHODS)
+    scores = score_run(run, BENCH_METHODS, n_resamples=200)
     out = tmp_path_factory.mktemp("bench")
     write_outputs(run, scores, out, ds)
     return out
@@ -184,11 +188,14 @@ class _Doc(HTMLParser):
     def __init__(self) -> None:
         super().__init__()
         self.cells: dict[tuple[str, str], list[str]] = {}
+        self.deltas: dict[tuple[str, str], str] = {}
+        self.alts: list[str] = []
         self.refs: list[tuple[str, str, str]] = []
         self.ids: set[str] = set()
         self.scripts = 0
         self._cell: tuple[str, str] | None = None
-        self._in_value = False
+        self._delta: tuple[str, str] | None = None
+        self._in_value = self._in_delta = False
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -199,31 +206,51 @@ class _Doc(HTMLParser):
                 self.refs.append((tag, key, a[key] or ""))
         if tag == "script":
             self.scripts += 1
+        if tag == "img":
+            self.alts.append(a.get("alt") or "")
         if tag == "td" and "data-metric" in a:
             self._cell = (a["data-method"], a["data-metric"])
+        if tag == "td" and "data-delta" in a:
+            self._delta = (a["data-method"], a["data-delta"])
+            self.deltas[self._delta] = ""
         if tag == "span" and a.get("class") == "v" and self._cell:
             self._in_value = True
             self.cells.setdefault(self._cell, []).append("")
+        if tag == "span" and a.get("class") == "d" and self._delta:
+            self._in_delta = True
 
     def handle_endtag(self, tag):
         if tag == "span":
-            self._in_value = False
+            self._in_value = self._in_delta = False
         if tag == "td":
-            self._cell = None
+            self._cell = self._delta = None
 
     def handle_data(self, data):
         if self._in_value and self._cell:
             self.cells[self._cell][-1] += data
+        if self._in_delta and self._delta:
+            self.deltas[self._delta] += data
 
 
-def _check_document(text: str, summary: dict) -> _Doc:
+def _check_document(text: str, summary: dict, paired: dict) -> _Doc:
+    """Every table of the terminal with summary.json's numbers (DAR@arrival too) and paired.json's differences."""
     doc = _Doc()
     doc.feed(text)
-    assert {"table-1", "table-2", "by-category", "by-urgency", "gallery-table"} <= doc.ids
+    assert {"table-1", "table-2", "table-2-paper", "table-bound", "table-floor", "paired-coneqsa",
+            "paired-coneqsa-paper-weights", "by-category", "by-urgency", "gallery-table"} <= doc.ids
     for method, row in summary.items():
-        for metric in METRICS:
+        for metric in SUMMARY_METRICS:
             shown = doc.cells[(method, metric)]
             assert shown and all(v == f"{row[metric]:.3f}" for v in shown), (method, metric, shown)
+    for base, rows in paired.items():
+        for method, row in rows.items():
+            if row["identical"]:
+                assert (method, "identical") in doc.deltas
+                continue
+            for metric in ("acc", "nuwl_exact", "nuwl", "ns"):
+                d, lo, hi = row[metric]
+                star = "*" if lo > 0 or hi < 0 else ""
+                assert doc.deltas[(method, metric)] == f"{d:+.3f}{star}", (base, method, metric)
     assert doc.scripts == 0
     for tag, key, ref in doc.refs:
         if key == "src":
@@ -238,7 +265,7 @@ def test_report_is_self_contained_and_holds_the_summary_numbers(bench_dir, repor
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", text)
     assert "http://" not in text and "https://" not in text
     summary = json.loads((bench_dir / "summary.json").read_text())
-    doc = _check_document(text, summary)
+    doc = _check_document(text, summary, json.loads((bench_dir / "paired.json").read_text()))
     thumbs = [ref for tag, key, ref in doc.refs if tag == "a" and ref.startswith("#ep-")]
     assert len(thumbs) == len(METHODS) * 2  # one per (method, scenario) episode
 
@@ -254,7 +281,52 @@ def test_breakdowns_partition_the_questions_of_each_method(bench_dir):
         assert sum(k for _, k in by_cat[m].values()) == n
         assert sum(acc * k for acc, k in by_cat[m].values()) / n == pytest.approx(bench.summary[m]["acc"])
         assert sum(k for _, _, k in by_level[m].values()) == n
-        assert sum(term * k for _, term, k in by_level[m].values() if k) / n == pytest.approx(bench.summary[m]["nuwl"])
+        # the NUWL term of the urgency breakdown is the headline reading's
+        assert sum(term * k for _, term, k in by_level[m].values() if k) / n == pytest.approx(
+            bench.summary[m]["nuwl_exact"])
+
+
+def test_report_marks_a_method_that_is_another_by_construction(bench_dir, report_html):
+    """wo-scope is coneqsa (its tuned weight is 0): both its rows say "= coneqsa", as the terminal does."""
+    text = report_html.read_text()
+    paired = json.loads((bench_dir / "paired.json").read_text())
+    assert paired["coneqsa"]["wo-scope"]["identical"] and not paired["coneqsa"]["wo-urgency"]["identical"]
+    for table in ("table-2", "paired-coneqsa"):
+        body = re.search(rf'<table id="{table}".*?</table>', text, re.DOTALL).group(0)
+        assert re.search(r'</span>wo-scope <span class="same">= coneqsa</span></td>', body), table
+        assert "</span>wo-urgency</td>" in body, table
+
+
+def test_every_method_has_its_own_colour_in_every_table(report_html):
+    """One swatch colour per method wherever its name appears, no two methods alike (19 methods included)."""
+    from coneqsa.bench.report_charts import method_colors
+    from coneqsa.methods import method_names
+
+    names = list(method_names())
+    assert len(set(method_colors(names))) == len(names)
+    seen: dict[str, set[str]] = {}
+    for color, name in re.findall(r'<span class="sw" style="background:(#[0-9a-f]{6})"></span>([\w-]+)',
+                                  report_html.read_text()):
+        seen.setdefault(name, set()).add(color)
+    assert set(BENCH_METHODS) <= set(seen)
+    assert all(len(c) == 1 for c in seen.values()), seen
+    assert len({next(iter(c)) for c in seen.values()}) == len(seen)
+
+
+def test_each_nuwl_chart_and_column_names_its_reading(report_html):
+    from coneqsa.bench.report_charts import CHART_HEADS
+
+    doc = _Doc()
+    text = report_html.read_text()
+    doc.feed(text)
+    assert "NUWL-exact is the headline reading" in text
+    assert "headline" in CHART_HEADS["nuwl_exact"] and "start rule" in CHART_HEADS["nuwl"]
+    assert "printed" in CHART_HEADS["nuwl_printed"]
+    assert "NUWL-exact term by urgency level" in doc.alts
+    assert not any(re.search(r"\bNUWL\b(?![- ](exact|printed|\(start))", a) for a in doc.alts), doc.alts
+    for head in ("NUWL-exact ↓ (headline)", "NUWL ↓ (start rule)", "NUWL-printed ↓ (printed equation)",
+                 "latency s / NUWL-exact term", "DAR@arrival ↑"):
+        assert html.escape(head) in text or head in text, head
 
 
 # ------------------------------------------------------------------------------------------ errors
@@ -314,7 +386,8 @@ def test_report_renders_in_headless_chromium(bench_dir, report_html, tmp_path):
     assert dom.returncode == 0, dom.stderr[-2000:]
     assert "net::ERR_" not in dom.stderr and "Failed to load resource" not in dom.stderr
     summary = json.loads((bench_dir / "summary.json").read_text())
-    _check_document(dom.stdout, summary)
+    _check_document(dom.stdout, summary, json.loads((bench_dir / "paired.json").read_text()))
+    assert '<span class="same">= coneqsa</span>' in dom.stdout
     shot = tmp_path / "report.png"
     r = _chromium(f"--screenshot={shot}", "--window-size=1280,2000", "--hide-scrollbars", url,
                   profile=tmp_path / "profile-shot")

@@ -1,9 +1,13 @@
-"""A self-contained HTML report of a bench output folder: tables, charts and episode figures.
+"""A self-contained HTML report of a bench output folder: tables, paired differences, charts and episode figures.
 
 The file needs nothing but itself: images are base64 data URIs, the CSS is inline, there are no
-scripts and no network references, and links only point inside the page. Table numbers are those of
-summary.json and intervals.json, formatted to three decimals; the per-category and per-urgency
-breakdowns come from questions.csv; the episode figures from the logs (``bench.figures``).
+scripts and no network references, and links only point inside the page. It says what the terminal
+says: the tables of ``coneqsa bench`` (Table I, both Tables II with their paired differences from
+paired.json, the bounds, the floors and chance), DAR@arrival, and ``= coneqsa`` for a method that is
+another by construction. Table numbers are those of summary.json and intervals.json, formatted to three
+decimals; the per-category and per-urgency breakdowns come from questions.csv (the NUWL term there is
+NUWL-exact's, the headline reading); the episode figures from the logs (``bench.figures``). Each method
+has one colour in every chart and beside its name in the tables (``bench.report_charts``).
 """
 
 from __future__ import annotations
@@ -15,19 +19,17 @@ import io
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-
+from coneqsa.bench.report_charts import grouped_chart, method_colors, metric_chart, png, sort_by_family
+from coneqsa.bench.report_tables import DELTA_HEADS, category_table, level_table, metric_table, paired_table
 from coneqsa.dataset.schema import QUESTION_CATEGORIES
 from coneqsa.dataset.templates import LEVEL_BANDS, level_of
 from coneqsa.errors import ValidationError
-from coneqsa.methods import BOUNDS, TABLE_I, TABLE_II
-from coneqsa.metrics import METRICS
+from coneqsa.methods import BOUNDS, FLOORS, METHODS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
+from coneqsa.metrics import SUMMARY_METRICS
 
 __all__ = [
     "LEVELS",
@@ -42,9 +44,15 @@ __all__ = [
     "write_report",
 ]
 
-#: Column heads of the metric tables, in order; arrows say which way is better.
-METRIC_HEADS: dict[str, str] = {"acc": "Acc ↑", "dar": "DAR ↑", "ns": "NS ↓", "nuwl": "NUWL ↓",
-                                "nuwl_printed": "NUWL-printed ↓", "nuwl_exact": "NUWL-exact ↓"}
+#: The report's tables as the terminal's: (id, title, methods, base of the paired differences or None).
+TABLES: tuple[tuple[str, str, tuple[str, ...], str | None], ...] = (
+    ("table-1", "Table I: ConEQsA vs sequential baselines", TABLE_I, None),
+    ("table-2", "Table II: ablations of the priority score, tuned weights", TABLE_II, TABLE_II[0]),
+    ("table-2-paper", "Table II (paper's weights 1, 1, 1, 3): ablations, and the authors' released code",
+     TABLE_II_PAPER, TABLE_II_PAPER[0]),
+    ("table-bound", "Bounds (read ground truth; not methods)", BOUNDS, None),
+    ("table-floor", "Floors: no perception (blind also knows nothing of homes)", FLOORS, None),
+)
 #: Urgency levels of the paper, (name, low, high): low [0, 0.3), medium [0.3, 0.7), high [0.7, 1].
 LEVELS: tuple[tuple[str, float, float], ...] = tuple((name, lo, hi) for name, (lo, hi) in LEVEL_BANDS.items())
 Progress = Callable[[int, int, str], None]
@@ -63,17 +71,20 @@ class QuestionRow:
     t_req: float
     t_answer: float
     nuwl_term: float
+    nuwl_exact_term: float
 
 
 @dataclass(frozen=True, slots=True)
 class BenchOutput:
-    """What a bench run wrote into its folder; ``logs`` maps (method, scenario) to its episode log."""
+    """What a bench run wrote into its folder; ``logs`` maps (method, scenario) to its episode log, ``paired``
+    is paired.json (base -> method -> its row; empty for a folder without one)."""
 
     root: Path
     summary: dict[str, dict[str, float]]
     intervals: dict[str, dict[str, tuple[float, float]]]
     questions: tuple[QuestionRow, ...]
     logs: dict[tuple[str, str], Path]
+    paired: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
 
     @property
     def methods(self) -> list[str]:
@@ -86,7 +97,7 @@ class BenchOutput:
 
 # ------------------------------------------------------------------------------------------ reading
 def read_bench(root: str | Path) -> BenchOutput:
-    """Read summary.json, intervals.json, questions.csv and the log index of a bench folder.
+    """Read summary.json, intervals.json, paired.json (when there), questions.csv and the log index of a folder.
 
     A missing or malformed file raises ``ValidationError`` with a one-line message naming the file
     (and the line, for a malformed one).
@@ -100,7 +111,22 @@ def read_bench(root: str | Path) -> BenchOutput:
     cis = {m: {k: (float(v[0]), float(v[1])) for k, v in d.items()} for m, d in _mapping(
         root / "intervals.json", intervals).items()}
     logs = {(p.parent.name, p.stem): p for p in sorted((root / "logs").glob("*/*.jsonl"))}
-    return BenchOutput(root, summary, cis, tuple(_read_questions(root / "questions.csv")), logs)
+    paired = _read_paired(root / "paired.json") if (root / "paired.json").is_file() else {}
+    return BenchOutput(root, summary, cis, tuple(_read_questions(root / "questions.csv")), logs, paired)
+
+
+def _read_paired(path: Path) -> dict[str, dict[str, dict[str, Any]]]:
+    """paired.json: base -> method -> {"identical", metric: [difference, lo, hi]}; a bad entry names its place."""
+    data = _mapping(path, _read_json(path))
+    for base, rows in data.items():
+        for name, row in _mapping(path, rows).items():
+            if not isinstance(row, dict) or not isinstance(row.get("identical"), bool):
+                raise ValidationError(f"{path}: {base} -> {name}: field 'identical' is missing or not true/false")
+            for key in DELTA_HEADS if not row["identical"] else ():
+                v = row.get(key)
+                if not (isinstance(v, list) and len(v) == 3 and all(isinstance(x, int | float) for x in v)):
+                    raise ValidationError(f"{path}: {base} -> {name}: field {key!r} is not [difference, lo, hi]")
+    return data
 
 
 def _read_json(path: Path) -> Any:
@@ -120,7 +146,7 @@ def _mapping(path: Path, data: Any) -> dict[str, dict[str, Any]]:
 
 def _check_summary(path: Path, data: Any) -> None:
     for method, row in _mapping(path, data).items():
-        for key in (*METRICS, "n_questions"):
+        for key in (*SUMMARY_METRICS, "n_questions"):
             if not isinstance(row.get(key), int | float) or isinstance(row.get(key), bool):
                 raise ValidationError(f"{path}: method {method!r}: field {key!r} is missing or not a number")
 
@@ -146,7 +172,8 @@ def _question_row(path: Path, n: int, raw: dict[str, str]) -> QuestionRow:
     if correct not in ("True", "False"):
         raise ValidationError(f"{path}:{n}: column 'correct': expected True or False, got {correct!r}")
     return QuestionRow(raw.get("method", ""), raw.get("scenario", ""), raw.get("qid", ""), raw.get("category", ""),
-                       num("urgency"), correct == "True", num("t_req"), num("t_answer"), num("nuwl_term"))
+                       num("urgency"), correct == "True", num("t_req"), num("t_answer"), num("nuwl_term"),
+                       num("nuwl_exact_term"))
 
 
 # ------------------------------------------------------------------------------------------ breakdowns
@@ -164,97 +191,19 @@ def accuracy_by_category(rows: Sequence[QuestionRow],
 
 def latency_by_level(rows: Sequence[QuestionRow],
                      methods: Sequence[str]) -> dict[str, dict[str, tuple[float, float, int]]]:
-    """method -> level -> (mean t_answer - t_req in s, mean NUWL term, number of questions)."""
+    """method -> level -> (mean t_answer - t_req in s, mean NUWL-exact term, number of questions)."""
     out: dict[str, dict[str, tuple[float, float, int]]] = {}
     for m in methods:
         out[m] = {}
         for name, _, _ in LEVELS:
             sel = [r for r in rows if r.method == m and level_of(r.urgency) == name]
             lat, n = _mean([r.t_answer - r.t_req for r in sel])
-            out[m][name] = (lat, _mean([r.nuwl_term for r in sel])[0], n)
+            out[m][name] = (lat, _mean([r.nuwl_exact_term for r in sel])[0], n)
     return out
 
 
 def _mean(values: Sequence[float]) -> tuple[float, int]:
     return (math.fsum(values) / len(values) if values else math.nan, len(values))
-
-
-# ------------------------------------------------------------------------------------------ charts
-def _png(fig: Figure, dpi: int = 90) -> bytes:
-    from coneqsa.bench.glyphs import drawable
-
-    buf = io.BytesIO()
-    drawable(fig).savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
-
-
-_ABLATION_SHADES = ("#54278f", "#756bb1", "#9e9ac8", "#bcbddc", "#d5d4e8")
-
-
-def _method_colors(methods: Sequence[str]) -> list[str]:
-    """ConEQsA red, the sequential baselines blue and green, ablations in shades of purple, oracle grey."""
-    fixed = {"coneqsa": "#d62728", "explore-eqa": "#1f5fbf", "memory-eqa": "#2ca02c", "oracle": "#bbbbbb"}
-    ablations = [m for m in TABLE_II if m != "coneqsa"]
-    out = []
-    for m in methods:
-        if m in fixed:
-            out.append(fixed[m])
-        elif m in ablations:
-            out.append(_ABLATION_SHADES[ablations.index(m) % len(_ABLATION_SHADES)])
-        else:
-            out.append("#777777")
-    return out
-
-
-def metric_chart(bench: BenchOutput) -> bytes:
-    """A grid of bar charts, one per metric, one bar per method, with its 95% interval."""
-    methods = bench.methods
-    fig = Figure(figsize=(12.0, 6.4))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 3)
-    x = np.arange(len(methods))
-    for ax, metric in zip(axes.ravel(), METRICS, strict=True):
-        vals = np.array([bench.summary[m][metric] for m in methods], dtype=float)
-        ci = np.array([bench.intervals.get(m, {}).get(metric, (v, v)) for m, v in zip(methods, vals, strict=True)])
-        err = np.clip(np.vstack([vals - ci[:, 0], ci[:, 1] - vals]), 0.0, None)
-        bars = ax.bar(x, vals, yerr=err, color=_method_colors(methods), capsize=3, edgecolor="black",
-                      linewidth=0.4, error_kw={"elinewidth": 0.8})
-        for bar, m in zip(bars, methods, strict=True):
-            if m in BOUNDS:
-                bar.set_hatch("//")
-        ax.set_title(METRIC_HEADS[metric], fontsize=10)
-        ax.set_xticks(x)
-        ax.set_xticklabels(methods, rotation=45, ha="right", fontsize=7)
-        ax.tick_params(axis="y", labelsize=7)
-        ax.grid(axis="y", color="#e6e6e6", linewidth=0.6)
-        ax.set_axisbelow(True)
-    fig.suptitle("Metrics per method (bars: value; whiskers: 95% bootstrap interval over scenarios)", fontsize=10)
-    fig.tight_layout()
-    return _png(fig)
-
-
-def grouped_chart(groups: Sequence[str], series: dict[str, list[float]], title: str, ylabel: str,
-                  size: tuple[float, float] = (12.0, 3.6)) -> bytes:
-    """Grouped bars: one group per entry of ``groups``, one bar per series (method)."""
-    fig = Figure(figsize=size)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    names = list(series)
-    width = 0.8 / max(1, len(names))
-    for i, (name, color) in enumerate(zip(names, _method_colors(names), strict=True)):
-        xs = np.arange(len(groups)) + (i - (len(names) - 1) / 2) * width
-        ax.bar(xs, np.nan_to_num(series[name], nan=0.0), width, label=name, color=color, edgecolor="black",
-               linewidth=0.3, hatch="//" if name in BOUNDS else None)
-    ax.set_xticks(np.arange(len(groups)))
-    ax.set_xticklabels(groups, fontsize=8)
-    ax.set_ylabel(ylabel, fontsize=8)
-    ax.set_title(title, fontsize=10)
-    ax.tick_params(axis="y", labelsize=7)
-    ax.grid(axis="y", color="#e6e6e6", linewidth=0.6)
-    ax.set_axisbelow(True)
-    ax.legend(fontsize=7, ncol=min(len(names), 9), loc="upper center", bbox_to_anchor=(0.5, -0.12), frameon=False)
-    fig.tight_layout()
-    return _png(fig)
 
 
 # ------------------------------------------------------------------------------------------ html
@@ -266,7 +215,9 @@ h3{font-size:1.05em;margin-top:1.2em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.9em}
 th,td{border:1px solid #d0d0d0;padding:3px 8px;text-align:right;white-space:nowrap}
 th{background:#f3f3f3}td.name,th.name{text-align:left}
-tr.hl td{background:#fff3f0}
+tr.hl td{background:#fff3f0}tr.same td{color:#999}.same{color:#666;font-style:italic}
+.sw{display:inline-block;width:.8em;height:.8em;margin-right:.4em;border:1px solid #555;vertical-align:-.05em}
+td.note{text-align:left;color:#666;font-style:italic}
 .ci{color:#777;font-size:.85em}
 img{max-width:100%;height:auto}
 .meta{color:#555}
@@ -279,10 +230,6 @@ nav a{margin-right:1em}
 """
 
 
-def _fmt(v: float) -> str:
-    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3f}"
-
-
 def _img(data: bytes, alt: str) -> str:
     """An inline PNG; its pixel size is written out so that the layout (and #anchors) do not move on load."""
     from PIL import Image
@@ -291,51 +238,6 @@ def _img(data: bytes, alt: str) -> str:
         w, h = im.size
     src = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
     return f'<img alt="{html.escape(alt)}" width="{w}" height="{h}" src="{src}">'
-
-
-def _metric_table(bench: BenchOutput, names: Sequence[str], table_id: str) -> str:
-    rows = [m for m in names if m in bench.summary]
-    if not rows:
-        return ""
-    head = "".join(f"<th>{html.escape(METRIC_HEADS[k])}</th>" for k in METRICS)
-    body = []
-    for m in rows:
-        cells = []
-        for k in METRICS:
-            v = bench.summary[m][k]
-            lo, hi = bench.intervals.get(m, {}).get(k, (math.nan, math.nan))
-            cells.append(f'<td data-method="{html.escape(m)}" data-metric="{k}"><span class="v">{_fmt(v)}</span> '
-                         f'<span class="ci">[{_fmt(lo)}, {_fmt(hi)}]</span></td>')
-        hl = ' class="hl"' if m == "coneqsa" else ""
-        n = int(bench.summary[m]["n_questions"])
-        body.append(f'<tr{hl}><td class="name">{html.escape(m)}</td>{"".join(cells)}'
-                    f'<td data-method="{html.escape(m)}" data-metric="n_questions">{n}</td></tr>')
-    return (f'<table id="{table_id}" class="metrics"><thead><tr><th class="name">Method</th>{head}'
-            f'<th>questions</th></tr></thead><tbody>{"".join(body)}</tbody></table>')
-
-
-def _category_table(acc: dict[str, dict[str, tuple[float, int]]]) -> str:
-    cats = list(dict.fromkeys(c for d in acc.values() for c in d))
-    head = "".join(f"<th>{html.escape(c)}</th>" for c in cats)
-    body = []
-    for m, d in acc.items():
-        cells = "".join(f"<td>{_fmt(d[c][0])} <span class=\"ci\">n={d[c][1]}</span></td>" if c in d else "<td>—</td>"
-                        for c in cats)
-        body.append(f'<tr><td class="name">{html.escape(m)}</td>{cells}</tr>')
-    return (f'<table id="by-category"><thead><tr><th class="name">Method</th>{head}</tr></thead>'
-            f'<tbody>{"".join(body)}</tbody></table>')
-
-
-def _level_table(lat: dict[str, dict[str, tuple[float, float, int]]]) -> str:
-    head = "".join(f"<th>{name} [{lo:g}, {hi:g}{')' if hi < 1 else ']'}<br>latency s / NUWL term</th>"
-                   for name, lo, hi in LEVELS)
-    body = []
-    for m, d in lat.items():
-        cells = "".join(f'<td>{"—" if math.isnan(d[n][0]) else f"{d[n][0]:.1f}"} / {_fmt(d[n][1])} '
-                        f'<span class="ci">n={d[n][2]}</span></td>' for n, _, _ in LEVELS)
-        body.append(f'<tr><td class="name">{html.escape(m)}</td>{cells}</tr>')
-    return (f'<table id="by-urgency"><thead><tr><th class="name">Method</th>{head}</tr></thead>'
-            f'<tbody>{"".join(body)}</tbody></table>')
 
 
 @dataclass(frozen=True, slots=True)
@@ -384,14 +286,14 @@ def _episode_image(job: tuple[str, str, Path]) -> _EpisodeImage:
     ep = read_episode(log, scheduling=scheduling_table())
     ctx = (scene_context(ds, s, root, "dataset.json") if ds is not None  # type: ignore[arg-type]
            else SceneContext(None, None, "no dataset.json in the bench folder"))
-    full = _png(episode_figure(ep, ctx), dpi=90)
+    full = png(episode_figure(ep, ctx), dpi=90)
     with Image.open(io.BytesIO(full)) as im:
         rgb = im.convert("RGB")
     full = _palette_png(rgb)
     rgb.thumbnail((300, 300))
     thumb = _palette_png(rgb)
     sm = ep.summary
-    return _EpisodeImage(m, s, full, thumb, f"Acc {sm.acc:.2f} · NS {sm.ns:.2f} · NUWL {sm.nuwl:.2f}")
+    return _EpisodeImage(m, s, full, thumb, f"Acc {sm.acc:.2f} · NS {sm.ns:.2f} · NUWL-exact {sm.nuwl_exact:.2f}")
 
 
 def _episode_images(bench: BenchOutput, methods: Sequence[str], scenarios: Sequence[str],
@@ -460,53 +362,93 @@ def _figures(images: Sequence[_EpisodeImage]) -> str:
         f'<a href="#episodes">back to the thumbnails</a></figcaption></figure>' for e in images)
 
 
+def _same(bench: BenchOutput, method: str, base: str) -> bool:
+    """Whether ``method`` is ``base`` by construction: paired.json's record, else the method table's."""
+    if base in bench.paired:
+        return bool(bench.paired[base].get(method, {}).get("identical"))
+    return method in METHODS and base in METHODS and method != base and identical_by_construction(method, base)
+
+
+def _chance(root: Path) -> float | None:
+    """The accuracy of a uniform guess among the real choices, from dataset.json (None without one)."""
+    from coneqsa.dataset.io import load_dataset
+    from coneqsa.dataset.schema import DUMMY_CHOICE
+
+    if not (root / "dataset.json").is_file():
+        return None
+    qs = [q for sc in load_dataset(root / "dataset.json", check_scenes=False).scenarios for q in sc.questions]
+    return sum(1.0 / sum(c != DUMMY_CHOICE for c in q.choices) for q in qs) / max(len(qs), 1)
+
+
+def _tables(bench: BenchOutput, colors: dict[str, str]) -> list[str]:
+    """The terminal's tables in its order, each ablation table followed by its paired differences."""
+    methods = bench.methods
+    out = []
+    others = tuple(m for m in methods if all(m not in names for _, _, names, _ in TABLES))
+    for table_id, title, names, base in (*TABLES, ("table-other", "Other methods", others, None)):
+        if not any(m in methods for m in names):
+            continue
+        same = {m: base for m in names if base and m != base and _same(bench, m, base)}
+        out += [f"<h3>{html.escape(title)}</h3>",
+                metric_table(table_id, names, bench.summary, bench.intervals, colors, same)]
+        if base and (rows := {m: r for m, r in bench.paired.get(base, {}).items() if m in methods}):
+            out += [f'<p class="meta" id="paired-{base}-note">Paired differences to {html.escape(base)} '
+                    "(paired.json: the same scenario resamples for both, so the spread between houses cancels; "
+                    "* where the 95% interval excludes 0).</p>",
+                    paired_table(f"paired-{base}", base, rows, colors)]
+        if table_id == "table-floor" and (chance := _chance(bench.root)) is not None:
+            out.append(f'<p class="meta" id="chance">chance (a uniform guess among the real choices): '
+                       f"Acc {chance:.3f}</p>")
+    return out
+
+
 def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = ("coneqsa", "explore-eqa"),
                  max_scenarios: int | None = None, on_progress: Progress | None = None, workers: int = 1) -> str:
     """The HTML text of the report. ``episode_methods`` (None: all) get a figure per scenario, at most
     ``max_scenarios`` scenarios (None: all), drawn by ``workers`` processes; ``on_progress(done, total,
     what)`` follows the figures."""
-    methods = bench.methods
-    ep_methods = [m for m in (methods if episode_methods is None else episode_methods) if m in methods]
+    methods = sort_by_family(bench.methods)
+    colors = dict(zip(methods, method_colors(methods), strict=True))
+    ep_methods = [m for m in (bench.methods if episode_methods is None else episode_methods) if m in bench.methods]
     scenarios = bench.scenarios[: max_scenarios] if max_scenarios is not None else bench.scenarios
     acc = accuracy_by_category(bench.questions, methods)
     lat = latency_by_level(bench.questions, methods)
     cats = list(dict.fromkeys(c for d in acc.values() for c in d))
+    levels = [n for n, _, _ in LEVELS]
     charts = {
-        "metrics": metric_chart(bench),
+        "metrics": metric_chart(bench.summary, bench.intervals, methods),
         "category": grouped_chart(cats, {m: [acc[m].get(c, (math.nan, 0))[0] for c in cats] for m in methods},
                                   "Accuracy by question category", "accuracy"),
-        "latency": grouped_chart([n for n, _, _ in LEVELS], {m: [lat[m][n][0] for n, _, _ in LEVELS] for m in methods},
+        "latency": grouped_chart(levels, {m: [lat[m][n][0] for n in levels] for m in methods},
                                  "Mean latency (t_answer − t_req) by annotated urgency level", "seconds"),
-        "nuwl": grouped_chart([n for n, _, _ in LEVELS], {m: [lat[m][n][1] for n, _, _ in LEVELS] for m in methods},
-                              "Mean NUWL term by annotated urgency level", "NUWL term"),
+        "nuwl": grouped_chart(levels, {m: [lat[m][n][1] for n in levels] for m in methods},
+                              "Mean NUWL-exact term (the headline reading) by annotated urgency level",
+                              "NUWL-exact term"),
     }
     images = _episode_images(bench, ep_methods, scenarios, on_progress, workers)
-    others = [m for m in methods if m not in (*TABLE_I, *TABLE_II, *BOUNDS)]
     n_q = len({(q.scenario, q.qid) for q in bench.questions})
     sections = [
         "<h1>ConEQsA bench report</h1>",
-        f'<p class="meta">{len(bench.scenarios)} scenarios, {n_q} questions, {len(methods)} methods '
-        f"({html.escape(', '.join(methods))}). Values are means over all questions; brackets give the 95% "
-        "bootstrap interval over scenarios.</p>",
+        f'<p class="meta">{len(bench.scenarios)} scenarios, {n_q} questions, {len(methods)} methods. Values are '
+        "means over all questions; brackets give the 95% bootstrap interval over scenarios. "
+        f"<b>NUWL-exact is the headline reading</b> (the exploration steps taken between a question's arrival and "
+        "its answer); NUWL (start rule) counts the questions started before it was started, NUWL-printed follows "
+        "the paper's printed equation. DAR counts every answer without a step of its own, DAR@arrival only those "
+        "settled as they arrived. Each method keeps one colour in every table and chart.</p>",
         '<nav><a href="#tables">Tables</a><a href="#charts">Charts</a><a href="#categories">By category</a>'
         '<a href="#urgency">By urgency</a><a href="#episodes">Episodes</a></nav>',
-        '<h2 id="tables">Table I: ConEQsA vs sequential baselines</h2>', _metric_table(bench, TABLE_I, "table-1"),
-        "<h2>Table II: ablations of the priority score</h2>", _metric_table(bench, TABLE_II, "table-2"),
-    ]
-    if bounds := [m for m in BOUNDS if m in methods]:
-        sections += ["<h2>Bounds (read ground truth; not methods)</h2>",
-                     _metric_table(bench, tuple(bounds), "table-bound")]
-    if others:
-        sections += ["<h2>Other methods</h2>", _metric_table(bench, others, "table-other")]
-    sections += [
-        '<h2 id="charts">Metrics with intervals</h2>', _img(charts["metrics"], "bar charts of every metric"),
-        '<h2 id="categories">Accuracy by question category</h2>', _category_table(acc),
+        '<h2 id="tables">Tables</h2>', *_tables(bench, colors),
+        '<h2 id="charts">Metrics with intervals</h2>',
+        _img(charts["metrics"], "bar charts of Acc, DAR, DAR@arrival, NS, NUWL-exact (headline), NUWL (start rule) "
+                                "and NUWL-printed"),
+        '<h2 id="categories">Accuracy by question category</h2>', category_table(acc, colors),
         _img(charts["category"], "accuracy by category"),
-        '<h2 id="urgency">Latency and NUWL by urgency level</h2>',
-        '<p class="meta">Latency is the mean of t_answer − t_req over the questions of a level; the NUWL term is '
-        "u·(steps started before the question + its own), as in the NUWL column.</p>",
-        _level_table(lat), _img(charts["latency"], "latency by urgency level"),
-        _img(charts["nuwl"], "NUWL term by urgency level"),
+        '<h2 id="urgency">Latency and NUWL-exact by urgency level</h2>',
+        '<p class="meta">Latency is the mean of t_answer − t_req over the questions of a level; the NUWL-exact term '
+        "is u · (the steps taken between the question's arrival and its answer) / its step budget, whose mean over "
+        "all questions is the NUWL-exact column.</p>",
+        level_table(lat, colors), _img(charts["latency"], "latency by urgency level"),
+        _img(charts["nuwl"], "NUWL-exact term by urgency level"),
         '<h2 id="episodes">Episodes</h2>',
         '<p class="meta">Each thumbnail links to its full figure below: the floor plan with the trajectory '
         "coloured by question (left) and the question timeline (right).</p>",

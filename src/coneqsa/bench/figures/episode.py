@@ -34,7 +34,7 @@ def scheduling_table() -> dict[str, str]:
 
 def _title(ep: EpisodeLog, ctx: SceneContext) -> str:
     s = ep.summary
-    head = (f"{ep.scenario} · {ep.method} — Acc {s.acc:.2f} · NS {s.ns:.2f} · NUWL {s.nuwl:.2f}"
+    head = (f"{ep.scenario} · {ep.method} — Acc {s.acc:.2f} · NS {s.ns:.2f} · NUWL-exact {s.nuwl_exact:.2f}"
             f" ({s.n_questions} questions, {len(ep.steps)} steps)")
     if not ep.complete:
         head += " — incomplete log"
