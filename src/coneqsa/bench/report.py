@@ -214,7 +214,7 @@ h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.8em;borde
 h3{font-size:1.05em;margin-top:1.2em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.9em}
 th,td{border:1px solid #d0d0d0;padding:3px 8px;text-align:right;white-space:nowrap}
-th{background:#f3f3f3}td.name,th.name{text-align:left}
+th{background:#f3f3f3;white-space:normal;vertical-align:bottom}td.name,th.name{text-align:left}
 tr.hl td{background:#fff3f0}tr.same td{color:#999}.same{color:#666;font-style:italic}
 .sw{display:inline-block;width:.8em;height:.8em;margin-right:.4em;border:1px solid #555;vertical-align:-.05em}
 td.note{text-align:left;color:#666;font-style:italic}

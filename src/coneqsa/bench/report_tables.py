@@ -31,6 +31,11 @@ def fmt(v: float | None) -> str:
     return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3f}"
 
 
+def _ci(v: float) -> str:
+    """An interval bound to two decimals, as the terminal prints it."""
+    return "—" if math.isnan(v) else f"{v:.2f}"
+
+
 def _name(m: str, colors: Mapping[str, str], same_as: str | None = None) -> str:
     swatch = f'<span class="sw" style="background:{colors.get(m, "#777777")}"></span>'
     same = f' <span class="same">= {html.escape(same_as)}</span>' if same_as else ""
@@ -52,7 +57,7 @@ def metric_table(table_id: str, names: Sequence[str], summary: Mapping[str, Mapp
         for k in TABLE_METRICS:
             lo, hi = intervals.get(m, {}).get(k, (math.nan, math.nan))
             cells.append(f'<td data-method="{html.escape(m)}" data-metric="{k}"><span class="v">{fmt(summary[m][k])}'
-                         f'</span> <span class="ci">[{fmt(lo)}, {fmt(hi)}]</span></td>')
+                         f'</span> <span class="ci">[{_ci(lo)}, {_ci(hi)}]</span></td>')
         cls = ' class="same"' if m in same else ' class="hl"' if m == "coneqsa" else ""
         n = int(summary[m]["n_questions"])
         body.append(f'<tr{cls}>{_name(m, colors, same.get(m))}{"".join(cells)}'
@@ -79,7 +84,7 @@ def paired_table(table_id: str, base: str, rows: Mapping[str, Mapping[str, Any]]
             d, lo, hi = row[k]
             star = "*" if lo > 0.0 or hi < 0.0 else ""
             cells.append(f'<td data-method="{html.escape(m)}" data-delta="{k}"><span class="d">{d:+.3f}{star}</span> '
-                         f'<span class="ci">[{lo:+.3f}, {hi:+.3f}]</span></td>')
+                         f'<span class="ci">[{lo:+.2f}, {hi:+.2f}]</span></td>')
         body.append(f"<tr>{_name(m, colors)}{''.join(cells)}</tr>")
     return (f'<table id="{table_id}" class="paired"><thead><tr><th class="name">Method − {html.escape(base)}</th>'
             f'{head}</tr></thead><tbody>{"".join(body)}</tbody></table>')
