@@ -356,17 +356,17 @@ def replace_block(text: str, name: str, block: str, *, where: str = "README.md")
     return pattern.sub(lambda _: f"{begin}\n{block}\n{end}", text)
 
 
-def expected(bench: Bench, readme: str, scenario: str = SHOWCASE) -> tuple[str, str]:
-    """The README text and the showcase.json text that ``bench`` makes."""
+def expected(bench: Bench, readme: Path, scenario: str = SHOWCASE) -> tuple[str, str]:
+    """The text of ``readme`` with its blocks as ``bench`` makes them, and the showcase.json text."""
     data = showcase_data(bench, scenario)
-    text = replace_block(readme, "results", results_block(bench))
-    text = replace_block(text, "showcase", showcase_block(data))
+    text = replace_block(readme.read_text(encoding="utf-8"), "results", results_block(bench), where=str(readme))
+    text = replace_block(text, "showcase", showcase_block(data), where=str(readme))
     return text, json.dumps(data, indent=2, ensure_ascii=False) + "\n"
 
 
 def stale(readme_path: Path, showcase_path: Path, bench: Bench, scenario: str = SHOWCASE) -> list[str]:
     """A unified diff per file that differs from what ``bench`` makes (empty: all current)."""
-    want_readme, want_json = expected(bench, readme_path.read_text(encoding="utf-8"), scenario)
+    want_readme, want_json = expected(bench, readme_path, scenario)
     out = []
     for path, want in ((readme_path, want_readme), (showcase_path, want_json)):
         have = path.read_text(encoding="utf-8") if path.is_file() else ""
@@ -380,7 +380,7 @@ def write(readme_path: Path, docs: Path, bench: Bench, scenario: str = SHOWCASE)
     """Draw the showcase figures into ``docs`` and rewrite showcase.json and the README's blocks."""
     from coneqsa.bench.figures import save_episode_figure
 
-    want_readme, want_json = expected(bench, readme_path.read_text(encoding="utf-8"), scenario)
+    want_readme, want_json = expected(bench, readme_path, scenario)
     written = [save_episode_figure(bench.root / "logs" / m / f"{scenario}.jsonl", docs / f"episode_{m}.png",
                                    dataset=bench.root / "dataset.json") for m, _ in SHOWN]
     (docs / "showcase.json").write_text(want_json, encoding="utf-8")
