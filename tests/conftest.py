@@ -1,10 +1,45 @@
-"""Fixtures shared by several test files."""
+"""Fixtures shared by several test files, and the split of the suite: the fast default, and ``--full``.
+
+``python -m pytest`` runs the fast suite: the unit and contract tests, leaving out those marked ``slow``
+(whole benches, Redis services, subprocess round trips, real models). ``python -m pytest --full`` runs
+everything, as ``.ci/run`` does. An explicit ``-m EXPR`` chooses for itself (``-m slow``: only the slow ones).
+"""
 
 from __future__ import annotations
 
 import os
 
 import pytest
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--full", action="store_true", default=False,
+                     help="run the full suite (as CI does), with the tests marked slow")
+
+
+_LEFT_OUT = pytest.StashKey[int]()  # how many slow tests the fast suite left out
+
+
+def _fast_only(config: pytest.Config) -> bool:
+    return not config.getoption("--full") and not config.option.markexpr
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Without ``--full`` (or ``-m``), the slow tests are deselected, and the summary says how many."""
+    if not _fast_only(config):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow") is not None]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if item.get_closest_marker("slow") is None]
+    config.stash[_LEFT_OUT] = len(slow)
+
+
+def pytest_terminal_summary(terminalreporter, config: pytest.Config) -> None:
+    n = config.stash.get(_LEFT_OUT, 0)
+    if n:
+        terminalreporter.write_line(f"fast suite: {n} slow tests left out; python -m pytest --full runs them too "
+                                    "(the full suite, as .ci/run does)")
 
 
 @pytest.fixture(scope="session")

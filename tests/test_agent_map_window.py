@@ -18,6 +18,8 @@ from coneqsa.sim.household import HouseholdEnv
 from coneqsa.sim.scenegen import generate_scene
 from coneqsa.types import Pose
 
+pytestmark = pytest.mark.slow  # the agent's map checked cell by cell over whole episodes
+
 
 def _maps():
     """AgentMaps after each of a few steps through a generated house, with room labels voted."""

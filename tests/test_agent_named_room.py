@@ -49,6 +49,7 @@ def stove_runs():
     return out
 
 
+@pytest.mark.slow
 def test_the_kitchen_next_to_the_start_is_searched_before_the_rest_of_the_house(stove_runs):
     """The stove question names the kitchen, whose door is a metre from the start: in most noise
     streams the agent answers without entering any other room. It cannot in all: when the stove and

@@ -22,6 +22,8 @@ from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN
 from coneqsa.reasoning.openai.schemas import COMBINED_PARTS
 from coneqsa.reasoning.openai.testing import SymbolicServer
 
+pytestmark = pytest.mark.slow  # benches against model servers
+
 METHODS = "coneqsa,explore-eqa"
 
 

@@ -15,6 +15,8 @@ pytest.importorskip("openai")
 
 from coneqsa.reasoning.openai.testing import SymbolicServer
 
+pytestmark = pytest.mark.slow  # benches resumed in subprocesses
+
 SECRET = "sk-resume-SECRET-42"
 
 

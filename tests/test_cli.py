@@ -12,6 +12,8 @@ import pytest
 
 from coneqsa.methods import TABLE_I, TABLE_II, method_names
 
+pytestmark = pytest.mark.slow  # every test runs the command line in a subprocess, some on benches
+
 
 def coneqsa(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "coneqsa.cli", *args], capture_output=True, text=True,

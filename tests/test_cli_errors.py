@@ -84,7 +84,14 @@ def _snapshot(root: Path) -> dict[str, int]:
     return {str(p): p.stat().st_size for p in root.rglob("*")}
 
 
-@pytest.mark.parametrize(("args", "word"), CASES, ids=[c[0].split()[0] + ":" + c[1] for c in CASES])
+#: The cases the fast suite runs (one subprocess each, about a second): a bad option value, an unknown method,
+#: a folder that is no bench output, an unknown command. ``--full`` runs every case.
+FAST: frozenset[str] = frozenset({"generate --out {new}/x.json --split nosuch", "bench --methods magic --out {new}/o",
+                                  "report {dir}", "nosuch"})
+
+
+@pytest.mark.parametrize(("args", "word"), [pytest.param(a, w, marks=() if a in FAST else pytest.mark.slow)
+                                            for a, w in CASES], ids=[c[0].split()[0] + ":" + c[1] for c in CASES])
 def test_bad_input_is_one_line_without_traceback(places, args, word):
     root = Path(places["f"]).parent
     before = _snapshot(root)

@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 from rich.cells import cell_len
 
+pytestmark = pytest.mark.slow  # every test runs the command line on benches in subprocesses
+
 METHODS = "coneqsa,explore-eqa"
 OUTPUTS = ("summary.json", "intervals.json", "questions.csv", "dataset.json", "manifest.json")
 

@@ -173,6 +173,7 @@ def _completion(model: str) -> dict[str, object]:
             "usage": {"prompt_tokens": 5, "completion_tokens": 1, "total_tokens": 6}}
 
 
+@pytest.mark.slow
 def test_ping_sends_one_request_per_endpoint_and_hides_the_key(tmp_path: Path, httpserver) -> None:
     pytest.importorskip("openai")
     httpserver.expect_request("/v1/chat/completions", method="POST").respond_with_json(_completion("tiny-model"))
@@ -187,6 +188,7 @@ def test_ping_sends_one_request_per_endpoint_and_hides_the_key(tmp_path: Path, h
     assert request.headers["Authorization"] == f"Bearer {SECRET}"
 
 
+@pytest.mark.slow
 def test_ping_failure_is_one_line_without_the_key_and_exits_1(tmp_path: Path, httpserver) -> None:
     pytest.importorskip("openai")
     httpserver.expect_request("/v1/chat/completions").respond_with_json(
@@ -200,6 +202,7 @@ def test_ping_failure_is_one_line_without_the_key_and_exits_1(tmp_path: Path, ht
     assert len(httpserver.log) == 1  # no retries on a ping
 
 
+@pytest.mark.slow
 def test_ping_reports_an_unreachable_server(tmp_path: Path) -> None:
     pytest.importorskip("openai")
     import socket

@@ -60,6 +60,7 @@ def _refused(r: subprocess.CompletedProcess[str]) -> list[str]:
     return lines[1:]
 
 
+@pytest.mark.slow
 @needs_minilm
 def test_bench_with_the_minilm_embedder_retrieves_on_minilm(tmp_path: Path) -> None:
     cfg = _toml(tmp_path / "minilm.toml", '[embedder]\nkind = "minilm"\n')
@@ -102,6 +103,7 @@ def _scores_match(questions: tuple[str, ...], memory, embed) -> bool:
     return True
 
 
+@pytest.mark.slow
 @needs_minilm
 def test_evidence_scores_are_minilm_cosines_with_the_minilm_config(tmp_path: Path) -> None:
     from coneqsa.memory.embedders.minilm import MiniLMEmbedder
@@ -114,6 +116,7 @@ def test_evidence_scores_are_minilm_cosines_with_the_minilm_config(tmp_path: Pat
     assert not _scores_match(questions, memory, reference)
 
 
+@pytest.mark.slow
 def test_the_files_perception_profile_runs_and_a_contradicting_flag_is_refused(tmp_path: Path) -> None:
     cfg = _toml(tmp_path / "perfect.toml", '[annotator]\nprofile = "perfect"\n')
     a, b = tmp_path / "by-file", tmp_path / "by-flag"
@@ -131,6 +134,7 @@ def test_the_files_perception_profile_runs_and_a_contradicting_flag_is_refused(t
     assert run_profile(load_config(cfg), "perfect") == run_profile(load_config(cfg)) == "perfect"
 
 
+@pytest.mark.slow
 def test_yolo_on_the_builtin_environment_is_refused_before_any_work(tmp_path: Path) -> None:
     (tmp_path / "yolo11n.pt").write_bytes(b"weights")
     cfg = _toml(tmp_path / "yolo.toml", '[annotator]\nkind = "yolo"\nweights = "yolo11n.pt"\n')
@@ -147,6 +151,7 @@ def test_vlm_annotator_is_refused_as_not_available(tmp_path: Path) -> None:
         Toolkit(ConeqsaConfig(annotator=AnnotatorSettings(kind="vlm")))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("habitat_sim") is not None, reason="habitat_sim is installed")
 def test_habitat_without_habitat_sim_is_refused_naming_the_extra_and_the_conda_route(tmp_path: Path) -> None:
     (tmp_path / "scenes").mkdir()
@@ -163,6 +168,7 @@ def test_habitat_without_habitat_sim_is_refused_naming_the_extra_and_the_conda_r
         Toolkit(ConeqsaConfig(environment=EnvironmentSettings(kind="habitat", scene_dir=tmp_path / "scenes")))
 
 
+@pytest.mark.slow
 def test_clip_with_a_missing_checkpoint_is_named_before_any_work(tmp_path: Path) -> None:
     cfg = _toml(tmp_path / "clip.toml", '[embedder]\nkind = "clip"\ncheckpoint = "models/missing.pt"\n')
     (line,) = _refused(_bench(tmp_path / "out", "--config", str(cfg)))

@@ -108,14 +108,17 @@ def test_high_urgency_questions_are_about_safety(test40: Dataset):
 
 
 # ------------------------------------------------------------------------------------------ determinism
+@pytest.mark.slow
 def test_same_seed_gives_byte_identical_dump(test40: Dataset):
     assert dump_dataset(generate_dataset("test", 40, 0)) == dump_dataset(test40)
 
 
+@pytest.mark.slow
 def test_houses_built_in_worker_processes_give_the_same_dataset(test40: Dataset):
     assert dump_dataset(generate_dataset("test", 40, 0, workers=2)) == dump_dataset(test40)
 
 
+@pytest.mark.slow
 def test_same_seed_is_identical_across_processes_and_hash_seeds():
     code = ("import sys; from coneqsa.dataset.generator import generate_dataset; "
             "from coneqsa.dataset.io import dump_dataset; "
@@ -140,6 +143,7 @@ def test_scene_seeds_of_two_splits_never_meet(seed_a, seed_b, i, j, attempt_a, a
         assert scene_seed("test", seed_a, i, attempt_a) != scene_seed("test", seed_b, j, attempt_b)
 
 
+@pytest.mark.slow
 def test_val_and_test_scenes_are_disjoint(test40: Dataset):
     val = generate_dataset("val", 40, 0)
     assert val.split == "val" and val.scenarios[0].id == "val-000"
@@ -156,6 +160,7 @@ def test_unknown_split_is_refused():
 
 
 # ------------------------------------------------------------------------------------------ validity
+@pytest.mark.slow
 def test_generated_dataset_passes_validation(test40: Dataset):
     text = dump_dataset(test40)
     assert load_dataset(text) == test40

@@ -26,6 +26,8 @@ from coneqsa.methods import FLOORS, method
 from coneqsa.metrics import question_results
 from coneqsa.runtime.embedded import Toolkit, run_scenario
 
+pytestmark = pytest.mark.slow  # a bench of the floors on the test split
+
 N_SCENES = 40
 
 

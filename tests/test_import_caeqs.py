@@ -154,6 +154,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "coneqsa.cli", *args], capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_cli_import_validate_and_run_say_what_happens(tmp_path):
     _write(tmp_path, "G000-00007.yaml", _group("000"))
     null = _write(tmp_path, "G008-00051.yaml", _group("008", pose=None))

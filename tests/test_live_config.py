@@ -12,6 +12,8 @@ import pytest
 
 from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
 
+pytestmark = pytest.mark.slow  # the live agent against model servers
+
 
 def _live(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "coneqsa.cli", *args], text=True, stdout=subprocess.PIPE,

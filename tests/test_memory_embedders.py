@@ -49,6 +49,7 @@ def _memory(embedder: TextEmbedder) -> GroupMemory:
     return mem
 
 
+@pytest.mark.slow
 @needs_minilm
 def test_minilm_vectors_are_unit_float32_of_its_dimension(minilm: TextEmbedder) -> None:
     assert isinstance(minilm, TextEmbedder) and minilm.dim == 384
@@ -66,6 +67,7 @@ def test_minilm_vectors_are_unit_float32_of_its_dimension(minilm: TextEmbedder) 
     ("Is there a bathtub in the bathroom?", 3),
     ("How many pillows are on the bed?", 1),
 ])
+@pytest.mark.slow
 def test_group_memory_on_minilm_puts_the_item_naming_the_object_first(minilm: TextEmbedder, question: str,
                                                                       expected: int) -> None:
     mem = _memory(minilm)
@@ -75,6 +77,7 @@ def test_group_memory_on_minilm_puts_the_item_naming_the_object_first(minilm: Te
     assert scored[0][1] > max(s for item, s in scored[1:]) + 0.05
 
 
+@pytest.mark.slow
 @needs_minilm
 def test_faiss_retriever_on_minilm_finds_a_paraphrase(minilm: TextEmbedder) -> None:
     ret = FaissRetriever(minilm)

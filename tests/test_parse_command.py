@@ -39,6 +39,7 @@ def dataset(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_parse_json_has_one_object_per_question(dataset):
     r = coneqsa("parse", str(dataset), "--json")
     assert r.returncode == 0, r.stderr
@@ -54,6 +55,7 @@ def test_parse_json_has_one_object_per_question(dataset):
     assert all(0.0 <= row["urgency"] <= 1.0 for row in rows)
 
 
+@pytest.mark.slow
 def test_parse_text_flags_what_it_cannot_ground(dataset):
     r = coneqsa("parse", str(dataset))
     assert r.returncode == 0, r.stderr
@@ -62,6 +64,7 @@ def test_parse_text_flags_what_it_cannot_ground(dataset):
     assert "not grounded" in r.stdout.splitlines()[-1]
 
 
+@pytest.mark.slow
 def test_validate_warns_by_question_id_and_still_accepts(dataset):
     r = coneqsa("validate", str(dataset))
     assert r.returncode == 0 and "valid" in r.stdout
@@ -72,6 +75,7 @@ def test_generated_world_is_fully_grounded():
     assert ungrounded_questions(generate_dataset("test", 6, 0)) == []
 
 
+@pytest.mark.slow
 def test_parse_of_a_missing_file_is_one_line():
     r = coneqsa("parse", "/no/such/file.json")
     assert r.returncode != 0 and "Traceback" not in r.stderr

@@ -62,6 +62,7 @@ def test_a_child_lead_in_always_says_child():
         assert "child" in t
 
 
+@pytest.mark.slow
 def test_generated_questions_use_several_wordings(test40):
     texts = [q.text for sc in test40.scenarios for q in sc.questions]
     own = {p.split("{")[0] for t in TEMPLATES for p in t.phrasings}

@@ -66,6 +66,7 @@ def test_every_message_round_trips_exactly(messages):
         assert type(back) is type(m) and back == m and encode(back) == data
 
 
+@pytest.mark.slow
 def test_ids_are_deterministic_and_name_their_cause(messages):
     again = _all_messages()
     assert [m.id for m in again] == [m.id for m in messages]

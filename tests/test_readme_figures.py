@@ -73,6 +73,7 @@ def _args(bench: Path, readme: Path, docs: Path, *extra: str) -> list[str]:
     return ["--bench", str(bench), "--readme", str(readme), "--docs", str(docs), "--scenario", "test-000", *extra]
 
 
+@pytest.mark.slow  # a 2-scene bench of ten methods, and the figures drawn
 def test_reference_numbers_from_questions_csv_are_the_evaluators(rf, small_bench):
     """The 'beside the paper' columns equal what `coneqsa bench --protocol reference` records."""
     root, ref = small_bench
@@ -83,6 +84,7 @@ def test_reference_numbers_from_questions_csv_are_the_evaluators(rf, small_bench
                                                                                                   "nuwl")}, name
 
 
+@pytest.mark.slow  # a 2-scene bench of ten methods, and the figures drawn
 def test_write_then_check_is_current_and_only_the_blocks_change(rf, small_bench, tmp_path):
     root, _ = small_bench
     readme, docs = _files(tmp_path)
@@ -98,6 +100,7 @@ def test_write_then_check_is_current_and_only_the_blocks_change(rf, small_bench,
     assert rf.main(_args(root, readme, docs, "--any-bench", "--check")) == 0
 
 
+@pytest.mark.slow  # a 2-scene bench of ten methods, and the figures drawn
 def test_check_fails_on_a_changed_number_or_a_changed_episode(rf, small_bench, tmp_path, capsys):
     root, _ = small_bench
     readme, docs = _files(tmp_path)
@@ -117,6 +120,7 @@ def test_check_fails_on_a_changed_number_or_a_changed_episode(rf, small_bench, t
     assert "showcase.json" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # a 2-scene bench of ten methods, and the figures drawn
 def test_only_the_default_bench_feeds_the_readme(rf, small_bench, tmp_path, capsys):
     root, _ = small_bench
     readme, docs = _files(tmp_path)
@@ -126,6 +130,7 @@ def test_only_the_default_bench_feeds_the_readme(rf, small_bench, tmp_path, caps
     assert readme.read_text(encoding="utf-8") == _README  # nothing written
 
 
+@pytest.mark.slow  # a 2-scene bench of ten methods, and the figures drawn
 def test_a_readme_without_its_markers_is_one_line_naming_them(rf, small_bench, tmp_path, capsys):
     root, _ = small_bench
     readme, docs = _files(tmp_path)

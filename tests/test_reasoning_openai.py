@@ -74,6 +74,7 @@ def _complete(result, scenario) -> None:
     assert not any(SECRET in to_line(e) for e in result.events)
 
 
+@pytest.mark.slow
 def test_good_replies_on_every_role_give_the_embedded_answers(httpserver, scenario, embedded):
     httpserver.expect_request(PATH, method="POST").respond_with_handler(_delegate)
     got = _run(scenario, _config(httpserver.url_for("/v1"), REASONING_ROLES))
@@ -178,6 +179,7 @@ def test_a_letter_that_is_not_an_option_falls_back(httpserver, scenario):
     assert all(c.faults == ("invalid-option", "invalid-option") for c in invalid)
 
 
+@pytest.mark.slow
 def test_a_replayed_run_makes_no_request_and_writes_the_same_log(httpserver, scenario, tmp_path):
     httpserver.expect_oneshot_request(PATH).respond_with_json({"error": {"message": "boom"}}, status=503)
     httpserver.expect_request(PATH).respond_with_handler(_delegate)
@@ -198,6 +200,7 @@ def test_a_replayed_run_makes_no_request_and_writes_the_same_log(httpserver, sce
         assert SECRET not in f.read_text()
 
 
+@pytest.mark.slow
 def test_a_replay_miss_falls_back_without_a_request(httpserver, scenario, tmp_path, embedded):
     httpserver.expect_request(PATH).respond_with_handler(_delegate)
     got = _run(scenario, _config(httpserver.url_for("/v1"), cache=CacheSettings(dir=tmp_path, mode="replay")))
@@ -206,6 +209,7 @@ def test_a_replay_miss_falls_back_without_a_request(httpserver, scenario, tmp_pa
     assert _answers(got) == _answers(embedded)
 
 
+@pytest.mark.slow
 def test_check_reasoner_passes_on_a_delegating_server(httpserver):
     httpserver.expect_request(PATH).respond_with_handler(_delegate)
     models = ModelBackends(_config(httpserver.url_for("/v1"), REASONING_ROLES), environ={"CONEQSA_TEST_KEY": SECRET})

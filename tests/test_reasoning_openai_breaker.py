@@ -108,6 +108,7 @@ def test_an_always_failing_server_costs_a_bounded_number_of_requests(httpserver,
     assert got.model_calls["model_circuit_open"] == len(calls) - failures
 
 
+@pytest.mark.slow
 def test_the_circuit_closes_again_when_the_server_recovers(httpserver, scenario, embedded):
     failures, retries = CircuitSettings().failures, RoleSettings().max_retries
     for _ in range(failures * (retries + 1)):

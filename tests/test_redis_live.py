@@ -14,6 +14,8 @@ from coneqsa.errors import ValidationError
 from coneqsa.runtime.redis.live import check_question, question_problems
 from coneqsa.runtime.redis.testing import LocalRedis
 
+pytestmark = pytest.mark.slow  # the live agent and its clients on Redis
+
 
 def test_question_text_is_bounded_and_control_characters_are_refused():
     assert question_problems("Is the stove on?", ["Yes", "No"], "alice") == []

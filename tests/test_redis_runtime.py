@@ -35,6 +35,8 @@ from coneqsa.runtime.redis.lockstep import RedisTransport, new_run, run_episode
 from coneqsa.runtime.redis.service import Service, ServiceConfig, dead_letters
 from coneqsa.runtime.redis.testing import LocalRedis
 
+pytestmark = pytest.mark.slow  # Redis services in subprocesses
+
 METHOD_NAMES = tuple(METHODS)
 
 

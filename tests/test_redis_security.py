@@ -29,6 +29,7 @@ def kit():
     return Toolkit()
 
 
+@pytest.mark.slow
 def test_a_lockstep_episode_over_rediss_equals_the_embedded_one(tmp_path, kit, redis_server_binary):
     tls = make_tls_files(tmp_path / "tls")
     if tls is None:

@@ -11,7 +11,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from coneqsa.runtime.redis.testing import LocalRedis
+
+pytestmark = pytest.mark.slow  # Redis workers in subprocesses
 
 
 def _files(d: Path) -> dict[Path, bytes | dict]:

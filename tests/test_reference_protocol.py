@@ -136,6 +136,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "coneqsa.cli", *args], capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_bench_protocol_reference_adds_the_authors_numbers(tmp_path):
     out = tmp_path / "b"
     r = _cli("-q", "bench", "--scenes", "2", "--methods", "coneqsa,explore-eqa", "--protocol", "reference",

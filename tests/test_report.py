@@ -138,6 +138,7 @@ def test_frames_are_subsampled_keeping_both_ends():
     assert len(picked) == 20 and picked[0] == 0 and picked[-1] == 200 and picked == sorted(set(picked))
 
 
+@pytest.mark.slow
 def test_timeline_runs_and_waits_cover_each_question_as_the_metrics_say(bench_dir):
     import csv
 
@@ -154,6 +155,7 @@ def test_timeline_runs_and_waits_cover_each_question_as_the_metrics_say(bench_di
 
 
 # ------------------------------------------------------------------------------------------ the commands
+@pytest.mark.slow
 def test_show_draws_an_episode_png(bench_dir, tmp_path):
     out = tmp_path / "episode.png"
     r = coneqsa("-q", "show", str(_log(bench_dir)), "--out", str(out))
@@ -164,6 +166,7 @@ def test_show_draws_an_episode_png(bench_dir, tmp_path):
     assert ctx.spec is not None and ctx.init_pose is not None  # found through DIR/dataset.json
 
 
+@pytest.mark.slow
 def test_show_animate_writes_a_short_gif(bench_dir, tmp_path):
     out = tmp_path / "episode.gif"
     r = coneqsa("-q", "show", str(_log(bench_dir, "explore-eqa")), "--animate", "--frames", "5", "--out", str(out))
@@ -172,6 +175,7 @@ def test_show_animate_writes_a_short_gif(bench_dir, tmp_path):
         assert im.format == "GIF" and 2 <= im.n_frames <= 5 + 8  # 5 frames; the last is held 8 more
 
 
+@pytest.mark.slow
 def test_show_on_a_log_without_its_bench_folder_draws_a_blank_plan(bench_dir, tmp_path):
     lone = tmp_path / "lone.jsonl"
     shutil.copy(_log(bench_dir), lone)
@@ -260,6 +264,7 @@ def _check_document(text: str, summary: dict, paired: dict) -> _Doc:
     return doc
 
 
+@pytest.mark.slow
 def test_report_is_self_contained_and_holds_the_summary_numbers(bench_dir, report_html):
     text = report_html.read_text()
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", text)
@@ -270,6 +275,7 @@ def test_report_is_self_contained_and_holds_the_summary_numbers(bench_dir, repor
     assert len(thumbs) == len(METHODS) * 2  # one per (method, scenario) episode
 
 
+@pytest.mark.slow
 def test_breakdowns_partition_the_questions_of_each_method(bench_dir):
     from coneqsa.bench.report import accuracy_by_category, latency_by_level, read_bench
 
@@ -286,6 +292,7 @@ def test_breakdowns_partition_the_questions_of_each_method(bench_dir):
             bench.summary[m]["nuwl_exact"])
 
 
+@pytest.mark.slow
 def test_report_marks_a_method_that_is_another_by_construction(bench_dir, report_html):
     """wo-scope is coneqsa (its tuned weight is 0): both its rows say "= coneqsa", as the terminal does."""
     text = report_html.read_text()
@@ -297,6 +304,7 @@ def test_report_marks_a_method_that_is_another_by_construction(bench_dir, report
         assert "</span>wo-urgency</td>" in body, table
 
 
+@pytest.mark.slow
 def test_every_method_has_its_own_colour_in_every_table(report_html):
     """One swatch colour per method wherever its name appears, no two methods alike (19 methods included)."""
     from coneqsa.bench.report_charts import method_colors
@@ -313,6 +321,7 @@ def test_every_method_has_its_own_colour_in_every_table(report_html):
     assert len({next(iter(c)) for c in seen.values()}) == len(seen)
 
 
+@pytest.mark.slow
 def test_each_nuwl_chart_and_column_names_its_reading(report_html):
     from coneqsa.bench.report_charts import CHART_HEADS
 
@@ -344,6 +353,7 @@ def test_show_missing_log_is_one_readable_line(tmp_path):
     _assert_one_line_error(coneqsa("show", str(missing), "--out", str(tmp_path / "x.png")), str(missing), "not found")
 
 
+@pytest.mark.slow
 def test_show_malformed_logs_name_the_file_and_line(bench_dir, tmp_path):
     lines = _log(bench_dir).read_text().splitlines()
     garbage = tmp_path / "garbage.jsonl"
@@ -359,6 +369,7 @@ def test_show_malformed_logs_name_the_file_and_line(bench_dir, tmp_path):
         read_episode(bad)
 
 
+@pytest.mark.slow
 def test_report_on_a_folder_that_is_no_bench_output(bench_dir, tmp_path):
     _assert_one_line_error(coneqsa("report", str(tmp_path)), str(tmp_path / "summary.json"), "not found")
     broken = tmp_path / "broken"
@@ -379,6 +390,7 @@ def _chromium(*args: str, profile: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run([str(CHROMIUM), *flags, *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not CHROMIUM.exists(), reason="/usr/bin/chromium is not installed (apt-get install chromium)")
 def test_report_renders_in_headless_chromium(bench_dir, report_html, tmp_path):
     url = report_html.resolve().as_uri()

@@ -101,6 +101,7 @@ def test_question_whose_evidence_is_in_memory_is_answered_with_zero_steps(kit):
     assert {x.qid: x for x in question_results(list(r2.events))}["q2"].used_steps >= 1
 
 
+@pytest.mark.slow
 def test_answering_module_never_answers_a_question_twice(kit, test_split):
     sc = test_split.scenarios[0]
     r = run_scenario(sc, method("coneqsa"), toolkit=kit)
@@ -137,6 +138,7 @@ def test_exploration_never_leaves_free_space(kit, test_split, name):
             assert math.hypot(b.x - a.x, b.y - a.y) <= method(name).agent.max_step_m + 1e-6
 
 
+@pytest.mark.slow
 def test_a_hundred_scenarios_of_other_seeds_run_to_completion():
     """Every question of 100 generated scenarios (seeds 1-5, not the benchmark's) gets exactly one answer."""
     scenarios = []
@@ -150,6 +152,7 @@ def test_a_hundred_scenarios_of_other_seeds_run_to_completion():
         assert len(results) == 5 and all(r.answer is not None for r in results)
 
 
+@pytest.mark.slow
 def test_blind_agent_answers_near_chance(kit, test_split):
     """With an annotator that reports nothing, accuracy drops: answers come from perception, not truth.
     (The seeing agent uses the clean profile, whose signal is strong enough for a 0.20 gap; the floors
@@ -166,6 +169,7 @@ def test_blind_agent_answers_near_chance(kit, test_split):
     assert acc_seeing - acc_blind >= 0.20
 
 
+@pytest.mark.slow
 def test_episode_is_deterministic_and_same_across_worker_counts(test_split):
     ds = Dataset(name="small", split="test", scenarios=test_split.scenarios[:3])
     one = run_episodes(ds, ["coneqsa", "explore-eqa"], workers=1)
