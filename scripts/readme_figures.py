@@ -130,9 +130,11 @@ def _cell(bench: Bench, method: str, key: str) -> str:
     return f"{bench.summary[method][key]:.3f} [{lo:.2f}, {hi:.2f}]"
 
 
-def _md(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * (len(head) - 1),
-            *("| " + " | ".join(r) + " |" for r in rows)]
+def _md(head: Sequence[str], rows: Sequence[Sequence[str]], numbers: Sequence[int] | None = None) -> list[str]:
+    """A pipe table; the columns ``numbers`` (default: all but the first) are right-aligned."""
+    right = range(1, len(head)) if numbers is None else numbers
+    rule = "| " + " | ".join("---:" if i in right else "---" for i in range(len(head))) + " |"
+    return ["| " + " | ".join(head) + " |", rule, *("| " + " | ".join(r) + " |" for r in rows)]
 
 
 def _metric_table(bench: Bench, names: Sequence[str], cols: Sequence[str], base: str | None = None) -> list[str]:
@@ -229,7 +231,8 @@ def results_block(bench: Bench) -> str:
         "",
         *_metric_table(bench, TABLE_II, _SHORT_COLS, base=TABLE_II[0]),
         "",
-        f"**Table II with the paper's weights (1, 1, 1, 3)**, and `coneqsa-reference`, the authors' released code "
+        "**Table II with the paper's weights (1, 1, 1, 3)** (`wo-priority` has no weights, so it is the row above), "
+        "and `coneqsa-reference`, what the authors' released code runs "
         f"(Δ: paired difference to `{TABLE_II_PAPER[0]}`)",
         "",
         *_metric_table(bench, TABLE_II_PAPER, _SHORT_COLS, base=TABLE_II_PAPER[0]),
@@ -254,15 +257,16 @@ def results_block(bench: Bench) -> str:
 
 
 def _one_formula_sentence(bench: Bench) -> str:
-    parts = []
-    for m in ("explore-eqa", "memory-eqa"):
-        if m in bench.summary:
-            order, time = (reference_numbers(bench, m, order_branch=b)["nuwl"] for b in (True, False))
-            parts.append(f"`{m}` {order:.3f} by the running sum, {time:.3f} by the time rule")
-    if not parts:
+    """Table I's methods by one NUWL formula each: the printed time rule, and NUWL-exact (the headline)."""
+    names = [m for m in ("coneqsa", "explore-eqa", "memory-eqa") if m in bench.summary]
+    if not names:
         return ""
-    return ("Scored by the printed time rule, as ConEQsA is, the baselines' NUWL would be far lower: "
-            + "; ".join(parts) + ".")
+    time = ", ".join(f"`{m}` {reference_numbers(bench, m, order_branch=False)['nuwl']:.3f}" for m in names)
+    order = ", ".join(f"`{m}` {reference_numbers(bench, m, order_branch=True)['nuwl']:.3f}" for m in names[1:])
+    exact = ", ".join(f"`{m}` {bench.summary[m]['nuwl_exact']:.3f}" for m in names)
+    return (f"One NUWL formula for every method of Table I: the printed time rule gives {time}"
+            + (f" (the running sum the authors score the baselines with: {order})" if order else "")
+            + f"; NUWL-exact gives {exact}.")
 
 
 # ------------------------------------------------------------------------------------------ the showcase
@@ -335,7 +339,7 @@ def showcase_block(data: dict) -> str:
         f"Scenario {data['scenario']} of the default test split, from the bench's logs "
         f"(`runs/bench/logs/<method>/{data['scenario']}.jsonl`). {totals}.",
         "",
-        *_md(head, rows),
+        *_md(head, rows, numbers=(1, 2)),
         "",
         f"The most urgent question, {first[urgent]['label']} (u = {first[urgent]['urgency']:.2f}, arriving at "
         f"{first[urgent]['arrived_s']:.0f} s): " + "; ".join(story) + ".",

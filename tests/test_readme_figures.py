@@ -149,3 +149,14 @@ def test_the_readme_holds_each_generated_block_once_and_the_papers_numbers(rf):
         line = next(ln for ln in text.splitlines() if ln.startswith(f"| {row.printed} | `{row.ours}` |"))
         cells = [c.strip() for c in line.strip("|").split("|")]
         assert [float(c) for c in cells[3::2]] == [row.acc, row.dar, row.ns, row.nuwl], line
+
+
+def test_ci_runs_the_readmes_test_command_and_it_is_the_full_suite():
+    """The set-up's one command ends in the full suite's pytest line, and .ci/run runs that very line."""
+    readme = (_ROOT / "README.md").read_text(encoding="utf-8")
+    line = next(ln for ln in readme.splitlines() if ln.startswith("python3 -m venv") and "pytest" in ln)
+    command = line.split("&&")[-1].strip()
+    assert command.startswith("python -m pytest") and "--full" in command.split()
+    ci = (_ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert any(ln.split("#")[0].strip() == command for ln in ci), command
+    assert any("scripts/readme_figures.py --check" in ln and not ln.lstrip().startswith("#") for ln in ci)
