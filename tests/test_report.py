@@ -380,6 +380,11 @@ def test_report_on_a_folder_that_is_no_bench_output(bench_dir, tmp_path):
     row[head.index("urgency")] = "high"
     (broken / "questions.csv").write_text("\n".join([*lines[:2], ",".join(row), *lines[3:]]) + "\n")
     _assert_one_line_error(coneqsa("report", str(broken)), f"{broken / 'questions.csv'}:3", "urgency")
+    shutil.copy(bench_dir / "questions.csv", broken / "questions.csv")
+    paired = json.loads((broken / "paired.json").read_text())
+    paired["coneqsa"]["wo-urgency"]["nuwl_exact"] = "small"
+    (broken / "paired.json").write_text(json.dumps(paired))
+    _assert_one_line_error(coneqsa("report", str(broken)), str(broken / "paired.json"), "wo-urgency", "nuwl_exact")
 
 
 # ------------------------------------------------------------------------------------------ headless Chromium

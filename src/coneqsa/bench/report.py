@@ -371,13 +371,12 @@ def _same(bench: BenchOutput, method: str, base: str) -> bool:
 
 def _chance(root: Path) -> float | None:
     """The accuracy of a uniform guess among the real choices, from dataset.json (None without one)."""
+    from coneqsa.bench.tables import chance_accuracy
     from coneqsa.dataset.io import load_dataset
-    from coneqsa.dataset.schema import DUMMY_CHOICE
 
     if not (root / "dataset.json").is_file():
         return None
-    qs = [q for sc in load_dataset(root / "dataset.json", check_scenes=False).scenarios for q in sc.questions]
-    return sum(1.0 / sum(c != DUMMY_CHOICE for c in q.choices) for q in qs) / max(len(qs), 1)
+    return chance_accuracy(load_dataset(root / "dataset.json", check_scenes=False))
 
 
 def _tables(bench: BenchOutput, colors: dict[str, str]) -> list[str]:
