@@ -23,6 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from coneqsa.errors import ConEQsAError
+
 ROOT = Path(__file__).resolve().parents[1]
 #: The showcase scenario and the two methods whose episode figures the README shows.
 SHOWCASE = "test-038"
@@ -66,7 +68,7 @@ PAPER_TABLE_II: tuple[PaperRow, ...] = (
 )
 
 
-class ReadmeError(Exception):
+class ReadmeError(ConEQsAError):
     """A bench folder or README the script cannot use; the message says which file and why."""
 
 
