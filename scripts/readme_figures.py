@@ -33,7 +33,8 @@ SHOWN: tuple[tuple[str, str], ...] = (("coneqsa", "ConEQsA"), ("explore-eqa", "E
 DEFAULT_DATASET = {"name": "caeqs-synthetic-test-seed0", "split": "test", "scenarios": 40}
 
 _HEADS = {"acc": "Acc ↑", "dar": "DAR ↑", "dar_on_arrival": "DAR@arrival ↑", "ns": "NS ↓",
-          "nuwl_exact": "NUWL-exact ↓", "nuwl": "NUWL ↓", "nuwl_printed": "NUWL-printed ↓"}
+          "nuwl_exact": "NUWL-exact ↓ (headline)", "nuwl": "NUWL ↓ (start rule)",
+          "nuwl_printed": "NUWL-printed ↓ (printed equation)"}
 _TABLE_I_COLS = ("acc", "dar", "dar_on_arrival", "ns", "nuwl_exact", "nuwl", "nuwl_printed")
 _SHORT_COLS = ("acc", "dar", "dar_on_arrival", "ns", "nuwl_exact")
 _DELTAS = (("acc", "ΔAcc"), ("ns", "ΔNS"), ("nuwl_exact", "ΔNUWL-exact"))
@@ -193,7 +194,7 @@ def _result(row: dict[str, str]):
 
 
 def _paper_table(bench: Bench, rows: Sequence[PaperRow], extra: Sequence[str] = ()) -> list[str]:
-    heads = ("Acc ↑", "DAR ↑", "NS ↓", "NUWL ↓")
+    heads = ("Acc ↑", "DAR ↑", "NS ↓", "NUWL ↓ (their two rules)")
     head = ["Paper's row", "ours", *(f"{h} {w}" for h in heads for w in ("ours", "paper"))]
     body = []
     for p in rows:
