@@ -149,6 +149,7 @@ def test_the_method_digest_covers_a_plugins_code(plugin: Registry, tmp_path: Pat
     assert changed != first
 
 
+@pytest.mark.slow
 def test_a_plugin_that_raises_fails_its_episode_naming_itself_and_the_others_finish(plugin: Registry) -> None:
     from coneqsa.bench.runner import run_episodes
     from coneqsa.dataset.generator import generate_dataset

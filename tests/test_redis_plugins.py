@@ -18,6 +18,8 @@ from coneqsa.methods import method, resolve
 from coneqsa.runtime.redis import DeliveryError, Keys, connect
 from coneqsa.runtime.redis.testing import LocalRedis
 
+pytestmark = pytest.mark.slow  # Redis servers and subprocesses
+
 TOY = '''
 class FirstCome:
     """Earliest arrival first (a toy scheduler, importable only where its folder is on the path)."""

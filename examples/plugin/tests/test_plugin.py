@@ -40,6 +40,7 @@ def _files(d: Path) -> dict[Path, bytes | dict]:
     return out
 
 
+@pytest.mark.slow
 def test_coneqsa_lists_the_plugin_methods_beside_the_built_in_ones() -> None:
     listed = _coneqsa("methods")
     assert listed.returncode == 0, listed.stderr
@@ -74,6 +75,7 @@ def test_the_plugins_rules_are_the_ones_that_run() -> None:
     assert stops and all(not r.startswith("confident") for r in stops)  # the built-in rule's reason never shows
 
 
+@pytest.mark.slow
 def test_embedded_redis_lockstep_and_workers_give_the_same_bytes(tmp_path: Path) -> None:
     from coneqsa.runtime.redis.testing import LocalRedis, find_redis_server
 
