@@ -143,3 +143,38 @@ def test_perception_profile_changes_the_run_and_a_bad_one_is_one_line(small_data
     assert r.returncode == 2  # a usage error, found before any work
     assert "fuzzy" in r.stderr and "realistic" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_tune_writes_its_winner_as_a_method_file_that_run_and_bench_take(tmp_path, small_dataset):
+    best = tmp_path / "best.toml"
+    r = coneqsa("-q", "tune", "--split", "val", "--scenes", "1", "--cost", "--write-method", str(best))
+    assert r.returncode == 0, r.stderr
+    chosen = float(r.stdout.split("best cost weight w_c = ")[1].split()[0])
+    text = best.read_text()
+    assert 'name = "coneqsa-tuned"' in text and f"w_c = {chosen}" in text
+    ran = coneqsa("-q", "run", "--dataset", str(small_dataset), "--method", str(best), "--out", str(tmp_path / "o"))
+    assert ran.returncode == 0, ran.stderr
+    assert (tmp_path / "o" / "logs" / "coneqsa-tuned").is_dir()
+    bad = coneqsa("tune", "--split", "val", "--scenes", "1", "--write-method", str(tmp_path / "best.json"))
+    assert bad.returncode == 1 and "a method file ends in .toml" in bad.stderr
+
+
+def test_a_hand_edited_method_file_runs_and_differs_from_the_built_in(tmp_path, small_dataset):
+    shown = coneqsa("methods", "show", "coneqsa", "--toml")
+    assert shown.returncode == 0
+    edited = (shown.stdout.replace('name = "coneqsa"', 'name = "mine"').replace("tau_stop = 0.8", "tau_stop = 0.95")
+              .replace("w_u = 1.0", "w_u = 3.0"))
+    mine = tmp_path / "mine.toml"
+    mine.write_text(edited)
+    r = coneqsa("-q", "bench", "--dataset", str(small_dataset), "--methods", f"coneqsa,{mine}", "--out",
+                str(tmp_path / "b"))
+    assert r.returncode == 0, r.stderr
+    assert set(json.loads((tmp_path / "b" / "summary.json").read_text())) >= {"coneqsa", "mine"}
+    runs = tmp_path / "b" / "logs"
+    logs = {p.name: p.read_bytes() for p in (runs / "mine").glob("*.jsonl")}
+    base = {p.name: p.read_bytes().replace(b"/coneqsa#", b"/mine#").replace(b'/coneqsa"', b'/mine"')
+            .replace(b'"method":"coneqsa"', b'"method":"mine"') for p in (runs / "coneqsa").glob("*.jsonl")}
+    assert logs.keys() == base.keys() and any(logs[k] != base[k] for k in logs)  # the edits changed what it did
+    stops = [json.loads(line) for f in (runs / "mine").glob("*.jsonl")
+             for line in f.read_text().splitlines() if '"stop_checked"' in line]
+    assert any("0.95" in s["reason"] for s in stops if s["stop"])

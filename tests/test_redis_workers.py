@@ -13,22 +13,10 @@ from pathlib import Path
 
 import pytest
 
+from coneqsa.bench.outdir import output_files
 from coneqsa.runtime.redis.testing import LocalRedis
 
 pytestmark = pytest.mark.slow  # Redis workers in subprocesses
-
-
-def _files(d: Path) -> dict[Path, bytes | dict]:
-    """Every output file's bytes; an episode record (``episodes/``) as JSON without its measured wall time."""
-    out: dict[Path, bytes | dict] = {}
-    for p in sorted(d.rglob("*")):
-        if p.is_file() and p.parent.parent.name == "episodes":
-            rec = json.loads(p.read_text())
-            rec.pop("wall_s")
-            out[p.relative_to(d)] = rec
-        elif p.is_file():
-            out[p.relative_to(d)] = p.read_bytes()
-    return out
 
 
 def test_two_workers_one_killed_mid_episode_give_the_local_bench(tmp_path, redis_server_binary):
@@ -69,7 +57,7 @@ def test_two_workers_one_killed_mid_episode_give_the_local_bench(tmp_path, redis
             except subprocess.TimeoutExpired:
                 w.kill()
         srv.stop()
-    local, remote = _files(tmp_path / "local"), _files(tmp_path / "w")
+    local, remote = output_files(tmp_path / "local"), output_files(tmp_path / "w")
     assert Path("summary.json") in local and local.keys() == remote.keys()
     assert [f for f in local if local[f] != remote[f]] == []
 

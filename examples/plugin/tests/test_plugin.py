@@ -5,7 +5,6 @@ Run with the plugin installed (``pip install -e examples/plugin``); the Redis te
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import signal
@@ -19,25 +18,14 @@ import pytest
 pytest.importorskip("coneqsa_example_plugin", reason="the example plugin is not installed "
                     "(pip install -e examples/plugin)")
 
+from coneqsa.bench.outdir import output_files
+
 CLI = [sys.executable, "-m", "coneqsa.cli"]
 METHODS = "cheapest-first,margin-stop"
 
 
 def _coneqsa(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([*CLI, *args], capture_output=True, text=True, env=env, timeout=600)
-
-
-def _files(d: Path) -> dict[Path, bytes | dict]:
-    """Every output file's bytes; an episode record as JSON without its measured wall time."""
-    out: dict[Path, bytes | dict] = {}
-    for p in sorted(d.rglob("*")):
-        if p.is_file() and p.parent.parent.name == "episodes":
-            rec = json.loads(p.read_text())
-            rec.pop("wall_s")
-            out[p.relative_to(d)] = rec
-        elif p.is_file():
-            out[p.relative_to(d)] = p.read_bytes()
-    return out
 
 
 @pytest.mark.slow
@@ -105,20 +93,20 @@ def test_embedded_redis_lockstep_and_workers_give_the_same_bytes(tmp_path: Path)
             except subprocess.TimeoutExpired:
                 proc.kill()
         srv.stop()
-    want = _files(tmp_path / "local")
+    want = output_files(tmp_path / "local")
     assert Path("summary.json") in want and len([f for f in want if f.suffix == ".jsonl"]) == 6
     for name in ("lockstep", "workers"):
-        got = _files(tmp_path / name)
+        got = output_files(tmp_path / name)
         assert got.keys() == want.keys(), name
         assert [f for f in want if want[f] != got[f]] == [], name
     shutil.rmtree(tmp_path / "redis", ignore_errors=True)
 
 
 def test_the_plugins_classes_pass_coneqsas_conformance_checks() -> None:
-    from coneqsa.methods.checker import check_scheduler, check_stop_rule
-
     from coneqsa_example_plugin.scheduler import CheapestFirst, CheapestFirstParams
     from coneqsa_example_plugin.stopping import MarginParams, MarginStop
+
+    from coneqsa.methods.checker import check_scheduler, check_stop_rule
 
     check_scheduler(lambda: CheapestFirst(CheapestFirstParams()))
     check_stop_rule(lambda: MarginStop(MarginParams()))

@@ -45,6 +45,7 @@ __all__ = [
     "config_digest",
     "dataset_digest",
     "method_digest",
+    "output_files",
     "read_run_folder",
     "write_dataset_streamed",
 ]
@@ -375,6 +376,20 @@ def read_run_folder(path: Path) -> RunFolder:
             results[row["method"]].append(r)
     return RunFolder(path, name, digest, n, seed, None if cfg is None else str(cfg),
                      {m: tuple(rs) for m, rs in results.items() if rs})
+
+
+def output_files(folder: Path) -> dict[Path, bytes | dict]:
+    """Every file a run wrote in ``folder``, by path: its bytes, or for an episode record (``episodes/``) its
+    JSON less the measured ``wall_s``. Two runs of one bench (embedded, lockstep, workers) give equal maps."""
+    out: dict[Path, bytes | dict] = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and p.parent.parent.name == "episodes":
+            rec = json.loads(p.read_text(encoding="utf-8"))
+            rec.pop("wall_s", None)
+            out[p.relative_to(folder)] = rec
+        elif p.is_file():
+            out[p.relative_to(folder)] = p.read_bytes()
+    return out
 
 
 def _check_writable(path: Path, option: str) -> None:
