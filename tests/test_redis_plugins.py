@@ -34,6 +34,11 @@ class FirstCome:
 
     def scores(self, view):
         return {q.qid: -q.arrival_t for q in view.questions}
+
+
+class Exploding(FirstCome):
+    def scores(self, view):
+        raise ZeroDivisionError("the plugin divided by zero")
 '''
 
 
@@ -121,3 +126,27 @@ def test_a_bench_whose_workers_died_stops_with_a_message(tmp_path, redis_server_
     finally:
         _stop(worker)
         srv.stop()
+
+
+def test_a_plugin_that_raises_in_a_service_fails_its_episodes_and_the_others_finish(tmp_path, redis_server_binary,
+                                                                                    toy):
+    from coneqsa.bench.redis_runners import lockstep_runner
+
+    srv = LocalRedis(tmp_path / "redis").start()
+    folder = tmp_path / "plugins"
+    path = os.pathsep.join(p for p in (str(folder), os.environ.get("PYTHONPATH", "")) if p)
+    env = {**os.environ, "CONEQSA_REDIS": srv.url, "PYTHONPATH": path}  # the services have the plugin this time
+    services = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "serve", "all"], env=env,
+                                stderr=subprocess.DEVNULL)
+    try:
+        ds = generate_dataset("test", 1, 0)
+        boom = resolve(method("coneqsa").renamed("boom").with_component("pool", use="toy_scheduler:Exploding"))
+        run = lockstep_runner(srv.url, timeout_s=120)(ds, ["explore-eqa", boom])
+    finally:
+        _stop(services)
+        srv.stop()
+    (failed,) = run.by_method("boom")
+    assert failed.failure is not None and not failed.events
+    assert "'toy_scheduler:Exploding' (dotted path) raised ZeroDivisionError in scores()" in failed.failure
+    (fine,) = run.by_method("explore-eqa")
+    assert fine.failure is None and fine.events

@@ -22,6 +22,7 @@ from coneqsa.methods import MethodLike, resolve
 from coneqsa.protocol.codec import decode
 from coneqsa.runtime.redis import BrokerError, DeliveryError, Keys, connect
 from coneqsa.runtime.redis._client import translate
+from coneqsa.runtime.redis._errors import PluginFailed
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
 from coneqsa.runtime.redis.workers import (
     dataset_key,
@@ -66,8 +67,11 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
         def one(job: tuple[str, int]) -> Episode:
             name, i = job
             sc = dataset.scenarios[i]
-            r = run_episode(client, keys, run, sc, configs[name], seed=seed, base_dir=base_dir, timeout_s=timeout_s,
-                            url=url, settings=config, log=_warn)
+            try:
+                r = run_episode(client, keys, run, sc, configs[name], seed=seed, base_dir=base_dir,
+                                timeout_s=timeout_s, url=url, settings=config, log=_warn)
+            except PluginFailed as exc:  # a plugin raised in a service: this episode fails, the others go on
+                return Episode(name, i, sc.id, (), 0, 0.0, {}, (), failure=str(exc))
             return Episode(name, i, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
 
         results: dict[tuple[str, int], Episode] = {j: finished[j] for j in jobs if finished and j in finished}

@@ -136,10 +136,10 @@ class Implementation:
     def builtin(self) -> bool:
         return self.origin == _OWN_ORIGIN
 
-    @property
+    @functools.cached_property
     def identity(self) -> str:
         """What the resume key covers: built-ins are covered by the package's own code version; a
-        plugin by its distribution, version and source digest."""
+        plugin by its distribution, version and source digest (read once per registry)."""
         return self.target if self.builtin else f"{self.target}@{self.origin}#{_source_digest(self.obj)}"
 
     def parse(self, params: Mapping[str, Any], where: str) -> Any:

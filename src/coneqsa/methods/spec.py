@@ -2,7 +2,8 @@
 
 A ``MethodSpec`` is plain data (names and numbers): it reads from and writes to a TOML file, travels on
 the wire to Redis services and workers, and is what a bench's resume key digests. Nothing here imports
-an implementation; ``methods/registry.py`` resolves the names and validates the parameters. A method
+an implementation (only the body's defaults); ``methods/registry.py`` resolves the names and validates
+the parameters. A method
 file looks like::
 
     name = "my-method"
@@ -34,6 +35,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.modules.body import BodyConfig
 
 __all__ = ["DEFAULTS", "NAME_PATTERN", "ROLES", "AgentSettings", "Component", "MethodError", "MethodSpec",
            "pydantic_problems"]
@@ -89,8 +91,8 @@ class AgentSettings(BaseModel):
 
     perception: Perception = "run"
     commonsense: bool = True
-    step_seconds: float = 10.0
-    max_step_m: float = 3.0
+    step_seconds: float = BodyConfig().step_seconds
+    max_step_m: float = BodyConfig().max_step_m
 
     @pydantic.field_validator("step_seconds", "max_step_m")
     @classmethod

@@ -6,7 +6,7 @@ layout and the delivery guarantees.
 """
 
 from coneqsa.runtime.redis._client import connect, redact
-from coneqsa.runtime.redis._errors import BrokerError, BrokerUnreachableError, DeliveryError
+from coneqsa.runtime.redis._errors import BrokerError, BrokerUnreachableError, DeliveryError, PluginFailed
 from coneqsa.runtime.redis._keys import Keys
 
-__all__ = ["BrokerError", "BrokerUnreachableError", "DeliveryError", "Keys", "connect", "redact"]
+__all__ = ["BrokerError", "BrokerUnreachableError", "DeliveryError", "Keys", "PluginFailed", "connect", "redact"]

@@ -34,7 +34,7 @@ from coneqsa.runtime.embedded import EpisodeResult
 from coneqsa.runtime.kernel import Kernel
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, episode_id, subscriptions
-from coneqsa.runtime.redis._errors import BrokerUnreachableError, DeliveryError
+from coneqsa.runtime.redis._errors import PLUGIN_FAILED, BrokerUnreachableError, DeliveryError, PluginFailed
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis._wire import Lane, decode_outbox, entries, wire
 from coneqsa.runtime.redis.service import ensure_groups
@@ -129,6 +129,8 @@ class RedisTransport:
         self._done.add(key)
         reply = self._replies.pop(key)
         if reply.outbox is None:
+            if reply.error.startswith(PLUGIN_FAILED):
+                raise PluginFailed(f"the {role} service: {reply.error.removeprefix(PLUGIN_FAILED)}")
             raise DeliveryError(f"the {role} service dead-lettered {msg.type} {msg.id}: {reply.error}")
         return reply.outbox
 

@@ -26,13 +26,14 @@ from typing import Any
 
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.errors import ConEQsAError, MessageError
+from coneqsa.methods import ImplementationError
 from coneqsa.modules.base import Module
 from coneqsa.protocol.codec import decode
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit
 from coneqsa.runtime.redis._client import redact, translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, build_role
-from coneqsa.runtime.redis._errors import BrokerError
+from coneqsa.runtime.redis._errors import PLUGIN_FAILED, BrokerError
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis._wire import Lane, entries, outbox_json
 from coneqsa.runtime.redis.blobs import RedisBlobStore
@@ -238,6 +239,10 @@ class Service:
                 # its log. Drop it (rebuilt from the log on the next input); the entry stays pending.
                 self._episodes.pop((run, msg.episode), None)
                 raise
+            except ImplementationError as exc:  # a plugin raised: the same input raises again, so no retry
+                self._episodes.pop((run, msg.episode), None)
+                self._dead(stream, eid, fields, run, msg, f"{PLUGIN_FAILED}{exc}")
+                return
             except Exception as exc:
                 failures += 1
                 last = f"{type(exc).__name__}: {exc}"
