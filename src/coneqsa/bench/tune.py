@@ -13,7 +13,7 @@ import itertools
 from collections.abc import Callable
 
 from coneqsa.dataset.generator import generate_dataset
-from coneqsa.methods import MethodSpec, method
+from coneqsa.methods import MethodLike, MethodSpec, resolve
 from coneqsa.metrics import summarize
 
 __all__ = ["COST_GRID", "GRID", "best_method", "tune_cost_weight", "tune_weights"]
@@ -26,11 +26,10 @@ GRID: dict[str, tuple[float, ...]] = {
 
 
 def tune_weights(*, split: str = "val", n_scenes: int = 40, seed: int = 0, workers: int = 1,
-                 on_candidate: Callable[[str], None] | None = None,
+                 on_candidate: Callable[[str], None] | None = None, base: MethodLike = "coneqsa",
                  ) -> tuple[tuple[float, float, float, float], list[str]]:
-    """The best (w_u, w_s, w_r, w_d) on the split, and a ranked text table of every candidate.
-
-    ``on_candidate`` receives one line per candidate as it is scored (progress)."""
+    """The best (w_u, w_s, w_r, w_d) of ``base``'s pool on the split, and a ranked text table of every
+    candidate. ``on_candidate`` receives one line per candidate as it is scored (progress)."""
     from coneqsa.bench import runner
 
     if split == "test":
@@ -39,7 +38,7 @@ def tune_weights(*, split: str = "val", n_scenes: int = 40, seed: int = 0, worke
     scored = []
     combos = list(itertools.product(GRID["w_u"], GRID["w_s"], GRID["w_r"]))
     for n, (wu, ws, wr) in enumerate(combos):
-        candidate = method("coneqsa").renamed(f"tune-{n}").with_component("pool", w_u=wu, w_s=ws, w_r=wr, w_d=1.0)
+        candidate = _base(base).renamed(f"tune-{n}").with_component("pool", w_u=wu, w_s=ws, w_r=wr, w_d=1.0)
         run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
         res = [r for e in run.episodes for r in e.question_results()]
         s = summarize(res)
@@ -56,7 +55,8 @@ COST_GRID: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
 
 
 def tune_cost_weight(*, split: str = "val", n_scenes: int = 40, seed: int = 0, workers: int = 1,
-                     on_candidate: Callable[[str], None] | None = None) -> tuple[float, list[str]]:
+                     on_candidate: Callable[[str], None] | None = None,
+                     base: MethodLike = "coneqsa") -> tuple[float, list[str]]:
     """The best w_c of ``COST_GRID`` on the split (objective NUWL-exact + NS of ``coneqsa``, lower is better,
     ties to the smaller weight), and a ranked text table. Never the test split."""
     from coneqsa.bench import runner
@@ -64,10 +64,9 @@ def tune_cost_weight(*, split: str = "val", n_scenes: int = 40, seed: int = 0, w
     if split == "test":
         raise ValueError("the test split is never used to choose weights")
     ds = generate_dataset(split=split, n_scenes=n_scenes, seed=seed)
-    base = method("coneqsa")
     scored = []
     for wc in COST_GRID:
-        candidate = base.renamed(f"tune-c{wc}").with_component("pool", w_c=wc)
+        candidate = _base(base).renamed(f"tune-c{wc}").with_component("pool", w_c=wc)
         run = runner.run_episodes(ds, [candidate], workers=workers, seed=seed)
         s = summarize([r for e in run.episodes for r in e.question_results()])
         scored.append((s.nuwl_exact + s.ns, wc, s))
@@ -79,8 +78,15 @@ def tune_cost_weight(*, split: str = "val", n_scenes: int = 40, seed: int = 0, w
     return scored[0][1], table
 
 
-def best_method(weights: dict[str, float], split: str, name: str = "coneqsa-tuned") -> MethodSpec:
-    """``coneqsa`` with the tuned ``weights`` (any of w_u, w_s, w_r, w_d, w_c) as a method of its own."""
+def best_method(weights: dict[str, float], split: str, base: MethodLike = "coneqsa") -> MethodSpec:
+    """``base`` with the tuned ``weights`` (any of w_u, w_s, w_r, w_d, w_c) as a method of its own,
+    ``<base>-tuned``."""
     chosen = ", ".join(f"{k} = {v}" for k, v in weights.items())
-    return method("coneqsa").renamed(name, f"coneqsa with the weights tuned on the {split} split ({chosen})"
-                                     ).with_component("pool", **weights)
+    spec = _base(base)
+    return spec.renamed(f"{spec.name}-tuned", f"{spec.name} with the weights tuned on the {split} split ({chosen})"
+                        ).with_component("pool", **weights)
+
+
+def _base(base: MethodLike) -> MethodSpec:
+    """The spec whose pool weights are tuned: a name, a method file, or a spec (its pool must take w_u ...)."""
+    return resolve(base).spec

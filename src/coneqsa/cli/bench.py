@@ -378,8 +378,10 @@ def tune(
     workers: Annotated[int, typer.Option(min=1, help="Worker processes (at most one per core).")] = 1,
     cost: Annotated[bool, typer.Option("--cost", help="Tune the cost weight w_c, the other weights fixed.")] = False,
     write_method: Annotated[Path | None, typer.Option("--write-method", help="Write the winner as a method file "
-                            "(coneqsa with the tuned weights) for `bench --methods FILE` or `run --method FILE`.",
+                            "(the method with the tuned weights) for `bench --methods FILE` or `run --method FILE`.",
                             show_default=False)] = None,
+    method: Annotated[str, typer.Option("--method", "-m", help="The method whose priority weights are tuned: a name "
+                                        "or a method file (its pool must be priority-like).")] = "coneqsa",
 ) -> None:
     """Pick the priority weights on the validation split by grid search; prints the best weights."""
     from coneqsa.bench.checks import ArgumentError
@@ -389,18 +391,21 @@ def tune(
         raise ArgumentError("--split test: weights are never chosen on the test split; use --split val")
     if write_method is not None and write_method.suffix != ".toml":
         raise ArgumentError(f"--write-method {write_method}: a method file ends in .toml")
+    base = _methods(method, None, "--method")[0]
+    if "w_u" not in base.spec.pool.params():
+        raise ArgumentError(f"--method {method}: its pool {base.spec.pool.use!r} has no priority weights to tune")
 
     def written(weights: dict[str, float]) -> None:
         if write_method is None:
             return
         from coneqsa.bench.outdir import atomic_write_text
 
-        atomic_write_text(write_method, best_method(weights, split).to_toml())
+        atomic_write_text(write_method, best_method(weights, split, base).to_toml())
         _say(_info(), f"wrote {write_method}: run it with `coneqsa bench --methods {write_method}`", wrap=False)
     workers = _workers(workers, scenes)
     if cost:
         best_c, rows = tune_cost_weight(split=split, n_scenes=scenes, seed=seed, workers=workers,
-                                        on_candidate=lambda line: _say(_out(), line))
+                                        on_candidate=lambda line: _say(_out(), line), base=base)
         for row in rows[:5]:
             _say(_out(), row)
         _say(_out(), f"best cost weight w_c = {best_c} (of {len(COST_GRID)} candidates)")
@@ -414,7 +419,8 @@ def tune(
             bar.console.print(line, markup=False)
             bar.advance(task)
 
-        best, table = tune_weights(split=split, n_scenes=scenes, seed=seed, workers=workers, on_candidate=seen)
+        best, table = tune_weights(split=split, n_scenes=scenes, seed=seed, workers=workers, on_candidate=seen,
+                                   base=base)
     for row in table[:5]:
         _say(_out(), row)
     _say(_out(), f"best weights (w_u, w_s, w_r, w_d) = {best}")
