@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from coneqsa.methods import method
+from coneqsa.methods import method, resolve
 from coneqsa.metrics import question_results, summarize
 from coneqsa.protocol import Answered, Enqueued, Event, QuestionArrived, ScenarioStarted, Selected, StepTaken
 from coneqsa.reference_protocol import (
@@ -126,9 +126,11 @@ def test_our_logs_scored_the_authors_way():
 
 
 def test_only_the_sequential_baselines_use_the_order_branch():
-    assert [uses_order_branch(method(n)) for n in ("explore-eqa", "memory-eqa")] == [True, True]
-    assert not any(uses_order_branch(method(n)) for n in ("coneqsa", "wo-priority", "wo-urgency", "oracle"))
-    row = reference_for(question_results(schedule_b()), method("explore-eqa"))
+    assert [uses_order_branch(resolve(n)) for n in ("explore-eqa", "memory-eqa")] == [True, True]
+    assert not any(uses_order_branch(resolve(n)) for n in ("coneqsa", "wo-priority", "wo-urgency", "oracle"))
+    with pytest.raises(TypeError, match="resolved method"):
+        uses_order_branch(method("explore-eqa"))  # a spec, not resolved: refused rather than guessed
+    row = reference_for(question_results(schedule_b()), resolve("explore-eqa"))
     assert row["nuwl_branch"] == "order" and set(row) >= {"acc", "dar", "ns", "nuwl"}
 
 

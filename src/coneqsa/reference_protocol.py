@@ -78,8 +78,12 @@ class ReferenceMetrics:
 
 def uses_order_branch(method: object) -> bool:
     """Whether the authors score this method with the order branch: their two sequential baselines,
-    here the methods without a Finishing Module (``explore-eqa``, ``memory-eqa``)."""
-    return not bool(getattr(method, "finishing", True))
+    here the methods without a Finishing Module (``explore-eqa``, ``memory-eqa``). ``method`` is a
+    resolved method (``coneqsa.methods.resolve``), whose ``finishing`` says whether it has one."""
+    finishing = getattr(method, "finishing", None)
+    if not isinstance(finishing, bool):
+        raise TypeError(f"uses_order_branch needs a resolved method (coneqsa.methods.resolve), got {method!r:.80}")
+    return not finishing
 
 
 def records_from_results(results: Iterable[QuestionResult]) -> list[AnswerRecord]:
