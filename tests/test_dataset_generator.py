@@ -70,12 +70,6 @@ def test_slot_table_scales_by_largest_remainder(n_questions: int):
             assert math.floor(exact) <= got[key] <= math.ceil(exact)
 
 
-def test_small_datasets_keep_scaled_counts():
-    ds = generate_dataset("test", 3, 5)
-    qs = _questions(ds)
-    assert Counter((q.category, level_of(q.urgency)) for q in qs) == slot_table(15)
-
-
 def test_arrivals_three_initial_then_120_and_240(test40: Dataset):
     for sc in test40.scenarios:
         assert sorted(q.arrival_s for q in sc.questions) == [0.0, 0.0, 0.0, 120.0, 240.0]

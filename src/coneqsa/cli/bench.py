@@ -48,7 +48,7 @@ def _load(dataset: Path | None, scenes: int, workers: int = 1):
     from coneqsa.dataset.io import load_dataset, with_inline_scenes
 
     if dataset is None:
-        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0])
+        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0])
     existing_file(dataset, "--dataset", "CAEQs dataset file")
     return with_inline_scenes(load_dataset(dataset), dataset.parent)
 
@@ -227,7 +227,7 @@ def bench(
     gc.disable()
     try:
         if dataset is None:
-            ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers, scenes)[0],
+            ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0],
                                   meanwhile=check)
         else:
             check()

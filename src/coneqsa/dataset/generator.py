@@ -1,11 +1,14 @@
 """The synthetic CAEQs benchmark: household scenes with five related, asynchronous questions each.
 
-``generate_dataset(split, n_scenes, seed)`` is deterministic: every draw comes from one generator
-seeded with (split, seed), and each scene from ``generate_scene`` with a seed derived so that two
-splits never share one. Over 5 x ``n_scenes`` questions the question categories and urgency levels
-have the paper's proportions exactly (69/46/43/24/18 and 115/53/32 of 200, scaled by largest
-remainder), through a fixed multiset of (category, level) slots dealt to the scenes. Answers come
-from the scene spec; the correct letter is balanced over A-D. The slot table is ``dataset.slots``'s,
+``generate_dataset(split, n_scenes, seed)`` is deterministic, and scene k depends on (split, seed, k)
+only: scenes are made in blocks of ``BLOCK_SCENES`` (40, the paper's test split), and a dataset of n
+scenes is the first n of blocks 0, 1, ... (5 scenes are the first 5 of 40). Every draw of block b comes
+from one generator seeded with (split, seed) (block 0, as before blocks existed) or spawned from it
+with key b, and each scene from ``generate_scene`` with a seed derived so that two splits never share
+one. Over each block's 200 questions the question categories and urgency levels have the paper's
+proportions exactly (69/46/43/24/18 and 115/53/32), through a fixed multiset of (category, level)
+slots dealt to its scenes; a partial block has them only approximately. Answers come from the scene
+spec; the correct letter is balanced over A-D within a block. The slot table is ``dataset.slots``'s,
 the questions a scene can host come from ``dataset.drafts``; this module deals the slots to scenes,
 picks one draft per slot, lays out the choices and writes the scenarios.
 
@@ -48,6 +51,7 @@ if TYPE_CHECKING:  # imported where used: the house builders fork before numba i
     from coneqsa.sim.navgrid import NavGrid
 
 __all__ = [
+    "BLOCK_SCENES",
     "JOINT_TABLE",
     "PAPER_CATEGORY_COUNTS",
     "PAPER_LEVEL_COUNTS",
@@ -61,6 +65,8 @@ __all__ = [
 #: Known splits; a split's position is the residue of its scene seeds modulo ``len(SPLITS) + 1``.
 SPLITS: tuple[str, ...] = ("test", "val", "train")
 QUESTIONS_PER_SCENE = 5
+#: Scenes dealt questions together (the paper's test split); a dataset is a prefix of whole blocks.
+BLOCK_SCENES = 40
 INITIAL_QUESTIONS = 3
 FOLLOW_UP_DELAY_S = 120.0
 
@@ -91,9 +97,10 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
                      meanwhile: Callable[[], object] | None = None) -> Dataset:
     """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring).
 
-    ``workers`` > 1 builds the houses (each a pure function of its seed) in that many forked processes;
-    the dataset does not depend on it. ``meanwhile`` (a caller's own set-up) is called once, while those
-    processes work, so that the two overlap (before anything else without them)."""
+    Every block the scenes touch is made whole (1 scene costs the houses of 40). ``workers`` > 1 builds
+    the houses (each a pure function of its seed) in that many forked processes; the dataset does not
+    depend on it. ``meanwhile`` (a caller's own set-up) is called once, while those processes work, so
+    that the two overlap (before anything else without them)."""
     code = _split_code(split)
     problems = []
     if not 1 <= n_scenes <= _MAX_SCENES:
@@ -103,27 +110,35 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
         problems.append(Problem("generate_dataset", "seed", f"must be >= 0, got {seed}"))
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
-    rng = np.random.default_rng([code, seed])
-    builder = _Builder(split, seed, n_scenes, rng, _houses(split, seed, n_scenes, workers, meanwhile))
-    return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=builder.build())
+    n_blocks = -(-n_scenes // BLOCK_SCENES)
+    houses = _houses(split, seed, n_blocks * BLOCK_SCENES, workers, meanwhile)
+    scenarios = [sc for b in range(n_blocks) for sc in _Builder(split, seed, b, _block_rng(code, seed, b),
+                                                                houses).build()]
+    return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=tuple(scenarios[:n_scenes]))
 
 
-def _houses(split: str, seed: int, n_scenes: int, workers: int,
+def _block_rng(code: int, seed: int, block: int) -> np.random.Generator:
+    """The draws of one block: block 0 from (split code, seed), as the generator drew before it had blocks
+    (so the 40-scene datasets kept their bytes), block b > 0 from the stream spawned off it with key b."""
+    return np.random.default_rng(np.random.SeedSequence([code, seed], spawn_key=(block,) if block else ()))
+
+
+def _houses(split: str, seed: int, n_houses: int, workers: int,
             meanwhile: Callable[[], object] | None = None) -> dict[int, SceneSpec]:
-    """The first draw of every scene's house, built over ``workers`` forked processes (none below 2 or
-    where fork is unavailable: the builder then draws each house when it needs it); ``meanwhile`` runs
-    here while they are built.
+    """The first draw of the houses of scenes 0 to ``n_houses`` - 1, built over ``workers`` forked processes
+    (none below 2 or where fork is unavailable: the builder then draws each house when it needs it);
+    ``meanwhile`` runs here while they are built.
 
     Only the houses: a scene's drafts, built there too and sent back, cost the builders and the pickling
     about what they save here (0.16 s for 40 scenes), and under load the builders' time is not free."""
-    if workers < 2 or n_scenes < 2 or "fork" not in mp.get_all_start_methods():
+    if workers < 2 or n_houses < 2 or "fork" not in mp.get_all_start_methods():
         if meanwhile is not None:
             meanwhile()
         return {}
-    seeds = [scene_seed(split, seed, i) for i in range(n_scenes)]
-    ids = [_scene_id(split, seed, i) for i in range(n_scenes)]
-    with ProcessPoolExecutor(min(workers, n_scenes), mp_context=mp.get_context("fork")) as pool:
-        built = pool.map(_house, seeds, ids, chunksize=max(1, n_scenes // (4 * workers)))
+    seeds = [scene_seed(split, seed, i) for i in range(n_houses)]
+    ids = [_scene_id(split, seed, i) for i in range(n_houses)]
+    with ProcessPoolExecutor(min(workers, n_houses), mp_context=mp.get_context("fork")) as pool:
+        built = pool.map(_house, seeds, ids, chunksize=max(1, n_houses // (4 * workers)))
         if meanwhile is not None:
             try:
                 meanwhile()
@@ -195,13 +210,15 @@ class _SceneState:
 
 
 class _Builder:
-    """Deals the slot multiset to scenes, repairs what a scene cannot host, then writes the questions."""
+    """Deals a block's slot multiset to its scenes, repairs what a scene cannot host, then writes the
+    questions; nothing outside the block is read, so no scene depends on how many are asked for."""
 
-    def __init__(self, split: str, seed: int, n_scenes: int, rng: np.random.Generator,
+    def __init__(self, split: str, seed: int, block: int, rng: np.random.Generator,
                  houses: dict[int, SceneSpec] | None = None) -> None:
-        self.split, self.seed, self.n, self.rng = split, seed, n_scenes, rng
+        self.split, self.seed, self.n, self.rng = split, seed, BLOCK_SCENES, rng
+        self.first = block * BLOCK_SCENES  # the block's first scene index
         self.houses = houses or {}  # first draws built ahead (``_houses``), by scene index
-        self.table = slot_table(QUESTIONS_PER_SCENE * n_scenes)
+        self.table = slot_table(QUESTIONS_PER_SCENE * BLOCK_SCENES)
         self.cells = list(self.table)
         self.yes_no_tally: dict[str, Counter[str]] = {}  # per category, so no category leans yes or no
 
@@ -209,7 +226,7 @@ class _Builder:
         slots = [cell for cell, k in self.table.items() for _ in range(k)]
         order = self.rng.permutation(len(slots))
         slots = [slots[i] for i in order]
-        scenes = [self._scene(i, 0, slots[QUESTIONS_PER_SCENE * i: QUESTIONS_PER_SCENE * (i + 1)])
+        scenes = [self._scene(self.first + i, 0, slots[QUESTIONS_PER_SCENE * i: QUESTIONS_PER_SCENE * (i + 1)])
                   for i in range(self.n)]
         for s in range(self.n):
             while not self._repair(scenes, s):
