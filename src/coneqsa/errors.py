@@ -11,15 +11,20 @@ Every error the package raises on purpose is a ``ConEQsAError``::
     ├── DependencyCycleError     a question dependency would close a cycle in the DAG
     ├── UnknownNameError         a method, backend or category name that does not exist
     ├── ConformanceError         a backend (environment, annotator, reasoner) breaks its protocol
-    └── BackendUnavailableError  an optional extra (habitat, redis, openai, yolo, clip) is not installed
+    ├── BackendUnavailableError  an optional extra (habitat, redis, openai, yolo, clip) is not installed
+    └── OutputError              a file the user asked for cannot be written (also an OSError)
 
 Messages name the field and the reason so that a user can act on them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import reprlib
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 __all__ = [
     "BackendUnavailableError",
@@ -29,10 +34,13 @@ __all__ = [
     "DependencyCycleError",
     "MessageError",
     "NavigationError",
+    "OutputError",
     "Problem",
     "SceneSpecError",
     "UnknownNameError",
     "ValidationError",
+    "shown",
+    "writing",
 ]
 
 
@@ -51,6 +59,19 @@ class Problem:
     def __str__(self) -> str:
         loc = f"{self.where}: " if self.where else ""
         return f"{loc}{self.field}: {self.reason}"
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """A bad value as a reason quotes it: its ``repr`` cut at ``limit`` characters, a container only a few
+    items and levels deep, so that quoting a huge or deeply nested value costs nothing."""
+    if isinstance(value, dict | list | tuple | set | frozenset):
+        brief = reprlib.Repr()
+        brief.maxlevel, brief.maxdict, brief.maxlist, brief.maxtuple = 3, 8, 8, 8
+        brief.maxset, brief.maxfrozenset, brief.maxstring, brief.maxother = 8, 8, limit, limit
+        text = brief.repr(value)
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class ValidationError(ConEQsAError):
@@ -104,3 +125,27 @@ class BackendUnavailableError(ConEQsAError, ImportError):
         hint = f"pip install 'coneqsa[{extra}]'"
         why = f" ({cause})" if cause else ""
         super().__init__(f"the {backend} backend needs the '{extra}' extra{why}: {hint}")
+
+
+class OutputError(ConEQsAError, OSError):
+    """A file or folder the user asked for could not be written: the path and the system's reason (a full
+    disk's write error names no file by itself)."""
+
+    def __init__(self, path: str | Path, cause: OSError) -> None:
+        self.path, self.reason = Path(path), cause.strerror or str(cause) or type(cause).__name__
+        OSError.__init__(self, cause.errno, self.reason, str(path))
+
+    def __str__(self) -> str:
+        return f"cannot write {self.path}: {self.reason}"
+
+
+@contextmanager
+def writing(path: str | Path) -> Iterator[None]:
+    """Run the block that writes ``path``; an ``OSError`` in it (ENOSPC, EACCES, EROFS, ...) becomes an
+    ``OutputError`` naming ``path`` (one raised further in, naming a file inside it, passes as it is)."""
+    try:
+        yield
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(path, exc) from exc

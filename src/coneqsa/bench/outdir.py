@@ -20,7 +20,8 @@ import shutil
 import subprocess
 import tempfile
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ from typing import Any
 from coneqsa.bench.runner import Episode, log_text
 from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
-from coneqsa.errors import ConEQsAError
+from coneqsa.errors import ConEQsAError, writing
 from coneqsa.methods import MethodConfig
 from coneqsa.protocol import read_log
 
@@ -57,12 +58,25 @@ class OutputFolderError(ConEQsAError):
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename: readers see old or new, never half."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``text`` to ``path`` through a temporary file and a rename: readers see old or new, never half.
+    A failure (full disk, no permission) is an ``OutputError`` naming ``path``, and leaves no temporary file."""
     tmp = path.with_name(f"{_TMP}{path.name}")
-    with tmp.open("w", encoding="utf-8", newline="") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    with writing(path), _removed_on_failure(tmp):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tmp.open("w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+
+
+@contextmanager
+def _removed_on_failure(tmp: Path) -> Iterator[None]:
+    """Remove the temporary file ``tmp`` when the block that writes it fails (a full disk keeps no half file)."""
+    try:
+        yield
+    except BaseException:
+        with suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_dataset_streamed(ds: Dataset, path: Path) -> None:
@@ -71,18 +85,19 @@ def write_dataset_streamed(ds: Dataset, path: Path) -> None:
     head = json.dumps({**ds.model_dump(mode="json", exclude={"scenarios"}), "scenarios": []}, indent=1,
                       ensure_ascii=False)
     before, after = head.split('"scenarios": []', 1)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f"{_TMP}{path.name}")
-    with tmp.open("w", encoding="utf-8", newline="") as fh:
-        fh.write(before + '"scenarios": [')
-        for i, sc in enumerate(ds.scenarios):
-            data = sc.model_dump(mode="json")
-            for q in data["questions"]:
-                q["meta"] = _sorted(q["meta"])
-            text = json.dumps(data, indent=1, ensure_ascii=False).replace("\n", "\n  ")
-            fh.write(("," if i else "") + "\n  " + text)
-        fh.write(("\n ]" if ds.scenarios else "]") + after + "\n")
-    os.replace(tmp, path)
+    with writing(path), _removed_on_failure(tmp):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tmp.open("w", encoding="utf-8", newline="") as fh:
+            fh.write(before + '"scenarios": [')
+            for i, sc in enumerate(ds.scenarios):
+                data = sc.model_dump(mode="json")
+                for q in data["questions"]:
+                    q["meta"] = _sorted(q["meta"])
+                text = json.dumps(data, indent=1, ensure_ascii=False).replace("\n", "\n  ")
+                fh.write(("," if i else "") + "\n  " + text)
+            fh.write(("\n ]" if ds.scenarios else "]") + after + "\n")
+        os.replace(tmp, path)
 
 
 def _sorted(value: object) -> object:
@@ -180,20 +195,21 @@ class OutputFolder:
 
         ``dataset`` has its scenes inline. Every other result in the folder (other methods or scenarios,
         another seed, other code, and the summaries of the previous run) is removed, so that stale files
-        never mix with the new ones."""
-        self.path.mkdir(parents=True, exist_ok=True)
-        for trash in self.path.glob(f"{_TRASH}*"):  # what an interrupted run had still to remove
-            shutil.rmtree(trash, ignore_errors=True)
-        for tmp in self.path.rglob(f"{_TMP}*"):
-            if not tmp.is_dir():
-                tmp.unlink()
-        if self.force:
-            for name in OUTPUTS:
-                target = self.path / name
-                if target.is_dir():
-                    self._discard(target)
-                elif target.exists():
-                    target.unlink()
+        never mix with the new ones. A folder that cannot be written is an ``OutputError`` naming it."""
+        with writing(self.path):
+            self.path.mkdir(parents=True, exist_ok=True)
+            for trash in self.path.glob(f"{_TRASH}*"):  # what an interrupted run had still to remove
+                shutil.rmtree(trash, ignore_errors=True)
+            for tmp in self.path.rglob(f"{_TMP}*"):
+                if not tmp.is_dir():
+                    tmp.unlink()
+            if self.force:
+                for name in OUTPUTS:
+                    target = self.path / name
+                    if target.is_dir():
+                        self._discard(target)
+                    elif target.exists():
+                        target.unlink()
         version = code_version()
         digests = {sc.id: scenario_digest(sc) for sc in dataset.scenarios}
         index = {sc.id: i for i, sc in enumerate(dataset.scenarios)}
@@ -203,7 +219,8 @@ class OutputFolder:
                   for c in configs for sid in digests}
         finished = self._finished(wanted, index) if self.resume else {}
         self.mismatched = sum(1 for m, sid in wanted if self._record(m, sid).is_file()) - len(finished)
-        self._remove_stale({(m, sid) for m, sid in wanted if (m, index[sid]) in finished})
+        with writing(self.path):
+            self._remove_stale({(m, sid) for m, sid in wanted if (m, index[sid]) in finished})
         dataset_text = dump_dataset(dataset)
         manifest = {
             "dataset": {"name": dataset.name, "split": dataset.split,

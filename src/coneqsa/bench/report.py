@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from coneqsa.bench.outdir import atomic_write_text
 from coneqsa.dataset.schema import QUESTION_CATEGORIES
 from coneqsa.dataset.templates import LEVEL_BANDS, level_of
 from coneqsa.errors import ValidationError
@@ -524,6 +525,5 @@ def write_report(root: str | Path, out: str | Path, *,
     text = build_report(read_bench(root), episode_methods=episode_methods, max_scenarios=max_scenarios,
                         on_progress=on_progress)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    atomic_write_text(out, text)
     return out

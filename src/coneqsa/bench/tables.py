@@ -24,6 +24,7 @@ from coneqsa.bench.paired import IDENTICAL_NOTE, PAIRED_METRICS, PairedRow, pair
 from coneqsa.bench.runner import BenchRun, log_text
 from coneqsa.dataset.io import dump_dataset
 from coneqsa.dataset.schema import DUMMY_CHOICE, Dataset
+from coneqsa.errors import writing
 from coneqsa.methods import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
 from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, summarize
 
@@ -189,7 +190,8 @@ def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, datas
     ``logs`` is False: a streamed run wrote them as they finished), and ``dataset.json`` (scenes inline) so
     that figures can draw each episode's floor plan. Each file is written whole or not at all. ``reference``
     (method -> the authors' metrics) is written as each method's ``reference`` object."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with writing(out_dir):
+        out_dir.mkdir(parents=True, exist_ok=True)
     if dataset is not None:
         atomic_write_text(out_dir / "dataset.json", dump_dataset(dataset))
     summary: dict[str, dict] = {s.method: {**s.summary.as_dict(), "calls_per_step": run.calls_per_step(s.method),

@@ -61,7 +61,7 @@ def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.
         err = _err()
         for p in problems:
             err.print(str(p), markup=False, soft_wrap=True)
-        err.print(f"{path}: {len(problems)} problem(s)", markup=False)
+        err.print(f"{path}: {len(problems)} problem(s)", markup=False, soft_wrap=True)
         raise typer.Exit(1)
     from coneqsa.interop.grounding import file_warnings
 

@@ -36,15 +36,18 @@ def scene(
         existing_file(spec, "--spec", "scene-spec JSON file")
     if save_spec is not None:
         output_file(save_spec, "--save-spec")
+    from coneqsa.errors import writing
     from coneqsa.sim.scenegen import generate_scene
     from coneqsa.sim.spec import read_scene, write_scene
     from coneqsa.sim.topdown import save_scene_image
 
     s = read_scene(spec) if spec is not None else generate_scene(seed)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    with writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
     save_scene_image(s, out)
     if save_spec is not None:
-        save_spec.parent.mkdir(parents=True, exist_ok=True)
+        with writing(save_spec):
+            save_spec.parent.mkdir(parents=True, exist_ok=True)
         write_scene(s, save_spec)
     _say(_info(), f"wrote {out} (scene {s.id}: {len(s.rooms)} rooms, {len(s.objects)} objects)")
 

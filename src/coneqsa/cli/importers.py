@@ -61,10 +61,12 @@ def _write(result, out: Path) -> None:
     from coneqsa.cli.console import err as _err
     from coneqsa.cli.console import info as _info
     from coneqsa.dataset.io import save_dataset
+    from coneqsa.errors import writing
 
     for note in result.notes:
         _err().print(f"warning: {note}", markup=False, soft_wrap=True)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    with writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
     save_dataset(result.dataset, out)
     ds = result.dataset
     n_q = sum(len(s.questions) for s in ds.scenarios)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,13 +24,16 @@ from coneqsa.dataset.schema import (
     DATASET_FORMAT,
     DUMMY_CHOICE,
     LETTERS,
+    MAX_ARRIVAL_S,
+    MAX_COORDINATE_M,
+    MAX_STEPS,
     QUESTION_CATEGORIES,
     Dataset,
     HabitatScene,
     InitPose,
     Scenario,
 )
-from coneqsa.errors import ConEQsAError, DatasetError, Problem, SceneSpecError
+from coneqsa.errors import ConEQsAError, DatasetError, Problem, SceneSpecError, shown, writing
 from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.spec import SceneSpec, read_scene, scene_problems
 
@@ -77,7 +81,9 @@ def dump_dataset(ds: Dataset) -> str:
 
 
 def save_dataset(ds: Dataset, path: str | Path) -> None:
-    Path(path).write_text(dump_dataset(ds), encoding="utf-8")
+    """Write ``dump_dataset(ds)`` to ``path``; a failure is an ``OutputError`` naming it."""
+    with writing(path):
+        Path(path).write_text(dump_dataset(ds), encoding="utf-8")
 
 
 def resolve_scene(scenario: Scenario, base_dir: str | Path | None = None) -> SceneSpec:
@@ -173,6 +179,10 @@ def _check(source: str | Path | bytes, *, check_scenes: bool, base_dir: str | Pa
         result.problems.append(Problem(label, "(file)",
                                        f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"))
         return result
+    except RecursionError:
+        result.problems.append(Problem(label, "(file)", f"nested too deeply to read{_deep_at(text)}; a CAEQs "
+                                                        f"file nests about 10 levels"))
+        return result
     header = _header_problems(raw)
     if header:
         result.problems.extend(header)
@@ -242,6 +252,8 @@ def _structural_problems(exc: PydanticValidationError, raw: dict,
         if mapped is None:
             continue
         where, path, reason = mapped
+        if err["type"] == "meta_value":  # the validator names the place inside ``meta``
+            path, reason = err["ctx"]["path"], err["ctx"]["reason"]
         yield where.order, Problem(where.where, path, reason or _reason(err, path))
 
 
@@ -314,11 +326,17 @@ def _reason(err: dict, path: str) -> str:
         if leaf == "category":
             return f"unknown category {_short(value)}; known: {', '.join(QUESTION_CATEGORIES)}"
         return f"must be {ctx.get('expected')}, got {_short(value)}"
+    if kind == "finite_number":
+        return f"must be a finite number, got {_short(value)}"
     if kind in ("greater_than_equal", "less_than_equal", "greater_than", "less_than") and _is_number(value):
         if leaf == "urgency":
             return f"must be within [0, 1], got {value}"
         if leaf == "arrival_s":
-            return f"arrival time must be >= 0 s, got {value}"
+            return f"arrival time must be within [0, {MAX_ARRIVAL_S:.0f}] s (a day), got {value}"
+        if leaf in ("x", "y", "height") and "init_pose" in path:
+            return f"must be within [-{MAX_COORDINATE_M:.0f}, {MAX_COORDINATE_M:.0f}] m, got {value}"
+        if leaf == "max_steps":
+            return f"must be within [1, {MAX_STEPS}] steps, got {value}"
         bound = {"greater_than_equal": ">=", "less_than_equal": "<=", "greater_than": ">", "less_than": "<"}
         limit = next(iter(ctx.values()), "?")
         return f"must be {bound[kind]} {limit}, got {value}"
@@ -520,5 +538,24 @@ def _json_type(value: Any) -> str:
 
 
 def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return shown(value, limit)
+
+
+def _deep_at(text: str, limit: int = 64) -> str:
+    """`` (more than <limit> levels deep at line L column C)``: where ``text`` first nests deeper than
+    ``limit``, counting brackets outside strings; read only for a file too deep to parse."""
+    depth = 0
+    for m in _TOKENS.finditer(text):
+        tok = m.group()
+        if tok in ("[", "{"):
+            depth += 1
+            if depth > limit:
+                line = text.count("\n", 0, m.start()) + 1
+                column = m.start() - text.rfind("\n", 0, m.start())
+                return f" (more than {limit} levels deep at line {line} column {column})"
+        elif tok in ("]", "}"):
+            depth -= 1
+    return ""
+
+
+_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')

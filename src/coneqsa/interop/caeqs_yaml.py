@@ -12,7 +12,10 @@ maps to ``x = init_x``, ``y = init_z``, ``height = init_y``, ``yaw = init_angle`
 out of the text with the padding kept verbatim; urgencies are kept as given; the category, which the
 files do not have, is inferred by the Parser and marked ``category_inferred``; the initial questions
 arrive at 0 s and each follow-up ``interval_s`` after the previous one (the authors' generator). Every
-problem found is reported in one ``DatasetError`` whose rows name the file.
+problem found is reported in one ``DatasetError`` whose rows name the file. A file is read only when it
+is small and plain: at most ``MAX_YAML_BYTES``, and at most ``MAX_YAML_NODES`` values once its aliases
+are expanded (an authors' file is under 1 KB and 40 values; a 400-byte "billion laughs" file expands to
+a billion), so that no file can keep the import busy.
 """
 
 from __future__ import annotations
@@ -25,17 +28,32 @@ from pathlib import Path
 from typing import Any
 
 from coneqsa.dataset.io import dataset_problems, dump_dataset
-from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, HabitatScene, InitPose, Question, Scenario
-from coneqsa.errors import DatasetError, Problem
+from coneqsa.dataset.schema import (
+    DUMMY_CHOICE,
+    LETTERS,
+    MAX_ARRIVAL_S,
+    MAX_COORDINATE_M,
+    MAX_STEPS,
+    Dataset,
+    HabitatScene,
+    InitPose,
+    Question,
+    Scenario,
+)
+from coneqsa.errors import DatasetError, Problem, shown
 
-__all__ = ["DEFAULT_INTERVAL_S", "DEFAULT_MAX_STEPS", "ImportResult", "category_of", "import_caeqs",
-           "split_choices", "yaml_files"]
+__all__ = ["DEFAULT_INTERVAL_S", "DEFAULT_MAX_STEPS", "MAX_YAML_BYTES", "MAX_YAML_NODES", "ImportResult",
+           "category_of", "import_caeqs", "split_choices", "yaml_files"]
 
 #: Seconds between follow-ups in the authors' generator (``interval_seconds``).
 DEFAULT_INTERVAL_S = 120.0
 #: The authors compute ``int(sqrt(navmesh box area) * 3)`` at run time; without the navmesh we write
 #: the value their notes give for a 15 m x 12 m house. A Habitat run may recompute it.
 DEFAULT_MAX_STEPS = 40
+#: The largest YAML file read, and the most values (scalars, lists, mappings) it may hold with its
+#: aliases expanded.
+MAX_YAML_BYTES = 1_000_000
+MAX_YAML_NODES = 100_000
 
 _KEYS = ("group_id", "scene", "floor", "init_x", "init_y", "init_z", "init_angle",
          "questions_init", "questions_follow_up")
@@ -103,6 +121,13 @@ def import_caeqs(
     A null initial pose is an error naming the file unless ``allow_missing_pose``: then the pose is
     (0, 0) with yaw 0, which is what the authors' generator does, and a note says so.
     """
+    options = [Problem("import-caeqs", "max_steps", f"must be within [1, {MAX_STEPS}] steps, got {max_steps}")
+               ] if not 1 <= max_steps <= MAX_STEPS else []
+    if not 0 <= interval_s <= MAX_ARRIVAL_S:  # also refuses NaN
+        options.append(Problem("import-caeqs", "interval_s",
+                               f"must be within [0, {MAX_ARRIVAL_S:.0f}] s, got {interval_s}"))
+    if options:
+        raise DatasetError("cannot import the CAEQs YAML files", options)
     if parser is None:
         from coneqsa.reasoning.parsing import Parser
 
@@ -179,7 +204,12 @@ class _File:
 
     def _load(self) -> tuple[dict | None, str | None]:
         try:
-            text = self.path.read_text(encoding="utf-8")
+            with self.path.open("rb") as fh:
+                raw = fh.read(MAX_YAML_BYTES + 1)
+            if len(raw) > MAX_YAML_BYTES:
+                self.bad("(file)", f"larger than {MAX_YAML_BYTES:,} bytes; an authors' file is under 1 KB")
+                return None, None
+            text = raw.decode("utf-8")
         except FileNotFoundError:
             self.bad("(file)", "does not exist")
             return None, None
@@ -187,12 +217,17 @@ class _File:
             self.bad("(file)", f"cannot be read: {exc}")
             return None, None
         try:
-            data = self.yaml.safe_load(text)
-            root = self.yaml.compose(text, Loader=self.yaml.SafeLoader)
+            root, data = _read_yaml(self.yaml, text)
         except self.yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             at = f" at line {mark.line + 1}" if mark is not None else ""
             self.bad("(file)", f"malformed YAML{at}: {getattr(exc, 'problem', None) or exc}")
+            return None, None
+        except _TooLarge as exc:
+            self.bad("(file)", str(exc))
+            return None, None
+        except RecursionError:
+            self.bad("(file)", "nested too deeply to read; an authors' file nests 3 levels")
             return None, None
         if not isinstance(data, dict):
             self.bad("(file)", f"must hold a mapping of fields ({', '.join(_KEYS)}), got {_show(data)}")
@@ -215,8 +250,12 @@ class _File:
         missing = [k for k, v in values.items() if v is None]
         wrong = [k for k, v in values.items() if v is not None and not _is_number(v)]
         for k in wrong:
-            self.bad(k, f"must be a number, got {_show(values[k])}")
-        if wrong:
+            self.bad(k, f"must be a finite number, got {_show(values[k])}")
+        far = [k for k in ("init_x", "init_y", "init_z") if k not in wrong and values[k] is not None
+               and abs(values[k]) > MAX_COORDINATE_M]
+        for k in far:
+            self.bad(k, f"must be within [-{MAX_COORDINATE_M:.0f}, {MAX_COORDINATE_M:.0f}] m, got {values[k]}")
+        if wrong or far:
             return None
         if missing:
             if not self.allow_missing_pose:
@@ -243,6 +282,11 @@ class _File:
             for k, item in enumerate(items):
                 if key == "questions_follow_up":
                     arrival += self.interval_s
+                    if arrival > MAX_ARRIVAL_S:
+                        self.bad("arrival_s", f"follow-up {k + 1} would arrive at {arrival:.0f} s (--interval "
+                                              f"{self.interval_s:g} s after the one before); at most "
+                                              f"{MAX_ARRIVAL_S:.0f} s (a day)", f" {key}[{k}]")
+                        break
                 q = self._question(item, f" {key}[{k}]", f"{gid}-q{len(out) + 1}", arrival, key)
                 if q is not None:
                     out.append(q)
@@ -281,10 +325,64 @@ class _File:
                               "original": text})
 
 
+class _TooLarge(Exception):
+    """A YAML document that expands to more than ``MAX_YAML_NODES`` values."""
+
+
+def _read_yaml(yaml: Any, text: str) -> tuple[Any, Any]:
+    """(node tree, data) of a one-document YAML text, refused (``_TooLarge``) before it is built when its
+    aliases expand to more than ``MAX_YAML_NODES`` values: aliases share one node, so the expanded size is
+    counted over the tree once per node, never by expanding it."""
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+        if root is not None:
+            n = _expanded_size(root)
+            if n > MAX_YAML_NODES:
+                raise _TooLarge(f"its aliases expand it to {_count(n)} values; at most {MAX_YAML_NODES:,} are read "
+                                "(an authors' file holds about 40)")
+        return root, loader.construct_document(root) if root is not None else None
+    finally:
+        loader.dispose()
+
+
+def _expanded_size(root: Any) -> int:
+    """How many nodes ``root`` holds with every alias expanded, each shared node counted once per use;
+    ``_TooLarge`` for a node that holds itself (an alias inside its own anchor)."""
+    size: dict[int, int] = {}
+    open_: set[int] = set()  # nodes whose children are being counted
+    stack: list[tuple[Any, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        kids = _children(node)
+        if children_done:
+            open_.discard(id(node))
+            size[id(node)] = 1 + sum(size[id(k)] for k in kids)
+            continue
+        if id(node) in size:
+            continue
+        if id(node) in open_:
+            raise _TooLarge("an alias refers to the value that holds it, so the file has no end")
+        open_.add(id(node))
+        stack.append((node, True))
+        stack.extend((k, False) for k in kids if id(k) not in size)
+    return size[id(root)]
+
+
+def _children(node: Any) -> list[Any]:
+    value = getattr(node, "value", None)
+    if not isinstance(value, list):
+        return []
+    return [n for item in value for n in (item if isinstance(item, tuple) else (item,))]
+
+
+def _count(n: int) -> str:
+    return f"{n:,}" if n < 10**9 else f"about 10^{len(str(n)) - 1}"
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _show(value: Any, limit: int = 70) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return shown(value, limit)

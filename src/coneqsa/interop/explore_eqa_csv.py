@@ -16,12 +16,24 @@ from __future__ import annotations
 
 import ast
 import csv
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from coneqsa.dataset.io import dataset_problems, dump_dataset
-from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, HabitatScene, InitPose, Question, Scenario
+from coneqsa.dataset.schema import (
+    DUMMY_CHOICE,
+    LETTERS,
+    MAX_ARRIVAL_S,
+    MAX_COORDINATE_M,
+    MAX_STEPS,
+    Dataset,
+    HabitatScene,
+    InitPose,
+    Question,
+    Scenario,
+)
 from coneqsa.errors import DatasetError, Problem
 from coneqsa.interop.caeqs_yaml import DEFAULT_MAX_STEPS, ImportResult, category_of
 
@@ -57,6 +69,13 @@ def import_explore_eqa(
     parser: Any = None,
 ) -> ImportResult:
     """Read both CSV files into one dataset that ``coneqsa validate`` accepts; every problem names its file and row."""
+    options = [Problem("import-explore-eqa", "max_steps", f"must be within [1, {MAX_STEPS}] steps, got {max_steps}")
+               ] if not 1 <= max_steps <= MAX_STEPS else []
+    if not 0 <= interval_s <= MAX_ARRIVAL_S:  # also refuses NaN
+        options.append(Problem("import-explore-eqa", "interval_s",
+                               f"must be within [0, {MAX_ARRIVAL_S:.0f}] s, got {interval_s}"))
+    if options:
+        raise DatasetError("cannot import the Explore-EQA CSV files", options)
     if parser is None:
         from coneqsa.reasoning.parsing import Parser
 
@@ -133,8 +152,14 @@ def _read_poses(path: Path, problems: list[Problem]) -> dict[str, InitPose]:
         try:
             x, y, z, angle = (float(row[c]) for c in _POSE_COLUMNS[1:])
         except ValueError:
-            problems.append(Problem(where, "init_x, init_y, init_z, init_angle", "must all be numbers, got "
+            x = y = z = angle = math.nan
+        if not all(math.isfinite(v) for v in (x, y, z, angle)):
+            problems.append(Problem(where, "init_x, init_y, init_z, init_angle", "must all be finite numbers, got "
                                     f"{[row[c] for c in _POSE_COLUMNS[1:]]}"))
+            continue
+        if max(abs(x), abs(y), abs(z)) > MAX_COORDINATE_M:
+            problems.append(Problem(where, "init_x, init_y, init_z", f"must be within [-{MAX_COORDINATE_M:.0f}, "
+                                    f"{MAX_COORDINATE_M:.0f}] m, got {[row[c] for c in _POSE_COLUMNS[1:4]]}"))
             continue
         key = row["scene_floor"].strip()
         if key in poses:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from coneqsa.errors import MessageError, Problem
+from coneqsa.errors import MessageError, Problem, writing
 from coneqsa.protocol.codec import decode, to_line
 from coneqsa.protocol.envelope import Message
 
@@ -41,4 +41,6 @@ def _iter_lines(path: Path) -> Iterator[Message]:
 
 
 def write_log(events: Iterable[Message], path: str | Path) -> None:
-    Path(path).write_text("".join(to_line(e) + "\n" for e in events))
+    """Write ``events`` as a log file at ``path``; a failure is an ``OutputError`` naming it."""
+    with writing(path):
+        Path(path).write_text("".join(to_line(e) + "\n" for e in events))

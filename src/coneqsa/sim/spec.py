@@ -17,9 +17,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
 
 from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES
-from coneqsa.errors import Problem, SceneSpecError
+from coneqsa.errors import Problem, SceneSpecError, writing
 
 __all__ = [
+    "MAX_SCENE_SIDE_M",
     "SCENE_FORMAT",
     "DoorSpec",
     "ObjectSpec",
@@ -39,8 +40,13 @@ RoomType = Literal[ROOM_TYPES]  # type: ignore[valid-type]
 Rect = tuple[float, float, float, float]
 
 
+#: A scene's rooms fit in a square this many metres a side (a house spans about 15 m, HM3D's tens of
+#: metres): the navigation grid of a larger one (0.1 m cells) would not fit in memory.
+MAX_SCENE_SIDE_M = 200.0
+
+
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class RoomSpec(_Frozen):
@@ -167,6 +173,10 @@ def scene_problems(spec: SceneSpec, where: str = "") -> list[Problem]:
         if r.id in rooms:
             problems.append(Problem(where, f"rooms[{i}].id", f"duplicate room id {r.id!r}"))
         rooms[r.id] = r
+    bx0, by0, bx1, by1 = spec.bounds
+    if max(bx1 - bx0, by1 - by0) > MAX_SCENE_SIDE_M:
+        problems.append(Problem(where, "rooms", f"the rooms span {bx1 - bx0:.0f} m x {by1 - by0:.0f} m; a scene "
+                                               f"fits in {MAX_SCENE_SIDE_M:.0f} m x {MAX_SCENE_SIDE_M:.0f} m"))
     for i, a in enumerate(spec.rooms):
         for b in spec.rooms[i + 1:]:
             ox = min(a.rect[2], b.rect[2]) - max(a.rect[0], b.rect[0])
@@ -244,4 +254,6 @@ def read_scene(path: str | Path) -> SceneSpec:
 
 
 def write_scene(spec: SceneSpec, path: str | Path) -> None:
-    Path(path).write_text(dump_scene(spec))
+    """Write ``dump_scene(spec)`` to ``path``; a failure is an ``OutputError`` naming it."""
+    with writing(path):
+        Path(path).write_text(dump_scene(spec))

@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Arc, Circle, Patch, Rectangle
 
+from coneqsa.errors import writing
 from coneqsa.sim.geometry import wall_boxes
 from coneqsa.sim.spec import DoorSpec, ObjectSpec, SceneSpec
 
@@ -119,7 +120,8 @@ def save_scene_image(spec: SceneSpec, path: str | Path, dpi: int = 150, *, show_
     area = sum(r.area for r in spec.rooms)
     ax.set_title(f"{spec.id}: {len(spec.rooms)} rooms, {area:.0f} m², {len(spec.objects)} objects",
                  fontsize=9)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    with writing(path):
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
     return path
 
 

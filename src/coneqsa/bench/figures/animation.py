@@ -24,6 +24,7 @@ from coneqsa.bench.figures.scene import SceneContext, display_grid, episode_pose
 from coneqsa.bench.figures.style import question_color
 from coneqsa.bench.figures.timeline_chart import draw_timeline
 from coneqsa.bench.glyphs import drawable
+from coneqsa.errors import writing
 from coneqsa.protocol import Enqueued, Selected
 from coneqsa.timeline import EpisodeLog, pool_at, read_episode
 from coneqsa.types import CameraIntrinsics, Pose
@@ -56,9 +57,8 @@ def save_episode_animation(log: str | Path, out: str | Path, *, dataset: str | P
     frames = frame_steps(len(ep.steps), max_frames)
     fig, panels = _animation_figure(ep, ctx, poses, masks, (x0, y0))
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     writer = PillowWriter(fps=fps)
-    with writer.saving(fig, str(out), dpi):
+    with writing(out), writer.saving(fig, str(out), dpi):
         for i, k in enumerate(frames):
             panels.update(k)
             drawable(fig)

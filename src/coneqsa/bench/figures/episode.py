@@ -19,6 +19,7 @@ from coneqsa.bench.figures.scene import (
 )
 from coneqsa.bench.figures.timeline_chart import draw_timeline, timeline_legend
 from coneqsa.bench.glyphs import drawable
+from coneqsa.errors import writing
 from coneqsa.timeline import EpisodeLog, read_episode
 
 __all__ = ["episode_figure", "save_episode_figure", "scheduling_table"]
@@ -79,6 +80,8 @@ def save_episode_figure(log: str | Path, out: str | Path, *, dataset: str | Path
     ep = read_episode(log, scheduling=scheduling_table())
     ctx = find_scene(log, ep.scenario, dataset)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    drawable(episode_figure(ep, ctx)).savefig(out, dpi=dpi)
+    figure = drawable(episode_figure(ep, ctx))
+    with writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        figure.savefig(out, dpi=dpi)
     return out

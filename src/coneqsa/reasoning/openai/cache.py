@@ -18,6 +18,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
 
+from coneqsa.errors import writing
+
 __all__ = ["CacheEntry", "ReplyCache", "request_key"]
 
 Mode = Literal["off", "record", "replay"]
@@ -65,8 +67,13 @@ class ReplyCache:
         if self.mode != "record":
             return
         path = self._path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            json.dump({**asdict(entry), "faults": list(entry.faults)}, fh, sort_keys=True)
-        os.replace(tmp, path)
+        with writing(path):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+            try:
+                with os.fdopen(fd, "w") as fh:
+                    json.dump({**asdict(entry), "faults": list(entry.faults)}, fh, sort_keys=True)
+                os.replace(tmp, path)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
