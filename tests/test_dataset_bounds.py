@@ -177,3 +177,32 @@ def test_follow_ups_past_a_day_are_refused(capsys, tmp_path):
     code, lines = cli(capsys, "import-caeqs", str(path), "--interval", "50000", "--out", str(tmp_path / "o.json"))
     assert code == 1
     assert lines[1].startswith(f"  - {path} questions_follow_up[1]: arrival_s: ") and "a day" in lines[1], lines
+
+
+def _explore(tmp_path: Path, pose: str) -> tuple[Path, Path]:
+    questions, poses = tmp_path / "questions.csv", tmp_path / "scene_init_poses.csv"
+    choices = "\"['Yes', 'No', '(Do not choose this option)', '(Do not choose this option)']\""
+    questions.write_text("scene,floor,question,choices,answer\n" + "".join(
+        f"00007-UQuchpekHRJ,0,Is the stove on {k}?,{choices},A\n" for k in range(3)))
+    poses.write_text(f"scene_floor,init_x,init_y,init_z,init_angle\n00007-UQuchpekHRJ_0,{pose}\n")
+    return questions, poses
+
+
+@pytest.mark.parametrize(("pose", "field", "reason"), [
+    ("nan,1.5,1.0,0.0", "init_x, init_y, init_z, init_angle", "finite"),
+    ("1.0,1.5,1.0,inf", "init_x, init_y, init_z, init_angle", "finite"),
+    ("1e308,1.5,1.0,0.0", "init_x, init_y, init_z", "10000"),
+], ids=["nan", "inf", "far"])
+def test_an_explore_eqa_pose_out_of_bounds_names_its_row(capsys, tmp_path, pose, field, reason):
+    questions, poses = _explore(tmp_path, pose)
+    code, lines = cli(capsys, "import-explore-eqa", str(questions), str(poses), "--out", str(tmp_path / "o.json"))
+    assert code == 1
+    assert lines[1].startswith(f"  - {poses} row 1: {field}: ") and reason in lines[1], lines
+
+
+def test_explore_eqa_questions_past_a_day_are_refused(capsys, tmp_path):
+    questions, poses = _explore(tmp_path, "1.0,1.5,1.0,0.0")
+    code, lines = cli(capsys, "import-explore-eqa", str(questions), str(poses), "--interval", "50000",
+                      "--out", str(tmp_path / "o.json"))
+    assert code == 1
+    assert "question 00007-UQuchpekHRJ_0-q3: arrival_s: " in lines[1] and "a day" in lines[1], lines
