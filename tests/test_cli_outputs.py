@@ -222,8 +222,8 @@ def test_help_lists_every_split():
 
 def test_show_refuses_a_dataset_whose_scenario_differs(reference, tmp_path):
     out, _ = reference
-    other = tmp_path / "five.json"
-    assert coneqsa("-q", "generate", "--scenes", "5", "--seed", "0", "--out", str(other)).returncode == 0
+    other = tmp_path / "five.json"  # another seed: its test-000 is another scenario (any --scenes gives the same)
+    assert coneqsa("-q", "generate", "--scenes", "5", "--seed", "1", "--out", str(other)).returncode == 0
     log = out / "logs" / "coneqsa" / "test-000.jsonl"
     r = coneqsa("show", str(log), "--out", str(tmp_path / "x.png"), "--dataset", str(other))
     assert r.returncode == 1 and not (tmp_path / "x.png").exists()
@@ -264,7 +264,7 @@ def test_report_with_workers_writes_the_same_page(reference, tmp_path):
 
 def test_validate_warns_of_a_budget_far_above_the_scene(data, tmp_path):
     raw = json.loads(data.read_text())
-    raw["scenarios"][1]["max_steps"] = 10**9
+    raw["scenarios"][1]["max_steps"] = 10**5  # the most a dataset may ask, far above any scene's budget
     path = tmp_path / "big.json"
     path.write_text(json.dumps(raw))
     r = coneqsa("validate", str(path))

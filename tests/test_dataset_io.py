@@ -202,7 +202,7 @@ def test_negative_arrival_time():
     data = _dataset()
     data["scenarios"][0]["questions"][1]["arrival_s"] = -5
     p = _find(_problems(data), "scenario s1 question s1-q2", "arrival_s")
-    assert ">= 0" in p.reason and "-5" in p.reason
+    assert "within [0, 86400] s" in p.reason and "-5" in p.reason
 
 
 def test_duplicate_scenario_ids():
