@@ -156,3 +156,11 @@ def test_a_read_only_or_forbidden_folder_names_the_file(capsys, monkeypatch, tmp
     records = list((out / "episodes").rglob("*.json")) if (out / "episodes").exists() else []
     assert records == []  # no record of an episode whose log was not written
     assert json.loads((out / "manifest.json").read_text())["dataset"]["scenarios"] == 1
+
+
+def test_the_error_crosses_processes_whole():
+    """A worker (the reply cache writes in one) sends it back to the process that reports it."""
+    import pickle
+
+    err = pickle.loads(pickle.dumps(OutputError("/x/y.json", "No space left on device", errno.ENOSPC)))
+    assert str(err) == "cannot write /x/y.json: No space left on device" and err.errno == errno.ENOSPC

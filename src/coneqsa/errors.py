@@ -131,12 +131,15 @@ class OutputError(ConEQsAError, OSError):
     """A file or folder the user asked for could not be written: the path and the system's reason (a full
     disk's write error names no file by itself)."""
 
-    def __init__(self, path: str | Path, cause: OSError) -> None:
-        self.path, self.reason = Path(path), cause.strerror or str(cause) or type(cause).__name__
-        OSError.__init__(self, cause.errno, self.reason, str(path))
+    def __init__(self, path: str | Path, reason: str, errno: int | None = None) -> None:
+        self.path, self.reason = Path(path), reason
+        OSError.__init__(self, errno, reason, str(path))
 
     def __str__(self) -> str:
         return f"cannot write {self.path}: {self.reason}"
+
+    def __reduce__(self) -> tuple[type[OutputError], tuple[str, str, int | None]]:
+        return type(self), (str(self.path), self.reason, self.errno)  # crosses to the process that reports it
 
 
 @contextmanager
@@ -148,4 +151,4 @@ def writing(path: str | Path) -> Iterator[None]:
     except OutputError:
         raise
     except OSError as exc:
-        raise OutputError(path, exc) from exc
+        raise OutputError(path, exc.strerror or str(exc) or type(exc).__name__, exc.errno) from exc

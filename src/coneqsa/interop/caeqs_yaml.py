@@ -14,8 +14,8 @@ files do not have, is inferred by the Parser and marked ``category_inferred``; t
 arrive at 0 s and each follow-up ``interval_s`` after the previous one (the authors' generator). Every
 problem found is reported in one ``DatasetError`` whose rows name the file. A file is read only when it
 is small and plain: at most ``MAX_YAML_BYTES``, and at most ``MAX_YAML_NODES`` values once its aliases
-are expanded (an authors' file is under 1 KB and 40 values; a 400-byte "billion laughs" file expands to
-a billion), so that no file can keep the import busy.
+are expanded (an authors' file is under 1 KB and 40 values; a 450-byte "billion laughs" file expands to
+10^8), so that no file can keep the import busy.
 """
 
 from __future__ import annotations
