@@ -68,6 +68,11 @@ class _Fixed:
 
 
 # ------------------------------------------------------------------------------------- understand
+def _sample():
+    """Two scenarios of the default test split; in test-004 a question needs another's answer."""
+    return generate_dataset("test", 5, 0).scenarios[3:]
+
+
 def _understood(models: ModelBackends, sink: CallSink, urgency_fallback=None):
     """Each scenario's questions read in order through ``understand``, with their dependencies."""
     classifier = UrgencyClassifier.from_examples()
@@ -75,7 +80,7 @@ def _understood(models: ModelBackends, sink: CallSink, urgency_fallback=None):
     parser = models.parser(sink, Parser(classifier), est)
     assert parser is not None and parser.combined is not None
     out = []
-    for sc in generate_dataset("test", 2, 0).scenarios:
+    for sc in _sample():
         history = []
         for q in sc.questions:
             p, deps = parser.understand(q.id, q.text, q.choices, history)
@@ -87,7 +92,7 @@ def _understood(models: ModelBackends, sink: CallSink, urgency_fallback=None):
 def _separately():
     symbolic = Parser(UrgencyClassifier.from_examples())
     out = []
-    for sc in generate_dataset("test", 2, 0).scenarios:
+    for sc in _sample():
         history = []
         for q in sc.questions:
             p = symbolic.parse(q.text, q.choices)
