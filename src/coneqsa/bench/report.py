@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from coneqsa.bench.outdir import atomic_write_text
 from coneqsa.bench.report_charts import grouped_chart, method_colors, metric_chart, png, sort_by_family
 from coneqsa.bench.report_tables import DELTA_HEADS, category_table, level_table, metric_table, paired_table
 from coneqsa.dataset.schema import QUESTION_CATEGORIES
@@ -465,6 +466,5 @@ def write_report(root: str | Path, out: str | Path, *,
     text = build_report(read_bench(root), episode_methods=episode_methods, max_scenarios=max_scenarios,
                         on_progress=on_progress)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    atomic_write_text(out, text)
     return out
