@@ -44,6 +44,7 @@ from coneqsa.dataset.drafts import (
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
 from coneqsa.dataset.slots import JOINT_TABLE, PAPER_CATEGORY_COUNTS, PAPER_LEVEL_COUNTS, Cell, slot_table
 from coneqsa.errors import ConEQsAError, Problem, UnknownNameError, ValidationError
+from coneqsa.memo import BoundedMemo
 from coneqsa.sim.scenegen import generate_scene
 from coneqsa.sim.spec import SceneSpec
 
@@ -111,10 +112,22 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     n_blocks = -(-n_scenes // BLOCK_SCENES)
-    houses = _houses(split, seed, n_blocks * BLOCK_SCENES, workers, meanwhile)
-    scenarios = [sc for b in range(n_blocks) for sc in _Builder(split, seed, b, _block_rng(code, seed, b),
-                                                                houses).build()]
+    blocks = [_BLOCKS.get((split, seed, b)) for b in range(n_blocks)]
+    if all(blocks):
+        if meanwhile is not None:
+            meanwhile()
+        houses: dict[int, SceneSpec] = {}
+    else:
+        houses = _houses(split, seed, n_blocks * BLOCK_SCENES, workers, meanwhile)
+    scenarios = [sc for b, made in enumerate(blocks) for sc in made or _BLOCKS.put(
+        (split, seed, b), _Builder(split, seed, b, _block_rng(code, seed, b), houses).build())]
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=tuple(scenarios[:n_scenes]))
+
+
+#: Blocks generated in this process, by (split, seed, block): a block is a pure function of them (its
+#: scenarios frozen), and a small dataset costs a whole block's houses, which tests and small benches
+#: would otherwise build again for every call.
+_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(4)
 
 
 def _block_rng(code: int, seed: int, block: int) -> np.random.Generator:
