@@ -111,7 +111,7 @@ def read_bench(root: Path) -> Bench:
 def default_bench_problems(bench: Bench) -> list[str]:
     """Why ``bench`` is not the README's default bench (every method, default settings), if it is not."""
     from coneqsa.bench.outdir import method_digest
-    from coneqsa.methods import METHODS
+    from coneqsa.methods import METHODS, resolve
 
     ds = bench.manifest.get("dataset", {})
     out = [f"dataset {k} is {ds.get(k)!r}, not {v!r}" for k, v in DEFAULT_DATASET.items() if ds.get(k) != v]
@@ -119,7 +119,7 @@ def default_bench_problems(bench: Bench) -> list[str]:
     if set(recorded) != set(METHODS):
         out.append(f"methods are {sorted(recorded)}, not all {len(METHODS)} (--methods all)")
     out += [f"method {m} ran with other settings (--perception?)" for m, config in METHODS.items()
-            if m in recorded and recorded[m] != method_digest(config)]
+            if m in recorded and recorded[m] != method_digest(resolve(config))]
     if bench.manifest.get("seed") != 0:
         out.append(f"seed is {bench.manifest.get('seed')}, not 0")
     if bench.manifest.get("config_digest") is not None:
@@ -165,11 +165,11 @@ def _delta(d: Sequence[float]) -> str:
 def reference_numbers(bench: Bench, name: str, *, order_branch: bool | None = None) -> dict[str, float]:
     """What the authors' evaluator gives ``name``'s episodes (``--protocol reference``), from questions.csv;
     ``order_branch`` forces one NUWL formula (None: the one the authors use for that method)."""
-    from coneqsa.methods import method
+    from coneqsa.methods import resolve
     from coneqsa.reference_protocol import records_from_results, reference_metrics, uses_order_branch
 
     results = [_result(r) for r in bench.questions[name]]
-    order = uses_order_branch(method(name)) if order_branch is None else order_branch
+    order = uses_order_branch(resolve(name)) if order_branch is None else order_branch
     return reference_metrics(records_from_results(results), order_branch=order).as_dict()
 
 

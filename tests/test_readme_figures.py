@@ -47,13 +47,13 @@ def small_bench(tmp_path_factory) -> tuple[Path, dict]:
     from coneqsa.bench.runner import run_episodes
     from coneqsa.bench.tables import score_run, write_outputs
     from coneqsa.dataset.generator import generate_dataset
-    from coneqsa.methods import method
+    from coneqsa.methods import resolve
     from coneqsa.reference_protocol import reference_for
 
     ds = generate_dataset("test", 2, 0)
     run = run_episodes(ds, _METHODS)
     scores = score_run(run, _METHODS, n_resamples=100)
-    ref = {s.method: reference_for(s.results, method(s.method)) for s in scores}
+    ref = {s.method: reference_for(s.results, resolve(s.method)) for s in scores}
     out = tmp_path_factory.mktemp("bench")
     write_outputs(run, scores, out, ds, reference=ref)
     (out / "manifest.json").write_text(json.dumps({"dataset": {"name": ds.name, "split": "test", "digest": "d",
