@@ -110,3 +110,12 @@ def test_the_plugins_classes_pass_coneqsas_conformance_checks() -> None:
 
     check_scheduler(lambda: CheapestFirst(CheapestFirstParams()))
     check_stop_rule(lambda: MarginStop(MarginParams()))
+
+
+def test_installing_the_plugin_leaves_the_default_bench_as_it_was() -> None:
+    from coneqsa.cli.bench import _methods
+    from coneqsa.methods import METHODS, method_names
+
+    assert {"cheapest-first", "margin-stop"} <= set(method_names())
+    assert [m.name for m in _methods("all", None)] == list(METHODS)  # 'all' is the built-in methods
+    assert [m.name for m in _methods("coneqsa,cheapest-first", None)] == ["coneqsa", "cheapest-first"]

@@ -76,11 +76,14 @@ def workers_for(asked: int, jobs: int | None = None) -> tuple[int, str | None]:
     return asked, None
 
 
-def method_list(text: str, known: Sequence[str], option: str = "--methods") -> list[str]:
-    """Methods from 'all' or a comma-separated list: names (an empty or unknown one is an error listing the
-    known) and method files (entries ending in ``.toml``, read later, where their errors name the file)."""
+def method_list(text: str, known: Sequence[str], option: str = "--methods",
+                every: Sequence[str] | None = None) -> list[str]:
+    """Methods from 'all' (``every``: the built-in methods, so that installing a plugin never changes the
+    default bench; default ``known``) or a comma-separated list: names (an empty or unknown one is an error
+    listing the known) and method files (entries ending in ``.toml``, read later, where their errors name
+    the file)."""
     if text.strip() == "all":
-        return list(known)
+        return list(known if every is None else every)
     names = [m.strip() for m in text.split(",") if m.strip()]
     if not names:
         raise ArgumentError(f"{option} {text!r}: no method named; give 'all' or names from: {', '.join(known)}")

@@ -104,9 +104,9 @@ def _methods(text: str | None, files: list[Path] | None, option: str = "--method
     """The methods a command runs: names, method files in the list, and ``--method-file`` files, resolved
     (every implementation loaded, every parameter checked) before any work."""
     from coneqsa.bench.checks import ArgumentError, method_list, resolve_methods
-    from coneqsa.methods import method_names
+    from coneqsa.methods import METHODS, method_names
 
-    refs = method_list(text, method_names(), option) if text else []
+    refs = method_list(text, method_names(), option, every=list(METHODS)) if text else []
     refs += [str(f) for f in files or ()]
     if not refs:
         raise ArgumentError(f"{option}: no method given")
@@ -280,8 +280,8 @@ def run(
 def bench(
     dataset: Annotated[Path | None, typer.Option("--dataset", "-d",
                        help="CAEQs dataset; default: the test split (40 scenes, seed 0) generated in memory.")] = None,
-    methods: Annotated[str, typer.Option(help="'all', or a comma-separated list of method names and method files "
-                                         "(*.toml).")] = "all",
+    methods: Annotated[str, typer.Option(help="'all' (the built-in methods), or a comma-separated list of method "
+                                         "names (a plugin's too) and method files (*.toml).")] = "all",
     method_file: Annotated[list[Path] | None, METHOD_FILE] = None,
     workers: Annotated[int, typer.Option(min=1, help="Worker processes (at most one per core); results do not "
                                          "depend on it.")] = 1,
