@@ -23,6 +23,8 @@ from coneqsa.dataset.io import save_dataset
 from coneqsa.reasoning.openai.backends import REASONING_ROLES
 from coneqsa.reasoning.openai.testing import symbolic_completion
 
+pytestmark = pytest.mark.slow  # benches against model servers, in subprocesses
+
 PATH = "/v1/chat/completions"
 WARNING = "model calls fell back to the symbolic reasoner"
 

@@ -56,6 +56,7 @@ def _diffs(payload: dict) -> dict[str, list[float]]:
     return {m: [payload["metrics"][m][k] for k in ("diff", "lo", "hi")] for m in PAIRED_METRICS}
 
 
+@pytest.mark.slow
 def test_paired_base_puts_every_other_method_against_it(bench_dir):
     paired = json.loads((bench_dir / "paired.json").read_text())
     assert list(paired) == ["explore-eqa"]
@@ -63,6 +64,7 @@ def test_paired_base_puts_every_other_method_against_it(bench_dir):
     assert all(row["base"] == "explore-eqa" for row in paired["explore-eqa"].values())
 
 
+@pytest.mark.slow
 def test_paired_base_must_be_one_of_the_run(data, tmp_path):
     r = coneqsa("bench", "--dataset", str(data), "--methods", "coneqsa", "--out", str(tmp_path / "b"),
                 "--paired-base", "explore-eqa")
@@ -70,6 +72,7 @@ def test_paired_base_must_be_one_of_the_run(data, tmp_path):
     assert r.stderr.count("\n") == 1 and "--paired-base 'explore-eqa'" in r.stderr
 
 
+@pytest.mark.slow
 def test_compare_run_now_gives_the_intervals_of_paired_json(bench_dir, data, tmp_path):
     """The same dataset, seed, resample count and bootstrap seed: the same numbers, to the last bit."""
     r = coneqsa("compare", "explore-eqa", "wo-priority", "--dataset", str(data), "--json", str(tmp_path / "c.json"))
@@ -83,6 +86,7 @@ def test_compare_run_now_gives_the_intervals_of_paired_json(bench_dir, data, tmp
     assert "NUWL-exact" in r.stdout and "DAR@arrival" in r.stdout
 
 
+@pytest.mark.slow
 def test_folder_sides_equal_the_bench_tables_paired_rows(bench_dir):
     """Results read back from questions.csv are the run's own (floats round-trip), so a folder comparison
     is Table II's paired row (``paired_rows``, which the bench prints and writes) for that pair."""
@@ -95,6 +99,7 @@ def test_folder_sides_equal_the_bench_tables_paired_rows(bench_dir):
     assert {d.metric: (d.diff, d.lo, d.hi) for d in c.diffs if d.metric in PAIRED_METRICS} == row.diffs
 
 
+@pytest.mark.slow
 def test_another_dataset_is_refused_naming_both(bench_dir, tmp_path):
     other = tmp_path / "other"
     shutil.copytree(bench_dir, other)
@@ -107,6 +112,7 @@ def test_another_dataset_is_refused_naming_both(bench_dir, tmp_path):
     assert str(bench_dir) in r.stderr and str(other) in r.stderr and "0123456789abcdef" in r.stderr
 
 
+@pytest.mark.slow
 def test_a_method_run_now_on_another_dataset_is_refused_before_it_runs(bench_dir, tmp_path):
     path = tmp_path / "one.json"
     assert coneqsa("generate", "--scenes", "1", "--seed", "3", "--out", str(path)).returncode == 0
@@ -114,6 +120,7 @@ def test_a_method_run_now_on_another_dataset_is_refused_before_it_runs(bench_dir
     assert r.returncode == 1 and r.stderr.count("\n") == 1 and "not run on the same dataset" in r.stderr
 
 
+@pytest.mark.slow
 def test_other_seeds_are_refused(bench_dir, tmp_path):
     r = coneqsa("compare", f"{bench_dir}:coneqsa", f"{bench_dir}:wo-priority", "--seeds", "0-1")
     assert r.returncode == 1 and "--seeds 0-1" in r.stderr and "seed 0 only" in r.stderr
@@ -130,6 +137,7 @@ def test_other_seeds_are_refused(bench_dir, tmp_path):
     check_comparable(a, Side("b", "m", "x", "d", (1, 0), ()))  # the order of the seeds does not matter
 
 
+@pytest.mark.slow
 def test_several_seeds_pair_scenarios_with_their_seeds_together(data, tmp_path):
     r = coneqsa("compare", "coneqsa", "wo-priority", "--dataset", str(data), "--seeds", "0-1", "--workers", "2",
                 "--json", str(tmp_path / "s.json"))
@@ -140,6 +148,7 @@ def test_several_seeds_pair_scenarios_with_their_seeds_together(data, tmp_path):
     assert got["questions_per_side"] == 2 * n_questions
 
 
+@pytest.mark.slow
 def test_a_folder_holding_several_methods_needs_one_named(bench_dir):
     r = coneqsa("compare", str(bench_dir), "coneqsa")
     assert r.returncode == 1 and f"{bench_dir}:METHOD" in r.stderr and "explore-eqa" in r.stderr

@@ -23,6 +23,8 @@ from coneqsa.runtime.redis import Keys, connect
 from coneqsa.runtime.redis.live_clients import Reply, ask, reply_lines, watch
 from coneqsa.runtime.redis.testing import LocalRedis
 
+pytestmark = pytest.mark.slow  # Redis servers
+
 #: What another program might leave on the events stream; each must be skipped, and said.
 FOREIGN: list[dict] = [
     {"hello": "world"},

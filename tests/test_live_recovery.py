@@ -24,6 +24,8 @@ from coneqsa.runtime.redis import BrokerError, Keys, connect
 from coneqsa.runtime.redis.live_intake import GROUP, AskIntake, ensure_ask_group
 from coneqsa.runtime.redis.testing import LocalRedis
 
+pytestmark = pytest.mark.slow  # Redis servers and `coneqsa live` in subprocesses
+
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory, redis_server_binary):

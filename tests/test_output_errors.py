@@ -23,7 +23,8 @@ from coneqsa.cli import main
 from coneqsa.errors import OutputError, writing
 
 FULL = Path("/dev/full")
-pytestmark = pytest.mark.skipif(not FULL.exists(), reason="needs /dev/full (Linux)")
+pytestmark = [pytest.mark.skipif(not FULL.exists(), reason="needs /dev/full (Linux)"),
+              pytest.mark.slow]  # commands on small benches and datasets, to a full disk
 
 SAMPLE_YAML = """group_id: 001
 scene: 00007-UQuchpekHRJ

@@ -46,6 +46,7 @@ def _folder_text(folder: Path) -> str:
     return "".join(p.read_text(errors="replace") for p in sorted(folder.rglob("*")) if p.is_file())
 
 
+@pytest.mark.slow
 def test_no_output_of_an_interrupted_resumed_or_failed_run_shows_the_password(tmp_path, redis_server_binary):
     data = tmp_path / "four.json"
     gen = subprocess.run([sys.executable, "-m", "coneqsa.cli", "-q", "generate", "--scenes", "4", "--seed", "1",
