@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from coneqsa.methods import TABLE_I, TABLE_II, method_names
+from coneqsa.methods import METHODS, TABLE_I, TABLE_II
 
 pytestmark = pytest.mark.slow  # every test runs the command line in a subprocess, some on benches
 
@@ -93,7 +93,7 @@ def test_bench_twice_gives_identical_summary_and_workers_do_not_matter(small_dat
     first = (outs[0] / "summary.json").read_bytes()
     assert all((o / "summary.json").read_bytes() == first for o in outs[1:])
     summary = json.loads(first)
-    assert list(summary) == list(method_names())
+    assert list(summary) == list(METHODS)  # "all" is the built-in methods, whatever plugins are installed
     for row in summary.values():
         assert set(row) == {"acc", "dar", "dar_on_arrival", "ns", "nuwl", "nuwl_printed", "nuwl_exact", "n_questions",
                             "calls_per_step"}

@@ -52,6 +52,64 @@ class Exploding(FirstCome):
         raise ZeroDivisionError("the plugin divided by zero")
 
 
+class Forgetful(FirstCome):
+    def scores(self, view):
+        return {q.qid: 0.0 for q in view.questions[1:]}
+
+
+class Greedy(FirstCome):
+    def scores(self, view):
+        view.costs.clear()
+        return super().scores(view)
+
+
+class NoArgs(FirstCome):
+    def __init__(self):
+        pass
+
+
+class Loose:
+    """Parameters that are neither a dataclass nor a pydantic model."""
+
+    Params = dict
+    gate, uses_costs, order = True, False, "score"
+
+    def __init__(self, params):
+        pass
+
+
+@dataclass
+class CountParams:
+    calls: int = 0
+
+
+class Counting(FirstCome):
+    Params = CountParams
+
+    def __init__(self, params):
+        self.params = params
+        params.calls += 1
+
+
+class BadAnswer:
+    def __init__(self, params):
+        pass
+
+    def choose(self, case):
+        return case.assessment.letter, 1.5
+
+
+class PaddingAnswer(BadAnswer):
+    def choose(self, case):
+        pad = [l for l, c in zip("ABCD", case.question.choices) if c.startswith("(Do not choose")]
+        return (pad or ["E"])[0], 0.5
+
+
+class NotAMemory:
+    def __init__(self, params):
+        pass
+
+
 def methods():
     from coneqsa.methods import method
     return [method("coneqsa").renamed("first-come", "coneqsa, first come first served by score")
@@ -67,7 +125,8 @@ def plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Registry:
     (pkg / "__init__.py").write_text(textwrap.dedent(PLUGIN))
     monkeypatch.syspath_prepend(str(tmp_path))
     eps = {"coneqsa.pool": [md.EntryPoint("first-come", "toy_plugin:FirstCome", "coneqsa.pool"),
-                            md.EntryPoint("exploding", "toy_plugin:Exploding", "coneqsa.pool")],
+                            md.EntryPoint("exploding", "toy_plugin:Exploding", "coneqsa.pool")]
+           + [md.EntryPoint(n.lower(), f"toy_plugin:{n}", "coneqsa.pool") for n in ("Forgetful", "Greedy", "NoArgs")],
            "coneqsa.methods": [md.EntryPoint("toy", "toy_plugin:methods", "coneqsa.methods")]}
     return Registry(entry_points=lambda group: eps.get(group, []), builtin_methods=builtin_methods)
 
@@ -210,3 +269,81 @@ def test_the_conformance_checks_catch_what_breaks_a_protocol() -> None:
         checker.check_stop_rule(Chatty)
     with pytest.raises(ConformanceError, match="not one of the question's choices"):
         checker.check_answer_rule(Padder)
+
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("pool", "says"), [
+    ("forgetful", "scores() must give a score for each question of the pool"),
+    ("greedy", "raised AttributeError in scores(): 'mappingproxy' object has no attribute 'clear'"),
+    ("noargs", "could not be made: TypeError"),
+])
+def test_a_plugin_answering_outside_its_protocol_fails_its_episode_naming_itself(plugin: Registry, pool: str,
+                                                                                   says: str) -> None:
+    from coneqsa.bench.runner import run_episodes
+    from coneqsa.dataset.generator import generate_dataset
+
+    ds = generate_dataset("test", 1, 0)
+    bad = plugin.resolve(method("coneqsa").renamed("bad").with_component("pool", use=pool))
+    (ep,) = run_episodes(ds, [bad]).episodes
+    assert ep.failure is not None and f"pool implementation {pool!r} (plugin)" in ep.failure and says in ep.failure
+
+
+@pytest.mark.slow
+def test_an_answer_outside_the_choices_fails_the_episode(plugin: Registry) -> None:
+    from coneqsa.bench.runner import run_episodes
+    from coneqsa.dataset.generator import generate_dataset
+
+    ds = generate_dataset("test", 1, 0)
+    bad = plugin.resolve(method("coneqsa").renamed("bad").with_component("answering", use="toy_plugin:BadAnswer"))
+    pad = plugin.resolve(method("coneqsa").renamed("pad").with_component("answering", use="toy_plugin:PaddingAnswer"))
+    (ep,) = run_episodes(ds, [bad]).by_method("bad")
+    assert ep.failure is not None and "confidence must be a number in [0, 1], got 1.5" in ep.failure
+    (ep,) = run_episodes(ds, [pad]).by_method("pad")
+    assert ep.failure is not None and "not the letter of a real choice" in ep.failure
+
+
+def test_each_episode_gets_its_own_copy_of_a_plugins_parameters(plugin: Registry) -> None:
+    m = plugin.resolve(method("coneqsa").renamed("c").with_component("pool", use="toy_plugin:Counting"))
+    first, second = m.make("pool"), m.make("pool")
+    assert first.params.calls == second.params.calls == 1 and m.params("pool").calls == 0
+
+
+def test_what_cannot_play_its_role_is_refused_before_any_episode(plugin: Registry) -> None:
+    with pytest.raises(MethodError, match=r"pool\.use: .*its Params must be a dataclass or a pydantic model"):
+        plugin.resolve(method("coneqsa").renamed("x").with_component("pool", use="toy_plugin:Loose"))
+    with pytest.raises(MethodError, match=r"memory\.use: .*must subclass coneqsa\.modules\.group_memory"):
+        plugin.resolve(method("coneqsa").renamed("x").with_component("memory", use="toy_plugin:NotAMemory"))
+
+
+def test_finishing_off_by_its_dotted_path_is_off() -> None:
+    m = resolve(method("coneqsa").renamed("x").with_component("finishing", use="coneqsa.modules.finishing:NoFinishing"))
+    assert not m.finishing and resolve("coneqsa").finishing and not resolve("explore-eqa").finishing
+
+
+def test_the_digest_of_a_top_level_module_covers_the_helpers_beside_it(tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "helper_w.py").write_text("W = 1.0\n")
+    (tmp_path / "uses_helper.py").write_text(textwrap.dedent('''
+        from helper_w import W
+
+
+        class Sched:
+            Params = None
+            gate, uses_costs, order = True, False, "score"
+
+            def __init__(self, params):
+                pass
+
+            def scores(self, view):
+                return {q.qid: W for q in view.questions}
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = method("coneqsa").renamed("h").with_component("pool", use="uses_helper:Sched")
+
+    def digest() -> str:
+        return method_digest(Registry(entry_points=lambda g: []).resolve(spec))
+
+    before = digest()
+    (tmp_path / "helper_w.py").write_text("W = 2.0\n")
+    assert digest() != before

@@ -10,6 +10,8 @@ Every error the package raises on purpose is a ``ConEQsAError``::
     ├── NavigationError          no collision-free path, or a pose off the navigation grid
     ├── DependencyCycleError     a question dependency would close a cycle in the DAG
     ├── UnknownNameError         a method, backend or category name that does not exist
+    ├── ImplementationError      a method's implementation (a plugin's, say) cannot be loaded or made, raised,
+    │                            or answered outside its role's Protocol; it names the role and the code
     ├── ConformanceError         a backend (environment, annotator, reasoner) breaks its protocol
     ├── BackendUnavailableError  an optional extra (habitat, redis, openai, yolo, clip) is not installed
     └── OutputError              a file the user asked for cannot be written (also an OSError)
@@ -32,6 +34,7 @@ __all__ = [
     "ConformanceError",
     "DatasetError",
     "DependencyCycleError",
+    "ImplementationError",
     "MessageError",
     "NavigationError",
     "OutputError",
@@ -105,6 +108,12 @@ class NavigationError(ConEQsAError):
 
 class DependencyCycleError(ConEQsAError):
     """Adding a dependency edge would create a cycle in the question DAG."""
+
+
+class ImplementationError(ConEQsAError):
+    """A method's implementation cannot be loaded (not installed, does not import, not a class) or made,
+    raised while an episode ran, or answered outside its role's Protocol; the message names the role, the
+    implementation and where it comes from. The episode it ran in fails; the others go on."""
 
 
 class UnknownNameError(ConEQsAError, KeyError):

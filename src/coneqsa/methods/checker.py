@@ -3,7 +3,9 @@
 ``check_scheduler``, ``check_stop_rule`` and ``check_answer_rule`` feed an implementation synthetic but
 well-formed inputs of its role and check what its Protocol promises: every question scored with a
 finite number, valid letters and confidences, answers of the right types, and the same answers from two
-fresh instances given the same inputs (a service rebuilt from its log must decide as the one that died).
+fresh instances given the same inputs in the same order (a service rebuilt from its log must decide as
+the one that died). A scheduler's scores must be a pure function of the pool it is shown: the pool asks
+again whenever anything changes, and a service may ask it again after a restart.
 A plugin's tests call them on its classes; each raises ``ConformanceError`` naming what broke.
 """
 
@@ -56,7 +58,8 @@ def check_scheduler(make: Callable[[], Any], what: str = "scheduler") -> None:
         want = {q.qid for q in view.questions}
         if set(got) != want:
             raise _fail(what, f"scores {sorted(got)} for the questions {sorted(want)}")
-        bad = {k: v for k, v in got.items() if not (isinstance(v, int | float) and math.isfinite(v))}
+        bad = {k: v for k, v in got.items()
+               if isinstance(v, bool) or not (isinstance(v, int | float) and math.isfinite(v))}
         if bad:
             raise _fail(what, f"scores must be finite numbers, got {bad}")
         if dict(b.scores(view)) != got or dict(a.scores(view)) != got:
@@ -85,14 +88,13 @@ def check_stop_rule(make: Callable[[], Any], what: str = "stop rule") -> None:
     """``make()`` gives a fresh stop rule (``StopRule`` in ``modules/stopping.py``)."""
     a, b = make(), make()
     for case in _cases():
-        due = a.due(case.progress)
+        due, reason = a.due(case.progress), a.decide(case)
         if not isinstance(due, bool):
             raise _fail(what, f"due() must return a bool, got {due!r}")
-        reason = a.decide(case)
         if not isinstance(reason, str):
             raise _fail(what, f"decide() must return a str ('' to go on), got {reason!r}")
-        if b.decide(case) != reason or b.due(case.progress) != due:
-            raise _fail(what, "two rules decided otherwise on the same case")
+        if (b.due(case.progress), b.decide(case)) != (due, reason):  # the same calls in the same order
+            raise _fail(what, "two rules decided otherwise on the same cases")
 
 
 def check_answer_rule(make: Callable[[], Any], what: str = "answer rule") -> None:
@@ -108,7 +110,7 @@ def check_answer_rule(make: Callable[[], Any], what: str = "answer rule") -> Non
         letter, conf = got
         if letter not in ("A", "B", "C", "D")[: len(case.question.choices)]:
             raise _fail(what, f"letter {letter!r} is not one of the question's choices")
-        if not (isinstance(conf, int | float) and 0.0 <= conf <= 1.0):
+        if isinstance(conf, bool) or not (isinstance(conf, int | float) and 0.0 <= conf <= 1.0):
             raise _fail(what, f"confidence must be in [0, 1], got {conf!r}")
         if b.choose(case) != got:
             raise _fail(what, "two rules answered otherwise on the same case")

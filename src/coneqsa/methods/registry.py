@@ -16,6 +16,7 @@ them; docs/extending.md).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import hashlib
@@ -31,7 +32,7 @@ from typing import Any, Final
 
 import pydantic
 
-from coneqsa.errors import ConEQsAError, Problem, UnknownNameError
+from coneqsa.errors import ConEQsAError, ImplementationError, Problem, UnknownNameError
 from coneqsa.methods.spec import ROLES, Component, MethodError, MethodSpec, pydantic_problems
 
 __all__ = ["BUILTIN", "ENTRY_POINT_GROUPS", "Implementation", "ImplementationError", "Registry", "ResolvedMethod",
@@ -55,11 +56,6 @@ HOSTS: Final[dict[str, str]] = {"planner": "coneqsa.modules.planner:PlannerConfi
 #: The entry-point group of each role's plugins, and of plugin methods.
 ENTRY_POINT_GROUPS: Final[dict[str, str]] = {**{r: f"coneqsa.{r}" for r in ROLES}, "methods": "coneqsa.methods"}
 _OWN_ORIGIN = "coneqsa"
-
-
-class ImplementationError(ConEQsAError):
-    """An implementation cannot be loaded (not installed, does not import, not a class), or raised while
-    an episode ran; the message names the role, the implementation and where it comes from."""
 
 
 class _NoParams(pydantic.BaseModel):
@@ -98,20 +94,29 @@ def load_object(target: str, *, role: str, name: str) -> Any:
 
 
 def _source_digest(obj: Any) -> str:
-    """A digest of the source files of the top-level package that defines ``obj`` (a plugin's code), so a
-    resume never keeps episodes run with other code."""
-    module = sys.modules.get(getattr(obj, "__module__", ""), None)
-    path = getattr(module, "__file__", None)
-    if path is None:
-        return "unknown"
-    top = sys.modules.get(module.__name__.partition(".")[0])  # type: ignore[union-attr]
-    root = Path(getattr(top, "__file__", path)).parent if getattr(top, "__path__", None) else Path(path)
-    files = sorted(root.rglob("*.py")) if root.is_dir() else [root]
+    """A digest of the code that defines ``obj`` (a plugin's), so a resume never keeps episodes run with
+    other code: every source file of its top-level package (a namespace package's folders too), or for a
+    top-level module, its file and the modules loaded from beside it (its helpers)."""
     h = hashlib.sha256()
-    for p in files:
-        h.update(p.name.encode())
-        h.update(p.read_bytes())
+    for f in _code_files(getattr(obj, "__module__", "")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
     return h.hexdigest()[:12]
+
+
+def _code_files(module_name: str) -> list[Path]:
+    top = sys.modules.get(module_name.partition(".")[0])
+    if top is None:
+        return []
+    folders = [Path(p) for p in getattr(top, "__path__", ())]  # a package (a namespace one has no __file__)
+    if folders:
+        return sorted({f for d in folders for f in d.rglob("*.py")})
+    path = getattr(top, "__file__", None)
+    if path is None:
+        return []
+    here = Path(path).parent
+    loaded = {Path(f) for m in list(sys.modules.values()) if (f := getattr(m, "__file__", None))}
+    return sorted({Path(path), *(f for f in loaded if f.parent == here and f.suffix == ".py")})
 
 
 @dataclass(frozen=True)
@@ -163,11 +168,23 @@ class Implementation:
     def dump(self, params: Any) -> dict[str, Any]:
         return _adapter(self.params_type).dump_python(params, mode="json")
 
+    @property
+    def label(self) -> str:
+        """How errors name it: its role, its name and where it comes from."""
+        return f"{self.role} implementation {self.name!r} ({self.origin})"
+
     def make(self, params: Any, truth: Any = None) -> Any:
-        """A fresh instance for one episode (``truth`` only for an implementation that reads it); a
-        plugin's comes wrapped so that whatever it raises names it (``Guarded``)."""
-        obj = self.obj(params, truth) if self.reads_ground_truth else self.obj(params)
-        return obj if self.builtin else Guarded(obj, f"{self.role} implementation {self.name!r} ({self.origin})")
+        """A fresh instance for one episode (``truth`` only for an implementation that reads it). A plugin's
+        gets its own copy of the parameters (an episode cannot change another's) and comes wrapped so that
+        whatever it raises names it (``Guarded``); so does a failure to make it."""
+        if self.builtin:
+            return self.obj(params, truth) if self.reads_ground_truth else self.obj(params)
+        own = copy.deepcopy(params)
+        try:
+            obj = self.obj(own, truth) if self.reads_ground_truth else self.obj(own)
+        except Exception as exc:
+            raise ImplementationError(f"{self.label} could not be made: {type(exc).__name__}: {exc}") from exc
+        return Guarded(obj, self.label)
 
 
 class Guarded:
@@ -196,6 +213,9 @@ class Guarded:
 
     def __setattr__(self, name: str, value: Any) -> None:
         setattr(self._inner, name, value)
+
+    def __repr__(self) -> str:
+        return self._label
 
 
 @dataclass(frozen=True)
@@ -240,8 +260,11 @@ class ResolvedMethod:
 
     @property
     def finishing(self) -> bool:
-        """Whether a Finishing Module answers from memory (not the sequential baselines' ``off``)."""
-        return self.parts["finishing"][0].target != BUILTIN["finishing"]["off"]
+        """Whether a Finishing Module answers from memory (not the sequential baselines' ``off``, however
+        it is named)."""
+        from coneqsa.modules.finishing import NoFinishing
+
+        return not issubclass(self.parts["finishing"][0].obj, NoFinishing)
 
     def with_perception(self, profile: str) -> ResolvedMethod:
         """This method with the run's profile ``profile`` fixed into it (a method with its own keeps it), so
@@ -264,6 +287,22 @@ class ResolvedMethod:
     def plugins(self) -> dict[str, str]:
         """The roles played by code from outside the package, with where it comes from."""
         return {r: f"{i.name} ({i.origin})" for r, (i, _) in self.parts.items() if not i.builtin}
+
+
+def _fit(impl: Implementation) -> None:
+    """Refuse, before any episode, what cannot play its role at all: a ``Params`` that is neither a dataclass
+    nor a pydantic model, a memory that is not a Group Memory module (the services subscribe by its
+    messages), a memory that would read ground truth."""
+    params = impl.params_type
+    if not (dataclasses.is_dataclass(params) or (isinstance(params, type) and issubclass(params, pydantic.BaseModel))):
+        raise ImplementationError(f"{impl.label}: its Params must be a dataclass or a pydantic model, got "
+                                  f"{params!r}")
+    if impl.role == "memory":
+        from coneqsa.modules.group_memory import GroupMemoryModule
+
+        if not issubclass(impl.obj, GroupMemoryModule) or impl.reads_ground_truth:
+            raise ImplementationError(f"{impl.label}: a memory must subclass "
+                                      "coneqsa.modules.group_memory.GroupMemoryModule and not read ground truth")
 
 
 @functools.cache
@@ -359,10 +398,14 @@ class Registry:
                     mine = {k: params.pop(k) for k in list(params) if k in _fields(host)}
                     hosts[role] = host.parse(mine, where)
                 impl = self.implementation(role, comp.use)
+                _fit(impl)
                 parts[role] = (impl, impl.parse(params, where))
                 written = {**(host.dump(hosts[role]) if host is not None else {}), **impl.dump(parts[role][1])}
                 normal[role] = Component(use=comp.use, **written)
-            except (UnknownNameError, ImplementationError) as exc:
+            except UnknownNameError as exc:
+                problems.append(Problem(where, f"{role}.use", f"{exc} (or a class by its dotted path, "
+                                                              "package.module:Name)"))
+            except ImplementationError as exc:
                 problems.append(Problem(where, f"{role}.use", str(exc)))
             except MethodError as exc:
                 problems.extend(exc.problems)

@@ -11,6 +11,8 @@ import hashlib
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
+from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
+from coneqsa.errors import ImplementationError
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView
 from coneqsa.protocol.messages import (
@@ -69,6 +71,20 @@ def carried_assessment(reasoner: Reasoner, a: Assessment, snap: EvidenceSnapshot
     return {"letter": a.letter, "memory_version": snap.memory_version, "assessed_by": tag} if tag else {}
 
 
+def _checked(rule: AnswerRule, got: object, q: QuestionView) -> tuple[str, float]:
+    """An answer rule's (letter, confidence), or an ``ImplementationError`` naming the rule: the letter of
+    one of the question's real choices (never the padding) and a confidence in [0, 1]."""
+    real = [LETTERS[i] for i, c in enumerate(q.choices) if c.strip() != DUMMY_CHOICE]
+    if not (isinstance(got, tuple) and len(got) == 2):
+        raise ImplementationError(f"{rule!r}: choose() must return (letter, confidence), got {got!r:.80}")
+    letter, conf = got
+    if letter not in real:
+        raise ImplementationError(f"{rule!r}: chose {letter!r}, not the letter of a real choice ({', '.join(real)})")
+    if isinstance(conf, bool) or not (isinstance(conf, int | float) and 0.0 <= conf <= 1.0):
+        raise ImplementationError(f"{rule!r}: its confidence must be a number in [0, 1], got {conf!r}")
+    return letter, float(conf)
+
+
 class AnsweringModule(Module):
     """Answers each question once; a second request for the same question is ignored."""
 
@@ -111,6 +127,6 @@ class AnsweringModule(Module):
             a = Assessment(req.letter, req.confidence, "carried")
         else:
             a = self.reasoner.assess([AssessRequest(q, snap)])[0]
-        letter, conf = self.rule.choose(AnswerCase(q, a, req.used_steps, req.budget_spent))
+        letter, conf = _checked(self.rule, self.rule.choose(AnswerCase(q, a, req.used_steps, req.budget_spent)), q)
         return [Answered(t=msg.t, qid=req.qid, answer=letter, confidence=round(conf, 6),
                          direct=req.used_steps == 0, budget_spent=req.budget_spent)]

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
+from coneqsa.errors import ImplementationError
 from coneqsa.modules.answering import carried_assessment, snapshot_digest
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView
@@ -108,12 +109,16 @@ class ThresholdSettle:
 
 
 class NoFinishing:
-    """No Finishing Module (the sequential baselines): every question is explored for, never re-checked."""
+    """No Finishing Module (the sequential baselines, ``finishing.use = "off"``): every question is explored
+    for, never re-checked; the module never asks it anything."""
 
     Params: ClassVar[type | None] = None
 
     def __init__(self, params: object = None) -> None:
         pass
+
+    def settles(self, question: QuestionView, assessment: Assessment, used_steps: int) -> bool:
+        return False
 
 
 class FinishingModule(TracksWaiting, Module):
@@ -121,12 +126,13 @@ class FinishingModule(TracksWaiting, Module):
     subscribes = (QuestionParsed, SettleRequested, MemoryChanged, PoolUpdated, Selected, Preempted, Answered,
                   StepTaken, EvidenceProvided, Prechecked)
 
-    def __init__(self, reasoner: Reasoner, rule: SettleRule | NoFinishing | None = None) -> None:
-        """``rule``: None for ``ThresholdSettle`` with its default; a ``NoFinishing`` switches the module off."""
+    def __init__(self, reasoner: Reasoner, rule: SettleRule | None = None, *, enabled: bool = True) -> None:
+        """``rule``: None for ``ThresholdSettle`` with its default; ``enabled`` False switches the module off
+        (the method's ``finishing`` is ``off``: every question is explored for, none re-checked)."""
         super().__init__()
         self.reasoner = reasoner
-        self.rule = rule if rule is not None else ThresholdSettle()
-        self.enabled = not isinstance(self.rule, NoFinishing)
+        self.rule: SettleRule = rule if rule is not None else ThresholdSettle()
+        self.enabled = enabled
         self._questions: dict[str, QuestionParsed] = {}
         self._wait = Waiting()
         self._used: dict[str, int] = {}
@@ -197,4 +203,10 @@ class FinishingModule(TracksWaiting, Module):
                 if c is not None and c.snapshot == snapshot_digest(r.evidence):
                     self.reasoner.carry(r, Assessment(c.letter, c.confidence, c.reason))
         return {r.question.qid: a for r, a in zip(reqs, self.reasoner.assess(reqs), strict=True)
-                if self.rule.settles(r.question, a, self._used.get(r.question.qid, 0))}
+                if self._settles(r, a)}
+
+    def _settles(self, r: AssessRequest, a: Assessment) -> bool:
+        got = self.rule.settles(r.question, a, self._used.get(r.question.qid, 0))
+        if not isinstance(got, bool):
+            raise ImplementationError(f"{self.rule!r}: settles() must return a bool, got {got!r:.80}")
+        return got

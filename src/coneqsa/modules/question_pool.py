@@ -22,13 +22,14 @@ around it: it takes deferred questions, resolves answered ones and publishes the
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import replace
+from types import MappingProxyType
 from typing import Literal
 
 import networkx as nx
 
-from coneqsa.errors import DependencyCycleError, Problem, UnknownNameError, ValidationError
+from coneqsa.errors import DependencyCycleError, ImplementationError, Problem, UnknownNameError, ValidationError
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.modules.priority import expected_steps
 from coneqsa.modules.scheduling import PooledQuestion, PoolView, PriorityScheduler, Scheduler
@@ -238,21 +239,27 @@ class QuestionPool:
         questions = tuple(replace(q, status="pending" if self._graph.in_degree(q.qid) > 0 else "ready")
                           for q in self._questions.values())
         return PoolView(questions=questions,
-                        prerequisites={q.qid: tuple(sorted(self._graph.predecessors(q.qid))) for q in questions},
-                        waiting_for=self._descendants,
-                        costs=self._costs, position=self._position, summary=self._summary,
-                        max_steps=self._max_steps)
+                        prerequisites=MappingProxyType({q.qid: tuple(sorted(self._graph.predecessors(q.qid)))
+                                                        for q in questions}),
+                        waiting_for=MappingProxyType(self._descendants), costs=MappingProxyType(self._costs),
+                        position=self._position, summary=self._summary, max_steps=self._max_steps)
 
     def recompute(self) -> None:
         """Recompute every status (from the DAG) and every score (the scheduler's; a score may depend on
-        the other questions)."""
+        the other questions). Scores outside the ``Scheduler`` Protocol (a question missing or unknown, a
+        number that is not finite) are an ``ImplementationError`` naming the scheduler."""
         view = self.view()
         scores = self._scheduler.scores(view)
+        if not isinstance(scores, Mapping) or set(scores) != {q.qid for q in view.questions}:
+            got = sorted(scores) if isinstance(scores, Mapping) else type(scores).__name__
+            raise ImplementationError(f"{self._scheduler!r}: scores() must give a score for each question of the "
+                                      f"pool, {sorted(q.qid for q in view.questions)}, got {got}")
         for q in view.questions:
             p = scores[q.qid]
-            if not (isinstance(p, int | float) and math.isfinite(p)):
-                raise _invalid("Scheduler.scores", "score", f"{q.qid!r}: must be a finite number, got {p!r}")
-            self._questions[q.qid] = replace(q, priority=p)
+            if isinstance(p, bool) or not (isinstance(p, int | float) and math.isfinite(p)):
+                raise ImplementationError(f"{self._scheduler!r}: the score of {q.qid!r} must be a finite number, "
+                                          f"got {p!r}")
+            self._questions[q.qid] = replace(q, priority=float(p))
 
     def _known(self, qid: str) -> str:
         if qid not in self._questions:

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
+from coneqsa.errors import ImplementationError
 from coneqsa.modules.answering import carried_assessment, snapshot_digest
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.modules.finishing import TracksWaiting, Waiting
@@ -138,8 +139,14 @@ class StoppingModule(TracksWaiting, Module):
         return Progress(msg.qid, msg.used_steps, msg.max_steps, msg.exhausted, msg.reason,
                         q is None or q.grounded)
 
+    def _due(self, msg: StopRequested) -> bool:
+        due = self.rule.due(self._progress(msg))
+        if not isinstance(due, bool):
+            raise ImplementationError(f"{self.rule!r}: due() must return a bool, got {due!r:.80}")
+        return due
+
     def on_stop_requested(self, msg: StopRequested) -> Outbox:
-        if not (msg.exhausted or msg.used_steps >= msg.max_steps or self.rule.due(self._progress(msg))):
+        if not (msg.exhausted or msg.used_steps >= msg.max_steps or self._due(msg)):
             return []
         purpose = f"stop:{msg.qid}:{msg.used_steps}"
         self._pending[purpose] = msg
@@ -166,7 +173,10 @@ class StoppingModule(TracksWaiting, Module):
             a = self.reasoner.assess([AssessRequest(q, snap)])[0]
         conf = a.confidence
         progress = self._progress(req)
-        reason = self.rule.decide(StopCase(progress, q, a, snap)) or _forced(progress)
+        reason = self.rule.decide(StopCase(progress, q, a, snap))
+        if not isinstance(reason, str):
+            raise ImplementationError(f"{self.rule!r}: decide() must return a str ('' to go on), got {reason!r:.80}")
+        reason = reason or _forced(progress)
         stop = bool(reason)
         out: Outbox = [StopChecked(t=msg.t, qid=req.qid, confidence=round(conf, 6), stop=stop, reason=reason)]
         if stop:

@@ -20,7 +20,7 @@ from coneqsa.methods import ResolvedMethod
 from coneqsa.modules.answering import AnsweringModule
 from coneqsa.modules.base import Module
 from coneqsa.modules.body import Body, BodyConfig
-from coneqsa.modules.finishing import FinishingModule, NoFinishing
+from coneqsa.modules.finishing import FinishingModule
 from coneqsa.modules.generator import Generator
 from coneqsa.modules.parser import ParserModule, RuleDependencies, RuleParser
 from coneqsa.modules.planner import Planner
@@ -146,7 +146,8 @@ def _parser(ep: Episode) -> Module:
 
 
 def _finishing(ep: Episode) -> Module:
-    return ep.reasoned(lambda r: FinishingModule(r, ep.make("finishing")), "finishing", "finishing")
+    on = ep.method.finishing
+    return ep.reasoned(lambda r: FinishingModule(r, ep.make("finishing"), enabled=on), "finishing", "finishing")
 
 
 def _pool(ep: Episode) -> Module:
@@ -168,8 +169,7 @@ def _planner(ep: Episode) -> Module:
 
 
 def _stopping(ep: Episode) -> Module:
-    finishing = ep.method.implementation("finishing").obj is not NoFinishing
-    return ep.reasoned(lambda r: StoppingModule(r, ep.make("stopping"), recheck_waiting=finishing),
+    return ep.reasoned(lambda r: StoppingModule(r, ep.make("stopping"), recheck_waiting=ep.method.finishing),
                        "stopping", "stopping")
 
 

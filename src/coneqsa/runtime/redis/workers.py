@@ -151,6 +151,12 @@ class Worker:
         except ImplementationError as exc:  # the plugin raised: this episode fails, naming it
             self._answer(run, eid, {"method": name, "index": index, "failure": str(exc)}, "")
             return
+        except Exception as exc:  # never die of an episode: the bench hears what broke, the worker goes on
+            self._log(f"worker: {name} on {sc.id} failed: {type(exc).__name__}: {exc}")
+            self._answer(run, eid, {"method": name, "index": index,
+                                    "error": f"worker {self.name}: {name} on {sc.id} failed: {type(exc).__name__}: "
+                                             f"{exc}"}, "")
+            return
         finally:
             beat.set()
             hb.join()
