@@ -23,6 +23,7 @@ def _old_run(out: Path) -> None:
         for i in range(50):
             (out / sub / f"old-{i}.json").write_text("{}")
     (out / "summary.json").write_text("{}")
+    (out / "paired.json").write_text("{}")
     (out / "notes.txt").write_text("mine")  # not an output: kept
 
 
@@ -65,3 +66,13 @@ def test_force_again_while_the_last_removal_may_still_run(one, tmp_path):
         folder.finish()
     assert not list(out.glob(".tmp-*"))
     assert sorted(p.name for p in out.iterdir()) == ["dataset.json", "logs", "manifest.json", "notes.txt"]
+
+
+def test_a_resumed_run_drops_the_old_paired_differences_until_it_writes_its_own(one, tmp_path):
+    out = tmp_path / "b"
+    first = OutputFolder.open(out, resume=False, force=False)
+    first.begin(one, [method("explore-eqa")], 0)
+    (out / "paired.json").write_text('{"stale": {}}')
+    again = OutputFolder.open(out, resume=True, force=False)
+    again.begin(one, [method("explore-eqa")], 0)
+    assert not (out / "paired.json").exists()

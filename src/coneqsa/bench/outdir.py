@@ -53,8 +53,8 @@ __all__ = [
 
 MANIFEST = "manifest.json"
 #: Everything a bench, run or report writes into its folder; ``force`` removes these and nothing else.
-OUTPUTS: tuple[str, ...] = (MANIFEST, "summary.json", "intervals.json", "questions.csv", "dataset.json",
-                            "logs", "episodes", "report.html")
+OUTPUTS: tuple[str, ...] = (MANIFEST, "summary.json", "intervals.json", "paired.json", "questions.csv",
+                            "dataset.json", "logs", "episodes", "report.html")
 _TMP = ".tmp-"
 _TRASH = f"{_TMP}removing-"  # a folder of a previous run, moved aside by ``force`` and being removed
 
@@ -336,7 +336,7 @@ class OutputFolder:
         return Episode(method, idx, scenario, events, int(rec["steps"]), float(rec["wall_s"]), calls)
 
     def _remove_stale(self, keep: set[tuple[str, str]]) -> None:
-        for name in ("summary.json", "intervals.json", "questions.csv", "report.html"):
+        for name in ("summary.json", "intervals.json", "paired.json", "questions.csv", "report.html"):
             (self.path / name).unlink(missing_ok=True)
         for sub, suffix in (("logs", ".jsonl"), ("episodes", ".json")):
             for p in sorted((self.path / sub).glob(f"*/*{suffix}")):
