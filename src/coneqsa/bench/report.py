@@ -24,8 +24,22 @@ from pathlib import Path
 from typing import Any
 
 from coneqsa.bench.outdir import atomic_write_text
-from coneqsa.bench.report_charts import grouped_chart, method_colors, metric_chart, png, sort_by_family
-from coneqsa.bench.report_tables import DELTA_HEADS, category_table, level_table, metric_table, paired_table
+from coneqsa.bench.report_charts import (
+    grouped_chart,
+    method_colors,
+    metric_chart,
+    png,
+    reliability_chart,
+    sort_by_family,
+)
+from coneqsa.bench.report_tables import (
+    DELTA_HEADS,
+    calibration_table,
+    category_table,
+    level_table,
+    metric_table,
+    paired_table,
+)
 from coneqsa.dataset.schema import QUESTION_CATEGORIES
 from coneqsa.dataset.templates import LEVEL_BANDS, level_of
 from coneqsa.errors import ValidationError
@@ -38,6 +52,7 @@ __all__ = [
     "QuestionRow",
     "accuracy_by_category",
     "build_report",
+    "calibration_blocks",
     "grouped_chart",
     "latency_by_level",
     "metric_chart",
@@ -150,6 +165,28 @@ def _check_summary(path: Path, data: Any) -> None:
         for key in (*SUMMARY_METRICS, "n_questions"):
             if not isinstance(row.get(key), int | float) or isinstance(row.get(key), bool):
                 raise ValidationError(f"{path}: method {method!r}: field {key!r} is missing or not a number")
+        if "calibration" in row:
+            _check_calibration(path, method, row["calibration"])
+
+
+def _check_calibration(path: Path, method: str, block: Any) -> None:
+    """A ``calibration`` block (a summary.json written before it was measured has none): its bins must be
+    objects with a count and, where the count is not 0, a mean confidence and an accuracy."""
+    where = f"{path}: method {method!r}: calibration"
+    if not isinstance(block, dict) or not isinstance(block.get("bins"), list):
+        raise ValidationError(f"{where}: field 'bins' is missing or not a list")
+    for i, b in enumerate(block["bins"]):
+        if not isinstance(b, dict) or not isinstance(b.get("n"), int) or isinstance(b.get("n"), bool):
+            raise ValidationError(f"{where}: bin {i}: field 'n' is missing or not a count")
+        for key in ("lo", "hi", *(("confidence", "accuracy") if b["n"] else ())):
+            if not isinstance(b.get(key), int | float) or isinstance(b.get(key), bool):
+                raise ValidationError(f"{where}: bin {i}: field {key!r} is missing or not a number")
+
+
+def calibration_blocks(bench: BenchOutput) -> dict[str, dict[str, Any]]:
+    """Each method's ``calibration`` block of summary.json, in the tables' order (methods without one left out)."""
+    return {m: bench.summary[m]["calibration"] for m in sort_by_family(bench.methods)  # type: ignore[misc]
+            if isinstance(bench.summary[m].get("calibration"), dict)}
 
 
 def _read_questions(path: Path) -> list[QuestionRow]:
@@ -402,6 +439,20 @@ def _tables(bench: BenchOutput, colors: dict[str, str]) -> list[str]:
     return out
 
 
+def _calibration_section(blocks: dict[str, dict[str, Any]], colors: dict[str, str]) -> list[str]:
+    """The calibration table and the reliability diagrams; nothing for a summary.json without calibration."""
+    if not blocks:
+        return []
+    return ['<h2 id="calibration-head">Calibration of the answers\' confidence</h2>',
+            '<p class="meta">Each answer\'s confidence against whether it is right: ECE over 10 equal-width bins '
+            "(weighted by the answers in each), the Brier score of the chosen answer's confidence, and the accuracy "
+            "of the direct answers (settled from memory by the Finishing Module, no step of their own), which "
+            "tau_direct promises. A bar under the diagonal is an over-confident bin.</p>",
+            calibration_table(blocks, colors),
+            _img(reliability_chart(blocks, list(blocks)), "reliability diagrams: accuracy per confidence bin, "
+                                                          "one panel per method")]
+
+
 def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = ("coneqsa", "explore-eqa"),
                  max_scenarios: int | None = None, on_progress: Progress | None = None, workers: int = 1) -> str:
     """The HTML text of the report. ``episode_methods`` (None: all) get a figure per scenario, at most
@@ -425,6 +476,7 @@ def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = 
                               "Mean NUWL-exact term (the headline reading) by annotated urgency level",
                               "NUWL-exact term"),
     }
+    cal = calibration_blocks(bench)
     images = _episode_images(bench, ep_methods, scenarios, on_progress, workers)
     n_q = len({(q.scenario, q.qid) for q in bench.questions})
     sections = [
@@ -435,12 +487,14 @@ def build_report(bench: BenchOutput, *, episode_methods: Sequence[str] | None = 
         "its answer); NUWL (start rule) counts the questions started before it was started, NUWL-printed follows "
         "the paper's printed equation. DAR counts every answer without a step of its own, DAR@arrival only those "
         "settled as they arrived. Each method keeps one colour in every table and chart.</p>",
-        '<nav><a href="#tables">Tables</a><a href="#charts">Charts</a><a href="#categories">By category</a>'
+        '<nav><a href="#tables">Tables</a><a href="#charts">Charts</a>'
+        + ('<a href="#calibration-head">Calibration</a>' if cal else "") + '<a href="#categories">By category</a>'
         '<a href="#urgency">By urgency</a><a href="#episodes">Episodes</a></nav>',
         '<h2 id="tables">Tables</h2>', *_tables(bench, colors),
         '<h2 id="charts">Metrics with intervals</h2>',
         _img(charts["metrics"], "bar charts of Acc, DAR, DAR@arrival, NS, NUWL-exact (headline), NUWL (start rule) "
                                 "and NUWL-printed"),
+        *_calibration_section(cal, colors),
         '<h2 id="categories">Accuracy by question category</h2>', category_table(acc, colors),
         _img(charts["category"], "accuracy by category"),
         '<h2 id="urgency">Latency and NUWL-exact by urgency level</h2>',

@@ -18,7 +18,7 @@ from matplotlib.patches import Patch
 from coneqsa.methods import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER
 
 __all__ = ["CHART_HEADS", "FAMILIES", "family_of", "grouped_chart", "method_colors", "metric_chart", "png",
-           "sort_by_family"]
+           "reliability_chart", "sort_by_family"]
 
 #: (family name, its methods, its shades), in the order the tables are printed; a method in two tables
 #: (``wo-priority``) belongs to the first.
@@ -141,5 +141,42 @@ def grouped_chart(groups: Sequence[str], series: dict[str, list[float]], title: 
     ax.grid(axis="y", color="#e6e6e6", linewidth=0.6)
     ax.set_axisbelow(True)
     ax.legend(fontsize=7, ncol=min(len(names), 7), loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
+    fig.tight_layout()
+    return png(fig)
+
+
+def reliability_chart(blocks: dict[str, dict], methods: Sequence[str], columns: int = 5) -> bytes:
+    """A reliability diagram per method (summary.json's ``calibration`` blocks): each non-empty bin's accuracy
+    as a bar at its mean confidence, the diagonal of perfect calibration, the answers per bin above the bars,
+    and ECE and Brier in the panel's title. A bar under the diagonal is over-confidence."""
+    methods = [m for m in sort_by_family(methods) if m in blocks]
+    rows = max(1, -(-len(methods) // columns))
+    fig = Figure(figsize=(14.0, 2.9 * rows))
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False).ravel())
+    for ax, m, color in zip(axes, methods, method_colors(methods), strict=False):
+        b = blocks[m]
+        ax.plot([0, 1], [0, 1], color="#888888", linewidth=0.8, linestyle="--")
+        full = [x for x in b["bins"] if x["n"]]
+        width = full[0]["hi"] - full[0]["lo"] if full else 0.1
+        for x in full:
+            ax.bar((x["lo"] + x["hi"]) / 2, x["accuracy"], width * 0.9, color=color, edgecolor="black",
+                   linewidth=0.4, hatch=_hatch(m))
+            ax.plot([x["confidence"]], [x["accuracy"]], marker="o", markersize=2.5, color="black")
+            ax.text((x["lo"] + x["hi"]) / 2, min(x["accuracy"] + 0.03, 0.97), str(x["n"]), ha="center", fontsize=5.5)
+        ece = "—" if b.get("ece") is None else f"{b['ece']:.3f}"
+        brier = "—" if b.get("brier") is None else f"{b['brier']:.3f}"
+        ax.set_title(f"{m}\nECE {ece} · Brier {brier} · n {b.get('n', 0)}", fontsize=7.5)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1.05)
+        ax.tick_params(labelsize=6)
+        ax.set_xlabel("confidence", fontsize=6.5)
+        ax.set_ylabel("accuracy", fontsize=6.5)
+        ax.grid(color="#eeeeee", linewidth=0.5)
+        ax.set_axisbelow(True)
+    for ax in axes[len(methods):]:
+        ax.axis("off")
+    fig.suptitle("Reliability diagrams (10 equal-width confidence bins; bars: accuracy per bin, dots: the bin's "
+                 "mean confidence; dashed: perfect calibration; numbers: answers per bin)", fontsize=9)
     fig.tight_layout()
     return png(fig)

@@ -13,8 +13,8 @@ from typing import Any
 
 from coneqsa.dataset.templates import LEVEL_BANDS
 
-__all__ = ["DELTA_HEADS", "METRIC_HEADS", "TABLE_METRICS", "category_table", "fmt", "level_table", "metric_table",
-           "paired_table"]
+__all__ = ["DELTA_HEADS", "METRIC_HEADS", "TABLE_METRICS", "calibration_table", "category_table", "fmt", "level_table",
+           "metric_table", "paired_table"]
 
 #: Column heads of the metric tables; arrows say which way is better, each NUWL names its reading.
 METRIC_HEADS: dict[str, str] = {"acc": "Acc ↑", "dar": "DAR ↑", "dar_on_arrival": "DAR@arrival ↑", "ns": "NS ↓",
@@ -113,3 +113,29 @@ def level_table(lat: Mapping[str, Mapping[str, tuple[float, float, int]]], color
         body.append(f"<tr>{_name(m, colors)}{cells}</tr>")
     return (f'<table id="by-urgency"><thead><tr><th class="name">Method</th>{head}</tr></thead>'
             f'<tbody>{"".join(body)}</tbody></table>')
+
+
+#: The calibration table's columns: (key of summary.json's ``calibration`` block, head).
+CALIBRATION_HEADS: dict[str, str] = {"n": "answers", "ece": "ECE ↓", "brier": "Brier ↓", "accuracy": "Acc",
+                                     "confidence": "mean confidence", "direct_n": "direct answers",
+                                     "direct_accuracy": "direct Acc", "tau_direct": "tau_direct"}
+
+
+def calibration_table(blocks: Mapping[str, Mapping[str, Any]], colors: Mapping[str, str]) -> str:
+    """Per method (summary.json's ``calibration`` blocks): ECE, Brier score, accuracy and mean confidence of its
+    answers, and its direct answers' accuracy against its ``tau_direct`` ("—" where nothing was measured)."""
+    if not blocks:
+        return ""
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in CALIBRATION_HEADS.values())
+    body = []
+    for m, b in blocks.items():
+        cells = []
+        for k in CALIBRATION_HEADS:
+            v = b.get(k)
+            text = str(v) if isinstance(v, int) and not isinstance(v, bool) else fmt(v)
+            cells.append(f'<td data-method="{html.escape(m)}" data-calibration="{k}">{text}</td>')
+        tau, acc = b.get("tau_direct"), b.get("direct_accuracy")
+        verdict = "—" if tau is None or acc is None else "yes" if acc >= tau else "no"
+        body.append(f"<tr>{_name(m, colors)}{''.join(cells)}<td>{verdict}</td></tr>")
+    return (f'<table id="calibration"><thead><tr><th class="name">Method</th>{head}<th>direct Acc ≥ tau_direct</th>'
+            f'</tr></thead><tbody>{"".join(body)}</tbody></table>')

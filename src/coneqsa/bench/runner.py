@@ -24,6 +24,7 @@ from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError
 from coneqsa.methods import ImplementationError, MethodLike, ResolvedMethod, resolve
 from coneqsa.metrics import QuestionResult, question_results
+from coneqsa.metrics_calibration import AnswerConfidence, answer_confidences
 from coneqsa.protocol import Event, decode, dump_event
 
 __all__ = ["BenchRun", "Episode", "EventLog", "event_types", "log_text", "run_episodes"]
@@ -94,7 +95,8 @@ class EventLog(Sequence[Event]):
 @dataclass(frozen=True, slots=True)
 class Episode:
     """One method's run on one scenario. ``results`` are ``question_results`` of the events when the worker
-    that ran it computed them (None: computed from the events where they are needed)."""
+    that ran it computed them, ``confidences`` each answer's confidence by question id likewise (None:
+    computed from the events where they are needed)."""
 
     method: str
     scenario_index: int
@@ -105,12 +107,19 @@ class Episode:
     model_calls: dict[str, int] = field(default_factory=dict)
     results: tuple[QuestionResult, ...] | None = None
     failure: str | None = None  # why the episode failed (a plugin raised): it has no events and is not scored
+    confidences: tuple[tuple[str, AnswerConfidence], ...] | None = None
 
     def question_results(self) -> list[QuestionResult]:
         """Per-question results of this episode (``coneqsa.metrics.question_results`` of its events)."""
         if self.results is not None:
             return list(self.results)
         return question_results(list(self.events), scenario=self.scenario)
+
+    def answer_confidences(self) -> dict[str, AnswerConfidence]:
+        """Each answered question's confidence and whether memory settled it, by question id."""
+        if self.confidences is not None:
+            return dict(self.confidences)
+        return answer_confidences(self.events)
 
 
 def _log(ep: Episode) -> EventLog:
@@ -209,7 +218,8 @@ def _packed(ep: Episode) -> Episode:
         results: tuple[QuestionResult, ...] | None = tuple(question_results(list(events), scenario=ep.scenario))
     except ConEQsAError:
         results = None
-    return Episode(ep.method, ep.scenario_index, ep.scenario, events, ep.steps, ep.wall_s, ep.model_calls, results)
+    return Episode(ep.method, ep.scenario_index, ep.scenario, events, ep.steps, ep.wall_s, ep.model_calls, results,
+                   confidences=tuple(answer_confidences(events).items()))
 
 
 def run_episodes(

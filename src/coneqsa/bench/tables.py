@@ -27,9 +27,10 @@ from coneqsa.dataset.schema import DUMMY_CHOICE, Dataset
 from coneqsa.errors import writing
 from coneqsa.methods import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, identical_by_construction
 from coneqsa.metrics import ROW_FIELDS, QuestionResult, Summary, bootstrap_ci, summarize
+from coneqsa.metrics_calibration import Calibration, calibration, scored_answers
 
-__all__ = ["FORMATS", "MethodScore", "chance_accuracy", "format_scores", "paired_groups", "print_tables", "score_run",
-           "write_outputs"]
+__all__ = ["FORMATS", "MethodScore", "calibration_table", "chance_accuracy", "direct_threshold", "format_calibration",
+           "format_scores", "paired_groups", "print_tables", "score_run", "write_outputs"]
 
 _SHOWN = (("acc", "Acc ↑"), ("dar", "DAR ↑"), ("dar_on_arrival", "DAR-arrival ↑"), ("ns", "NS ↓"), ("nuwl", "NUWL ↓"),
           ("nuwl_printed", "NUWL-printed ↓"), ("nuwl_exact", "NUWL-exact ↓"))
@@ -45,17 +46,34 @@ class MethodScore:
     results: tuple[QuestionResult, ...]
     steps: int
     wall_s: float
+    #: The answers' calibration (``metrics_calibration``); None where it was not measured.
+    calibration: Calibration | None = None
+    #: The confidence at which the method's Finishing Module answers from memory; None without one.
+    tau_direct: float | None = None
 
 
-def score_run(run: BenchRun, methods: list[str], *, n_resamples: int = 1000, seed: int = 0) -> list[MethodScore]:
-    """Per-method summary and 95% bootstrap intervals over scenarios, in the order of ``methods``."""
+def direct_threshold(method) -> float | None:  # a ResolvedMethod
+    """``tau_direct`` of a resolved method's Finishing Module: None without one (the sequential baselines)
+    or when its settle rule (a plugin's) has no such parameter."""
+    if not method.finishing:
+        return None
+    tau = getattr(method.params("finishing"), "tau_direct", None)
+    return float(tau) if isinstance(tau, int | float) and not isinstance(tau, bool) else None
+
+
+def score_run(run: BenchRun, methods: list[str], *, n_resamples: int = 1000, seed: int = 0,
+              tau_direct: dict[str, float | None] | None = None) -> list[MethodScore]:
+    """Per-method summary, 95% bootstrap intervals over scenarios and the answers' calibration, in the order
+    of ``methods``; ``tau_direct`` (method -> threshold) is carried to the calibration table."""
     out = []
     for name in methods:
         eps = run.by_method(name)
         results = [r for e in eps for r in e.question_results()]
         cis = {k: bootstrap_ci(results, k, n_resamples=n_resamples, seed=seed) for k, _ in _SHOWN}
+        conf = {(e.scenario, q): c for e in eps for q, c in e.answer_confidences().items()}
         out.append(MethodScore(name, summarize(results), cis, tuple(results), sum(e.steps for e in eps),
-                               sum(e.wall_s for e in eps)))
+                               sum(e.wall_s for e in eps), calibration(scored_answers(results, conf)),
+                               (tau_direct or {}).get(name)))
     return out
 
 
@@ -169,24 +187,78 @@ def print_tables(scores: list[MethodScore], console: Console, *, title: str | No
             console.print(p)
 
 
+_CALIBRATION_TITLE = ("Calibration of the answers' confidence (ECE: 10 equal-width bins; Brier: on the chosen answer; "
+                      "direct: from memory, no step of its own)")
+#: (key, header, how a value is shown) of the calibration table, in its column order.
+_CAL_COLUMNS = (("n", "n"), ("ece", "ECE ↓"), ("brier", "Brier ↓"), ("accuracy", "Acc"), ("confidence", "mean conf"),
+                ("direct_n", "direct n"), ("direct_accuracy", "direct Acc"), ("tau_direct", "tau_direct"))
+
+
+def _cal_cells(s: MethodScore) -> list[str]:
+    """A calibration row's cells; "—" where nothing was measured (no answer, no direct answer, no threshold)."""
+    c = s.calibration
+    values = {**(c.as_dict() if c is not None else {}), "tau_direct": s.tau_direct}
+    cells = []
+    for key, _ in _CAL_COLUMNS:
+        v = values.get(key)
+        cells.append("—" if v is None else str(v) if isinstance(v, int) else f"{v:.3f}")
+    return cells
+
+
+def _cal_verdict(s: MethodScore) -> str:
+    """Whether the direct answers' accuracy reaches ``tau_direct`` (what the threshold promises)."""
+    c = s.calibration
+    if c is None or s.tau_direct is None or c.direct_accuracy is None:
+        return ""
+    return "yes" if c.direct_accuracy >= s.tau_direct else "no"
+
+
+def calibration_table(scores: list[MethodScore]) -> Table:
+    """Per method: ECE, Brier score, accuracy and mean confidence of its answers, and the accuracy of its
+    direct answers against its ``tau_direct`` (``coneqsa bench --calibration``)."""
+    t = Table(title=_CALIBRATION_TITLE, title_justify="left", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0),
+              show_edge=False)
+    t.add_column("Method", no_wrap=True)
+    for _, head in _CAL_COLUMNS:
+        t.add_column(head, justify="right", no_wrap=True)
+    t.add_column("direct Acc ≥ tau", justify="right", no_wrap=True)
+    for s in scores:
+        t.add_row(s.method, *_cal_cells(s), _cal_verdict(s))
+    return t
+
+
+def format_calibration(scores: list[MethodScore]) -> str:
+    """The calibration table as one markdown pipe table."""
+    heads = [h for _, h in _CAL_COLUMNS]
+    lines = ["| Method | " + " | ".join(heads) + " | direct Acc ≥ tau |", "| --- |" + " ---: |" * (len(heads) + 1)]
+    lines += [f"| {s.method} | " + " | ".join(_cal_cells(s)) + f" | {_cal_verdict(s) or '—'} |" for s in scores]
+    return "\n".join(lines) + "\n"
+
+
 #: Output formats of the score tables: rich tables for people, the others for scripts.
 FORMATS: tuple[str, ...] = ("table", "markdown", "csv", "json")
 
 
-def format_scores(scores: list[MethodScore], fmt: str) -> str:
-    """The scores as ``markdown`` (one pipe table), ``csv`` (value, lo, hi per metric) or ``json`` text."""
+def format_scores(scores: list[MethodScore], fmt: str, *, calibration: bool = False) -> str:
+    """The scores as ``markdown`` (one pipe table), ``csv`` (value, lo, hi per metric) or ``json`` text. With
+    ``calibration``, markdown adds the calibration table after a blank line, csv the columns ``ece``, ``brier``,
+    ``direct_n``, ``direct_accuracy`` and ``tau_direct`` at the end of each row, json a ``calibration``
+    object per method (summary.json's); without it the text is the same as before calibration was measured."""
     keys = [k for k, _ in _SHOWN]
     if fmt == "json":
-        data = {s.method: {**s.summary.as_dict(), "ci95": {k: list(v) for k, v in sorted(s.intervals.items())}}
+        data = {s.method: {**s.summary.as_dict(), "ci95": {k: list(v) for k, v in sorted(s.intervals.items())},
+                           **(_calibration_block(s) if calibration else {})}
                 for s in scores}
         return json.dumps(data, indent=2) + "\n"
     if fmt == "csv":
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(["method", *(f"{k}{x}" for k in keys for x in ("", "_lo", "_hi")), "n_questions"])
+        w.writerow(["method", *(f"{k}{x}" for k in keys for x in ("", "_lo", "_hi")), "n_questions",
+                    *(_CSV_CAL if calibration else ())])
         for s in scores:
             d = s.summary.as_dict()
-            w.writerow([s.method, *(f"{v:.6f}" for k in keys for v in (d[k], *s.intervals[k])), d["n_questions"]])
+            w.writerow([s.method, *(f"{v:.6f}" for k in keys for v in (d[k], *s.intervals[k])), d["n_questions"],
+                        *(_csv_cal(s) if calibration else ())])
         return buf.getvalue()
     if fmt == "markdown":
         lines = ["| Method | " + " | ".join(h for _, h in _SHOWN) + " |", "| --- |" + " ---: |" * len(keys)]
@@ -194,8 +266,28 @@ def format_scores(scores: list[MethodScore], fmt: str) -> str:
             d = s.summary.as_dict()
             lines.append(f"| {s.method} | " + " | ".join(
                 f"{d[k]:.3f} [{s.intervals[k][0]:.2f}, {s.intervals[k][1]:.2f}]" for k in keys) + " |")
-        return "\n".join(lines) + "\n"
+        text = "\n".join(lines) + "\n"
+        return text + "\n" + format_calibration(scores) if calibration else text
     raise ValueError(f"unknown format {fmt!r}; known: {', '.join(FORMATS)}")
+
+
+_CSV_CAL = ("ece", "brier", "direct_n", "direct_accuracy", "tau_direct")
+
+
+def _csv_cal(s: MethodScore) -> list[str]:
+    """The calibration columns of a csv row; empty where nothing was measured."""
+    values = {**(s.calibration.as_dict() if s.calibration is not None else {}), "tau_direct": s.tau_direct}
+    return ["" if values.get(k) is None else str(values[k]) if isinstance(values[k], int) else f"{values[k]:.6f}"
+            for k in _CSV_CAL]
+
+
+def _calibration_block(score: MethodScore) -> dict[str, dict]:
+    """``{"calibration": ...}`` of summary.json (with the method's ``tau_direct``); nothing when unmeasured."""
+    if score.calibration is None:
+        return {}
+    block = score.calibration.as_dict()
+    bins = block.pop("bins")
+    return {"calibration": {**block, "tau_direct": score.tau_direct, "bins": bins}}
 
 
 def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, dataset: Dataset | None = None,
@@ -211,7 +303,8 @@ def write_outputs(run: BenchRun, scores: list[MethodScore], out_dir: Path, datas
     if dataset is not None:
         atomic_write_text(out_dir / "dataset.json", dump_dataset(dataset))
     summary: dict[str, dict] = {s.method: {**s.summary.as_dict(), "calls_per_step": run.calls_per_step(s.method),
-                                           **({"reference": reference[s.method]} if reference else {})}
+                                           **({"reference": reference[s.method]} if reference else {}),
+                                           **_calibration_block(s)}
                                 for s in scores}
     for name, costs in model_call_summary(run, [s.method for s in scores]).items():
         summary[name]["model_calls"] = costs

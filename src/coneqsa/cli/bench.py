@@ -132,7 +132,7 @@ def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, referenc
     """Run the resolved ``methods`` on ``ds`` into the checked ``folder``, streaming each episode; score the
     run. Ctrl-C keeps every finished episode, says how to resume and exits 130."""
     from coneqsa.bench.runner import run_episodes
-    from coneqsa.bench.tables import score_run, write_outputs
+    from coneqsa.bench.tables import direct_threshold, score_run, write_outputs
 
     configs = _configs(methods, perception)
     names = [m.name for m in configs]
@@ -167,7 +167,7 @@ def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, referenc
             raise typer.Exit(130) from None
     failed = [e for e in run.episodes if e.failure is not None]
     scored = [n for n in names if not any(e.method == n for e in failed)]
-    scores = score_run(run, scored)
+    scores = score_run(run, scored, tau_direct={m.name: direct_threshold(m) for m in configs})
     by_name = {m.name: m for m in configs}
     ref = {s.method: _reference(s, by_name) for s in scores} if reference else None
     write_outputs(run, scores, out, logs=False, reference=ref, paired_base=paired_base)
@@ -233,14 +233,20 @@ def _report_fallbacks(run_, names: list[str], cfg, max_rate: float | None) -> No
     count.check(max_rate)
 
 
+CALIBRATION = typer.Option("--calibration", help="Also print each method's calibration: ECE, Brier score and its "
+                           "direct answers' accuracy against tau_direct (summary.json always has it).")
+
+
 def _print_scores(scores, fmt: Format, title: str | None = None, chance: float | None = None,
-                  paired_base: str | None = None) -> None:
-    from coneqsa.bench.tables import format_scores, print_tables
+                  paired_base: str | None = None, calibration: bool = False) -> None:
+    from coneqsa.bench.tables import calibration_table, format_scores, print_tables
 
     if fmt is Format.table:
         print_tables(scores, _out(), title=title, chance=chance, paired_base=paired_base)
+        if calibration:
+            _out().print(calibration_table(scores))
     else:
-        sys.stdout.write(format_scores(scores, fmt.value))
+        sys.stdout.write(format_scores(scores, fmt.value, calibration=calibration))
         sys.stdout.flush()
 
 
@@ -258,6 +264,7 @@ def run(
     perception: Annotated[Perception | None, PERCEPTION] = None,
     config: Annotated[Path | None, CONFIG] = None,
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
+    calibration: Annotated[bool, CALIBRATION] = False,
 ) -> None:
     """Run a method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.outdir import OutputFolder
@@ -271,7 +278,8 @@ def run(
     run_, scores = _run_methods(ds, chosen, workers=workers, seed=seed, folder=folder, perception=profile,
                                 config=cfg)
     names = ", ".join(m.name for m in chosen)
-    _print_scores(scores, fmt, title=f"{names} on {dataset.name} (95% bootstrap CI over scenarios)")
+    _print_scores(scores, fmt, title=f"{names} on {dataset.name} (95% bootstrap CI over scenarios)",
+                  calibration=calibration)
     _say(_info(), f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
     _report_fallbacks(run_, [m.name for m in chosen], cfg, max_fallback_rate)
     _exit_if_failed(run_)
@@ -303,6 +311,7 @@ def bench(
                            help="The method every other method of the run is paired with in paired.json (and "
                            "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
+    calibration: Annotated[bool, CALIBRATION] = False,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
@@ -348,7 +357,7 @@ def bench(
                                 runner=runner, config=cfg, paired_base=paired_base)
     from coneqsa.bench.tables import chance_accuracy
 
-    _print_scores(scores, fmt, chance=chance_accuracy(ds), paired_base=paired_base)
+    _print_scores(scores, fmt, chance=chance_accuracy(ds), paired_base=paired_base, calibration=calibration)
     if protocol is Protocol.reference and fmt is Format.table:
         from coneqsa.reference_protocol import reference_table
 
