@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import html
+import io
 import json
 import os
 import re
@@ -16,7 +17,7 @@ import pytest
 from PIL import Image
 
 from coneqsa.bench.figures import draw_timeline, episode_figure, find_scene, frame_steps
-from coneqsa.errors import MessageError
+from coneqsa.errors import MessageError, ValidationError
 from coneqsa.metrics import SUMMARY_METRICS
 from coneqsa.protocol import (
     Answered,
@@ -46,14 +47,25 @@ def coneqsa(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.fixture(scope="module")
-def bench_dir(tmp_path_factory) -> Path:
+def small_bench():
+    """The 2-scene bench: its dataset, run and scores (with each method's ``tau_direct``, as the command's)."""
     from coneqsa.bench.runner import run_episodes
-    from coneqsa.bench.tables import score_run, write_outputs
+    from coneqsa.bench.tables import direct_threshold, score_run
     from coneqsa.dataset.generator import generate_dataset
+    from coneqsa.methods import resolve
 
     ds = generate_dataset("test", 2, 0)
     run = run_episodes(ds, BENCH_METHODS)
-    scores = score_run(run, BENCH_METHODS, n_resamples=200)
+    scores = score_run(run, BENCH_METHODS, n_resamples=200,
+                       tau_direct={m: direct_threshold(resolve(m)) for m in BENCH_METHODS})
+    return ds, run, scores
+
+
+@pytest.fixture(scope="module")
+def bench_dir(small_bench, tmp_path_factory) -> Path:
+    from coneqsa.bench.tables import write_outputs
+
+    ds, run, scores = small_bench
     out = tmp_path_factory.mktemp("bench")
     write_outputs(run, scores, out, ds)
     return out
@@ -413,3 +425,118 @@ def test_report_renders_in_headless_chromium(bench_dir, report_html, tmp_path):
     with Image.open(shot) as im:
         assert im.format == "PNG" and im.size == (1280, 2000)
         assert len(im.convert("L").resize((64, 100)).getcolors(256)) > 10  # not a blank page
+
+
+# ------------------------------------------------------------------------------------------ calibration
+def test_summary_carries_each_methods_calibration_as_its_logs_give_it(bench_dir):
+    """Every method's block counts every answered question once, its bins partition them, and its figures are
+    those recomputed here from the episode logs alone (read_log, not the bench's own path)."""
+    from coneqsa.metrics import question_results, split_scenarios
+    from coneqsa.metrics_calibration import answer_confidences, calibration, scored_answers
+    from coneqsa.protocol import read_log
+
+    summary = json.loads((bench_dir / "summary.json").read_text())
+    assert set(summary) == set(BENCH_METHODS)
+    for method, row in summary.items():
+        block = row["calibration"]
+        assert block["n"] == row["n_questions"]  # a complete bench answers every question
+        assert [b["lo"] for b in block["bins"]] == pytest.approx([k / 10 for k in range(10)])
+        assert sum(b["n"] for b in block["bins"]) == block["n"]
+        assert 0.0 <= block["ece"] <= 1.0 and 0.0 <= block["brier"] <= 1.0
+        assert block["direct_n"] + block["explored_n"] == block["n"]
+        assert block["direct_n"] <= round(row["dar"] * row["n_questions"])  # memory's answers are among DAR's
+        assert block["accuracy"] == pytest.approx(row["acc"])
+        scored = []
+        for log in sorted((bench_dir / "logs" / method).glob("*.jsonl")):
+            for events in split_scenarios(read_log(log)):
+                conf = {(log.stem, q): c for q, c in answer_confidences(events).items()}
+                scored += scored_answers(question_results(events, scenario=log.stem), conf)
+        again = calibration(scored).as_dict()
+        assert {k: v for k, v in block.items() if k != "tau_direct"} == again
+    # The sequential baselines have no Finishing Module: no threshold and no answer from memory.
+    assert summary["explore-eqa"]["calibration"]["tau_direct"] is None
+    assert summary["explore-eqa"]["calibration"]["direct_n"] == 0
+    assert summary["coneqsa"]["calibration"]["tau_direct"] == 0.8
+
+
+def test_calibration_only_adds_to_the_outputs_and_the_tables(small_bench, tmp_path):
+    """Written and printed without the calibration (as before it was measured), every file and every format is
+    the same, and summary.json differs only by each method's new ``calibration`` key."""
+    import dataclasses
+
+    from rich.console import Console
+
+    from coneqsa.bench.tables import FORMATS, format_scores, print_tables, write_outputs
+
+    ds, run, scores = small_bench
+    before = [dataclasses.replace(s, calibration=None, tau_direct=None) for s in scores]
+    write_outputs(run, scores, tmp_path / "now", ds)
+    write_outputs(run, before, tmp_path / "before", ds)
+    now_files = {p.relative_to(tmp_path / "now") for p in (tmp_path / "now").rglob("*") if p.is_file()}
+    assert now_files == {p.relative_to(tmp_path / "before") for p in (tmp_path / "before").rglob("*") if p.is_file()}
+    for rel in sorted(now_files - {Path("summary.json")}):
+        assert (tmp_path / "now" / rel).read_bytes() == (tmp_path / "before" / rel).read_bytes(), rel
+    now, old = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("now", "before"))
+    assert list(now) == list(old)
+    for method in old:
+        assert "calibration" not in old[method]
+        assert {k: v for k, v in now[method].items() if k != "calibration"} == old[method]
+        assert [k for k in now[method] if k != "calibration"] == list(old[method])  # same order too
+    for fmt in FORMATS[1:]:
+        assert format_scores(scores, fmt) == format_scores(before, fmt), fmt
+        assert len(format_scores(scores, fmt, calibration=True)) > len(format_scores(scores, fmt))
+
+    def printed(these) -> str:
+        console = Console(width=200, record=True, file=io.StringIO())
+        print_tables(these, console, chance=0.3)
+        return console.export_text()
+
+    assert printed(scores) == printed(before)
+
+
+def test_calibration_formats_agree_with_the_scores(small_bench):
+    import csv as csv_
+    import io as io_
+
+    from coneqsa.bench.tables import format_scores
+
+    _, _, scores = small_bench
+    data = json.loads(format_scores(scores, "json", calibration=True))
+    rows = {r["method"]: r for r in csv_.DictReader(io_.StringIO(format_scores(scores, "csv", calibration=True)))}
+    md = format_scores(scores, "markdown", calibration=True)
+    for s in scores:
+        c = s.calibration
+        assert data[s.method]["calibration"]["ece"] == c.ece and data[s.method]["calibration"]["n"] == c.n
+        assert float(rows[s.method]["ece"]) == pytest.approx(c.ece, abs=1e-6)
+        assert int(rows[s.method]["direct_n"]) == c.direct_n
+        assert f"| {s.method} | {c.n} | {c.ece:.3f} | {c.brier:.3f} |" in md
+    assert rows["explore-eqa"]["tau_direct"] == "" and rows["explore-eqa"]["direct_accuracy"] == ""
+
+
+def test_report_shows_the_calibration_table_and_the_reliability_diagrams(bench_dir, report_html):
+    text = report_html.read_text(encoding="utf-8")
+    summary = json.loads((bench_dir / "summary.json").read_text())
+    assert '<table id="calibration">' in text and 'href="#calibration-head"' in text
+    for method, row in summary.items():
+        cell = re.search(rf'data-method="{re.escape(method)}" data-calibration="ece">([^<]+)<', text)
+        assert cell is not None and cell.group(1) == f"{row['calibration']['ece']:.3f}"
+    img = re.search(r'<img alt="reliability diagrams[^"]*" width="(\d+)" height="(\d+)" src="data:image/png;base64,',
+                    text)
+    assert img is not None and int(img.group(1)) > 0
+
+
+def test_report_of_a_summary_without_calibration_leaves_the_section_out(bench_dir, tmp_path):
+    from coneqsa.bench.report import build_report, read_bench
+
+    old = tmp_path / "old"
+    shutil.copytree(bench_dir, old, ignore=shutil.ignore_patterns("logs"))
+    summary = json.loads((old / "summary.json").read_text())
+    for row in summary.values():
+        row.pop("calibration")
+    (old / "summary.json").write_text(json.dumps(summary))
+    text = build_report(read_bench(old), episode_methods=())
+    assert "calibration-head" not in text and "reliability" not in text
+    summary["coneqsa"]["calibration"] = {"bins": [{"lo": 0.0, "hi": 0.1, "n": 2}]}  # a non-empty bin, no means
+    (old / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(ValidationError, match=r"method 'coneqsa': calibration: bin 0: field 'confidence'"):
+        read_bench(old)
