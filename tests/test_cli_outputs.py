@@ -185,6 +185,23 @@ def test_formats_for_scripts(reference, data, tmp_path, fmt):
         assert all(row.startswith("|") for row in rows) and len(rows) == 4
 
 
+def test_calibration_is_printed_on_request_within_80_columns(reference, data, tmp_path):
+    import shutil
+
+    out = tmp_path / "b"
+    shutil.copytree(reference[0], out)
+    plain = bench(data, out, "--resume", env={"COLUMNS": "80"})
+    r = bench(data, out, "--resume", "--calibration", env={"COLUMNS": "80"})
+    assert plain.returncode == 0 and r.returncode == 0, r.stderr
+    assert "Calibration" not in plain.stdout and r.stdout.startswith(plain.stdout)  # the tables as before, then it
+    extra = r.stdout[len(plain.stdout):]
+    assert "ECE" in extra and "coneqsa" in extra and "explore-eqa" in extra
+    assert not [ln for ln in extra.splitlines() if cell_len(ln) > 80]
+    summary = json.loads((out / "summary.json").read_text())
+    got = json.loads(bench(data, out, "--resume", "--format", "json", "--calibration").stdout)
+    assert {m: got[m]["calibration"] for m in got} == {m: summary[m]["calibration"] for m in summary}
+
+
 def test_quiet_and_debug_work_after_the_subcommand(reference, data, tmp_path):
     import shutil
 

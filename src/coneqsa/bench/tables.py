@@ -187,11 +187,12 @@ def print_tables(scores: list[MethodScore], console: Console, *, title: str | No
             console.print(p)
 
 
-_CALIBRATION_TITLE = ("Calibration of the answers' confidence (ECE: 10 equal-width bins; Brier: on the chosen answer; "
-                      "direct: from memory, no step of its own)")
-#: (key, header, how a value is shown) of the calibration table, in its column order.
-_CAL_COLUMNS = (("n", "n"), ("ece", "ECE ↓"), ("brier", "Brier ↓"), ("accuracy", "Acc"), ("confidence", "mean conf"),
-                ("direct_n", "direct n"), ("direct_accuracy", "direct Acc"), ("tau_direct", "tau_direct"))
+_CALIBRATION_TITLE = ("Calibration of the answers' confidence. ECE: 10 equal-width bins; Brier: on the chosen answer; "
+                      "conf: mean confidence; dir: direct answers (settled from memory, no step of their own); "
+                      "tau: tau_direct; ≥ tau: whether dir Acc reaches it")
+#: (key, header) of the calibration table, in its column order; short, so that it fits 80 columns.
+_CAL_COLUMNS = (("n", "n"), ("ece", "ECE ↓"), ("brier", "Brier ↓"), ("accuracy", "Acc"), ("confidence", "conf"),
+                ("direct_n", "dir n"), ("direct_accuracy", "dir Acc"), ("tau_direct", "tau"))
 
 
 def _cal_cells(s: MethodScore) -> list[str]:
@@ -218,10 +219,10 @@ def calibration_table(scores: list[MethodScore]) -> Table:
     direct answers against its ``tau_direct`` (``coneqsa bench --calibration``)."""
     t = Table(title=_CALIBRATION_TITLE, title_justify="left", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0),
               show_edge=False)
-    t.add_column("Method", no_wrap=True)
+    t.add_column("Method", overflow="fold")
     for _, head in _CAL_COLUMNS:
         t.add_column(head, justify="right", no_wrap=True)
-    t.add_column("direct Acc ≥ tau", justify="right", no_wrap=True)
+    t.add_column("≥ tau", justify="right", no_wrap=True)
     for s in scores:
         t.add_row(s.method, *_cal_cells(s), _cal_verdict(s))
     return t
@@ -230,7 +231,7 @@ def calibration_table(scores: list[MethodScore]) -> Table:
 def format_calibration(scores: list[MethodScore]) -> str:
     """The calibration table as one markdown pipe table."""
     heads = [h for _, h in _CAL_COLUMNS]
-    lines = ["| Method | " + " | ".join(heads) + " | direct Acc ≥ tau |", "| --- |" + " ---: |" * (len(heads) + 1)]
+    lines = ["| Method | " + " | ".join(heads) + " | dir Acc ≥ tau |", "| --- |" + " ---: |" * (len(heads) + 1)]
     lines += [f"| {s.method} | " + " | ".join(_cal_cells(s)) + f" | {_cal_verdict(s) or '—'} |" for s in scores]
     return "\n".join(lines) + "\n"
 
