@@ -25,6 +25,7 @@ from coneqsa.memory.growing_array import GrowingArray
 from coneqsa.memory.object_map import ObjectMap, ObjectTrack
 from coneqsa.memory.retriever import FaissRetriever, TextEmbedder, normalize_label
 from coneqsa.protocol.evidence import MemoryItemView, TrackView
+from coneqsa.reasoning.commonsense import shipped_similar_labels
 from coneqsa.types import Pose, SemanticRecord
 
 __all__ = ["GroupMemory", "MemoryItem", "item_text", "track_view"]
@@ -74,7 +75,8 @@ class GroupMemory:
         scope: str = "memory",
         target_bonus: float = 1.0,
     ) -> None:
-        self.objects = ObjectMap(merge_radius_m=merge_radius_m)
+        # Labels merged as look-alikes are the agent's own (the shipped commonsense), not the world's.
+        self.objects = ObjectMap(merge_radius_m=merge_radius_m, similar=shipped_similar_labels())
         self.retriever = FaissRetriever(embedder)
         self.target_bonus = float(target_bonus)
         self.scope = scope

@@ -54,6 +54,9 @@ def _all() -> tuple[MethodSpec, ...]:
               pool={"use": "oracle"}, agent={"perception": "perfect"}),
         _spec("oracle-scheduler", "bound on scheduling alone: true urgency and true costs, with the run's perception",
               pool={"use": "oracle"}),
+        _spec("coneqsa-world-priors", "bound on commonsense: coneqsa given the world's catalog room priors instead "
+                                      "of its own belief",
+              agent={"commonsense": "world"}),
         _spec("blind", "floor: the annotator sees nothing and the reasoner knows nothing of homes (chance)",
               agent={"perception": "none", "commonsense": False}),
         _spec("prior-only", "floor: the annotator sees nothing; answers are commonsense guesses",
@@ -73,7 +76,8 @@ TABLE_II: Final[tuple[str, ...]] = ("coneqsa", "wo-priority", "wo-urgency", "wo-
 TABLE_II_PAPER: Final[tuple[str, ...]] = ("coneqsa-paper-weights", "wo-priority", "wo-urgency-paper", "wo-scope-paper",
                                           "wo-reward-paper", "wo-dependency-paper", "coneqsa-reference")
 #: Bounds, not methods: they read ground truth. ``oracle-scheduler`` sees as coneqsa does, so the two
-#: differ only in how questions are ordered; ``oracle`` also perceives perfectly.
-BOUNDS: Final[tuple[str, ...]] = ("oracle", "oracle-scheduler")
+#: differ only in how questions are ordered; ``oracle`` also perceives perfectly. ``coneqsa-world-priors``
+#: is coneqsa reasoning with the world's room priors: what the agent's own commonsense costs.
+BOUNDS: Final[tuple[str, ...]] = ("oracle", "oracle-scheduler", "coneqsa-world-priors")
 #: Floor methods, reported under the tables: what answering without perception scores.
 FLOORS: Final[tuple[str, ...]] = ("blind", "prior-only")

@@ -241,8 +241,11 @@ class ResolvedMethod:
 
     @property
     def bound(self) -> bool:
-        """Whether it reads ground truth (a role that does, or perfect perception): a bound, not a method."""
-        return self.spec.agent.perception == "perfect" or any(i.reads_ground_truth for i, _ in self.parts.values())
+        """Whether it reads ground truth (a role that does, perfect perception, or the world's room priors
+        as its commonsense): a bound, not a method."""
+        agent = self.spec.agent
+        return (agent.perception == "perfect" or agent.commonsense == "world"
+                or any(i.reads_ground_truth for i, _ in self.parts.values()))
 
     def implementation(self, role: str) -> Implementation:
         return self.parts[role][0]

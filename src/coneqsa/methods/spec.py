@@ -85,12 +85,13 @@ class Component(BaseModel):
 class AgentSettings(BaseModel):
     """What every module of the agent shares: the perception profile (``run``: the run's, set by
     ``--perception``; ``none``: an annotator that sees nothing), whether the reasoner knows where things
-    usually are (``commonsense``), and the body's step (clock cost and reach)."""
+    usually are (``commonsense``: true, its own shipped belief; false, nothing; ``"world"``, the world's
+    catalog priors, which makes the method a bound), and the body's step (clock cost and reach)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
 
     perception: Perception = "run"
-    commonsense: bool = True
+    commonsense: bool | Literal["world"] = True
     step_seconds: float = BodyConfig().step_seconds
     max_step_m: float = BodyConfig().max_step_m
 

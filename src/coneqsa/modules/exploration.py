@@ -9,7 +9,7 @@ door can misplace or mislabel an object); when its room is mapped but small thin
 closer look, it walks into the room. A question that names a room is done exploring once that room
 is mapped, seen from inside and has no frontier left (the rest of the house cannot answer it), so a
 missed or mislabelled object costs a room, not the whole budget. Everything here reads the agent's
-own map, the evidence snapshot and the catalog's look-alikes only.
+own map, the evidence snapshot and the agent's own look-alikes (``reasoning/commonsense.py``) only.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
-from coneqsa.catalog import CATEGORIES
 from coneqsa.memory.agent_map import AgentMap
 from coneqsa.protocol.evidence import EvidenceSnapshot, FrontierView, QuestionView
+from coneqsa.reasoning.commonsense import shipped_lookalikes
 from coneqsa.reasoning.port import FrontierCandidate, Reasoner
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.types import Pose
@@ -284,10 +284,11 @@ def _elsewhere(f: FrontierView, room: str | None, views: dict[str, int]) -> bool
 
 def _wanted_labels(q: QuestionView) -> set[str]:
     """Labels worth a closer look: the question's object and landmark and, when the question names a
-    room, the object's look-alikes (a stove read as an oven from the door may read right up close)."""
+    room, the object's look-alikes (a stove read as an oven from the door may read right up close): the
+    agent's own, from the shipped commonsense, never the world's detector confusions."""
     wanted = {n for n in (q.object, q.landmark) if n is not None}
-    if q.room is not None and q.object in CATEGORIES:
-        wanted |= set(CATEGORIES[q.object].similar)
+    if q.room is not None:
+        wanted |= set(shipped_lookalikes(q.object))
     return wanted
 
 

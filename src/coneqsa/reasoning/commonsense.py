@@ -1,120 +1,72 @@
-"""The reasoner's own commonsense: where household things are usually found, written from general knowledge.
+"""The reasoner's own commonsense: where household things are usually found, and which look alike.
 
-This table is the agent's belief, written independently of the catalog's room priors (which are the
-world's: the house generator draws each house around them). It uses a coarse verbal scale, like a
-person asked "would you find a kettle in a dining room?", and it knows a few rooms by name (a crib is
-in a child's bedroom). Nothing here describes a particular scene. ``Commonsense.flat()`` knows nothing
-(every room equally likely): the ``blind`` floor method guesses with it.
+The default belief is package data (``data/commonsense_minilm.json``) built offline by
+``scripts/build_commonsense.py`` from a public sentence model (MiniLM): each thing's name against each
+room's, calibrated into the chance of finding at least one in a room of that kind with constants fitted
+to a few general-knowledge facts written in that script. It reads the world's thing *names* only, never
+its room priors or detector confusions (the house generator draws each house around those), so the
+agent's belief errs where a language model errs (a guitar "in the kitchen"). ``Commonsense.from_table``
+is the seam for another source (a model's reasoner may supply its own); ``Commonsense.flat()`` knows
+nothing (every room equally likely): the ``blind`` floor method guesses with it. The world's own table,
+for the ``coneqsa-world-priors`` bound only, is built in ``runtime/oracle.py``.
 """
 
 from __future__ import annotations
 
+import functools
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from importlib import resources
 from types import MappingProxyType
+from typing import Any
 
 from coneqsa.catalog import ROOM_TYPES
+from coneqsa.errors import Problem, ValidationError
 
 #: Room priors and co-occurrences a table remembers (each a pure function of its two names).
 _MEMO_KEPT = 65536
+#: The shipped belief, in the package's data folder.
+DATA_FILE = "commonsense_minilm.json"
 
-__all__ = ["LEVELS", "UNLISTED", "Commonsense"]
+__all__ = ["DATA_FILE", "UNLISTED", "Commonsense", "shipped", "shipped_lookalikes", "shipped_similar_labels"]
 
-#: The verbal scale, as the chance of finding at least one in a room of that kind.
-LEVELS: Mapping[str, float] = MappingProxyType(
-    {"always": 0.9, "usually": 0.65, "often": 0.4, "sometimes": 0.2, "rarely": 0.07})
-#: Any room the table does not list for a thing: people leave things anywhere.
+#: Any thing the table does not list, or a room it cannot place: people leave things anywhere.
 UNLISTED = 0.02
 
-# One entry per thing: "thing: room = level; room = level", continued on indented lines. Room keys are
-# room types, or a room's name when it matters ("child's bedroom"). Written from general knowledge
-# of homes, not from the catalog.
-_TABLE = """
-refrigerator: kitchen = always; laundry room = rarely; dining room = rarely
-stove: kitchen = always
-oven: kitchen = usually
-dishwasher: kitchen = often
-kitchen counter: kitchen = always; laundry room = rarely
-sink: kitchen = always; bathroom = always; laundry room = sometimes
-microwave: kitchen = always; office = rarely; living room = rarely
-kettle: kitchen = usually; dining room = sometimes; office = rarely; bedroom = rarely
-toaster: kitchen = often
-cabinet: kitchen = always; bathroom = usually; laundry room = often; hallway = sometimes; office = often;
-    dining room = sometimes; living room = sometimes
-fire extinguisher: kitchen = sometimes; hallway = sometimes; laundry room = rarely; office = rarely
-trash can: kitchen = always; office = usually; bathroom = usually; bedroom = sometimes; living room = sometimes
-dining table: dining room = always; kitchen = often; living room = sometimes
-chair: dining room = always; kitchen = often; bedroom = sometimes; office = sometimes; living room = sometimes
-vase: living room = often; dining room = often; hallway = sometimes; bedroom = sometimes; kitchen = rarely
-candle: living room = often; dining room = often; bathroom = sometimes; bedroom = sometimes
-cup: kitchen = usually; dining room = often; office = often; living room = often; bedroom = sometimes
-sofa: living room = always; office = rarely; bedroom = rarely
-armchair: living room = usually; bedroom = sometimes; office = rarely
-coffee table: living room = usually
-tv stand: living room = usually; bedroom = sometimes
-tv: living room = usually; bedroom = often; kitchen = rarely
-bookshelf: living room = often; office = usually; bedroom = often; hallway = rarely; child's bedroom = usually
-floor lamp: living room = often; bedroom = sometimes; office = sometimes
-plant: living room = usually; hallway = sometimes; office = often; dining room = sometimes; kitchen = sometimes;
-    bedroom = sometimes; bathroom = rarely
-remote control: living room = usually; bedroom = sometimes
-rug: living room = usually; bedroom = often; hallway = often; dining room = sometimes; bathroom = sometimes
-space heater: living room = rarely; bedroom = sometimes; office = sometimes; bathroom = sometimes
-fan: bedroom = often; living room = sometimes; office = sometimes; kitchen = rarely
-guitar: living room = sometimes; bedroom = sometimes; office = rarely
-bed: bedroom = always
-nightstand: bedroom = always
-wardrobe: bedroom = usually; hallway = sometimes
-dresser: bedroom = usually; child's bedroom = usually
-crib: child's bedroom = usually; bedroom = rarely
-teddy bear: child's bedroom = always; bedroom = rarely; living room = rarely
-table lamp: bedroom = usually; living room = often; office = often; hallway = rarely
-window: living room = always; bedroom = always; kitchen = usually; office = usually; dining room = usually;
-    bathroom = often; laundry room = often; hallway = sometimes
-toilet: bathroom = always
-bathtub: bathroom = often
-shower: bathroom = usually
-towel: bathroom = always; laundry room = often; kitchen = sometimes; bedroom = rarely
-mirror: bathroom = always; bedroom = often; hallway = often; living room = sometimes
-first aid kit: bathroom = often; kitchen = sometimes; hallway = rarely; laundry room = rarely
-desk: office = always; bedroom = often; child's bedroom = often; living room = rarely
-office chair: office = always; bedroom = sometimes
-laptop: office = usually; bedroom = often; living room = often; dining room = sometimes; kitchen = rarely
-monitor: office = usually; bedroom = sometimes
-printer: office = often; bedroom = rarely; hallway = rarely
-book: living room = often; bedroom = usually; office = usually; dining room = rarely
-backpack: bedroom = often; hallway = often; office = sometimes; living room = sometimes; child's bedroom = usually
-shoe rack: hallway = usually; bedroom = rarely
-coat rack: hallway = often
-umbrella: hallway = often
-suitcase: bedroom = sometimes; hallway = rarely
-smoke detector: hallway = usually; kitchen = often; bedroom = often; living room = sometimes
-washing machine: laundry room = always; bathroom = sometimes; kitchen = sometimes
-dryer: laundry room = usually; bathroom = rarely
-laundry basket: laundry room = usually; bedroom = often; bathroom = often
-ironing board: laundry room = often; bedroom = rarely
-iron: laundry room = often; bedroom = rarely
-vacuum cleaner: hallway = sometimes; laundry room = sometimes; living room = rarely; bedroom = rarely
-toolbox: laundry room = sometimes; hallway = rarely
-"""
+
+@functools.cache
+def shipped() -> Mapping[str, Any]:
+    """The shipped file's content (header, rooms, confusions), read once per process."""
+    text = (resources.files("coneqsa") / "data" / DATA_FILE).read_text(encoding="utf-8")
+    body = json.loads(text)
+    problems = [Problem(f"coneqsa/data/{DATA_FILE}", key, "missing") for key in ("header", "rooms", "confusions")
+                if not isinstance(body.get(key), dict)]
+    for thing, row in body.get("rooms", {}).items():
+        for room, p in row.items():
+            if not (isinstance(p, int | float) and 0.0 <= p <= 1.0):
+                problems.append(Problem(f"coneqsa/data/{DATA_FILE}", f"rooms.{thing}.{room}",
+                                        f"must be a probability in [0, 1], got {p!r}"))
+    if problems:
+        raise ValidationError("invalid commonsense data", problems)
+    return body
 
 
-def _parse(text: str) -> dict[str, dict[str, float]]:
-    out: dict[str, dict[str, float]] = {}
-    entries: list[str] = []
-    for line in text.strip().splitlines():
-        if line.startswith(" ") and entries:
-            entries[-1] += line
-        else:
-            entries.append(line)
-    for line in entries:
-        thing, _, rest = line.partition(":")
-        row = {}
-        for part in rest.split(";"):
-            room, _, level = part.partition("=")
-            row[room.strip()] = LEVELS[level.strip()]
-        out[thing.strip()] = row
-    return out
+def shipped_lookalikes(thing: str | None) -> tuple[str, ...]:
+    """The shipped belief's look-alikes of ``thing`` (the labels a detector may give it instead)."""
+    return tuple(shipped()["confusions"].get(thing, ())) if thing is not None else ()
+
+
+@functools.cache
+def shipped_similar_labels() -> Mapping[str, frozenset[str]]:
+    """The shipped look-alikes, symmetric: the labels Group Memory's object map may merge."""
+    return MappingProxyType(Commonsense.default().similar_labels())
+
+
+def _frozen(table: Mapping[str, Mapping[str, float]]) -> Mapping[str, Mapping[str, float]]:
+    return MappingProxyType({str(k).strip().lower(): MappingProxyType({str(r).strip().lower(): float(p)
+                                                                       for r, p in v.items()})
+                             for k, v in table.items()})
 
 
 def _room_type(room: str) -> str | None:
@@ -135,13 +87,31 @@ class Commonsense:
 
     table: Mapping[str, Mapping[str, float]]
     unlisted: float = UNLISTED
+    #: A thing's look-alikes (labels a detector may give it), from the same source as the table.
+    confusions: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: MappingProxyType({}))
     # Answers already worked out (the table never changes): the reasoners ask the same pairs every step.
     _memo: dict[tuple[str, str, str], float] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def default(cls) -> Commonsense:
-        """The table above."""
-        return cls(MappingProxyType({k: MappingProxyType(v) for k, v in _parse(_TABLE).items()}))
+        """The shipped belief (``data/commonsense_minilm.json``, built from MiniLM): no model needed."""
+        body = shipped()
+        return cls.from_table(body["rooms"], confusions=body["confusions"])
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Mapping[str, float]], *, unlisted: float = UNLISTED,
+                   confusions: Mapping[str, tuple[str, ...] | list[str]] | None = None) -> Commonsense:
+        """A belief from any source: thing -> room (type or name) -> chance of at least one there, and
+        optionally thing -> look-alike labels. Names are compared lowercased."""
+        problems = [Problem("Commonsense.from_table", f"{t}.{r}", f"must be in [0, 1], got {p!r}")
+                    for t, row in table.items() for r, p in row.items() if not 0.0 <= float(p) <= 1.0]
+        if not 0.0 <= unlisted <= 1.0:
+            problems.append(Problem("Commonsense.from_table", "unlisted", f"must be in [0, 1], got {unlisted!r}"))
+        if problems:
+            raise ValidationError("invalid commonsense table", problems)
+        looks = MappingProxyType({str(k).lower(): tuple(str(x).lower() for x in v)
+                                  for k, v in (confusions or {}).items()})
+        return cls(_frozen(table), unlisted=float(unlisted), confusions=looks)
 
     @classmethod
     def flat(cls) -> Commonsense:
@@ -150,6 +120,19 @@ class Commonsense:
 
     def knows(self, thing: str | None) -> bool:
         return thing is not None and thing in self.table
+
+    def lookalikes(self, thing: str | None) -> tuple[str, ...]:
+        """Labels a detector may give ``thing`` instead (this belief's, never the world's confusions)."""
+        return self.confusions.get(thing, ()) if thing is not None else ()
+
+    def similar_labels(self) -> dict[str, frozenset[str]]:
+        """The look-alikes made symmetric: what Group Memory's object map may merge, at a cost."""
+        out: dict[str, set[str]] = {}
+        for a, near in self.confusions.items():
+            for b in near:
+                out.setdefault(a, set()).add(b)
+                out.setdefault(b, set()).add(a)
+        return {k: frozenset(v) for k, v in out.items()}
 
     def room_prior(self, thing: str, room: str) -> float:
         """Chance of finding ``thing`` in a room called ``room``: a room's own name ("child's bedroom")

@@ -75,7 +75,9 @@ class Episode:
     def reasoned(self, make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
         """The module ``make`` builds around ``role``'s reasoner: symbolic, or (config) a model's."""
         kit, calls = self.toolkit, self.calls
-        commonsense = kit.commonsense if self.method.agent.commonsense else Commonsense.flat()
+        setting = self.method.agent.commonsense
+        commonsense = (kit.world_commonsense() if setting == "world" else kit.commonsense if setting
+                       else Commonsense.flat())
         symbolic = SymbolicReasoner(commonsense=commonsense)
         models = kit.models
         if models is None or not models.uses_model(role):

@@ -64,6 +64,15 @@ class Toolkit:
         self.perception = PerceptionMemo()
         self.hashing = HashingEmbedder()  # the default embedder; it remembers rows by text (pure)
         self.commonsense = Commonsense.default()  # the reasoners' table, parsed once (its memo is pure)
+        self._world_commonsense: Commonsense | None = None
+
+    def world_commonsense(self) -> Commonsense:
+        """The world's room priors as a table, for the ``coneqsa-world-priors`` bound only (built on first use)."""
+        if self._world_commonsense is None:
+            from coneqsa.runtime.world_priors import world_commonsense
+
+            self._world_commonsense = world_commonsense()
+        return self._world_commonsense
 
     def annotator(self, method: Any, perception: str = DEFAULT_PROFILE) -> AnnotatorFactory:
         """The annotator factory of ``method`` (its ``agent`` settings) on a run of profile ``perception``
