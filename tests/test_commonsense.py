@@ -37,13 +37,17 @@ def test_the_shipped_table_loads_with_probabilities_for_every_room_type():
             assert any(t in room for t in ROOM_TYPES), (thing, room)
 
 
-def test_it_covers_every_catalog_name_it_was_built_from():
-    """The header's digest names the thing list the file was built for; when it is the catalog's, every
-    category is in the table. A catalog that grew since fails here: re-run scripts/build_commonsense.py."""
+def test_the_file_covers_the_names_it_was_built_from():
+    """The header's digest names the thing list the build read; the table holds exactly those things."""
     mod = _build_module()
-    names = sorted(CATEGORIES)
-    assert shipped()["header"]["things_digest"] == mod._digest(names), "re-run scripts/build_commonsense.py"
-    assert set(names) <= set(Commonsense.default().table)
+    assert shipped()["header"]["things_digest"] == mod._digest(sorted(Commonsense.default().table))
+
+
+def test_it_covers_every_catalog_category():
+    """A catalog that grew since the build fails here (its new things would get the unlisted prior):
+    re-run scripts/build_commonsense.py."""
+    missing = sorted(set(CATEGORIES) - set(Commonsense.default().table))
+    assert not missing, f"re-run scripts/build_commonsense.py: {missing[:5]}"
 
 
 def test_calibration_follows_general_knowledge():
