@@ -36,8 +36,9 @@ def test_a_question_in_another_language_is_said_not_understood(read):
 def test_an_object_it_cannot_recognise_is_named(read):
     assert read("Is there a piano?") == ("not understood: 'piano' is not something it can recognise; the answer is a "
                                          "guess",)
-    (note,) = read("Did I leave my keys on the table?")
-    assert note == "part of the question was dropped: 'keys' is not something the agent can recognise"
+    # the keys are what is asked about: the table they may lie on does not ground the question (it did once)
+    assert read("Did I leave my keys on the table?") == (
+        "not understood: 'keys' is not something it can recognise; the answer is a guess",)
 
 
 @pytest.mark.parametrize("text", ["Is there a chair in the garage?", "Is the TV on in the basement right now?",

@@ -8,7 +8,8 @@ perceived and names the nearest. Two implementations of the ``ConceptIndex`` sea
   ``scripts/build_concepts.py`` with MiniLM) of a couple of thousand household words and every catalog
   name and synonym, each with its top three categories and cosine similarities. Lookup is exact after
   the Parser's normalisation (lower-case word tokens), then the singular, then the alternatives of an
-  "X or Y" phrase, then the head noun (the last word) of a longer phrase. A word outside the table maps
+  "X or Y" phrase (the worst-matched one: both must be perceivable), then the head noun (the last
+  words) of a longer phrase. A word outside the table maps
   to nothing: the default install carries no model.
 - ``MiniLMConcepts``: the same scoring for any text, with the ``minilm`` extra installed.
 
@@ -119,9 +120,12 @@ def _alternatives(phrase: str) -> list[str]:
     return parts if len(parts) > 1 else []
 
 
-def _best(candidates: Iterable[Nearest]) -> Nearest:
-    found = [c for c in candidates if c]
-    return max(found, key=lambda c: c[0][1]) if found else ()
+def _weakest(candidates: Iterable[Nearest]) -> Nearest:
+    """The part of an either-or phrase that matches worst: each part must be perceivable for the whole."""
+    found = list(candidates)
+    if not found or not all(found):
+        return ()
+    return min(found, key=lambda c: c[0][1])
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,7 +187,7 @@ class ConceptTable:
             return found
         alts = _alternatives(p)
         if alts:
-            return _best(self.nearest(a) for a in alts)
+            return _weakest(self.nearest(a) for a in alts)
         words = p.split(" ")
         for k in range(len(words) - 1, 0, -1):  # "woven basket" -> "basket"; "big red plastic box" -> ...
             found = self.lookup(" ".join(words[-k:]))

@@ -39,8 +39,19 @@ Scope, first rule that fires:
      quantified object ("Are any windows open?"), or of no named object: global.
 
 Targets: every object category and room named, plus the room a category implies in the catalog (a
-crib implies the child's bedroom). ``grounded`` is False when the question names no object category
-of the catalog at all ("Is there any smoke in the kitchen?"): the agent cannot look for it.
+crib implies the child's bedroom) and the room word of a phrase the catalog's name lacks ("the kitchen
+table" is a dining table in the kitchen).
+
+Open vocabulary. A subject that names no catalog phrase keeps the user's words (``unknown``) and is
+read by meaning through the concept index (``reasoning.concepts``): its nearest category at or above
+the index's threshold becomes the ``object`` ("duvet" -> a quilt, when the catalog has one), never a
+category the question names elsewhere (the cushions on the sofa are not the sofa). Else the question is
+not grounded, whatever else it names: ``grounded`` is False and ``ungrounded_reason`` says why and
+names the nearest categories ("'scarf' names no thing the perception can label; nearest: towel 0.53").
+A question naming no object at all is not grounded either ("Is it raining?").
+
+A lead-in clause before a comma ("My kid got hurt, where is the first aid kit?") counts like a lead-in
+sentence when the question proper starts after the comma.
 """
 
 from __future__ import annotations
@@ -52,6 +63,7 @@ from typing import Final, Literal
 
 from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, STATE_PAIRS, opposite_state
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.reasoning.concepts import ConceptIndex, ConceptTable
 from coneqsa.reasoning.urgency import UrgencyClassifier, UrgencyEstimator
 from coneqsa.reasoning.vocabulary import (
     ROOM_ALIASES,
@@ -61,7 +73,7 @@ from coneqsa.reasoning.vocabulary import (
     scan,
     split_inline_choices,
 )
-from coneqsa.text import number_value
+from coneqsa.text import number_value, singular
 
 __all__ = ["KINDS", "ParsedQuestion", "Parser", "parse_question"]
 
@@ -79,9 +91,11 @@ class ParsedQuestion:
     "red"). ``urgency`` is an estimate. ``asks`` tells a relation question's unknown side: "subject" for
     "What is on the coffee table?" (object = the reference, coffee table), "reference" for "What is the
     laptop standing on?" (object = laptop, the support is asked), None when both sides are named or
-    there is no relation. ``unknown`` is the subject's words when they name no catalog object.
-    ``grounded`` is False when the question names no catalog object at all; ``negated`` is True when a
-    "not" flipped the asked state (``attribute`` then holds the state that makes the answer "yes").
+    there is no relation. ``unknown`` is the subject's words when they name no catalog phrase; when the
+    concept index read them as a category, ``object`` is that category and ``similarity`` its cosine.
+    ``grounded`` is False when the asked thing maps to no category (or nothing is named at all), with
+    ``ungrounded_reason`` in words; ``negated`` is True when a "not" flipped the asked state
+    (``attribute`` then holds the state that makes the answer "yes").
     """
 
     kind: Kind
@@ -98,6 +112,8 @@ class ParsedQuestion:
     grounded: bool = True
     unknown: str | None = None
     negated: bool = False
+    similarity: float | None = None
+    ungrounded_reason: str | None = None
 
 
 # --- grammar words ---------------------------------------------------------------------------------
@@ -152,6 +168,12 @@ _EXISTENCE_OPENERS: Final = ("is there", "are there", "do we have", "do you have
 _LEADING_AUX: Final = frozenset(("is", "are", "was", "were", "do", "does", "did", "can", "could", "has",
                                  "have", "will", "would", "should"))
 _SENTENCE_END = re.compile(r"[.!?:;]+\s+")
+_NOTHING_NAMED: Final = "the question names no thing the perception can label"
+#: Words that open a question; a sentence opening otherwise may hold one after a comma.
+_OPENERS: Final = frozenset((*_LEADING_AUX, "where", "what", "which", "how", "who", "when", "why", "tell", "count",
+                             "any", "please", "find", "check", "show", "am", "there"))
+_CLAUSE_QUESTION = re.compile(r",\s+(?=(?:where|what|which|how|is|are|can|could|do|does|did|has|have|was|were|"
+                              r"will|would|should)\b)", re.IGNORECASE)
 
 
 def _state_on(words: Sequence[str], i: int, wh: bool, object_starts: set[int]) -> bool:
@@ -199,10 +221,17 @@ def _kind_from_choices(choices: Sequence[str]) -> Kind | None:
 
 
 def _question_start(body: str) -> int:
-    """Character offset of the last sentence that asks (holds a "?"), else of the last sentence (a request)."""
+    """Character offset of the last sentence that asks (holds a "?"), else of the last sentence (a request);
+    past a lead-in clause ("My kid got hurt, where is ...") when the sentence does not open as a question."""
     starts = [0] + [m.end() for m in _SENTENCE_END.finditer(body) if m.end() < len(body)]
     asking = [s for s in starts if "?" in body[s:]]
-    return asking[-1] if asking else starts[-1]
+    start = asking[-1] if asking else starts[-1]
+    first = question_tokens(body[start:])[:1]
+    if first and first[0] not in _OPENERS:
+        m = _CLAUSE_QUESTION.search(body, start)
+        if m is not None:
+            return m.end()
+    return start
 
 
 @dataclass(frozen=True, slots=True)
@@ -277,13 +306,15 @@ def _subject_from(words: Sequence[str], q0: int, objects: Sequence[Mention]) -> 
 
 
 class Parser:
-    """The offline Parser; holds its vocabulary and urgency estimator, so build it once and reuse it."""
+    """The offline Parser; holds its vocabulary, concept index and urgency estimator, so build it once and
+    reuse it. ``concepts``: None for the shipped table (``ConceptTable.shipped()``)."""
 
-    def __init__(self, urgency: UrgencyEstimator | None = None) -> None:
+    def __init__(self, urgency: UrgencyEstimator | None = None, concepts: ConceptIndex | None = None) -> None:
         if urgency is None:
             urgency = UrgencyClassifier.from_examples()
         self._urgency: UrgencyEstimator = urgency
         self._table = phrase_table()
+        self._concepts: ConceptIndex = concepts if concepts is not None else ConceptTable.shipped()
 
     def parse(self, text: str, choices: Sequence[str] = ()) -> ParsedQuestion:
         if not isinstance(text, str) or not text.strip():
@@ -304,6 +335,12 @@ class Parser:
 
         relation = _find_relation(words, q0, objects, wh)
         subj = _subject(words, q0, objects, [m for m in mentions if m.kind == "room"])
+        similarity: float | None = None
+        reason: str | None = None
+        if subj is not None and subj.mention is None and subj.unknown:
+            subj, similarity, reason = self._by_meaning(subj, objects)
+            if subj.mention is not None:
+                objects = sorted([*objects, subj.mention], key=lambda m: m.start)
         subject, landmark = self._roles(objects, relation, subj)
         state, negated = self._state(words, q0, objects, wh)
         color_after = subject is not None and any(w in COLORS for w in words[subject.end:])
@@ -353,12 +390,29 @@ class Parser:
             scope=scope,
             urgency=u,
             asks=asks,
-            grounded=bool(objects),
+            grounded=reason is None and bool(objects),
             unknown=unknown,
             negated=negated,
+            similarity=similarity,
+            ungrounded_reason=reason if reason is not None or objects else _NOTHING_NAMED,
         )
 
     # --- pieces ------------------------------------------------------------------------------------
+
+    def _by_meaning(self, subj: _Subject, objects: Sequence[Mention]) -> tuple[_Subject, float | None, str | None]:
+        """The subject read as its nearest category by meaning (with the similarity), or kept unknown with
+        the reason it cannot be perceived. A category named elsewhere in the question is not the subject."""
+        words = subj.unknown or ""
+        near = self._concepts.nearest(words)
+        named = {m.name for m in objects}
+        threshold = float(getattr(self._concepts, "threshold", 1.0))
+        for name, sim in near:
+            if sim >= threshold and name not in named and name in CATEGORIES:
+                last = words.split(" ")[-1]
+                mention = Mention(subj.start, subj.end, "object", name, singular(last) != last)
+                return _Subject(mention, subj.unknown, subj.start, subj.end), sim, None
+        nearest = ", ".join(f"{c} {s:.2f}" for c, s in near[:2]) if near else "none in the concept index"
+        return subj, None, f"'{words}' names no thing the perception can label; nearest: {nearest}"
 
     @staticmethod
     def _rooms(words: Sequence[str], mentions: Sequence[Mention]) -> list[tuple[str, str]]:
@@ -376,6 +430,14 @@ class Parser:
         for i in range(1, len(words)):
             if words[i] == "room" and words[i - 1].endswith(("'s", "'")) and i - 1 not in taken:
                 found.append((i - 1, f"{words[i - 1]} room", "bedroom"))
+        if not found:  # "the kitchen table": a room word that the category's own name lacks
+            for m in mentions:
+                if m.kind != "object":
+                    continue
+                own = set(CATEGORIES[m.name].name.split(" "))
+                for k in range(m.start, m.end):
+                    if words[k] in ROOM_TYPES and words[k] not in own:
+                        found.append((k, words[k], words[k]))
         return [(name, rtype) for _, name, rtype in sorted(found)]
 
     @staticmethod

@@ -3,8 +3,9 @@
 The decisions are the parsed question's own (``QuestionParsed``, whichever parser made it): whether it
 names anything the agent can look for (``grounded``), its kind, its choices. The words are read again
 with the offline Parser's vocabulary, to name what was lost: a subject the agent cannot recognise (the
-Parser's ``unknown``: "keys"), and a place phrase ("in the garage") naming no room type the agent knows,
-which leaves the question about the whole house. Nothing here changes how a question is answered.
+Parser's ``unknown``: "keys"), a subject read by meaning as the nearest category it can recognise, and a
+place phrase ("in the garage") naming no room type the agent knows, which leaves the question about the
+whole house. Nothing here changes how a question is answered.
 """
 
 from __future__ import annotations
@@ -88,7 +89,8 @@ class Understanding:
         words = question_tokens(body)
         if not words:
             return ()
-        unknown = self._parser.parse(parsed.text, parsed.choices).unknown
+        again = self._parser.parse(parsed.text, parsed.choices)
+        unknown = again.unknown
         out: list[str] = []
         if not parsed.grounded:
             if not set(words) & _ENGLISH:
@@ -97,6 +99,9 @@ class Understanding:
             else:
                 what = f"'{unknown}' is not something it can recognise" if unknown else "it names no object it knows"
                 out.append(f"not understood: {what}; the answer is a guess")
+        elif unknown and again.similarity is not None and again.object == parsed.object:
+            out.append(f"'{unknown}' was read as {again.object}, the nearest thing the agent can recognise "
+                       f"(similarity {again.similarity:.2f})")
         elif unknown:
             out.append(f"part of the question was dropped: '{unknown}' is not something the agent can recognise")
         if parsed.room is None:  # a room the agent knows narrows the question; else name what did not
