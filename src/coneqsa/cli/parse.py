@@ -1,8 +1,9 @@
 """``coneqsa parse DATASET [--json]``: what the agent understood of each question of a dataset.
 
 Per question: kind, targets, room, attribute, scope, urgency (estimated from the text, never the
-annotation), the earlier questions it depends on, and whether it is grounded (names something the
-catalog knows). Registered on the ``coneqsa`` app by ``coneqsa.cli`` as ``parse``; heavy imports stay inside.
+annotation), the earlier questions it depends on, and whether it is grounded: the asked thing names a
+catalog category, directly or by meaning (the concept index), else the reason it cannot be perceived.
+Registered on the ``coneqsa`` app by ``coneqsa.cli`` as ``parse``; heavy imports stay inside.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def parsed_rows(path: Path) -> list[dict[str, Any]]:
                 "attribute": p.attribute, "relation": p.relation, "scope": p.scope,
                 "urgency": round(p.urgency, 4), "level": level_of(p.urgency), "dependencies": deps,
                 "grounded": p.grounded, "unknown": p.unknown, "negated": p.negated,
+                "similarity": p.similarity, "ungrounded_reason": p.ungrounded_reason,
             })
     return rows
 
@@ -55,7 +57,9 @@ def _line(r: dict[str, Any]) -> str:
     if r["negated"]:
         parts.append("negated")
     if not r["grounded"]:
-        parts.append("NOT GROUNDED" + (f" (unknown: {r['unknown']})" if r["unknown"] else ""))
+        parts.append(f"NOT GROUNDED: {r['ungrounded_reason'] or 'names nothing the agent can look for'}")
+    elif r["unknown"] and r["similarity"] is not None:
+        parts.append(f"'{r['unknown']}' read as {r['object']} by meaning ({r['similarity']:.2f})")
     elif r["unknown"]:
         parts.append(f"unknown subject: {r['unknown']}")
     return "  ".join(parts)

@@ -166,6 +166,8 @@ class SymbolicReasoner(FreeCalls):
           track is and the attribute's vote share reaches ``attr_support``.
         - location: the room of the object's best track, confident with the track.
         - relation: what stands on (or next to) the landmark's track, among the choices.
+        - a question with no object (the Parser could not ground the asked thing): the same rules, the
+          confidence capped low (``_ungrounded``).
         """
         ch = _Choices(q.choices)
         kind = q.kind
@@ -183,6 +185,8 @@ class SymbolicReasoner(FreeCalls):
         if i is None:
             i, conf = ch.first(), 0.0
         conf = float(min(max(conf, 0.0), 1.0))
+        if q.object is None:
+            conf, why = _ungrounded(conf, why)
         return Assessment(LETTERS[i], conf, why, _scores(len(ch.raw), i, conf, alternatives))
 
     def room_relevance(self, q: QuestionView, room_label: str | None) -> float:
@@ -387,6 +391,18 @@ class SymbolicReasoner(FreeCalls):
             elif i != found[0]:  # other choices by the anchor, farther away
                 alternatives[i] = max(alternatives.get(i, 0.0), min(t.confidence, anchor.confidence))
         return found or (None, 0.3 * anchor.confidence, "nothing among the choices by the anchor")
+
+
+#: The most an answer about a thing no category names may claim (the unexplored level): what was seen says
+#: nothing of it, so the answer is the reading's default and its priors, never a direct or confident one.
+_UNGROUNDED_CONF = 0.2
+
+
+def _ungrounded(conf: float, why: str) -> tuple[float, str]:
+    """A question whose asked thing maps to no category (the Parser's ``object`` is None, ``grounded``
+    False): the evidence of the kind's rule is about nothing the perception labels, so its confidence is
+    capped at ``_UNGROUNDED_CONF``."""
+    return min(conf, _UNGROUNDED_CONF), f"ungrounded: {why}"
 
 
 def _scores(n: int, best: int, conf: float, alternatives: dict[int, float]) -> tuple[float, ...]:
