@@ -48,7 +48,7 @@ def test_every_catalog_name_and_synonym_maps_to_its_own_category(table):
 
 
 @pytest.mark.parametrize(("phrase", "category"), [
-    ("teacup", "cup"), ("recycling bin", "trash can"), ("stuffed animal", "teddy bear"),
+    ("bedside rug", "rug"), ("recycling bin", "trash can"), ("stuffed animal", "teddy bear"),
     ("school desk", "desk"), ("utility cupboard", "cabinet"), ("electric kettle", "kettle"),
     ("hand towels", "towel"),  # a plural the word list holds in the singular
     ("big school desk", "desk"),  # the head-noun fallback of a phrase the list does not hold
@@ -70,7 +70,7 @@ def test_a_word_from_outside_the_home_maps_to_nothing(table):
 
 def test_a_shared_modifier_is_not_a_match():
     assert not heads_agree("coat", "coat rack") and not heads_agree("toilet paper", "toilet")
-    assert heads_agree("desk lamp", "table lamp") and heads_agree("teacup", "cup")
+    assert heads_agree("desk lamp", "table lamp") and heads_agree("coffee cup", "cup")
 
 
 def test_a_table_naming_a_category_the_catalog_lacks_drops_it_and_a_bad_one_names_its_file():

@@ -56,6 +56,9 @@ TOP_K: Final = 3
 #: The threshold used when a table carries none (the value the shipped build chose; see the header).
 DEFAULT_THRESHOLD: Final = 0.6
 
+#: What a wrong mapping costs against a missed one when the threshold is chosen (``choose_threshold``).
+_WRONG_COST: Final = 3
+
 #: (category, cosine similarity), best first.
 Nearest = tuple[tuple[str, float], ...]
 
@@ -249,16 +252,17 @@ def choose_threshold(positives: Sequence[tuple[Nearest, str]], negatives: Sequen
 
     A positive (its nearest, the right category) is right when its top category is the right one and
     clears the threshold; a negative (a household word naming no catalog thing) is right when its top
-    similarity stays below. A wrong mapping counts twice a missed one, and ties go to the higher
-    threshold: a wrong mapping sends the agent after the wrong thing with confidence, a miss only leaves
-    the question to a low-confidence answer from priors.
+    similarity stays below. A wrong mapping counts three times a missed one (``_WRONG_COST``), and ties
+    go to the higher threshold: a wrong mapping sends the agent after the wrong thing with confidence
+    (the cushions on a bed counted as sofas), a miss only leaves the question to a low-confidence answer
+    from priors.
     """
     cands = sorted({round(n[0][1], 3) for n, _ in positives if n} | {round(n[0][1], 3) for n in negatives if n})
     best: tuple[int, float] = (-1, 1.0)
     for t in cands:
         score = _score(positives, negatives, t)
-        if score[0] + 2 * score[1] >= best[0]:
-            best = (score[0] + 2 * score[1], t)
+        if score[0] + _WRONG_COST * score[1] >= best[0]:
+            best = (score[0] + _WRONG_COST * score[1], t)
     t = best[1] if best[0] >= 0 else DEFAULT_THRESHOLD
     pos_ok, neg_ok = _score(positives, negatives, t)
     return t, {"positives": len(positives), "positives_right": pos_ok, "negatives": len(negatives),
