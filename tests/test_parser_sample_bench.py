@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 from pathlib import Path
 
@@ -49,3 +50,17 @@ def test_script_prints_the_figures(tmp_path, capsys):
     assert _module().main(["parser_sample.py", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "3 questions" in out and "urgency MAE" in out and "urgency level acc" in out
+
+
+def test_an_asked_thing_is_covered_by_the_right_category_or_a_truthful_flag():
+    from coneqsa.reasoning.parsing import Parser
+    from coneqsa.reasoning.urgency import UrgencyClassifier
+
+    cover = _module().asked_coverage
+    parser = Parser(UrgencyClassifier.from_examples())
+    scarf = parser.parse("Where is my scarf?")
+    assert cover(scarf, ("scarf",))[0] and not cover(scarf, ("towel",))[0]  # towel is in the catalog
+    stove = parser.parse("Is the stove on?")
+    assert cover(stove, ("stove",)) == (True, "stove -> stove") and not cover(stove, ("oven",))[0]
+    anchored = dataclasses.replace(stove, object="sofa", unknown="cushions")
+    assert not cover(anchored, ("cushion",))[0]  # grounded on a thing that is not the asked one
