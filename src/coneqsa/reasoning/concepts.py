@@ -13,8 +13,9 @@ perceived and names the nearest. Two implementations of the ``ConceptIndex`` sea
   to nothing: the default install carries no model.
 - ``MiniLMConcepts``: the same scoring for any text, with the ``minilm`` extra installed.
 
-A category is scored by its best-matching label (its name or one of its synonyms), leaving out a
-label that shares a word with the phrase but not its head noun (``heads_agree``). The table's header
+A category is scored by its best-matching label (its name or one of its synonyms); a category whose
+labels share words with the phrase only as modifiers ("coat" and the coat rack, "couch cushion" and the
+sofa) is left out (``heads_agree``): the embedding scores such pairs high on the shared word. The table's header
 records the model, the digests of the word list and of the category labels it was built from, and the
 similarity ``threshold`` the build chose on the word list (``choose_threshold``); a category that is no
 longer in the catalog is dropped on load, and a stale table is reported by ``stale()``.
@@ -231,13 +232,25 @@ class MiniLMConcepts:
         sims = vecs @ self._vectors.T
         out: list[Nearest] = []
         for row, phrase in zip(sims, phrases, strict=True):
-            blocked = [(exclude_label and t == phrase) or not heads_agree(phrase, t) for t in self._label_text]
-            row = np.where(np.array(blocked), -1.0, row)
-            per = np.full(len(self._names), -1.0, dtype=np.float64)
-            np.maximum.at(per, self._owner, row.astype(np.float64))
-            order = sorted(range(len(per)), key=lambda j: (-round(float(per[j]), 3), self._names[j]))[:TOP_K]
-            out.append(tuple((self._names[j], round(float(per[j]), 3)) for j in order))
+            left_out = np.array([exclude_label and t == phrase for t in self._label_text])
+            row = np.where(left_out, -2.0, row).astype(np.float64)
+            per = np.full(len(self._names), -2.0, dtype=np.float64)
+            np.maximum.at(per, self._owner, row)
+            kept = [j for j, name in enumerate(self._names) if not self._modifier_only(phrase, name)]
+            order = sorted(kept, key=lambda j: (-round(float(per[j]), 3), self._names[j]))[:TOP_K]
+            out.append(tuple((self._names[j], round(float(per[j]), 3)) for j in order if per[j] > -2.0))
         return out
+
+    def _modifier_only(self, phrase: str, category: str) -> bool:
+        """Whether the phrase shares words with the category's labels only off their heads ("couch cushion"
+        and the sofa, whose label "couch" it names as a modifier; "tv remote" keeps "remote" for the remote
+        control but leaves the tv out)."""
+        sharing = [label for label in self.labels[category] if _shares(phrase, label)]
+        return bool(sharing) and not any(heads_agree(phrase, label) for label in sharing)
+
+
+def _shares(phrase: str, label: str) -> bool:
+    return bool({singular(w) for w in phrase.split(" ")} & {singular(w) for w in label.split(" ")})
 
 
 def heads_agree(phrase: str, label: str) -> bool:
