@@ -213,3 +213,18 @@ def test_the_minilm_index_scores_as_the_shipped_table_and_reads_any_text():
     assert not Parser(UrgencyClassifier.from_examples()).parse(text).grounded
     p = Parser(UrgencyClassifier.from_examples(), concepts=index).parse(text)
     assert (p.grounded, p.object, p.unknown) == (True, "teddy bear", "stuffed toy animal")
+
+
+def test_ask_notes_say_what_a_subject_was_read_as():
+    from coneqsa.modules.parser import ParserModule
+    from coneqsa.protocol.messages import QuestionAsked
+    from coneqsa.reasoning.port import SeparateRoles
+    from coneqsa.reasoning.understanding import Understanding
+
+    module = ParserModule(SeparateRoles(Parser(UrgencyClassifier.from_examples())))
+    choices = ("Yes", "No", "(Do not choose this option)", "(Do not choose this option)")
+    parsed = module.on_question_asked(QuestionAsked(qid="q", text="Is there a stuffed animal in the bedroom?",
+                                                    choices=choices))[0]
+    assert parsed.grounded and parsed.object == "teddy bear"
+    (note,) = Understanding().notes(parsed)
+    assert note.startswith("'stuffed animal' was read as teddy bear, the nearest thing the agent can recognise")

@@ -5,7 +5,7 @@ close enough, the subject is read as that category; otherwise the Parser says th
 perceived and names the nearest. Two implementations of the ``ConceptIndex`` seam:
 
 - ``ConceptTable``, the default: a shipped table (``data/concepts.json``, built offline by
-  ``scripts/build_concepts.py`` with MiniLM) of a couple of thousand household words and every catalog
+  ``scripts/build_concepts.py`` with MiniLM) of about three thousand household words and every catalog
   name and synonym, each with its top three categories and cosine similarities. Lookup is exact after
   the Parser's normalisation (lower-case word tokens), then the singular, then the alternatives of an
   "X or Y" phrase (the worst-matched one: both must be perceivable), then the head noun (the last
