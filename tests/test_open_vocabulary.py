@@ -228,3 +228,11 @@ def test_ask_notes_say_what_a_subject_was_read_as():
     assert parsed.grounded and parsed.object == "teddy bear"
     (note,) = Understanding().notes(parsed)
     assert note.startswith("'stuffed animal' was read as teddy bear, the nearest thing the agent can recognise")
+
+
+def test_a_compound_subject_is_its_last_noun(parser):
+    """Free phrasing names a thing by another ("the TV remote", "my laptop bag"): the head is the last noun."""
+    assert parser.parse("Is the TV remote on the sofa?").object == "remote control"
+    assert parser.parse("Is my laptop bag in the hallway?").object == "backpack"
+    assert parser.parse("Is the laptop or the bag in the hallway?").object == "laptop"  # two things, not one
+    assert parser.parse("Is the baby sleeping in the crib?").unknown == "baby"

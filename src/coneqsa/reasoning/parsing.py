@@ -7,7 +7,8 @@ sentence ("I'm in a hurry.") counts for urgency and mentions, the last question 
 Object words resolve against the catalog (``reasoning.vocabulary``), longest phrase first.
 
 The subject is the noun phrase the question asks about: the first one introduced by a determiner
-("the", "a", "any", "my", ...) that is not the object of a preposition, or the words after "how many".
+("the", "a", "any", "my", ...) that is not the object of a preposition, or the words after "how many";
+of two catalog nouns in a row it is the last, the compound's head ("the TV remote", "my laptop bag").
 When it names no catalog object ("How many pillows are on the bed?") ``object`` is None, ``unknown``
 holds its words, and the named catalog object is the ``landmark`` only: the agent counts pillows, not beds.
 
@@ -152,6 +153,7 @@ _SPAN_STOP: Final = frozenset((
     "turned", "switched", "still", "made", "that", "which", "who", "together", "right", "now", "currently",
     "anywhere", "somewhere", "today", "here", "not", "so", "if", "whether", "please", "close", "or", "and",
     "you", "i", "we", "at", "this", "these", "those", "used", "gone", "look", "looks", "seem", "seems",
+    "sleeping", "playing", "hanging", "charging", "done", "ready", "coming", "doing",
     *(w for phrase, _ in _RELATIONS for w in phrase[:1]), "in", "of", "to", "into", "onto", "from", "with",
     "for", "about",
 ))
@@ -301,7 +303,12 @@ def _subject_from(words: Sequence[str], q0: int, objects: Sequence[Mention]) -> 
         return None
     named = [m for m in objects if start <= m.start < end]
     if named:
-        return _Subject(named[0], None, start, named[0].end)
+        head = named[0]
+        for m in named[1:]:  # a compound's head is its last noun: "the TV remote", "my laptop bag"
+            if m.start != head.end:
+                break
+            head = m
+        return _Subject(head, None, start, head.end)
     return _Subject(None, " ".join(span), start, end)
 
 
