@@ -236,3 +236,5 @@ def test_a_compound_subject_is_its_last_noun(parser):
     assert parser.parse("Is my laptop bag in the hallway?").object == "backpack"
     assert parser.parse("Is the laptop or the bag in the hallway?").object == "laptop"  # two things, not one
     assert parser.parse("Is the baby sleeping in the crib?").unknown == "baby"
+    wet = parser.parse("Is there water on the bathroom floor?")  # a bare noun after "is there"
+    assert (wet.unknown, wet.grounded, wet.room) == ("water", False, "bathroom")
