@@ -238,3 +238,4 @@ def test_a_compound_subject_is_its_last_noun(parser):
     assert parser.parse("Is the baby sleeping in the crib?").unknown == "baby"
     wet = parser.parse("Is there water on the bathroom floor?")  # a bare noun after "is there"
     assert (wet.unknown, wet.grounded, wet.room) == ("water", False, "bathroom")
+    assert parser.parse("Is there still a cup on the table?").object == "cup"

@@ -275,7 +275,9 @@ def _subject_from(words: Sequence[str], q0: int, objects: Sequence[Mention]) -> 
         if w in _DETERMINERS and prev not in _PREPOSITIONS:
             start = i
             break
-        if w == "there" and prev in ("is", "are") and i + 1 < len(words) and words[i + 1] not in _DETERMINERS:
+        nxt = words[i + 1] if i + 1 < len(words) else ""
+        if w == "there" and prev in ("is", "are") and nxt and not (
+                {nxt} & (_DETERMINERS | _SPAN_STOP | _PRONOUNS | _QUANTIFIERS | _STATE_MAP.keys())):
             start = i + 1  # "Is there water on the floor?": a bare noun after "is there"
             break
     if start is None:
