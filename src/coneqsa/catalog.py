@@ -1,68 +1,67 @@
-"""The household vocabulary: room types, object categories, their sizes, states, colours and room priors.
+"""The household vocabulary: room types, categories of things, their sizes, states, colours and room priors.
 
-One table shared by the scene generator (where objects go), the simulated annotator (which labels it
-confuses), the dataset generator (what questions can be asked) and the reasoner (which words name a
-category). It describes kinds of things, never a particular scene, so any module may read it.
+The table is data (``coneqsa/data/household.toml``, its header says where the names and priors come
+from), loaded and validated once (``builtin_vocabulary``) into a frozen ``Vocabulary``. A user's own file
+of extra categories (``load_vocabulary``) gives a new ``Vocabulary`` with the built-in one unchanged, so
+nothing a user adds reaches a run that does not pass it. The world side reads it: the scene generator
+(where things go), the simulated annotator (which labels it confuses), the dataset generator (what
+questions can be asked). ``CATEGORIES`` and the other module names are the built-in vocabulary's, kept
+for the code that reads the catalog by name.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
+import math
+import re
+import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from importlib import resources
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Literal, get_args
 
-from coneqsa.errors import UnknownNameError
+from coneqsa.errors import UnknownNameError, VocabularyError
 
 __all__ = [
     "CATEGORIES",
     "COLORS",
+    "KINDS",
+    "PLACEMENTS",
     "ROOM_TYPES",
     "STATE_PAIRS",
     "Category",
+    "Vocabulary",
+    "builtin_vocabulary",
     "category",
     "category_names",
+    "load_vocabulary",
     "opposite_state",
+    "parse_vocabulary",
 ]
 
-Placement = Literal["floor", "surface", "wall", "ceiling"]
-
-ROOM_TYPES: tuple[str, ...] = (
-    "kitchen",
-    "living room",
-    "dining room",
-    "bedroom",
-    "bathroom",
-    "hallway",
-    "office",
-    "laundry room",
-)
-
-COLORS: tuple[str, ...] = (
-    "red", "blue", "green", "yellow", "white", "black", "gray", "brown", "orange", "pink", "purple", "beige",
-)
-
-#: Binary states; a question "Is the X on?" has the other member of its pair as the alternative.
-STATE_PAIRS: tuple[tuple[str, str], ...] = (("on", "off"), ("open", "closed"))
-
-
-def opposite_state(state: str) -> str:
-    for a, b in STATE_PAIRS:
-        if state == a:
-            return b
-        if state == b:
-            return a
-    raise UnknownNameError("state", state, [s for pair in STATE_PAIRS for s in pair])
+Placement = Literal["floor", "surface", "wall", "ceiling", "cover", "lining"]
+Kind = Literal["object", "hazard", "light", "fixture", "surface"]
+Urgency = Literal["low", "medium", "high"]
+PLACEMENTS: tuple[str, ...] = get_args(Placement)
+KINDS: tuple[str, ...] = get_args(Kind)
+_URGENCIES: tuple[str, ...] = get_args(Urgency)
 
 
 @dataclass(frozen=True, slots=True)
 class Category:
-    """A kind of object.
+    """A kind of thing a question may be about: an object, a hazard, a light, a fixture or a surface.
 
     ``size`` is (x, y, height) in metres before jitter. ``rooms`` maps a room type to the chance that a
     room of that type holds at least one; ``count`` is the (min, max) number placed when it does.
     ``on`` lists the categories it may stand on when ``placement`` is "surface". ``similar`` are the
     labels a detector confuses it with. ``movable`` objects are the subjects of location questions.
     ``urgency`` is the rubric level of questions about its state: "low" general information, "medium"
-    function, "high" safety (the paper's Fig. 4).
+    function, "high" safety (the paper's Fig. 4). ``kind`` says what sort of target it is; "cover" and
+    "lining" placements are room-sized slabs (a floor, a wall) that the camera sees like any box.
     """
 
     name: str
@@ -78,197 +77,302 @@ class Category:
     movable: bool = False
     similar: tuple[str, ...] = ()
     synonyms: tuple[str, ...] = ()
-    urgency: Literal["low", "medium", "high"] = "low"
+    urgency: Urgency = "low"
     plural: str = ""
     elevation: float = 0.0
     extra: dict[str, str] = field(default_factory=dict)
+    kind: Kind = "object"
 
     @property
     def plural_name(self) -> str:
         return self.plural or (self.name + "s")
 
 
-_WOOD = ("brown", "white", "black", "beige", "gray")
-_FABRIC = ("red", "blue", "green", "gray", "beige", "brown", "black", "yellow", "pink", "purple", "orange")
-_APPLIANCE = ("white", "black", "gray")
-_SMALL = ("red", "blue", "green", "yellow", "white", "black", "orange", "pink", "purple")
+@dataclass(frozen=True, slots=True)
+class Vocabulary:
+    """The categories in use, with the room types, colours and state pairs they are written in.
 
-_ALL: tuple[Category, ...] = (
-    # --- kitchen -----------------------------------------------------------------------------------
-    Category("refrigerator", (0.8, 0.7, 1.8), "floor", {"kitchen": 1.0}, states=("open", "closed"),
-             colors=_APPLIANCE, tall=True, similar=("cabinet",), synonyms=("fridge",), urgency="medium"),
-    Category("stove", (0.75, 0.65, 0.9), "floor", {"kitchen": 1.0}, states=("on", "off"),
-             colors=_APPLIANCE, surface=True, similar=("dishwasher", "oven"), synonyms=("cooktop", "hob"),
-             urgency="high"),
-    Category("oven", (0.6, 0.6, 0.9), "floor", {"kitchen": 0.5}, states=("on", "off"), colors=_APPLIANCE,
-             similar=("stove", "dishwasher"), urgency="high"),
-    Category("dishwasher", (0.6, 0.6, 0.85), "floor", {"kitchen": 0.6}, states=("open", "closed"),
-             colors=_APPLIANCE, similar=("oven", "washing machine"), urgency="medium"),
-    Category("kitchen counter", (1.8, 0.6, 0.9), "floor", {"kitchen": 1.0}, surface=True, colors=_WOOD,
-             similar=("cabinet", "desk"), synonyms=("counter", "countertop")),
-    Category("sink", (0.6, 0.5, 0.9), "floor", {"kitchen": 1.0, "bathroom": 1.0, "laundry room": 0.4},
-             colors=("white", "gray"), similar=("bathtub",), synonyms=("washbasin", "basin")),
-    Category("microwave", (0.5, 0.4, 0.3), "surface", {"kitchen": 0.8}, states=("open", "closed"),
-             colors=_APPLIANCE, on=("kitchen counter",), similar=("oven", "tv"), urgency="medium"),
-    Category("kettle", (0.2, 0.2, 0.25), "surface", {"kitchen": 0.7}, states=("on", "off"),
-             colors=_SMALL, on=("kitchen counter", "dining table"), similar=("vase", "cup"), urgency="high"),
-    Category("toaster", (0.3, 0.2, 0.2), "surface", {"kitchen": 0.5}, states=("on", "off"), colors=_SMALL,
-             on=("kitchen counter",), similar=("microwave",), urgency="high"),
-    Category("cabinet", (1.0, 0.5, 1.0), "floor", {"kitchen": 0.7, "bathroom": 0.5, "laundry room": 0.6,
-             "hallway": 0.3, "office": 0.3}, states=("open", "closed"), colors=_WOOD,
-             similar=("dresser", "wardrobe"), synonyms=("cupboard",), urgency="low"),
-    Category("fire extinguisher", (0.2, 0.2, 0.55), "floor", {"kitchen": 0.45, "hallway": 0.35,
-             "laundry room": 0.25, "office": 0.15}, colors=("red",), similar=("trash can",),
-             urgency="high"),
-    Category("trash can", (0.35, 0.35, 0.6), "floor", {"kitchen": 0.8, "office": 0.5, "bathroom": 0.4},
-             colors=(*_SMALL, "gray"), similar=("fire extinguisher", "laundry basket"),
-             synonyms=("bin", "garbage can", "trash bin")),
-    # --- dining room -------------------------------------------------------------------------------
-    Category("dining table", (1.6, 0.9, 0.75), "floor", {"dining room": 1.0, "kitchen": 0.2},
-             surface=True, colors=_WOOD, similar=("desk", "coffee table"), synonyms=("table",)),
-    Category("chair", (0.45, 0.45, 0.9), "floor", {"dining room": 1.0, "kitchen": 0.2, "bedroom": 0.2},
-             count=(2, 6), colors=(*_WOOD, "red", "blue", "green"), similar=("armchair", "office chair"),
-             synonyms=("dining chair",)),
-    Category("vase", (0.18, 0.18, 0.35), "surface", {"dining room": 0.6, "living room": 0.6, "hallway": 0.3},
-             colors=_SMALL, on=("dining table", "coffee table", "tv stand", "dresser"),
-             similar=("kettle", "cup"), movable=True),
-    Category("candle", (0.08, 0.08, 0.2), "surface", {"dining room": 0.4, "living room": 0.3,
-             "bedroom": 0.15, "bathroom": 0.2}, states=("on", "off"), colors=("white", "red", "yellow"),
-             on=("dining table", "coffee table", "nightstand"), similar=("cup",), urgency="high",
-             synonyms=("candles",)),
-    Category("cup", (0.1, 0.1, 0.12), "surface", {"dining room": 0.4, "kitchen": 0.5, "office": 0.3,
-             "living room": 0.3}, count=(1, 3), colors=_SMALL, on=("dining table", "kitchen counter",
-             "desk", "coffee table"), similar=("vase", "candle"), synonyms=("mug",)),
-    # --- living room -------------------------------------------------------------------------------
-    Category("sofa", (2.0, 0.9, 0.85), "floor", {"living room": 1.0}, colors=_FABRIC,
-             similar=("armchair", "bed"), synonyms=("couch",)),
-    Category("armchair", (0.85, 0.85, 0.9), "floor", {"living room": 0.7, "bedroom": 0.2, "office": 0.15},
-             count=(1, 2), colors=_FABRIC, similar=("sofa", "chair")),
-    Category("coffee table", (1.1, 0.6, 0.45), "floor", {"living room": 0.9}, surface=True, colors=_WOOD,
-             similar=("dining table", "nightstand")),
-    Category("tv stand", (1.5, 0.45, 0.5), "floor", {"living room": 0.9, "bedroom": 0.2}, surface=True,
-             colors=_WOOD, similar=("dresser", "cabinet")),
-    Category("tv", (1.2, 0.15, 0.7), "surface", {"living room": 0.9, "bedroom": 0.2}, states=("on", "off"),
-             colors=("black", "gray"), on=("tv stand",), similar=("monitor",),
-             synonyms=("television",), urgency="medium"),
-    Category("bookshelf", (1.0, 0.4, 1.9), "floor", {"living room": 0.5, "office": 0.8, "bedroom": 0.2},
-             tall=True, colors=_WOOD, similar=("cabinet", "wardrobe"), synonyms=("bookcase",)),
-    Category("floor lamp", (0.4, 0.4, 1.6), "floor", {"living room": 0.6, "bedroom": 0.3, "office": 0.3},
-             states=("on", "off"), colors=("black", "white", "gray", "brown"), similar=("plant",),
-             synonyms=("lamp",), urgency="medium"),
-    Category("plant", (0.45, 0.45, 1.0), "floor", {"living room": 0.7, "hallway": 0.4, "office": 0.4,
-             "dining room": 0.3, "bedroom": 0.2}, count=(1, 2), colors=("green",), similar=("floor lamp",),
-             synonyms=("potted plant", "houseplant")),
-    Category("remote control", (0.05, 0.18, 0.03), "surface", {"living room": 0.6}, colors=("black", "gray"),
-             on=("coffee table", "sofa"), similar=("book",), synonyms=("remote",), movable=True),
-    Category("rug", (2.0, 1.4, 0.02), "floor", {"living room": 0.6, "bedroom": 0.4, "hallway": 0.3},
-             colors=_FABRIC, similar=("towel",), synonyms=("carpet",)),
-    Category("space heater", (0.4, 0.3, 0.6), "floor", {"living room": 0.2, "bedroom": 0.2, "office": 0.2,
-             "bathroom": 0.1}, states=("on", "off"), colors=("white", "black", "gray"),
-             similar=("fan", "trash can"), synonyms=("heater",), urgency="high"),
-    Category("fan", (0.4, 0.4, 1.2), "floor", {"living room": 0.25, "bedroom": 0.3, "office": 0.3},
-             states=("on", "off"), colors=("white", "black"), similar=("floor lamp", "space heater"),
-             urgency="medium"),
-    Category("guitar", (0.4, 0.15, 1.0), "floor", {"living room": 0.15, "bedroom": 0.15, "office": 0.1},
-             colors=("brown", "black", "red"), similar=("plant",), movable=True),
-    # --- bedroom -----------------------------------------------------------------------------------
-    Category("bed", (1.6, 2.0, 0.6), "floor", {"bedroom": 1.0}, colors=_FABRIC, similar=("sofa",)),
-    Category("nightstand", (0.5, 0.4, 0.55), "floor", {"bedroom": 0.9}, count=(1, 2), surface=True,
-             colors=_WOOD, similar=("coffee table", "cabinet"), synonyms=("bedside table",)),
-    Category("wardrobe", (1.2, 0.6, 2.0), "floor", {"bedroom": 0.8, "hallway": 0.2}, tall=True,
-             states=("open", "closed"), colors=_WOOD, similar=("cabinet", "bookshelf"),
-             synonyms=("closet",)),
-    Category("dresser", (1.2, 0.5, 0.85), "floor", {"bedroom": 0.6}, surface=True, colors=_WOOD,
-             similar=("cabinet", "tv stand"), synonyms=("chest of drawers",)),
-    Category("crib", (1.3, 0.7, 1.0), "floor", {}, colors=("white", "brown"), similar=("bed",),
-             synonyms=("cot",), extra={"room_name": "child's bedroom"}),
-    Category("teddy bear", (0.3, 0.25, 0.35), "surface", {}, colors=("brown", "pink", "white"),
-             on=("bed", "dresser", "nightstand"), similar=("backpack",), movable=True,
-             extra={"room_name": "child's bedroom"}),
-    Category("table lamp", (0.25, 0.25, 0.45), "surface", {"bedroom": 0.7, "living room": 0.3,
-             "office": 0.4}, states=("on", "off"), colors=("white", "black", "beige"),
-             on=("nightstand", "desk", "dresser"), similar=("vase",), urgency="medium"),
-    Category("window", (1.2, 0.1, 1.2), "wall", {"bedroom": 0.9, "living room": 0.9, "kitchen": 0.7,
-             "office": 0.7, "dining room": 0.6, "bathroom": 0.4, "laundry room": 0.3},
-             states=("open", "closed"), colors=("white",), similar=("mirror",),
-             elevation=0.9, urgency="medium"),
-    # --- bathroom ----------------------------------------------------------------------------------
-    Category("toilet", (0.4, 0.7, 0.75), "floor", {"bathroom": 1.0}, colors=("white",),
-             similar=("sink",)),
-    Category("bathtub", (1.6, 0.75, 0.55), "floor", {"bathroom": 0.6}, colors=("white",),
-             similar=("sink", "shower"), synonyms=("tub", "bath")),
-    Category("shower", (0.9, 0.9, 2.0), "floor", {"bathroom": 0.5}, tall=True, states=("on", "off"),
-             colors=("white", "gray"), similar=("bathtub",), urgency="medium"),
-    Category("towel", (0.5, 0.1, 0.7), "wall", {"bathroom": 0.9, "laundry room": 0.3}, colors=_FABRIC,
-             similar=("rug",), elevation=0.8),
-    Category("mirror", (0.6, 0.06, 0.8), "wall", {"bathroom": 0.9, "hallway": 0.4, "bedroom": 0.3},
-             colors=("gray",), similar=("window",), elevation=1.0),
-    Category("first aid kit", (0.3, 0.15, 0.2), "surface", {"bathroom": 0.35, "kitchen": 0.15},
-             colors=("red", "white", "green"), on=("cabinet", "kitchen counter"), similar=("toolbox",),
-             synonyms=("first-aid kit",), urgency="high", movable=True),
-    # --- office ------------------------------------------------------------------------------------
-    Category("desk", (1.3, 0.65, 0.75), "floor", {"office": 1.0, "bedroom": 0.3}, surface=True,
-             colors=_WOOD, similar=("dining table", "kitchen counter")),
-    Category("office chair", (0.6, 0.6, 1.0), "floor", {"office": 1.0}, colors=("black", "gray", "blue"),
-             similar=("chair", "armchair"), synonyms=("desk chair",)),
-    Category("laptop", (0.35, 0.25, 0.03), "surface", {"office": 0.8, "living room": 0.15, "bedroom": 0.2},
-             states=("open", "closed"), colors=("gray", "black", "white"), on=("desk", "coffee table",
-             "dining table", "bed"), similar=("book", "monitor"), movable=True, urgency="low",
-             synonyms=("notebook computer",)),
-    Category("monitor", (0.6, 0.2, 0.45), "surface", {"office": 0.8}, states=("on", "off"),
-             colors=("black", "gray"), on=("desk",), similar=("tv", "laptop"), synonyms=("computer screen",),
-             urgency="medium"),
-    Category("printer", (0.45, 0.4, 0.25), "surface", {"office": 0.5}, states=("on", "off"),
-             colors=("white", "black", "gray"), on=("desk", "cabinet"), similar=("microwave",),
-             urgency="low"),
-    Category("book", (0.2, 0.15, 0.04), "surface", {"office": 0.5, "living room": 0.4, "bedroom": 0.4},
-             count=(1, 3), colors=_SMALL, on=("desk", "coffee table", "nightstand", "dining table"),
-             similar=("laptop", "remote control")),
-    Category("backpack", (0.35, 0.25, 0.45), "floor", {"bedroom": 0.25, "hallway": 0.25, "office": 0.2},
-             colors=_SMALL, similar=("suitcase", "teddy bear"), synonyms=("bag",), movable=True),
-    # --- hallway -----------------------------------------------------------------------------------
-    Category("shoe rack", (0.9, 0.35, 0.6), "floor", {"hallway": 0.7}, colors=_WOOD,
-             similar=("bookshelf", "cabinet")),
-    Category("coat rack", (0.5, 0.5, 1.8), "floor", {"hallway": 0.5}, colors=("black", "brown"),
-             similar=("floor lamp",), synonyms=("coat stand",)),
-    Category("umbrella", (0.15, 0.15, 0.9), "floor", {"hallway": 0.3}, colors=_SMALL, similar=("guitar",),
-             movable=True),
-    Category("suitcase", (0.45, 0.3, 0.7), "floor", {"hallway": 0.15, "bedroom": 0.2},
-             colors=("black", "blue", "red", "gray"), similar=("backpack",), movable=True),
-    Category("smoke detector", (0.15, 0.15, 0.06), "ceiling", {"hallway": 0.6, "kitchen": 0.5,
-             "bedroom": 0.3, "living room": 0.3}, colors=("white",), similar=(), urgency="high",
-             synonyms=("smoke alarm",), elevation=2.4),
-    # --- laundry room ------------------------------------------------------------------------------
-    Category("washing machine", (0.6, 0.6, 0.85), "floor", {"laundry room": 1.0, "bathroom": 0.15},
-             states=("on", "off"), colors=("white", "gray"), similar=("dryer", "dishwasher"),
-             synonyms=("washer",), urgency="medium"),
-    Category("dryer", (0.6, 0.6, 0.85), "floor", {"laundry room": 0.7}, states=("on", "off"),
-             colors=("white", "gray"), similar=("washing machine",), synonyms=("tumble dryer",),
-             urgency="medium"),
-    Category("laundry basket", (0.5, 0.4, 0.5), "floor", {"laundry room": 0.8, "bedroom": 0.2,
-             "bathroom": 0.2}, colors=("white", "blue", "brown", "gray"), similar=("trash can",),
-             synonyms=("hamper",)),
-    Category("ironing board", (1.2, 0.35, 0.9), "floor", {"laundry room": 0.4}, colors=("white", "blue"),
-             similar=("desk",)),
-    Category("iron", (0.25, 0.12, 0.15), "surface", {"laundry room": 0.5}, states=("on", "off"),
-             colors=("white", "blue"), on=("ironing board", "cabinet"), similar=("kettle",),
-             urgency="high"),
-    Category("vacuum cleaner", (0.35, 0.35, 1.0), "floor", {"hallway": 0.25, "laundry room": 0.25,
-             "living room": 0.1, "bedroom": 0.1, "office": 0.1}, colors=("red", "gray", "purple", "yellow"),
-             similar=("fan", "trash can"), synonyms=("vacuum", "hoover"), movable=True),
-    Category("toolbox", (0.45, 0.25, 0.25), "floor", {"laundry room": 0.3, "hallway": 0.1},
-             colors=("red", "black", "yellow"), similar=("first aid kit", "suitcase"), movable=True),
-)
+    ``user`` names the categories a user's file added; of those, ``in_houses`` the ones its file lets
+    into generated houses (the others only name things, e.g. for a dataset the user wrote).
+    ``digest`` identifies the whole table (categories, priors, order) for run manifests.
+    """
 
-CATEGORIES: dict[str, Category] = {c.name: c for c in _ALL}
+    categories: Mapping[str, Category]
+    room_types: tuple[str, ...]
+    colors: tuple[str, ...]
+    state_pairs: tuple[tuple[str, str], ...]
+    user: frozenset[str] = frozenset()
+    in_houses: frozenset[str] = frozenset()
+    sources: tuple[str, ...] = ()
+    digest: str = ""
+
+    def category(self, name: str) -> Category:
+        try:
+            return self.categories[name]
+        except KeyError:
+            raise UnknownNameError("object category", name, self.categories) from None
+
+    def world_categories(self) -> tuple[Category, ...]:
+        """The categories generated houses are drawn from: the built-in ones and the user's ``in_houses``."""
+        return tuple(c for n, c in self.categories.items() if n not in self.user or n in self.in_houses)
+
+    def opposite_state(self, state: str) -> str:
+        for a, b in self.state_pairs:
+            if state == a:
+                return b
+            if state == b:
+                return a
+        raise UnknownNameError("state", state, [s for pair in self.state_pairs for s in pair])
+
+    @property
+    def is_builtin(self) -> bool:
+        return not self.user
+
+
+# ================================================================================================ loading
+_FIELDS = frozenset({"kind", "size", "placement", "rooms", "count", "states", "colors", "on", "surface", "tall",
+                     "movable", "similar", "synonyms", "urgency", "plural", "elevation", "extra"})
+_USER_FIELDS = _FIELDS | {"name", "in_houses"}
+_PLAIN_WORDS = re.compile(r"^[a-z0-9][a-z0-9 '\-]*[a-z0-9]$|^[a-z0-9]$")
+_MAX_SIZE_M = 50.0
+_MAX_COUNT = 50
+
+
+def _fail(where: str, entry: str, fld: str, reason: str) -> VocabularyError:
+    return VocabularyError(where, entry, fld, reason)
+
+
+def _words(value: Any, where: str, entry: str, fld: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise _fail(where, entry, fld, f"must be a list of strings, got {value!r:.60}")
+    return tuple(value)
+
+
+def _number(value: Any, where: str, entry: str, fld: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise _fail(where, entry, fld, f"must be a finite number, got {value!r:.60}")
+    return float(value)
+
+
+def _category(name: str, raw: Any, where: str, room_types: tuple[str, ...], colors: tuple[str, ...],
+              states: frozenset[str], allowed: frozenset[str]) -> Category:
+    """One entry checked field by field; the first problem found is raised naming the field."""
+    entry = f"category {name!r}"
+    if not isinstance(raw, dict):
+        raise _fail(where, entry, "", "must be a table of fields")
+    unknown = sorted(set(raw) - allowed)
+    if unknown:
+        raise _fail(where, entry, unknown[0], f"unknown field (known: {', '.join(sorted(allowed))})")
+    if not _PLAIN_WORDS.match(name):
+        raise _fail(where, entry, "name", "must be plain lower-case words (letters, digits, spaces, ' and -)")
+    for required in ("size", "placement", "rooms"):
+        if required not in raw:
+            what = {"size": "[x, y, height] in metres", "placement": f"one of {', '.join(PLACEMENTS)}",
+                    "rooms": "a table room type -> prior in [0, 1] (may be empty)"}[required]
+            raise _fail(where, entry, required, f"missing: every category needs a {required} ({what})")
+    size = raw["size"]
+    if not isinstance(size, list) or len(size) != 3:
+        raise _fail(where, entry, "size", f"must be [x, y, height] in metres, got {size!r:.60}")
+    dims = tuple(_number(v, where, entry, "size") for v in size)
+    if not all(0.0 < v <= _MAX_SIZE_M for v in dims):
+        raise _fail(where, entry, "size", f"each length must be in (0, {_MAX_SIZE_M:g}] metres, got {list(dims)}")
+    placement = raw["placement"]
+    if placement not in PLACEMENTS:
+        raise _fail(where, entry, "placement", f"must be one of {', '.join(PLACEMENTS)}, got {placement!r:.60}")
+    kind = raw.get("kind", "object")
+    if kind not in KINDS:
+        raise _fail(where, entry, "kind", f"must be one of {', '.join(KINDS)}, got {kind!r:.60}")
+    rooms_raw = raw["rooms"]
+    if not isinstance(rooms_raw, dict):
+        raise _fail(where, entry, "rooms", "must be a table room type -> prior in [0, 1]")
+    rooms: dict[str, float] = {}
+    for room, p in rooms_raw.items():
+        if room not in room_types:
+            raise _fail(where, entry, f"rooms.{room}", f"unknown room type {room!r} (known: {', '.join(room_types)})")
+        prior = _number(p, where, entry, f"rooms.{room}")
+        if not 0.0 <= prior <= 1.0:
+            raise _fail(where, entry, f"rooms.{room}", f"prior must be in [0, 1], got {prior:g}")
+        rooms[room] = prior
+    count = raw.get("count", [1, 1])
+    if (not isinstance(count, list) or len(count) != 2 or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                               for v in count)
+            or not 1 <= count[0] <= count[1] <= _MAX_COUNT):
+        raise _fail(where, entry, "count", f"must be [min, max] with 1 <= min <= max <= {_MAX_COUNT}, got {count!r:.60}")
+    st = _words(raw.get("states", []), where, entry, "states")
+    bad = [s for s in st if s not in states]
+    if bad:
+        raise _fail(where, entry, "states", f"unknown state {bad[0]!r} (known: {', '.join(sorted(states))})")
+    col = _words(raw.get("colors", []), where, entry, "colors")
+    bad = [c for c in col if c not in colors]
+    if bad:
+        raise _fail(where, entry, "colors", f"unknown colour {bad[0]!r} (known: {', '.join(colors)})")
+    on = _words(raw.get("on", []), where, entry, "on")
+    if placement == "surface" and not on:
+        raise _fail(where, entry, "on", "a category placed on a surface needs the categories it stands on")
+    flags = {}
+    for flag in ("surface", "tall", "movable", "in_houses"):
+        v = raw.get(flag, False)
+        if not isinstance(v, bool):
+            raise _fail(where, entry, flag, f"must be true or false, got {v!r:.60}")
+        flags[flag] = v
+    similar = _words(raw.get("similar", []), where, entry, "similar")
+    synonyms = _words(raw.get("synonyms", []), where, entry, "synonyms")
+    for s in synonyms:
+        if not _PLAIN_WORDS.match(s):
+            raise _fail(where, entry, "synonyms", f"{s!r} is not plain lower-case words")
+    urgency = raw.get("urgency", "low")
+    if urgency not in _URGENCIES:
+        raise _fail(where, entry, "urgency", f"must be one of {', '.join(_URGENCIES)}, got {urgency!r:.60}")
+    plural = raw.get("plural", "")
+    if not isinstance(plural, str) or (plural and not _PLAIN_WORDS.match(plural)):
+        raise _fail(where, entry, "plural", f"must be plain lower-case words, got {plural!r:.60}")
+    elevation = _number(raw.get("elevation", 0.0), where, entry, "elevation")
+    if not 0.0 <= elevation <= _MAX_SIZE_M:
+        raise _fail(where, entry, "elevation", f"must be in [0, {_MAX_SIZE_M:g}] metres, got {elevation:g}")
+    extra = raw.get("extra", {})
+    if not isinstance(extra, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in extra.items()):
+        raise _fail(where, entry, "extra", "must be a table of strings")
+    return Category(name=name, size=dims, placement=placement, rooms=rooms, count=(count[0], count[1]), states=st,
+                    colors=col, on=on, surface=flags["surface"], tall=flags["tall"], movable=flags["movable"],
+                    similar=similar, synonyms=synonyms, urgency=urgency, plural=plural, elevation=elevation,
+                    extra=dict(extra), kind=kind)
+
+
+def _entries(data: Any, where: str) -> list[tuple[str, Any]]:
+    """(name, fields) of each category: ``[category.NAME]`` tables or ``[[category]]`` with a ``name``."""
+    if not isinstance(data, dict):
+        raise _fail(where, "", "", "must be a TOML document")
+    unknown = sorted(set(data) - {"category", "room_types", "colors", "state_pairs"})
+    if unknown:
+        raise _fail(where, "", unknown[0], "unknown top-level key (known: category, room_types, colors, state_pairs)")
+    raw = data.get("category", {})
+    if isinstance(raw, dict):
+        return list(raw.items())
+    if not isinstance(raw, list):
+        raise _fail(where, "", "category", "must be [category.NAME] tables or [[category]] entries")
+    out, seen = [], set()
+    for i, entry in enumerate(raw):
+        name = entry.get("name") if isinstance(entry, dict) else None
+        if not isinstance(name, str) or not name:
+            raise _fail(where, f"category #{i + 1}", "name", "missing: every [[category]] entry needs a name")
+        if name in seen:
+            raise _fail(where, f"category {name!r}", "name", f"duplicate name {name!r} in this file")
+        seen.add(name)
+        out.append((name, {k: v for k, v in entry.items() if k != "name"}))
+    return out
+
+
+def _check_references(cats: Mapping[str, Category], names: list[str], where: str) -> None:
+    """``on`` supports and ``similar`` labels name known categories; no synonym is another's name."""
+    for name in names:
+        c = cats[name]
+        entry = f"category {name!r}"
+        for fld, refs in (("on", c.on), ("similar", c.similar)):
+            bad = [r for r in refs if r not in cats or r == name]
+            if bad:
+                raise _fail(where, entry, fld, f"{bad[0]!r} is not another category of the vocabulary")
+        clash = [s for s in c.synonyms if s in cats and s != name]
+        if clash:
+            raise _fail(where, entry, "synonyms", f"{clash[0]!r} is the name of another category")
+
+
+def _digest(cats: Mapping[str, Category], room_types: tuple[str, ...], colors: tuple[str, ...],
+            pairs: tuple[tuple[str, str], ...], in_houses: frozenset[str]) -> str:
+    rows = [[c.name, c.kind, list(c.size), c.placement, sorted(c.rooms.items()), list(c.count), list(c.states),
+             list(c.colors), list(c.on), c.surface, c.tall, c.movable, list(c.similar), list(c.synonyms), c.urgency,
+             c.plural, c.elevation, sorted(c.extra.items()), c.name in in_houses] for c in cats.values()]
+    blob = json.dumps([list(room_types), list(colors), [list(p) for p in pairs], rows], separators=(",", ":"))
+    return "sha256:" + hashlib.sha256(blob.encode()).hexdigest()
+
+
+def parse_vocabulary(data: Any, where: str, base: Vocabulary | None = None) -> Vocabulary:
+    """A vocabulary from a parsed TOML document; with ``base``, the document adds categories to it
+    (a user's file: no room types, colours or states of its own, no name that ``base`` has)."""
+    if base is None:
+        room_types = tuple(_words(data.get("room_types", []), where, "", "room_types"))
+        colors = tuple(_words(data.get("colors", []), where, "", "colors"))
+        pairs_raw = data.get("state_pairs", [])
+        if not isinstance(pairs_raw, list) or not all(isinstance(p, list) and len(p) == 2 for p in pairs_raw):
+            raise _fail(where, "", "state_pairs", "must be a list of [state, opposite] pairs")
+        pairs = tuple((str(a), str(b)) for a, b in pairs_raw)
+        if not room_types:
+            raise _fail(where, "", "room_types", "missing: the built-in vocabulary lists its room types")
+        allowed = _FIELDS
+    else:
+        for key in ("room_types", "colors", "state_pairs"):
+            if key in data:
+                raise _fail(where, "", key, "a user's vocabulary adds categories only; room types, colours and "
+                                            "states are the built-in ones")
+        room_types, colors, pairs = base.room_types, base.colors, base.state_pairs
+        allowed = _USER_FIELDS
+    states = frozenset(s for p in pairs for s in p)
+    cats: dict[str, Category] = dict(base.categories) if base is not None else {}
+    added, in_houses = [], set()
+    for name, raw in _entries(data, where):
+        if name in cats:
+            raise _fail(where, f"category {name!r}", "name",
+                        f"duplicate name: {name!r} is already a category of the built-in vocabulary")
+        cats[name] = _category(name, raw, where, room_types, colors, states, allowed)
+        added.append(name)
+        if base is not None and raw.get("in_houses", False):
+            in_houses.add(name)
+    if not added:
+        raise _fail(where, "", "category", "no categories: the file adds none")
+    _check_references(cats, added, where)
+    user = (base.user if base else frozenset()) | (frozenset(added) if base is not None else frozenset())
+    houses = (base.in_houses if base else frozenset()) | frozenset(in_houses)
+    sources = (*(base.sources if base else ()), where)
+    return Vocabulary(categories=MappingProxyType(cats), room_types=room_types, colors=colors, state_pairs=pairs,
+                      user=user, in_houses=houses, sources=sources,
+                      digest=_digest(cats, room_types, colors, pairs, houses))
+
+
+def _read_toml(path: Path, where: str) -> Any:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise _fail(where, "", "", f"cannot read the file: {exc.strerror or exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise _fail(where, "", "", f"not valid TOML: {exc}") from exc
+
+
+@functools.cache
+def builtin_vocabulary() -> Vocabulary:
+    """The built-in household vocabulary (``coneqsa/data/household.toml``), loaded and validated once."""
+    ref = resources.files("coneqsa") / "data" / "household.toml"
+    with resources.as_file(ref) as path:
+        return parse_vocabulary(_read_toml(Path(path), "household.toml"), "household.toml")
+
+
+def load_vocabulary(path: str | Path | None, base: Vocabulary | None = None) -> Vocabulary:
+    """The built-in vocabulary (or ``base``) with a user's file of extra categories added; ``None``: unchanged.
+
+    Errors are one line naming the file, the entry and the field (``VocabularyError``)."""
+    start = base if base is not None else builtin_vocabulary()
+    if path is None:
+        return start
+    p = Path(path)
+    return parse_vocabulary(_read_toml(p, str(p)), str(p), base=start)
+
+
+# ================================================================================================ names
+_BUILTIN = builtin_vocabulary()
+ROOM_TYPES: tuple[str, ...] = _BUILTIN.room_types
+COLORS: tuple[str, ...] = _BUILTIN.colors
+#: Binary states; a question "Is the X on?" has the other member of its pair as the alternative.
+STATE_PAIRS: tuple[tuple[str, str], ...] = _BUILTIN.state_pairs
+#: The built-in categories by name (read-only), in the data file's order.
+CATEGORIES: Mapping[str, Category] = _BUILTIN.categories
+
+
+def opposite_state(state: str) -> str:
+    return _BUILTIN.opposite_state(state)
 
 
 def category(name: str) -> Category:
     """The category named ``name``; an unknown name lists the known ones."""
-    try:
-        return CATEGORIES[name]
-    except KeyError:
-        raise UnknownNameError("object category", name, CATEGORIES) from None
+    return _BUILTIN.category(name)
 
 
 def category_names() -> tuple[str, ...]:

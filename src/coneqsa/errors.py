@@ -6,7 +6,8 @@ Every error the package raises on purpose is a ``ConEQsAError``::
     ├── ValidationError          bad input: a dataset, scene spec, question or message
     │   ├── DatasetError         a CAEQs dataset file (carries every problem found)
     │   ├── SceneSpecError       a built-in simulator scene spec
-    │   └── MessageError         a bus message or episode-log line
+    │   ├── MessageError         a bus message or episode-log line
+    │   └── VocabularyError      a vocabulary file (the built-in one or a user's): file, entry, field
     ├── NavigationError          no collision-free path, or a pose off the navigation grid
     ├── DependencyCycleError     a question dependency would close a cycle in the DAG
     ├── UnknownNameError         a method, backend or category name that does not exist
@@ -42,6 +43,7 @@ __all__ = [
     "SceneSpecError",
     "UnknownNameError",
     "ValidationError",
+    "VocabularyError",
     "shown",
     "writing",
 ]
@@ -96,6 +98,19 @@ class SceneSpecError(ValidationError):
 
 class MessageError(ValidationError):
     """A bus message or an episode-log line is malformed."""
+
+
+class VocabularyError(ValidationError):
+    """A vocabulary file is malformed: one line naming the file, the entry and the field."""
+
+    def __init__(self, path: str, entry: str, field: str, reason: str) -> None:
+        self.path, self.entry, self.field, self.reason = path, entry, field, reason
+        where = ": ".join(x for x in (path, entry, field) if x)
+        ValidationError.__init__(self, f"{where}: {reason}")
+        self.problems = (Problem(path, f"{entry}.{field}" if entry and field else entry or field, reason),)
+
+    def __reduce__(self) -> tuple[type[VocabularyError], tuple[str, str, str, str]]:
+        return type(self), (self.path, self.entry, self.field, self.reason)
 
 
 class ConformanceError(ConEQsAError):
