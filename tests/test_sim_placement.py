@@ -17,7 +17,7 @@ ROOMS = [RoomSpec(id=t.replace(" ", "_"), type=t, name=t, rect=(0.0, 0.0, 4.0, 4
 
 def test_house_priors_vary_round_the_catalog_and_keep_fixtures():
     cfg = SceneGenConfig()
-    draws = [house_priors(np.random.default_rng(s), cfg) for s in range(400)]
+    draws = [house_priors(s, cfg) for s in range(400)]
     kettle = np.array([d["kettle"]["kitchen"] for d in draws])
     # Beta(k p, k (1 - p)) has mean p and sd sqrt(p (1 - p) / (k + 1)) = 0.23 here; the mean of 400
     # draws has sd 0.011, so 0.05 is more than four of them.
@@ -30,10 +30,10 @@ def test_house_priors_vary_round_the_catalog_and_keep_fixtures():
 def test_room_inventory_follows_the_house_priors_it_is_given():
     cfg = SceneGenConfig()
     room = ROOMS[0]
-    never = {name: {t: 0.0 for t in row} for name, row in house_priors(np.random.default_rng(0), cfg).items()}
-    assert room_inventory(np.random.default_rng(1), cfg, room, never) == []
+    never = {name: {t: 0.0 for t in row} for name, row in house_priors(0, cfg).items()}
+    assert room_inventory(1, cfg, room, never) == []
     always = {name: {t: 1.0 for t in row} for name, row in never.items()}
-    names = {c.name for c in room_inventory(np.random.default_rng(1), cfg, room, always)}
+    names = {c.name for c in room_inventory(1, cfg, room, always)}
     assert names == {name for name, cat in CATEGORIES.items() if "kitchen" in cat.rooms}
 
 

@@ -38,7 +38,9 @@ def _point_rect(x: float, y: float, r) -> float:
 
 
 def _floor(spec: SceneSpec) -> list[ObjectSpec]:
-    return [o for o in spec.objects if o.elevation == 0.0 and o.on is None]
+    """What stands on the floor; the floor itself (a slab under everything) is not among it."""
+    return [o for o in spec.objects if o.elevation == 0.0 and o.on is None
+            and CATEGORIES[o.category].placement != "cover"]
 
 
 def _shared_segment(a: RoomSpec, b: RoomSpec):

@@ -5,7 +5,10 @@ Floor objects never overlap, keep the floor in front of every door clear (``door
 (checked on a grid of ``nav_cell`` for a robot of ``robot_radius``); arranged groups keep together
 (chairs round the dining table, nightstands beside the bed, coffee table before the sofa, office chair
 at the desk). Surface objects stand inside the footprint of a support of an allowed category, wall
-objects hang on a wall outside every door opening, ceiling objects stay below the ceiling. Lengths are
+objects hang on a wall outside every door opening (windows and exterior doors on an outside wall),
+ceiling objects stay below the ceiling; the floor ("cover") is a slab over the room and a wall ("lining")
+a thin slab over the room's longest stretch of wall without a door, clear of the floor so that it blocks
+no path; both are placed last and collide with nothing. Lengths are
 rounded to centimetres so that ``dump_scene`` round-trips byte for byte. What a room holds is decided
 before (``coneqsa.sim.placement``).
 """
@@ -18,7 +21,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy import ndimage
 
-from coneqsa.catalog import CATEGORIES, Category
+from coneqsa.catalog import Category, Vocabulary, builtin_vocabulary
 from coneqsa.sim.boxes import (
     OPPOSITE,
     Box,
@@ -63,8 +66,10 @@ class Furnisher:
     """
 
     def __init__(self, rng: np.random.Generator, cfg: SceneGenConfig, room: RoomSpec, doors: list[DoorSpec],
-                 house: Rect, counters: dict[str, int], inventory: Sequence[Category]) -> None:
+                 house: Rect, counters: dict[str, int], inventory: Sequence[Category],
+                 vocabulary: Vocabulary | None = None) -> None:
         self.rng, self.cfg, self.room, self.doors, self.house = rng, cfg, room, doors, house
+        self.vocab = vocabulary if vocabulary is not None else builtin_vocabulary()
         self.inventory = tuple(inventory)
         self.counters = counters
         self.placed: list[tuple[str, Box]] = []
@@ -84,6 +89,7 @@ class Furnisher:
         self.cover = 0.0
         self.cover_limit = cfg.max_floor_cover
         self.shrink = False
+        self.surfaces: list[tuple[str, Box]] = []  # floor and wall slabs: seen, never in the way
 
     # ---------------------------------------------------------------------------- geometry
     def _walls(self) -> list[Wall]:
@@ -429,11 +435,12 @@ class Furnisher:
     def _on_wall(self, cat: Category) -> bool:
         a, d, h = self._size(cat)
         elevation = r2(max(0.0, min(cat.elevation, self.cfg.wall_height - h)))
+        pad = self.cfg.door_radius if elevation < _FLAT else 0.1  # a door leaf at floor level keeps doors clear
         spans = []
         for w in self.walls:
-            if cat.name == "window" and not w.exterior:
+            if (cat.name == "window" or cat.extra.get("exterior") == "yes") and not w.exterior:
                 continue
-            holes = [(lo - 0.1, hi + 0.1) for lo, hi in w.openings]
+            holes = [(lo - pad, hi + pad) for lo, hi in w.openings]
             spans.extend((w, lo, hi) for lo, hi in cut_span((w.lo, w.hi), holes) if hi - lo >= a + 2 * self.gap)
         if not spans:
             return False
@@ -444,6 +451,9 @@ class Furnisher:
             if t is None:
                 continue
             box = self._wall_box(cat.name, w, t, self.gap, (a, d, h), elevation=elevation)
+            if elevation < _FLAT and any(point_rect_distance(*dr.center, box.rect) < self.cfg.door_radius
+                                         for dr in self.doors):
+                continue
             if inside(box.rect, self.room.rect) and self._clear_3d(box):
                 self._accept([box])
                 return True
@@ -462,6 +472,35 @@ class Furnisher:
                 self._accept([box])
                 return True
         return False
+
+    def _cover(self, cat: Category) -> None:
+        """A slab ``cat.size[2]`` high over the room's floor inside its walls."""
+        x0, y0, x1, y1 = self.room.rect
+        g = ceil2(self.gap)
+        h = max(0.01, r2(min(cat.size[2], self.cfg.wall_height)))
+        self._accept_surface(self._box(cat.name, (x0 + x1) / 2, (y0 + y1) / 2, r2(x1 - x0 - 2 * g),
+                                       r2(y1 - y0 - 2 * g), h))
+
+    def _lining(self, cat: Category) -> None:
+        """A slab ``cat.size[1]`` thick over the longest stretch of this room's walls without a door,
+        from just above the floor (so it blocks no path) to just below the ceiling."""
+        spans = [(b - a, w, a, b) for w in self.walls for a, b in cut_span((w.lo, w.hi), w.openings)]
+        spans = [s for s in spans if s[0] > 2 * self.gap + 0.1]
+        if not spans:
+            return
+        _, wall, a, b = max(spans, key=lambda s: (round(s[0], 6), -s[1].side))
+        lo, hi = ceil2(a + self.gap), floor2(b - self.gap)
+        elevation = 0.06
+        height = r2(self.cfg.wall_height - 2 * elevation)
+        depth = max(0.01, r2(cat.size[1]))
+        t = r2((lo + hi) / 2)
+        box = self._wall_box(cat.name, wall, t, self.gap, (r2(hi - lo), depth, height), elevation=elevation)
+        self._accept_surface(box)
+
+    def _accept_surface(self, box: Box) -> None:
+        n = self.counters.get(box.category, 0) + 1
+        self.counters[box.category] = n
+        self.surfaces.append((f"{box.category.replace(' ', '_')}_{n}", box))
 
     # ---------------------------------------------------------------------------- the room
     def furnish(self) -> list[ObjectSpec]:
@@ -520,11 +559,11 @@ class Furnisher:
         for cat in sorted(leftovers + [c for c in loose if not essential(c)], key=area):
             self._floor_piece(cat)
         for placement, put in (("surface", self._on_support), ("wall", self._on_wall),
-                               ("ceiling", self._on_ceiling)):
+                               ("ceiling", self._on_ceiling), ("cover", self._cover), ("lining", self._lining)):
             for cat in todo:
                 if cat.placement == placement:
                     put(cat)
-        return [self._spec(oid, b) for oid, b in self.placed]
+        return [self._spec(oid, b) for oid, b in self.placed + self.surfaces]
 
     def _floor_piece(self, cat: Category) -> bool:
         if cat.name in _CENTRED or cat.name == "office chair":
@@ -532,7 +571,7 @@ class Furnisher:
         return self._against_wall(cat)
 
     def _spec(self, oid: str, b: Box) -> ObjectSpec:
-        cat = CATEGORIES[b.category]
+        cat = self.vocab.categories[b.category]
         state = str(cat.states[int(self.rng.integers(len(cat.states)))]) if cat.states else None
         color = str(cat.colors[int(self.rng.integers(len(cat.colors)))]) if cat.colors else None
         return ObjectSpec(id=oid, category=b.category, room=self.room.id, position=(b.cx, b.cy),
