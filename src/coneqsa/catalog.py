@@ -197,7 +197,8 @@ def _category(name: str, raw: Any, where: str, room_types: tuple[str, ...], colo
     if (not isinstance(count, list) or len(count) != 2 or not all(isinstance(v, int) and not isinstance(v, bool)
                                                                for v in count)
             or not 1 <= count[0] <= count[1] <= _MAX_COUNT):
-        raise _fail(where, entry, "count", f"must be [min, max] with 1 <= min <= max <= {_MAX_COUNT}, got {count!r:.60}")
+        raise _fail(where, entry, "count",
+                    f"must be [min, max] with 1 <= min <= max <= {_MAX_COUNT}, got {count!r:.60}")
     st = _words(raw.get("states", []), where, entry, "states")
     bad = [s for s in st if s not in states]
     if bad:

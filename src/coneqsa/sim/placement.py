@@ -52,8 +52,8 @@ def is_portable(cat: Category) -> bool:
     category every room of some type has), not on a wall or ceiling, and at most ``0.5 m2`` of floor;
     never a hazard, a surface or a fixture."""
     fixture = max(cat.rooms.values(), default=0.0) >= 1.0
-    return (cat.kind in ("object", "light") and cat.placement in ("floor", "surface") and not cat.surface and not fixture
-            and cat.size[0] * cat.size[1] <= _PORTABLE_AREA_M2)
+    return (cat.kind in ("object", "light") and cat.placement in ("floor", "surface") and not cat.surface
+            and not fixture and cat.size[0] * cat.size[1] <= _PORTABLE_AREA_M2)
 
 
 def house_priors(key: int, cfg: SceneGenConfig, vocabulary: Vocabulary | None = None) -> HousePriors:
