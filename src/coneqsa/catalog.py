@@ -88,7 +88,7 @@ class Category:
         return self.plural or (self.name + "s")
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Vocabulary:
     """The categories in use, with the room types, colours and state pairs they are written in.
 
@@ -105,6 +105,12 @@ class Vocabulary:
     in_houses: frozenset[str] = frozenset()
     sources: tuple[str, ...] = ()
     digest: str = ""
+
+    def __eq__(self, other: object) -> bool:  # the digest covers every field that matters
+        return isinstance(other, Vocabulary) and other.digest == self.digest
+
+    def __hash__(self) -> int:
+        return hash(self.digest)
 
     def category(self, name: str) -> Category:
         try:
@@ -127,6 +133,14 @@ class Vocabulary:
     @property
     def is_builtin(self) -> bool:
         return not self.user
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:  # a mapping proxy does not pickle; its dict does
+        return _rebuild, (dict(self.categories), self.room_types, self.colors, self.state_pairs, self.user,
+                          self.in_houses, self.sources, self.digest)
+
+
+def _rebuild(categories: dict[str, Category], *rest: Any) -> Vocabulary:
+    return Vocabulary(MappingProxyType(categories), *rest)
 
 
 # ================================================================================================ loading

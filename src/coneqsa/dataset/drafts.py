@@ -8,12 +8,12 @@ id and an arrival time. Everything here reads the scene spec: generator-side, ne
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, STATE_PAIRS
+from coneqsa.catalog import Category, Vocabulary, builtin_vocabulary
 from coneqsa.dataset.slots import Cell
 from coneqsa.dataset.templates import Template, state_phrase, state_subject, templates_for
 from coneqsa.sim.spec import ObjectSpec, RoomSpec, SceneSpec
@@ -36,9 +36,8 @@ _NEAR_GAP = 1.5
 
 
 # ============================================================================================ scene facts
-def _plausible(category: str, room: RoomSpec) -> bool:
-    """Whether a person would expect a ``category`` object in ``room`` (its prior there is > 0)."""
-    cat = CATEGORIES[category]
+def _plausible(cat: Category, room: RoomSpec) -> bool:
+    """Whether a person would expect a ``cat`` object in ``room`` (its prior there is > 0)."""
     return cat.rooms.get(room.type, 0.0) > 0 or cat.extra.get("room_name") == room.name
 
 
@@ -51,16 +50,23 @@ def _gap(a: ObjectSpec, b: ObjectSpec) -> float:
     return math.hypot(dx, dy)
 
 
-def _stands_on_floor(o: ObjectSpec) -> bool:
-    cat = CATEGORIES.get(o.category)
+def _stands_on_floor(cats: Mapping[str, Category], o: ObjectSpec) -> bool:
+    cat = cats.get(o.category)
     return cat is not None and cat.placement == "floor" and o.on is None and o.height > 0.05
 
 
 class Facts:
-    """What the scene spec says, indexed for asking questions about it."""
+    """What the scene spec says, indexed for asking questions about it, in the words of ``vocabulary``.
 
-    def __init__(self, spec: SceneSpec) -> None:
+    ``pool`` is what distractors are drawn from: the built-in categories and the user's that this house
+    holds, so that a category a user adds changes no question of a house without one."""
+
+    def __init__(self, spec: SceneSpec, vocabulary: Vocabulary | None = None) -> None:
         self.spec = spec
+        self.vocab = vocabulary if vocabulary is not None else builtin_vocabulary()
+        self.cats = self.vocab.categories
+        held = {o.category for o in spec.objects}
+        self.pool: dict[str, Category] = {n: c for n, c in self.cats.items() if n not in self.vocab.user or n in held}
         self.rooms = {r.id: r for r in spec.rooms}
         self.by_id = {o.id: o for o in spec.objects}
         self.by_cat: dict[str, list[ObjectSpec]] = {}
@@ -127,7 +133,7 @@ def _exists_room(facts: Facts, t: Template, rng: np.random.Generator) -> Iterato
             if not t.suits(cat, room.name):
                 continue
             objs = facts.by_room_cat.get((room.id, cat), [])
-            if objs or _plausible(cat, room):
+            if objs or (cat in facts.pool and _plausible(facts.cats[cat], room)):
                 yield Draft(t, {"obj": cat, "room": room.name}, _yes_no(bool(objs)), "yes_no", (cat,),
                              (room.id,), tuple(o.id for o in objs), ("exists", cat, room.id),
                              scope=(cat, room.id))
@@ -136,34 +142,36 @@ def _exists_room(facts: Facts, t: Template, rng: np.random.Generator) -> Iterato
 def _exists_house(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for cat in t.subjects:
         objs = facts.by_cat.get(cat, [])
-        if objs or any(_plausible(cat, r) for r in facts.spec.rooms):
+        if objs or (cat in facts.pool and any(_plausible(facts.cats[cat], r) for r in facts.spec.rooms)):
             yield Draft(t, {"obj": cat}, _yes_no(bool(objs)), "yes_no", (cat,),
                          tuple(sorted({o.room for o in objs})), tuple(o.id for o in objs),
                          ("exists", cat, ""))
 
 
 def _count_weight(n: int) -> float:
-    return 3.0 if n >= 2 else 1.0
+    """Counts of three or more are favoured: a quarter of the answers must be able to stand fourth among
+    four ascending counts, and the larger vocabulary offers many things there are one or two of."""
+    return 6.0 if n >= 3 else 3.0 if n == 2 else 1.0
 
 
-def _countable(category: str, n: int) -> bool:
+def _countable(cat: Category, n: int) -> bool:
     """Worth counting: several are here, or the category comes in numbers (chairs, cups, books)."""
-    return n >= 2 or CATEGORIES[category].count[1] >= 2
+    return n >= 2 or cat.count[1] >= 2
 
 
 def _count_room(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for (room_id, cat), objs in facts.by_room_cat.items():
         room = facts.rooms[room_id]
-        if t.suits(cat, room.name) and _countable(cat, len(objs)):
-            yield Draft(t, {"objs": CATEGORIES[cat].plural_name, "room": room.name}, str(len(objs)), "count",
+        if t.suits(cat, room.name) and _countable(facts.cats[cat], len(objs)):
+            yield Draft(t, {"objs": facts.cats[cat].plural_name, "room": room.name}, str(len(objs)), "count",
                          (cat,), (room_id,), tuple(o.id for o in objs), ("count", cat),
                          weight=_count_weight(len(objs)), scope=(cat, room_id))
 
 
 def _count_house(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for cat, objs in facts.by_cat.items():
-        if t.suits(cat) and _countable(cat, len(objs)):
-            yield Draft(t, {"objs": CATEGORIES[cat].plural_name}, str(len(objs)), "count", (cat,),
+        if t.suits(cat) and _countable(facts.cats[cat], len(objs)):
+            yield Draft(t, {"objs": facts.cats[cat].plural_name}, str(len(objs)), "count", (cat,),
                          tuple(sorted({o.room for o in objs})), tuple(o.id for o in objs), ("count", cat),
                          weight=_count_weight(len(objs)))
 
@@ -175,20 +183,20 @@ def _count_group(facts: Facts, t: Template, rng: np.random.Generator) -> Iterato
         if anchor is None or anchor_ref is None:
             continue
         for cat in sorted({m.category for m in members}):
-            if cat == anchor.category or not t.suits(cat) or CATEGORIES[cat].count[1] < 2:
+            if cat == anchor.category or not t.suits(cat) or facts.cats[cat].count[1] < 2:
                 continue
             objs = [m for m in members if m.category == cat]
-            yield Draft(t, {"objs": CATEGORIES[cat].plural_name, "anchor": anchor_ref}, str(len(objs)),
+            yield Draft(t, {"objs": facts.cats[cat].plural_name, "anchor": anchor_ref}, str(len(objs)),
                          "count", (cat, anchor.category), (anchor.room,), tuple(o.id for o in objs),
                          ("count", cat), weight=_count_weight(len(objs)) * 2)
 
 
-def _active_state(state: str) -> str:
-    return next(pair[0] for pair in STATE_PAIRS if state in pair)
+def _active_state(pairs: Sequence[tuple[str, str]], state: str) -> str:
+    return next(pair[0] for pair in pairs if state in pair)
 
 
-def _other_state(state: str) -> str:
-    pair = next(p for p in STATE_PAIRS if state in p)
+def _other_state(pairs: Sequence[tuple[str, str]], state: str) -> str:
+    pair = next(p for p in pairs if state in p)
     return pair[1] if state == pair[0] else pair[0]
 
 
@@ -198,7 +206,9 @@ def _state(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draf
         ref = facts.ref(o)
         if o.state is None or ref is None or not t.suits(o.category, facts.room_name(o)):
             continue
-        asked = _active_state(o.state) if always_active or rng.random() < 0.5 else _other_state(_active_state(o.state))
+        pairs = facts.vocab.state_pairs
+        active = _active_state(pairs, o.state)
+        asked = active if always_active or rng.random() < 0.5 else _other_state(pairs, active)
         slots = {"obj": state_subject(o.category, ref, asked), "state": state_phrase(o.category, asked)}
         yield Draft(t, slots, _yes_no(o.state == asked),
                      "yes_no", (o.category,), (o.room,), (o.id,), ("state", o.id), subject=o.id)
@@ -209,15 +219,15 @@ def _color(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draf
         ref = facts.ref(o)
         if o.color is None or ref is None or not t.suits(o.category, facts.room_name(o)):
             continue
-        own = tuple(c for c in CATEGORIES[o.category].colors if c != o.color)
-        rest = tuple(c for c in COLORS if c != o.color and c not in own)
+        own = tuple(c for c in facts.cats[o.category].colors if c != o.color)
+        rest = tuple(c for c in facts.vocab.colors if c != o.color and c not in own)
         yield Draft(t, {"obj": ref}, o.color, "pick", (o.category,), (o.room,), (o.id,), ("color", o.id),
                      subject=o.id, pool=(own, rest))
 
 
 def _where(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     names = [r.name for r in facts.spec.rooms]
-    absent = tuple(n for n in ROOM_TYPES if n not in names)
+    absent = tuple(n for n in facts.vocab.room_types if n not in names)
     for cat in t.subjects:
         objs = facts.by_cat.get(cat, [])
         if len(objs) != 1:
@@ -229,15 +239,15 @@ def _where(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draf
                      pool=(others, absent))
 
 
-def _support_pool(answer_cats: set[str], support: ObjectSpec,
+def _support_pool(pool: Mapping[str, Category], answer_cats: set[str], support: ObjectSpec,
                   devices_only: bool) -> tuple[tuple[str, ...], ...]:
     """Plausible wrong answers to "what is on ``support``": things that could stand there but do not."""
     def ok(c: str) -> bool:
-        cat = CATEGORIES[c]
-        return (c not in answer_cats and cat.placement == "surface"
+        cat = pool[c]
+        return (c not in answer_cats and cat.placement == "surface" and cat.kind == "object"
                 and (not devices_only or bool(cat.states)))
-    fits = tuple(c for c in CATEGORIES if ok(c) and support.category in CATEGORIES[c].on)
-    rest = tuple(c for c in CATEGORIES if ok(c) and c not in fits)
+    fits = tuple(c for c in pool if ok(c) and support.category in pool[c].on)
+    rest = tuple(c for c in pool if ok(c) and c not in fits)
     return (fits, rest)
 
 
@@ -249,13 +259,14 @@ def _on_top(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Dra
         if ref is None or not t.suits(s.category, facts.room_name(s)):
             continue
         on_cats = {o.category for o in items}
-        eligible = sorted(c for c in on_cats if not devices_only or CATEGORIES[c].states)
+        eligible = sorted(c for c in on_cats if facts.cats[c].kind in ("object", "light")
+                          and (not devices_only or facts.cats[c].states))
         if not eligible:
             continue
         answer = eligible[int(rng.integers(len(eligible)))]
         yield Draft(t, {"obj": ref}, answer, "pick", (s.category,), (s.room,),
                      (s.id, *(o.id for o in items if o.category == answer)), ("on", s.id), subject=s.id,
-                     pool=_support_pool(on_cats, s, devices_only))
+                     pool=_support_pool(facts.pool, on_cats, s, devices_only))
 
 
 def _under(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
@@ -264,8 +275,8 @@ def _under(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draf
         if o.on is None or ref is None or not t.suits(o.category, facts.room_name(o)):
             continue
         support = facts.by_id[o.on].category
-        fits = tuple(c for c in CATEGORIES[o.category].on if c != support)
-        rest = tuple(c for c, cat in CATEGORIES.items() if cat.surface and c != support and c not in fits)
+        fits = tuple(c for c in facts.cats[o.category].on if c != support and c in facts.pool)
+        rest = tuple(c for c, cat in facts.pool.items() if cat.surface and c != support and c not in fits)
         yield Draft(t, {"obj": ref}, support, "pick", (o.category,), (o.room,), (o.id, o.on),
                      ("under", o.id), subject=o.id, pool=(fits, rest))
 
@@ -273,20 +284,20 @@ def _under(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draf
 def _next_to(facts: Facts, t: Template, rng: np.random.Generator) -> Iterator[Draft]:
     for x in facts.spec.objects:
         ref = facts.ref(x)
-        if not _stands_on_floor(x) or ref is None or not t.suits(x.category, facts.room_name(x)):
+        if not _stands_on_floor(facts.cats, x) or ref is None or not t.suits(x.category, facts.room_name(x)):
             continue
         same_room = [o for o in facts.spec.objects if o.room == x.room and o.id != x.id]
         close = sorted((_gap(x, o), o.id, o) for o in same_room
-                        if _stands_on_floor(o) and o.category != x.category and _gap(x, o) <= _NEXT_TO_GAP)
+                        if _stands_on_floor(facts.cats, o) and o.category != x.category and _gap(x, o) <= _NEXT_TO_GAP)
         if not close:
             continue
         nearest = close[0][2]
         near = {o.category for o in same_room if _gap(x, o) <= _NEAR_GAP} | {x.category}
         room = facts.rooms[x.room]
-        fits = tuple(c for c, cat in CATEGORIES.items()
-                     if cat.placement == "floor" and c not in near and _plausible(c, room))
-        rest = tuple(c for c, cat in CATEGORIES.items() if cat.placement == "floor" and c not in near
-                     and c not in fits)
+        fits = tuple(c for c, cat in facts.pool.items()
+                     if cat.placement == "floor" and cat.kind == "object" and c not in near and _plausible(cat, room))
+        rest = tuple(c for c, cat in facts.pool.items() if cat.placement == "floor" and cat.kind == "object"
+                     and c not in near and c not in fits)
         yield Draft(t, {"obj": ref}, nearest.category, "pick", (x.category,), (x.room,), (x.id, nearest.id),
                      ("next", x.id), subject=x.id, pool=(fits, rest))
 
@@ -303,7 +314,7 @@ def enumerate_drafts(facts: Facts, cells: Sequence[Cell], rng: np.random.Generat
     """Every draft the scene can host for each cell, template by template (``rng`` is drawn in that order)."""
     out: dict[Cell, list[Draft]] = {}
     for cell in cells:
-        out[cell] = [d for t in templates_for(*cell) for d in _ENUMERATORS[t.kind](facts, t, rng)]
+        out[cell] = [d for t in templates_for(*cell, facts.vocab) for d in _ENUMERATORS[t.kind](facts, t, rng)]
     return out
 
 

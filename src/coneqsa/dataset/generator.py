@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from coneqsa.catalog import Vocabulary, builtin_vocabulary
 from coneqsa.dataset.drafts import (
     Dependents,
     Draft,
@@ -43,6 +44,7 @@ from coneqsa.dataset.drafts import (
 )
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS, Dataset, InitPose, Question, Scenario
 from coneqsa.dataset.slots import JOINT_TABLE, PAPER_CATEGORY_COUNTS, PAPER_LEVEL_COUNTS, Cell, slot_table
+from coneqsa.dataset.targets import proportion_weight
 from coneqsa.errors import ConEQsAError, Problem, UnknownNameError, ValidationError
 from coneqsa.memo import BoundedMemo
 from coneqsa.sim.scenegen import generate_scene
@@ -95,14 +97,18 @@ def scene_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
 
 
 def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, workers: int = 1,
-                     meanwhile: Callable[[], object] | None = None) -> Dataset:
+                     meanwhile: Callable[[], object] | None = None,
+                     vocabulary: Vocabulary | None = None) -> Dataset:
     """A CAEQs dataset of ``n_scenes`` generated houses, five questions each (see the module docstring).
 
     Every block the scenes touch is made whole (1 scene costs the houses of 40). ``workers`` > 1 builds
     the houses (each a pure function of its seed) in that many forked processes; the dataset does not
     depend on it. ``meanwhile`` (a caller's own set-up) is called once, while those processes work, so
-    that the two overlap (before anything else without them)."""
+    that the two overlap (before anything else without them). ``vocabulary`` (default the built-in one):
+    the categories houses and questions are drawn from; a user's category that a house does not hold
+    changes nothing in its scenario."""
     code = _split_code(split)
+    vocab = vocabulary if vocabulary is not None else builtin_vocabulary()
     problems = []
     if not 1 <= n_scenes <= _MAX_SCENES:
         problems.append(Problem("generate_dataset", "n_scenes",
@@ -112,22 +118,22 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     n_blocks = -(-n_scenes // BLOCK_SCENES)
-    blocks = [_BLOCKS.get((split, seed, b)) for b in range(n_blocks)]
+    blocks = [_BLOCKS.get((split, seed, b, vocab.digest)) for b in range(n_blocks)]
     if all(blocks):
         if meanwhile is not None:
             meanwhile()
         houses: dict[int, SceneSpec] = {}
     else:
-        houses = _houses(split, seed, n_blocks * BLOCK_SCENES, workers, meanwhile)
+        houses = _houses(split, seed, n_blocks * BLOCK_SCENES, workers, meanwhile, vocab)
     scenarios = [sc for b, made in enumerate(blocks) for sc in made or _BLOCKS.put(
-        (split, seed, b), _Builder(split, seed, b, _block_rng(code, seed, b), houses).build())]
+        (split, seed, b, vocab.digest), _Builder(split, seed, b, _block_rng(code, seed, b), houses, vocab).build())]
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=tuple(scenarios[:n_scenes]))
 
 
 #: Blocks generated in this process, by (split, seed, block): a block is a pure function of them (its
 #: scenarios frozen), and a small dataset costs a whole block's houses, which tests and small benches
 #: would otherwise build again for every call.
-_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(4)
+_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(4)  # by (split, seed, block, vocabulary digest)
 
 
 def _block_rng(code: int, seed: int, block: int) -> np.random.Generator:
@@ -137,7 +143,8 @@ def _block_rng(code: int, seed: int, block: int) -> np.random.Generator:
 
 
 def _houses(split: str, seed: int, n_houses: int, workers: int,
-            meanwhile: Callable[[], object] | None = None) -> dict[int, SceneSpec]:
+            meanwhile: Callable[[], object] | None = None,
+            vocabulary: Vocabulary | None = None) -> dict[int, SceneSpec]:
     """The first draw of the houses of scenes 0 to ``n_houses`` - 1, built over ``workers`` forked processes
     (none below 2 or where fork is unavailable: the builder then draws each house when it needs it);
     ``meanwhile`` runs here while they are built.
@@ -151,7 +158,7 @@ def _houses(split: str, seed: int, n_houses: int, workers: int,
     seeds = [scene_seed(split, seed, i) for i in range(n_houses)]
     ids = [_scene_id(split, seed, i) for i in range(n_houses)]
     with ProcessPoolExecutor(min(workers, n_houses), mp_context=mp.get_context("fork")) as pool:
-        built = pool.map(_house, seeds, ids, chunksize=max(1, n_houses // (4 * workers)))
+        built = pool.map(_house, seeds, ids, [vocabulary] * n_houses, chunksize=max(1, n_houses // (4 * workers)))
         if meanwhile is not None:
             try:
                 meanwhile()
@@ -161,8 +168,8 @@ def _houses(split: str, seed: int, n_houses: int, workers: int,
         return dict(enumerate(built))
 
 
-def _house(seed: int, scene_id: str) -> SceneSpec:
-    return generate_scene(seed, scene_id=scene_id)
+def _house(seed: int, scene_id: str, vocabulary: Vocabulary | None = None) -> SceneSpec:
+    return generate_scene(seed, scene_id=scene_id, vocabulary=vocabulary)
 
 
 def _scene_id(split: str, seed: int, index: int) -> str:
@@ -227,8 +234,9 @@ class _Builder:
     questions; nothing outside the block is read, so no scene depends on how many are asked for."""
 
     def __init__(self, split: str, seed: int, block: int, rng: np.random.Generator,
-                 houses: dict[int, SceneSpec] | None = None) -> None:
+                 houses: dict[int, SceneSpec] | None = None, vocabulary: Vocabulary | None = None) -> None:
         self.split, self.seed, self.n, self.rng = split, seed, BLOCK_SCENES, rng
+        self.vocab = vocabulary if vocabulary is not None else builtin_vocabulary()
         self.first = block * BLOCK_SCENES  # the block's first scene index
         self.houses = houses or {}  # first draws built ahead (``_houses``), by scene index
         self.table = slot_table(QUESTIONS_PER_SCENE * BLOCK_SCENES)
@@ -285,8 +293,8 @@ class _Builder:
         spec = self.houses.get(index) if attempt == 0 else None
         if spec is None:
             spec = generate_scene(scene_seed(self.split, self.seed, index, attempt),
-                                  scene_id=_scene_id(self.split, self.seed, index))
-        facts = Facts(spec)
+                                  scene_id=_scene_id(self.split, self.seed, index), vocabulary=self.vocab)
+        facts = Facts(spec, self.vocab)
         state = _SceneState(index, attempt, spec, facts, list(slots))
         state.drafts = enumerate_drafts(facts, self.cells, self.rng)
         state.capacity = capacities(state.drafts)
@@ -350,7 +358,7 @@ class _Builder:
             if chosen and rng.random() < _P_RELATED:
                 related = [d for d in cands if any(are_related(d, c) for c in chosen.values())]
                 cands = related or cands
-            weights = np.array([d.weight for d in cands])
+            weights = np.array([d.weight * proportion_weight(state.facts.cats[d.targets[0]]) for d in cands])
             chosen[k] = cands[int(rng.choice(len(cands), p=weights / weights.sum()))]
             self._tally(chosen[k])
         return [(chosen[k], depends.get(k)) for k in range(len(state.slots))]

@@ -149,7 +149,13 @@ def _rename(phrase: str, rng: np.random.Generator) -> str:
     return phrase
 
 
+#: Names said without "a": a mass ("smoke", "food") or a plural-only word ("shoes", "scissors").
+_MASS = frozenset(c.name for c in CATEGORIES.values() if c.plural_name == c.name)
+
+
 def _article(phrase: str) -> str:
+    if any(phrase == m or phrase.startswith(m + " ") for m in _MASS):
+        return "any " + phrase
     return ("an " if phrase[:1].lower() in "aeiou" else "a ") + phrase
 
 

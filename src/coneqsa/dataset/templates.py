@@ -11,12 +11,13 @@ independent phrasing families of ``dataset.phrasing`` (the CAEQs style with inli
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from coneqsa.catalog import CATEGORIES, Category
+from coneqsa.catalog import Category, Vocabulary, builtin_vocabulary
 from coneqsa.dataset.phrasing import render_question
 from coneqsa.levels import LEVEL_BANDS, LEVELS, Level, level_of
 
@@ -30,6 +31,7 @@ __all__ = [
     "level_of",
     "state_phrase",
     "state_subject",
+    "templates",
     "templates_for",
 ]
 
@@ -59,9 +61,13 @@ class Template:
     room_words: tuple[str, ...] = ()
     avoid_room_words: tuple[str, ...] = ()
     purpose: str = ""
+    subject_set: frozenset[str] = field(default=frozenset(), compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "subject_set", frozenset(self.subjects))
 
     def suits(self, category_name: str, room_name: str | None = None) -> bool:
-        if category_name not in self.subjects:
+        if category_name not in self.subject_set:
             return False
         name = (room_name or "").lower()
         if self.room_words and not any(w in name for w in self.room_words):
@@ -108,16 +114,21 @@ def state_subject(category_name: str, ref: str, state: str) -> str:
     return category_name + " door" + ref[len(category_name):]
 
 
-def _names(pred) -> tuple[str, ...]:
-    return tuple(c.name for c in CATEGORIES.values() if pred(c))
-
-
 def _safety_item(c: Category) -> bool:
-    return c.urgency == "high" and not c.states
+    return c.urgency == "high" and not c.states and c.kind != "hazard"
 
 
 def _hazard(c: Category) -> bool:
     return c.urgency == "high" and bool(c.states)
+
+
+def _present_danger(c: Category) -> bool:
+    """Smoke, fire, water on the floor: asked whether they are there, for safety."""
+    return c.kind == "hazard" and c.urgency == "high"
+
+
+def _countable_kind(c: Category) -> bool:
+    return c.kind not in ("surface", "hazard")
 
 
 def _device(c: Category) -> bool:
@@ -135,11 +146,17 @@ _FUNCTIONAL_MOVABLE = ("remote control", "laptop", "vacuum cleaner", "toolbox", 
 _CHILD = CHILD_ROOM_WORDS
 
 
-def _build() -> tuple[Template, ...]:
-    general = _names(lambda c: not _safety_item(c))
+def _build(vocabulary: Vocabulary) -> tuple[Template, ...]:
+    world = vocabulary.world_categories()
+
+    def _names(pred) -> tuple[str, ...]:
+        return tuple(c.name for c in world if pred(c))
+
+    present = _names(lambda c: not _safety_item(c) and c.kind != "surface")  # hazards too, asked in passing
+    general = _names(lambda c: not _safety_item(c) and _countable_kind(c))
     surfaces = _names(lambda c: c.surface)
-    supported = _names(lambda c: c.placement == "surface")
-    standing = _names(lambda c: c.placement == "floor" and c.size[2] > 0.05)
+    supported = _names(lambda c: c.placement == "surface" and c.kind != "hazard")
+    standing = _names(lambda c: c.placement == "floor" and c.size[2] > 0.05 and c.kind != "hazard")
     movable_low = _names(lambda c: c.movable and c.urgency != "high")
     return (
         # --- existence ---------------------------------------------------------------------------
@@ -147,11 +164,11 @@ def _build() -> tuple[Template, ...]:
             "Is there {a_obj} in the {room}?",
             "Does the {room} have {a_obj}?",
             "Can you check whether there is {a_obj} in the {room}?",
-            "Is {a_obj} in the {room}?"), general),
+            "Is {a_obj} in the {room}?"), present),
         Template("existence.house.low", "existence", "exists_house", "low", 0.1, (
             "Is there {a_obj} anywhere in the house?",
             "Does this house have {a_obj}?",
-            "Is there {a_obj} somewhere in this home?"), general),
+            "Is there {a_obj} somewhere in this home?"), present),
         Template("existence.room.medium", "existence", "exists_room", "medium", 0.45, (
             "I need to use {a_obj}: is there one in the {room}?",
             "Is there {a_obj} in the {room} that I could use?",
@@ -160,6 +177,10 @@ def _build() -> tuple[Template, ...]:
             "Is there {a_obj} in the {room}?",
             "In case of an emergency, is there {a_obj} in the {room}?",
             "For safety, can you check whether the {room} has {a_obj}?"), _names(_safety_item), purpose="safety"),
+        Template("existence.hazard.high", "existence", "exists_room", "high", 0.88, (
+            "Is there {a_obj} in the {room}?",
+            "Can you check whether there is {a_obj} in the {room}?",
+            "Is there {a_obj} in the {room}? I am worried."), _names(_present_danger), purpose="safety"),
         Template("existence.house.high", "existence", "exists_house", "high", 0.78, (
             "Is there {a_obj} anywhere in the house?",
             "In case of an emergency, does this house have {a_obj}?"), _names(_safety_item), purpose="safety"),
@@ -204,7 +225,7 @@ def _build() -> tuple[Template, ...]:
         Template("state.color.low", "state", "color", "low", 0.1, (
             "What color is the {obj}?",
             "What is the colour of the {obj}?",
-            "Which color does the {obj} have?"), _names(_multi_colour)),
+            "Which color does the {obj} have?"), _names(lambda c: _multi_colour(c) and c.kind != "hazard")),
         # --- location ----------------------------------------------------------------------------
         Template("location.room.low", "location", "where", "low", 0.15, (
             "Where is the {obj}?",
@@ -236,9 +257,17 @@ def _build() -> tuple[Template, ...]:
     )
 
 
-TEMPLATES: tuple[Template, ...] = _build()
+@functools.cache
+def templates(vocabulary: Vocabulary) -> tuple[Template, ...]:
+    """Every template, its subjects drawn from the vocabulary's world categories (built once per vocabulary)."""
+    return _build(vocabulary)
 
 
-def templates_for(category: str, level: str) -> tuple[Template, ...]:
+TEMPLATES: tuple[Template, ...] = templates(builtin_vocabulary())
+
+
+@functools.cache
+def templates_for(category: str, level: str, vocabulary: Vocabulary | None = None) -> tuple[Template, ...]:
     """The templates of one (question category, urgency level) cell."""
-    return tuple(t for t in TEMPLATES if t.category == category and t.level == level)
+    pool = templates(vocabulary if vocabulary is not None else builtin_vocabulary())
+    return tuple(t for t in pool if t.category == category and t.level == level)
