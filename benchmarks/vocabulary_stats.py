@@ -70,8 +70,8 @@ def _shares(items: list[str], keys: tuple[str, ...]) -> list[str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     here = Path(__file__).resolve().parents[1]
-    ap.add_argument("--sample", type=Path, default=here.parent / "shared" / "caeqs-sample"
-                    if (here.parent / "shared" / "caeqs-sample").is_dir() else here.parents[1] / "shared" / "caeqs-sample")
+    near = [p / "shared" / "caeqs-sample" for p in (here, here.parent, here.parents[1])]
+    ap.add_argument("--sample", type=Path, default=next((p for p in near if p.is_dir()), near[1]))
     ap.add_argument("--scenes", type=int, default=40)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
