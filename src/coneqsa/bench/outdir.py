@@ -4,7 +4,8 @@ A folder holding results is never written into silently: ``resume`` keeps every 
 scenario content, method configuration, seed, code version and ``coneqsa.toml`` (``--config``) match
 the new run and runs the rest; ``force`` first removes what a run writes (and nothing else).
 ``manifest.json`` records the dataset digest, methods, seed, code version, the config's digest (all of
-it: roles, annotator, embedder, environment) and which annotator, embedder and environment ran.
+it: roles, annotator, embedder, environment), which annotator, embedder and environment ran, and the
+digest of the vocabulary (categories and room priors) in use; a resume with another vocabulary is refused.
 Every file is written to a temporary name and then renamed (``os.replace``), so an interrupted run
 leaves whole files only; an episode counts as finished when its record
 (``episodes/<method>/<scenario>.json``) names the digest of its log.
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from coneqsa.bench.runner import Episode, log_text
+from coneqsa.catalog import Vocabulary, builtin_vocabulary
 from coneqsa.dataset.io import dump_dataset, scenario_digest
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import ConEQsAError, writing
@@ -48,6 +50,7 @@ __all__ = [
     "method_digest",
     "output_files",
     "read_run_folder",
+    "vocabulary_record",
     "write_dataset_streamed",
 ]
 
@@ -149,6 +152,13 @@ def method_digest(method: ResolvedMethod) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def vocabulary_record(vocab: Vocabulary) -> dict[str, Any]:
+    """What ``manifest.json`` says of the vocabulary in use: its digest (categories, priors, order), files,
+    and the user's categories (those that enter houses marked)."""
+    return {"digest": vocab.digest, "sources": list(vocab.sources), "categories": len(vocab.categories),
+            "user_categories": sorted(vocab.user), "in_houses": sorted(vocab.in_houses)}
+
+
 def config_digest(config: Any) -> str | None:
     """Digest of a ``ConeqsaConfig`` (first 16 hex), or None for no config (every role symbolic).
 
@@ -207,13 +217,18 @@ class OutputFolder:
         return cls(path, resume, force)
 
     def begin(self, dataset: Dataset, configs: Sequence[MethodLike], seed: int,
-              model_config: Any = None) -> dict[tuple[str, int], Episode]:
+              model_config: Any = None, vocabulary: Vocabulary | None = None) -> dict[tuple[str, int], Episode]:
         """Write the manifest and ``dataset.json``; return the finished episodes that this run reuses.
-        ``model_config`` is the run's ``ConeqsaConfig`` (None without ``--config``).
+        ``model_config`` is the run's ``ConeqsaConfig`` (None without ``--config``); ``vocabulary`` the
+        categories and priors in use (default the built-in ones): a resumed run whose manifest names
+        another vocabulary is refused (``OutputFolderError``), since its houses and questions would differ.
 
         ``dataset`` has its scenes inline. Every other result in the folder (other methods or scenarios,
         another seed, other code, and the summaries of the previous run) is removed, so that stale files
         never mix with the new ones. A folder that cannot be written is an ``OutputError`` naming it."""
+        vocab = vocabulary if vocabulary is not None else builtin_vocabulary()
+        if self.resume:
+            self._check_vocabulary(vocab)
         with writing(self.path):
             self.path.mkdir(parents=True, exist_ok=True)
             for trash in self.path.glob(f"{_TRASH}*"):  # what an interrupted run had still to remove
@@ -250,11 +265,26 @@ class OutputFolder:
             "code_version": version,
             "config_digest": cfg_digest,
             "backends": backends(model_config),
+            "vocabulary": vocabulary_record(vocab),
         }
         atomic_write_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
         atomic_write_text(self.path / "dataset.json", dataset_text)
         self._keys = wanted
         return finished
+
+    def _check_vocabulary(self, vocab: Vocabulary) -> None:
+        """Refuse to resume a run made with another vocabulary (a manifest before vocabularies names none)."""
+        try:
+            old = json.loads((self.path / MANIFEST).read_text(encoding="utf-8")).get("vocabulary")
+        except (OSError, ValueError, AttributeError):
+            return  # a manifest that cannot be read is judged where episodes are matched
+        if not isinstance(old, dict) or old.get("digest") in (None, vocab.digest):
+            return
+        was = ", ".join(old.get("sources") or ["built-in"])
+        now = ", ".join(vocab.sources)
+        raise OutputFolderError(f"--out {self.path}: cannot resume: the run used vocabulary {old['digest'][:19]} "
+                                f"({was}), this one {vocab.digest[:19]} ({now}); use the same --vocabulary, "
+                                "or --force to start again")
 
     def finish(self) -> None:
         """Wait until the folders that ``begin`` moved aside (``force``) are removed."""

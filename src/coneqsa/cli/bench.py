@@ -29,6 +29,7 @@ from coneqsa.cli.options import (
     MAX_SCENES,
     PERCEPTION,
     RESUME,
+    VOCABULARY,
     Format,
     Perception,
     Protocol,
@@ -128,7 +129,8 @@ def _configs(methods: list, perception: str) -> list:
 
 
 def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, reference: bool = False,
-                 perception: str = "realistic", runner=None, config=None, paired_base: str | None = None):
+                 perception: str = "realistic", runner=None, config=None, paired_base: str | None = None,
+                 vocabulary=None):
     """Run the resolved ``methods`` on ``ds`` into the checked ``folder``, streaming each episode; score the
     run. Ctrl-C keeps every finished episode, says how to resume and exits 130."""
     from coneqsa.bench.runner import run_episodes
@@ -139,7 +141,7 @@ def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, referenc
     out, resume = folder.path, folder.resume
     total = len(names) * len(ds.scenarios)
     workers = _workers(workers, total)
-    finished = folder.begin(ds, configs, seed, config)
+    finished = folder.begin(ds, configs, seed, config, vocabulary=vocabulary)
     if resume:
         again = (f"; {folder.mismatched} finished with other code, method settings, seed, scenario or --config "
                  "run again"
@@ -303,11 +305,14 @@ def bench(
                            help="The method every other method of the run is paired with in paired.json (and "
                            "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
+    vocabulary: Annotated[Path | None, VOCABULARY] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
+    from coneqsa.catalog import load_vocabulary
     from coneqsa.dataset.generator import generate_dataset
 
+    vocab = load_vocabulary(vocabulary)
     checked = []
 
     def check() -> None:
@@ -336,7 +341,7 @@ def bench(
     try:
         if dataset is None:
             ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0],
-                                  meanwhile=check)
+                                  meanwhile=check, vocabulary=vocab)
         else:
             check()
             ds = _load(dataset, scenes, workers)
@@ -345,7 +350,7 @@ def bench(
     names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
-                                runner=runner, config=cfg, paired_base=paired_base)
+                                runner=runner, config=cfg, paired_base=paired_base, vocabulary=vocab)
     from coneqsa.bench.tables import chance_accuracy
 
     _print_scores(scores, fmt, chance=chance_accuracy(ds), paired_base=paired_base)

@@ -15,7 +15,7 @@ from coneqsa.cli.console import info as _info
 from coneqsa.cli.console import out as _out
 from coneqsa.cli.console import say as _say
 from coneqsa.cli.console import status as _status
-from coneqsa.cli.options import BIG_SCENES, BYTES_PER_SCENE, MAX_SCENES, SECONDS_PER_SCENE, check_split
+from coneqsa.cli.options import BIG_SCENES, BYTES_PER_SCENE, MAX_SCENES, SECONDS_PER_SCENE, VOCABULARY, check_split
 
 __all__ = ["generate", "validate"]
 
@@ -26,13 +26,16 @@ def generate(
     scenes: Annotated[int, typer.Option(min=1, help=f"Number of scenarios (5 questions each), at most "
                                         f"{MAX_SCENES}.")] = 40,
     seed: Annotated[int, typer.Option(min=0, help="Seed; the same seed gives a byte-identical file.")] = 0,
+    vocabulary: Annotated[Path | None, VOCABULARY] = None,
 ) -> None:
     """Generate a synthetic CAEQs dataset on procedurally generated houses."""
     from coneqsa.bench.checks import ArgumentError, output_file
     from coneqsa.bench.outdir import write_dataset_streamed
+    from coneqsa.catalog import load_vocabulary
     from coneqsa.dataset.generator import generate_dataset
 
     check_split(split)
+    vocab = load_vocabulary(vocabulary)
     output_file(out, "--out")
     size_mb = scenes * BYTES_PER_SCENE / 1e6
     if scenes > MAX_SCENES:
@@ -42,7 +45,7 @@ def generate(
         _say(_err(), f"note: {scenes} scenarios make about {size_mb:.0f} MB and take about "
                      f"{scenes * SECONDS_PER_SCENE / 60:.0f} min here")
     with _status(f"generating {scenes} scenarios"):
-        ds = generate_dataset(split=split, n_scenes=scenes, seed=seed)
+        ds = generate_dataset(split=split, n_scenes=scenes, seed=seed, vocabulary=vocab)
     write_dataset_streamed(ds, out)
     n_q = sum(len(s.questions) for s in ds.scenarios)
     _say(_info(), f"wrote {out}: {len(ds.scenarios)} scenarios, {n_q} questions (split {split}, seed {seed})")

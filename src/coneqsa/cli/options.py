@@ -14,7 +14,7 @@ import typer
 from coneqsa.cli.console import err, say
 
 __all__ = ["CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION", "RESUME",
-           "SPLITS", "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
+           "SPLITS", "VOCABULARY", "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
 
 #: The generator's splits (``coneqsa.dataset.generator.SPLITS``; a test keeps the two equal).
 SPLITS: tuple[str, ...] = ("test", "val", "train")
@@ -48,6 +48,9 @@ PERCEPTION = typer.Option("--perception", show_default=False,
                           "oracle always sees perfectly, the floors see nothing.")
 RESUME = typer.Option("--resume", help="Keep the finished episodes in --out that match this run; run the rest.")
 FORCE = typer.Option("--force", help="Clear the results already in --out first.")
+VOCABULARY = typer.Option("--vocabulary", show_default=False,
+                          help="A TOML file of extra categories (see docs/vocabulary.md) added to the built-in "
+                          "household vocabulary; only those marked in_houses = true enter generated houses.")
 FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
 CONFIG = typer.Option("--config", help="coneqsa.toml: which reasoning roles run on models.")
 MAX_FALLBACK_RATE = typer.Option("--max-fallback-rate", min=0.0, max=1.0, show_default=False,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, opposite_state
+from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, STATE_PAIRS, opposite_state
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.memo import BoundedMemo
 from coneqsa.perception.base import Annotator
@@ -265,7 +265,8 @@ class SimulatedAnnotator:
                 pool = self._tables.other_colors[(true_cat, color)]
                 color = pool[min(int(picks[0] * len(pool)), len(pool) - 1)]
             attrs["color"] = color
-        states = CATEGORIES[label].states
+        known = CATEGORIES.get(label)  # a category a user's vocabulary added: its own state pair
+        states = known.states if known is not None else next((p for p in STATE_PAIRS if state in p), ())
         if state is not None and states:
             if state_wrong:
                 state = opposite_state(state)
@@ -459,6 +460,8 @@ def _fp_prior(room_type: str, room_name: str) -> tuple[tuple[str, ...], np.ndarr
     """Labels a detector might hallucinate in a room, with cumulative weights from the room priors."""
     labels, weights = [], []
     for name, cat in CATEGORIES.items():
+        if cat.kind == "surface":  # a floor or a wall is never imagined: every room has one in view
+            continue
         w = cat.rooms.get(room_type, 0.0)
         if cat.extra.get("room_name") == room_name:
             w = max(w, 0.5)

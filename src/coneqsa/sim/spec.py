@@ -16,7 +16,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
 
-from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES
+from coneqsa.catalog import COLORS, ROOM_TYPES, Vocabulary, builtin_vocabulary
 from coneqsa.errors import Problem, SceneSpecError, writing
 
 __all__ = [
@@ -161,9 +161,11 @@ def _shared_edge_contains(a: Rect, b: Rect, x: float, y: float, tol: float = 1e-
     return False
 
 
-def scene_problems(spec: SceneSpec, where: str = "") -> list[Problem]:
-    """Every consistency problem of a structurally valid spec (ids, rooms, doors, categories, objects)."""
+def scene_problems(spec: SceneSpec, where: str = "", vocabulary: Vocabulary | None = None) -> list[Problem]:
+    """Every consistency problem of a structurally valid spec (ids, rooms, doors, categories, objects);
+    categories are those of ``vocabulary`` (default the built-in one)."""
     where = where or f"scene {spec.id}"
+    known = (vocabulary if vocabulary is not None else builtin_vocabulary()).categories
     problems: list[Problem] = []
     rooms = {}
     for i, r in enumerate(spec.rooms):
@@ -202,7 +204,7 @@ def scene_problems(spec: SceneSpec, where: str = "") -> list[Problem]:
         if o.id in objects:
             problems.append(Problem(where, f"{f}.id", f"duplicate object id {o.id!r}"))
         objects[o.id] = o
-        cat = CATEGORIES.get(o.category)
+        cat = known.get(o.category)
         if cat is None:
             problems.append(Problem(where, f"{f}.category", f"unknown object category {o.category!r}"))
         elif o.state is not None and o.state not in cat.states:
