@@ -435,8 +435,9 @@ class _SceneTables:
         self.support = np.array([index.get(o.on, -1) if o.on else -1 for o in objects], dtype=np.int64)
         self.other_colors: dict[tuple[str, str], tuple[str, ...]] = {}
         for o in objects:
-            if o.color is not None and o.category in CATEGORIES:
-                own = tuple(c for c in CATEGORIES[o.category].colors if c != o.color)
+            if o.color is not None:  # a user's category (not built in) may be misread as any colour
+                known = CATEGORIES.get(o.category)
+                own = tuple(c for c in known.colors if c != o.color) if known is not None else ()
                 self.other_colors[(o.category, o.color)] = own or tuple(c for c in COLORS if c != o.color)
         rooms = scene.rooms
         self.room_names = [r.name for r in rooms]
