@@ -189,3 +189,18 @@ def test_a_generated_split_asks_about_non_objects():
     kinds = [CATEGORIES[q.meta["targets"][0]].kind for sc in ds.scenarios for q in sc.questions]
     assert sum(k != "object" for k in kinds) >= 0.1 * len(kinds)
     assert "hazard" in kinds and "surface" in kinds
+
+
+def test_a_dataset_holding_a_user_category_validates_with_its_vocabulary_only(tmp_path):
+    from coneqsa.dataset.generator import generate_dataset
+    from coneqsa.dataset.io import dataset_problems
+
+    path = _user(tmp_path, '[[category]]\nname = "defibrillator"\nsize = [0.3, 0.15, 0.35]\nplacement = "wall"\n'
+                           'elevation = 1.2\nrooms = {hallway = 1.0, kitchen = 1.0}\nin_houses = true\n')
+    vocab = load_vocabulary(path)
+    ds = generate_dataset("val", n_scenes=1, seed=2, vocabulary=vocab)
+    assert any(o.category == "defibrillator" for o in ds.scenarios[0].scene.objects)
+    file = tmp_path / "ds.json"
+    file.write_text(dump_dataset(ds))
+    assert dataset_problems(file, vocabulary=vocab) == []
+    assert any("unknown object category 'defibrillator'" in p.reason for p in dataset_problems(file))

@@ -44,17 +44,18 @@ METHOD_FILE = typer.Option("--method-file", help="A method file (TOML; `coneqsa 
                            "to start from); may be given several times.", show_default=False)
 
 
-def _load(dataset: Path | None, scenes: int, workers: int = 1):
+def _load(dataset: Path | None, scenes: int, workers: int = 1, vocabulary=None):
     """The dataset at ``dataset`` with its scenes inline or, when None, the default test split in memory
-    (its houses built over ``workers`` processes)."""
+    (its houses built over ``workers`` processes); its scenes' categories are ``vocabulary``'s."""
     from coneqsa.bench.checks import existing_file, workers_for
     from coneqsa.dataset.generator import generate_dataset
     from coneqsa.dataset.io import load_dataset, with_inline_scenes
 
     if dataset is None:
-        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0])
+        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0],
+                                vocabulary=vocabulary)
     existing_file(dataset, "--dataset", "CAEQs dataset file")
-    return with_inline_scenes(load_dataset(dataset), dataset.parent)
+    return with_inline_scenes(load_dataset(dataset, vocabulary=vocabulary), dataset.parent, vocabulary)
 
 
 def _load_episode_code() -> None:
@@ -344,7 +345,7 @@ def bench(
                                   meanwhile=check, vocabulary=vocab)
         else:
             check()
-            ds = _load(dataset, scenes, workers)
+            ds = _load(dataset, scenes, workers, vocab)
     finally:
         gc.enable()
     names, runner, cfg, profile, folder = checked[0]

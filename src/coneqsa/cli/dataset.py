@@ -51,14 +51,17 @@ def generate(
     _say(_info(), f"wrote {out}: {len(ds.scenarios)} scenarios, {n_q} questions (split {split}, seed {seed})")
 
 
-def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.")]) -> None:
+def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.")],
+             vocabulary: Annotated[Path | None, VOCABULARY] = None) -> None:
     """Check a CAEQs dataset; exit 0 when valid (warnings on stderr), 1 with every problem listed otherwise."""
     from coneqsa.bench.checks import budget_warnings, existing_file
+    from coneqsa.catalog import load_vocabulary
     from coneqsa.dataset.io import dataset_problems, load_dataset
 
     existing_file(path, "PATH", "CAEQs dataset file")
+    vocab = load_vocabulary(vocabulary)
     with _status(f"checking {path}"):
-        problems = dataset_problems(path)
+        problems = dataset_problems(path, vocabulary=vocab)
         warnings = [] if problems else budget_warnings(load_dataset(path, check_scenes=False), path.parent)
     if problems:
         err = _err()
@@ -66,9 +69,10 @@ def validate(path: Annotated[Path, typer.Argument(help="CAEQs dataset JSON file.
             err.print(str(p), markup=False, soft_wrap=True)
         err.print(f"{path}: {len(problems)} problem(s)", markup=False, soft_wrap=True)
         raise typer.Exit(1)
-    from coneqsa.interop.grounding import file_warnings
+    from coneqsa.interop.grounding import ungrounded_questions
 
-    warnings = [*warnings, *(str(w) for w in file_warnings(path))]
+    grounding = ungrounded_questions(load_dataset(path, check_scenes=False))  # the scenes were checked above
+    warnings = [*warnings, *(str(w) for w in grounding)]
     for w in warnings:
         _err().print(w, markup=False, soft_wrap=True)
     _say(_out(), f"{path}: valid" + (f" ({len(warnings)} warning(s))" if warnings else ""))

@@ -20,6 +20,7 @@ from typing import Any
 
 from pydantic import ValidationError as PydanticValidationError
 
+from coneqsa.catalog import Vocabulary
 from coneqsa.dataset.schema import (
     DATASET_FORMAT,
     DUMMY_CHOICE,
@@ -52,23 +53,24 @@ _SCENE_FORMAT_HINT = "coneqsa-scene"
 
 # ------------------------------------------------------------------------------------------ public
 def load_dataset(source: str | Path | bytes, *, check_scenes: bool = True,
-                 base_dir: str | Path | None = None) -> Dataset:
+                 base_dir: str | Path | None = None, vocabulary: Vocabulary | None = None) -> Dataset:
     """Parse and check a CAEQs dataset; raise ``DatasetError`` listing every problem found.
 
     ``source`` is a file path (``Path``, or a ``str`` not starting with "{"), or the JSON text itself
     (``bytes``, or a ``str`` starting with "{"). Relative scene paths resolve against ``base_dir``,
-    by default the dataset file's folder (the working directory for text).
+    by default the dataset file's folder (the working directory for text). Scene objects are of the
+    categories of ``vocabulary`` (default the built-in one).
     """
-    result = _check(source, check_scenes=check_scenes, base_dir=base_dir)
+    result = _check(source, check_scenes=check_scenes, base_dir=base_dir, vocabulary=vocabulary)
     if result.problems or result.dataset is None:
         raise DatasetError(f"invalid CAEQs dataset ({result.label})", result.problems)
     return result.dataset
 
 
 def dataset_problems(source: str | Path | bytes, *, check_scenes: bool = True,
-                     base_dir: str | Path | None = None) -> list[Problem]:
+                     base_dir: str | Path | None = None, vocabulary: Vocabulary | None = None) -> list[Problem]:
     """Every problem ``load_dataset`` would report, in file order; empty when the dataset is valid."""
-    return _check(source, check_scenes=check_scenes, base_dir=base_dir).problems
+    return _check(source, check_scenes=check_scenes, base_dir=base_dir, vocabulary=vocabulary).problems
 
 
 def dump_dataset(ds: Dataset) -> str:
@@ -86,7 +88,8 @@ def save_dataset(ds: Dataset, path: str | Path) -> None:
         Path(path).write_text(dump_dataset(ds), encoding="utf-8")
 
 
-def resolve_scene(scenario: Scenario, base_dir: str | Path | None = None) -> SceneSpec:
+def resolve_scene(scenario: Scenario, base_dir: str | Path | None = None,
+                  vocabulary: Vocabulary | None = None) -> SceneSpec:
     """The scene spec of a scenario: the inline one, or the file its path names (relative to ``base_dir``).
 
     Raises ``SceneSpecError`` for a bad scene file and ``DatasetError`` for an HM3D reference, which
@@ -104,7 +107,7 @@ def resolve_scene(scenario: Scenario, base_dir: str | Path | None = None) -> Sce
     if not path.is_file():
         raise DatasetError(f"scenario {scenario.id}: scene file not found", [Problem(
             f"scenario {scenario.id}", "scene", f"scene file {str(path)!r} does not exist")])
-    return read_scene(path)
+    return read_scene(path, vocabulary)
 
 
 def scenario_digest(scenario: Scenario, scene: SceneSpec | None = None) -> str:
@@ -115,10 +118,11 @@ def scenario_digest(scenario: Scenario, scene: SceneSpec | None = None) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def with_inline_scenes(ds: Dataset, base_dir: str | Path | None = None) -> Dataset:
+def with_inline_scenes(ds: Dataset, base_dir: str | Path | None = None,
+                       vocabulary: Vocabulary | None = None) -> Dataset:
     """The same dataset with every scene path replaced by the spec it names (HM3D references kept)."""
     scenarios = tuple(
-        sc.model_copy(update={"scene": resolve_scene(sc, base_dir)}) if isinstance(sc.scene, str) else sc
+        sc.model_copy(update={"scene": resolve_scene(sc, base_dir, vocabulary)}) if isinstance(sc.scene, str) else sc
         for sc in ds.scenarios)
     return ds.model_copy(update={"scenarios": scenarios})
 
@@ -167,7 +171,8 @@ class _Names:
         return seq[i] if isinstance(seq, list) and 0 <= i < len(seq) else None
 
 
-def _check(source: str | Path | bytes, *, check_scenes: bool, base_dir: str | Path | None) -> _Result:
+def _check(source: str | Path | bytes, *, check_scenes: bool, base_dir: str | Path | None,
+           vocabulary: Vocabulary | None = None) -> _Result:
     text, label, default_dir, read_problem = _read(source)
     result = _Result(label)
     if read_problem is not None:
@@ -194,7 +199,7 @@ def _check(source: str | Path | bytes, *, check_scenes: bool, base_dir: str | Pa
     except PydanticValidationError as exc:
         rows.extend(_structural_problems(exc, raw, names))
     scene_dir = Path(base_dir) if base_dir is not None else default_dir
-    rows.extend(_semantic_problems(names, check_scenes=check_scenes, base_dir=scene_dir))
+    rows.extend(_semantic_problems(names, check_scenes=check_scenes, base_dir=scene_dir, vocabulary=vocabulary))
     rows.sort(key=lambda r: r[0])
     result.problems = [p for _, p in rows]
     if result.problems:
@@ -348,11 +353,11 @@ def _reason(err: dict, path: str) -> str:
     return f"{err['msg']} (got {_short(value)})"
 
 
-def _semantic_problems(names: _Names, *, check_scenes: bool,
-                       base_dir: Path) -> Iterator[tuple[tuple[int, int], Problem]]:
+def _semantic_problems(names: _Names, *, check_scenes: bool, base_dir: Path,
+                       vocabulary: Vocabulary | None = None) -> Iterator[tuple[tuple[int, int], Problem]]:
     """Consistency that the models cannot express: unique ids and choices, scenes, navigable poses."""
     seen_scenarios: dict[str, int] = {}
-    scenes = _SceneCache(base_dir)
+    scenes = _SceneCache(base_dir, vocabulary)
     for i, sc in enumerate(names.raw_scenarios):
         if not isinstance(sc, dict):
             continue
@@ -445,8 +450,8 @@ class _NotBuiltIn(Exception):
 class _SceneCache:
     """Loads each scene file once and builds each navigation grid once per dataset check."""
 
-    def __init__(self, base_dir: Path) -> None:
-        self.base_dir = base_dir
+    def __init__(self, base_dir: Path, vocabulary: Vocabulary | None = None) -> None:
+        self.base_dir, self.vocabulary = base_dir, vocabulary
         self._files: dict[Path, tuple[SceneSpec | None, list[Problem]]] = {}
         self._grids: dict[Path, NavGrid | None] = {}
 
@@ -457,7 +462,8 @@ class _SceneCache:
                 spec = SceneSpec.model_validate(raw_scene)
             except PydanticValidationError:
                 raise _NotBuiltIn from None  # reported by the structural pass
-            problems = [Problem(where, f"scene.{p.field}", p.reason) for p in scene_problems(spec, where)]
+            problems = [Problem(where, f"scene.{p.field}", p.reason)
+                        for p in scene_problems(spec, where, self.vocabulary)]
             return spec, problems, None
         if not isinstance(raw_scene, str):
             raise _NotBuiltIn
@@ -469,12 +475,11 @@ class _SceneCache:
         spec, problems = self._files[path]
         return spec, [Problem(where, p.field, p.reason) for p in problems], path
 
-    @staticmethod
-    def _load(path: Path) -> tuple[SceneSpec | None, list[Problem]]:
+    def _load(self, path: Path) -> tuple[SceneSpec | None, list[Problem]]:
         if not path.is_file():
             return None, [Problem("", "scene", f"scene file {str(path)!r} does not exist")]
         try:
-            return read_scene(path), []
+            return read_scene(path, self.vocabulary), []
         except SceneSpecError as exc:
             return None, [Problem("", _scene_field(p.field), f"{p.reason} (in {path})") for p in exc.problems]
         except (OSError, UnicodeDecodeError) as exc:

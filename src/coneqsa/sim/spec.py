@@ -232,14 +232,15 @@ def scene_problems(spec: SceneSpec, where: str = "", vocabulary: Vocabulary | No
     return problems
 
 
-def load_scene(text: str | bytes, where: str = "") -> SceneSpec:
-    """Parse and check a scene spec; raise ``SceneSpecError`` listing every problem."""
+def load_scene(text: str | bytes, where: str = "", vocabulary: Vocabulary | None = None) -> SceneSpec:
+    """Parse and check a scene spec (its categories those of ``vocabulary``, default the built-in one);
+    raise ``SceneSpecError`` listing every problem."""
     where = where or "scene"
     try:
         spec = SceneSpec.model_validate_json(text)
     except PydanticValidationError as exc:
         raise SceneSpecError(f"invalid scene spec ({where})", pydantic_problems(exc, where)) from None
-    problems = scene_problems(spec, where)
+    problems = scene_problems(spec, where, vocabulary)
     if problems:
         raise SceneSpecError(f"invalid scene spec ({where})", problems)
     return spec
@@ -250,9 +251,9 @@ def dump_scene(spec: SceneSpec) -> str:
     return json.dumps(spec.model_dump(mode="json"), indent=1, sort_keys=False) + "\n"
 
 
-def read_scene(path: str | Path) -> SceneSpec:
+def read_scene(path: str | Path, vocabulary: Vocabulary | None = None) -> SceneSpec:
     path = Path(path)
-    return load_scene(path.read_bytes(), where=str(path))
+    return load_scene(path.read_bytes(), where=str(path), vocabulary=vocabulary)
 
 
 def write_scene(spec: SceneSpec, path: str | Path) -> None:
