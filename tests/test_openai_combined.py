@@ -70,8 +70,9 @@ class _Fixed:
 
 # ------------------------------------------------------------------------------------- understand
 def _sample():
-    """Two scenarios of the default test split; in test-004 a question needs another's answer."""
-    return generate_dataset("test", 5, 0).scenarios[3:]
+    """Two scenarios of the default test split; in test-005 the Parser reads that a question needs another's
+    answer (test-004 did in the world of the 63-category catalog)."""
+    return generate_dataset("test", 6, 0).scenarios[4:]
 
 
 def _understood(models: ModelBackends, sink: CallSink, urgency_fallback=None):

@@ -87,16 +87,16 @@ def test_urgent_follow_up_preempts_a_long_global_question(kit):
 def test_question_whose_evidence_is_in_memory_is_answered_with_zero_steps(kit):
     """After exploring for the stove's state, "Is there a stove in the kitchen?" needs no step."""
     # Perfect perception: this tests the Finishing Module, not whether a noise stream shows the stove.
-    first = _yes_no("q1", "Is the stove on?", _stove_state(2), 0.9, 0.0, "state")
+    first = _yes_no("q1", "Is the stove on?", _stove_state(3), 0.9, 0.0, "state")
     later = _yes_no("q2", "Is there a stove in the kitchen?", True, 0.2, 120.0, "existence")
-    r = run_scenario(_scenario([first, later], 2), method("coneqsa"), toolkit=kit,
+    r = run_scenario(_scenario([first, later], 3), method("coneqsa"), toolkit=kit,
                      annotator_factory=annotator_factory("perfect"))
     res = {x.qid: x for x in question_results(list(r.events))}
     assert res["q1"].used_steps > 0
     assert res["q2"].used_steps == 0 and res["q2"].direct and res["q2"].correct
     assert any(isinstance(e, DirectlyAnswered) and e.qid == "q2" for e in r.events)
     # Without the Finishing Module (memory-eqa) the same follow-up costs at least one step.
-    r2 = run_scenario(_scenario([first, later], 2), method("memory-eqa"), toolkit=kit,
+    r2 = run_scenario(_scenario([first, later], 3), method("memory-eqa"), toolkit=kit,
                       annotator_factory=annotator_factory("perfect"))
     assert {x.qid: x for x in question_results(list(r2.events))}["q2"].used_steps >= 1
 
@@ -181,11 +181,12 @@ def test_episode_is_deterministic_and_same_across_worker_counts(test_split):
 def test_waiting_question_is_answered_when_another_question_finds_its_evidence(kit):
     """Serving "Is the stove on?" in the kitchen shows the refrigerator: the waiting question is settled
     at once, with no step of its own and without ever being selected."""
-    # House 2: its kitchen is where the stove search leads past the refrigerator. Perfect perception, so
-    # that the test is of the Finishing Module and not of whether a noise stream shows the refrigerator.
-    stove = _yes_no("q1", "Is the stove on?", _stove_state(2), 0.9, 0.0, "state")
+    # House 3 (of the household vocabulary's world): its kitchen is where the stove search leads past the
+    # refrigerator. Perfect perception, so that the test is of the Finishing Module and not of whether a
+    # noise stream shows the refrigerator.
+    stove = _yes_no("q1", "Is the stove on?", _stove_state(3), 0.9, 0.0, "state")
     fridge = _yes_no("q2", "Is there a refrigerator in the kitchen?", True, 0.1, 0.0, "existence")
-    r = run_scenario(_scenario([stove, fridge], 2), method("coneqsa"), toolkit=kit,
+    r = run_scenario(_scenario([stove, fridge], 3), method("coneqsa"), toolkit=kit,
                      annotator_factory=annotator_factory("perfect"))
     res = {x.qid: x for x in question_results(list(r.events))}
     assert res["q2"].used_steps == 0 and res["q2"].correct

@@ -34,10 +34,10 @@ def test_a_question_in_another_language_is_said_not_understood(read):
 
 
 def test_an_object_it_cannot_recognise_is_named(read):
-    assert read("Is there a piano?") == ("not understood: 'piano' is not something it can recognise; the answer is a "
-                                         "guess",)
-    (note,) = read("Did I leave my keys on the table?")
-    assert note == "part of the question was dropped: 'keys' is not something the agent can recognise"
+    assert read("Is there a trampoline?") == ("not understood: 'trampoline' is not something it can recognise; the "
+                                              "answer is a guess",)
+    (note,) = read("Did I leave my passport on the table?")
+    assert note == "part of the question was dropped: 'passport' is not something the agent can recognise"
 
 
 @pytest.mark.parametrize("text", ["Is there a chair in the garage?", "Is the TV on in the basement right now?",
