@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Arc, Circle, Patch, Rectangle
 
+from coneqsa.catalog import CATEGORIES
 from coneqsa.errors import writing
 from coneqsa.sim.geometry import wall_boxes
 from coneqsa.sim.spec import DoorSpec, ObjectSpec, SceneSpec
@@ -81,7 +82,7 @@ def draw_scene(spec: SceneSpec, ax: Axes | None = None, *, show_labels: bool = T
         fill = ROOM_COLORS.get(room.type, _ROOM_DEFAULT)
         ax.add_patch(Rectangle((rx0, ry0), rx1 - rx0, ry1 - ry0, facecolor=fill, edgecolor="none", zorder=0))
     supports = {o.on for o in spec.objects if o.on}
-    for obj in sorted(spec.objects, key=_layer):
+    for obj in sorted(_drawn(spec), key=_layer):
         _draw_object(ax, obj, show_labels, carries=obj.id in supports)
     for w in wall_boxes(spec):
         ax.add_patch(Rectangle((w.x0, w.y0), w.x1 - w.x0, w.y1 - w.y0, facecolor=_WALL_COLOR,
@@ -96,7 +97,7 @@ def draw_scene(spec: SceneSpec, ax: Axes | None = None, *, show_labels: bool = T
                                     "linewidth": 0})
     _scale_bar(ax, x0, y0 - 0.45, 2.0 if x1 - x0 < 25 else 5.0)
     if legend:
-        used = sorted({family_of(o.category) for o in spec.objects}, key=lambda f: list(FAMILIES).index(f)
+        used = sorted({family_of(o.category) for o in _drawn(spec)}, key=lambda f: list(FAMILIES).index(f)
                       if f in FAMILIES else len(FAMILIES))
         handles = [Patch(facecolor=FAMILIES[f][0] if f in FAMILIES else _OTHER_COLOR, label=f) for f in used]
         if handles:
@@ -129,6 +130,11 @@ def _figsize(spec: SceneSpec) -> tuple[float, float]:
     x0, y0, x1, y1 = spec.bounds
     scale = 0.75  # inches per metre
     return (max(4.0, (x1 - x0 + 0.6) * scale), max(3.0, (y1 - y0 + 1.3) * scale + 0.6))
+
+
+def _drawn(spec: SceneSpec) -> list[ObjectSpec]:
+    """The objects a plan shows: not the floor and wall slabs (the room's fill and its walls are them)."""
+    return [o for o in spec.objects if o.category not in CATEGORIES or CATEGORIES[o.category].kind != "surface"]
 
 
 def _layer(obj: ObjectSpec) -> int:
@@ -206,7 +212,7 @@ def _label_spot(spec: SceneSpec, room_id: str) -> tuple[float, float]:
     rx0, ry0, rx1, ry1 = room.rect
     half_w, half_h = 0.04 * len(room.name) + 0.1, 0.16
     cx, cy = (rx0 + rx1) / 2, (ry0 + ry1) / 2
-    blockers = [o.footprint for o in spec.objects if o.room == room_id]
+    blockers = [o.footprint for o in _drawn(spec) if o.room == room_id]
     for d in spec.doors:
         if room_id in d.rooms:
             x, y = d.center
