@@ -121,6 +121,12 @@ _INDIRECT = Family(
 FAMILIES: tuple[Family, ...] = (_CAEQS, _CHATTY, _INDIRECT)
 
 
+def _looks_plural(phrase: str) -> bool:
+    """ "tissues", "sneakers": a synonym that would read "a tissues" or "the tissues is" is not swapped in."""
+    last = phrase.rsplit(" ", 1)[-1]
+    return last.endswith("s") and not last.endswith(("ss", "us", "is"))
+
+
 def _safe_synonyms() -> dict[str, tuple[str, ...]]:
     """Per category, the synonyms no other category's name or synonym ends with ("lamp", "table" are out)."""
     names = {c.name: (c.name, *c.synonyms) for c in CATEGORIES.values()}
@@ -129,7 +135,8 @@ def _safe_synonyms() -> dict[str, tuple[str, ...]]:
         others = [n for other, ns in names.items() if other != cat for n in ns]
         plural = CATEGORIES[cat].plural_name
         safe = tuple(s for s in own[1:]
-                     if s != plural and not any(o == s or o.endswith(" " + s) for o in others))
+                     if s != plural and not any(o == s or o.endswith(" " + s) for o in others)
+                     and (not _looks_plural(s) or _looks_plural(cat)))
         if safe:
             out[cat] = safe
     return out
@@ -141,7 +148,9 @@ _SYNONYMS = _safe_synonyms()
 def _rename(phrase: str, rng: np.random.Generator) -> str:
     """Swap the leading category name of ``phrase`` for a safe synonym, half of the time."""
     for cat in sorted(_SYNONYMS, key=len, reverse=True):
-        if phrase == cat or phrase.startswith(cat + " "):
+        rest = phrase[len(cat):]
+        # the phrase names this category ("floor in the kitchen"), not a longer one ("floor lamp")
+        if phrase.startswith(cat) and (rest in ("", " door") or rest.startswith((" in the ", " door in the "))):
             if rng.random() < 0.5:
                 syns = _SYNONYMS[cat]
                 return syns[int(rng.integers(len(syns)))] + phrase[len(cat):]
@@ -149,8 +158,9 @@ def _rename(phrase: str, rng: np.random.Generator) -> str:
     return phrase
 
 
-#: Names said without "a": a mass ("smoke", "food") or a plural-only word ("shoes", "scissors").
-_MASS = frozenset(c.name for c in CATEGORIES.values() if c.plural_name == c.name)
+#: Names said without "a": a mass ("smoke", "food") or a plural-only word ("shoes", "scissors"), and their
+#: synonyms ("flames", "shattered glass").
+_MASS = frozenset(n for c in CATEGORIES.values() if c.plural_name == c.name for n in (c.name, *c.synonyms))
 
 
 def _article(phrase: str) -> str:
