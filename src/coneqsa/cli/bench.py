@@ -261,18 +261,21 @@ def run(
     perception: Annotated[Perception | None, PERCEPTION] = None,
     config: Annotated[Path | None, CONFIG] = None,
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
+    vocabulary: Annotated[Path | None, VOCABULARY] = None,
 ) -> None:
     """Run a method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.outdir import OutputFolder
+    from coneqsa.catalog import load_vocabulary
 
+    vocab = load_vocabulary(vocabulary)
     chosen = _methods(method, method_file, "--method")
     _fallback_rate_needs_config(max_fallback_rate, config)
     cfg = read_config(config)
     profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
-    ds = _load(dataset, 0)
+    ds = _load(dataset, 0, vocabulary=vocab)
     run_, scores = _run_methods(ds, chosen, workers=workers, seed=seed, folder=folder, perception=profile,
-                                config=cfg)
+                                config=cfg, vocabulary=vocab)
     names = ", ".join(m.name for m in chosen)
     _print_scores(scores, fmt, title=f"{names} on {dataset.name} (95% bootstrap CI over scenarios)")
     _say(_info(), f"wrote {out}/summary.json, questions.csv and logs/ ({run_.wall_s:.1f} s)")
