@@ -34,11 +34,11 @@ def test_a_question_in_another_language_is_said_not_understood(read):
 
 
 def test_an_object_it_cannot_recognise_is_named(read):
-    assert read("Is there a piano?") == ("not understood: 'piano' is not something it can recognise; the answer is a "
-                                         "guess",)
-    # the keys are what is asked about: the table they may lie on does not ground the question (it did once)
-    assert read("Did I leave my keys on the table?") == (
-        "not understood: 'keys' is not something it can recognise; the answer is a guess",)
+    assert read("Is there a trampoline?") == ("not understood: 'trampoline' is not something it can recognise; the "
+                                              "answer is a guess",)
+    # the passport is what is asked about: the table it may lie on does not ground the question (it did once)
+    assert read("Did I leave my passport on the table?") == (
+        "not understood: 'passport' is not something it can recognise; the answer is a guess",)
 
 
 @pytest.mark.parametrize("text", ["Is there a chair in the garage?", "Is the TV on in the basement right now?",

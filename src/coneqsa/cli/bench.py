@@ -29,6 +29,7 @@ from coneqsa.cli.options import (
     MAX_SCENES,
     PERCEPTION,
     RESUME,
+    VOCABULARY,
     Format,
     Perception,
     Protocol,
@@ -43,17 +44,18 @@ METHOD_FILE = typer.Option("--method-file", help="A method file (TOML; `coneqsa 
                            "to start from); may be given several times.", show_default=False)
 
 
-def _load(dataset: Path | None, scenes: int, workers: int = 1):
+def _load(dataset: Path | None, scenes: int, workers: int = 1, vocabulary=None):
     """The dataset at ``dataset`` with its scenes inline or, when None, the default test split in memory
-    (its houses built over ``workers`` processes)."""
+    (its houses built over ``workers`` processes); its scenes' categories are ``vocabulary``'s."""
     from coneqsa.bench.checks import existing_file, workers_for
     from coneqsa.dataset.generator import generate_dataset
     from coneqsa.dataset.io import load_dataset, with_inline_scenes
 
     if dataset is None:
-        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0])
+        return generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0],
+                                vocabulary=vocabulary)
     existing_file(dataset, "--dataset", "CAEQs dataset file")
-    return with_inline_scenes(load_dataset(dataset), dataset.parent)
+    return with_inline_scenes(load_dataset(dataset, vocabulary=vocabulary), dataset.parent, vocabulary)
 
 
 def _load_episode_code() -> None:
@@ -128,7 +130,8 @@ def _configs(methods: list, perception: str) -> list:
 
 
 def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, reference: bool = False,
-                 perception: str = "realistic", runner=None, config=None, paired_base: str | None = None):
+                 perception: str = "realistic", runner=None, config=None, paired_base: str | None = None,
+                 vocabulary=None):
     """Run the resolved ``methods`` on ``ds`` into the checked ``folder``, streaming each episode; score the
     run. Ctrl-C keeps every finished episode, says how to resume and exits 130."""
     from coneqsa.bench.runner import run_episodes
@@ -139,7 +142,7 @@ def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, referenc
     out, resume = folder.path, folder.resume
     total = len(names) * len(ds.scenarios)
     workers = _workers(workers, total)
-    finished = folder.begin(ds, configs, seed, config)
+    finished = folder.begin(ds, configs, seed, config, vocabulary=vocabulary)
     if resume:
         again = (f"; {folder.mismatched} finished with other code, method settings, seed, scenario or --config "
                  "run again"
@@ -265,18 +268,21 @@ def run(
     config: Annotated[Path | None, CONFIG] = None,
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
     calibration: Annotated[bool, CALIBRATION] = False,
+    vocabulary: Annotated[Path | None, VOCABULARY] = None,
 ) -> None:
     """Run a method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.outdir import OutputFolder
+    from coneqsa.catalog import load_vocabulary
 
+    vocab = load_vocabulary(vocabulary)
     chosen = _methods(method, method_file, "--method")
     _fallback_rate_needs_config(max_fallback_rate, config)
     cfg = read_config(config)
     profile = _profile(cfg, perception)
     folder = OutputFolder.open(out, resume=resume, force=force)
-    ds = _load(dataset, 0)
+    ds = _load(dataset, 0, vocabulary=vocab)
     run_, scores = _run_methods(ds, chosen, workers=workers, seed=seed, folder=folder, perception=profile,
-                                config=cfg)
+                                config=cfg, vocabulary=vocab)
     names = ", ".join(m.name for m in chosen)
     _print_scores(scores, fmt, title=f"{names} on {dataset.name} (95% bootstrap CI over scenarios)",
                   calibration=calibration)
@@ -312,11 +318,14 @@ def bench(
                            "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
     calibration: Annotated[bool, CALIBRATION] = False,
+    vocabulary: Annotated[Path | None, VOCABULARY] = None,
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
+    from coneqsa.catalog import load_vocabulary
     from coneqsa.dataset.generator import generate_dataset
 
+    vocab = load_vocabulary(vocabulary)
     checked = []
 
     def check() -> None:
@@ -345,16 +354,16 @@ def bench(
     try:
         if dataset is None:
             ds = generate_dataset(split="test", n_scenes=scenes, seed=0, workers=workers_for(workers)[0],
-                                  meanwhile=check)
+                                  meanwhile=check, vocabulary=vocab)
         else:
             check()
-            ds = _load(dataset, scenes, workers)
+            ds = _load(dataset, scenes, workers, vocab)
     finally:
         gc.enable()
     names, runner, cfg, profile, folder = checked[0]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
-                                runner=runner, config=cfg, paired_base=paired_base)
+                                runner=runner, config=cfg, paired_base=paired_base, vocabulary=vocab)
     from coneqsa.bench.tables import chance_accuracy
 
     _print_scores(scores, fmt, chance=chance_accuracy(ds), paired_base=paired_base, calibration=calibration)

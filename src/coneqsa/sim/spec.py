@@ -16,7 +16,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
 
-from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES
+from coneqsa.catalog import COLORS, ROOM_TYPES, Vocabulary, builtin_vocabulary
 from coneqsa.errors import Problem, SceneSpecError, writing
 
 __all__ = [
@@ -161,9 +161,11 @@ def _shared_edge_contains(a: Rect, b: Rect, x: float, y: float, tol: float = 1e-
     return False
 
 
-def scene_problems(spec: SceneSpec, where: str = "") -> list[Problem]:
-    """Every consistency problem of a structurally valid spec (ids, rooms, doors, categories, objects)."""
+def scene_problems(spec: SceneSpec, where: str = "", vocabulary: Vocabulary | None = None) -> list[Problem]:
+    """Every consistency problem of a structurally valid spec (ids, rooms, doors, categories, objects);
+    categories are those of ``vocabulary`` (default the built-in one)."""
     where = where or f"scene {spec.id}"
+    known = (vocabulary if vocabulary is not None else builtin_vocabulary()).categories
     problems: list[Problem] = []
     rooms = {}
     for i, r in enumerate(spec.rooms):
@@ -202,7 +204,7 @@ def scene_problems(spec: SceneSpec, where: str = "") -> list[Problem]:
         if o.id in objects:
             problems.append(Problem(where, f"{f}.id", f"duplicate object id {o.id!r}"))
         objects[o.id] = o
-        cat = CATEGORIES.get(o.category)
+        cat = known.get(o.category)
         if cat is None:
             problems.append(Problem(where, f"{f}.category", f"unknown object category {o.category!r}"))
         elif o.state is not None and o.state not in cat.states:
@@ -230,14 +232,15 @@ def scene_problems(spec: SceneSpec, where: str = "") -> list[Problem]:
     return problems
 
 
-def load_scene(text: str | bytes, where: str = "") -> SceneSpec:
-    """Parse and check a scene spec; raise ``SceneSpecError`` listing every problem."""
+def load_scene(text: str | bytes, where: str = "", vocabulary: Vocabulary | None = None) -> SceneSpec:
+    """Parse and check a scene spec (its categories those of ``vocabulary``, default the built-in one);
+    raise ``SceneSpecError`` listing every problem."""
     where = where or "scene"
     try:
         spec = SceneSpec.model_validate_json(text)
     except PydanticValidationError as exc:
         raise SceneSpecError(f"invalid scene spec ({where})", pydantic_problems(exc, where)) from None
-    problems = scene_problems(spec, where)
+    problems = scene_problems(spec, where, vocabulary)
     if problems:
         raise SceneSpecError(f"invalid scene spec ({where})", problems)
     return spec
@@ -248,9 +251,9 @@ def dump_scene(spec: SceneSpec) -> str:
     return json.dumps(spec.model_dump(mode="json"), indent=1, sort_keys=False) + "\n"
 
 
-def read_scene(path: str | Path) -> SceneSpec:
+def read_scene(path: str | Path, vocabulary: Vocabulary | None = None) -> SceneSpec:
     path = Path(path)
-    return load_scene(path.read_bytes(), where=str(path))
+    return load_scene(path.read_bytes(), where=str(path), vocabulary=vocabulary)
 
 
 def write_scene(spec: SceneSpec, path: str | Path) -> None:
