@@ -7,8 +7,8 @@ The files are read at run time and never copied. They carry the annotated urgenc
 targets, so those two are compared with hand labels written for this script (``_LABELS``, keyed by
 file, list and position; no question text is stored here). A kind is the CAEQs category (our "color"
 counts as "state"); targets are the catalog categories and rooms a careful reader finds named in the
-question itself, not in its choices (a thing outside the catalog, such as cushions, is no target, unless
-the concept index reads it as a catalog thing: a woven basket is a laundry basket).
+question itself, not in its choices, under the 266-category vocabulary (cushions, plates, smoke, fire,
+a clock and a woven basket are catalog things now; the labels were revised when the vocabulary grew).
 Levels use ``coneqsa.levels``. Nothing here is fitted: the parser and the classifier are what ships.
 
 The asked thing (``_ASKED``, hand labels too) is what the question is about, with the category names a
@@ -34,54 +34,54 @@ _LISTS = ("questions_init", "questions_follow_up")
 # (file stem, list, index) -> (category, targets). Hand labels; see the module docstring.
 _LR, _K, _DR, _BR, _BA = "living room", "kitchen", "dining room", "bedroom", "bathroom"
 _LABELS: dict[tuple[str, str, int], tuple[str, frozenset[str]]] = {
-    ("G000-00007", "questions_init", 0): ("location", frozenset()),
+    ("G000-00007", "questions_init", 0): ("location", frozenset({"bowl", "plate"})),
     ("G000-00007", "questions_init", 1): ("state", frozenset({"dining table"})),
     ("G000-00007", "questions_init", 2): ("state", frozenset({"refrigerator"})),
-    ("G000-00007", "questions_follow_up", 0): ("state", frozenset({"sofa", _LR})),
+    ("G000-00007", "questions_follow_up", 0): ("state", frozenset({"cushion", _LR, "sofa"})),
     ("G000-00007", "questions_follow_up", 1): ("existence", frozenset({"window", _BR})),
-    ("G004-00037", "questions_init", 0): ("state", frozenset({_DR})),
+    ("G004-00037", "questions_init", 0): ("state", frozenset({_DR, "wall"})),
     ("G004-00037", "questions_init", 1): ("existence", frozenset({"bathtub", _BA})),
-    ("G004-00037", "questions_init", 2): ("location", frozenset({"laundry basket"})),  # a woven basket, by meaning
-    ("G004-00037", "questions_follow_up", 0): ("existence", frozenset({_LR})),
+    ("G004-00037", "questions_init", 2): ("location", frozenset({"basket"})),  # a woven basket, by meaning
+    ("G004-00037", "questions_follow_up", 0): ("existence", frozenset({"fire", "fireplace", _LR})),
     ("G004-00037", "questions_follow_up", 1): ("counting", frozenset({"chair", "dining table"})),
     ("G008-00051", "questions_init", 0): ("location", frozenset({"towel"})),
     ("G008-00051", "questions_init", 1): ("relation", frozenset({"oven", "microwave"})),
-    ("G008-00051", "questions_init", 2): ("state", frozenset({"sofa"})),
+    ("G008-00051", "questions_init", 2): ("state", frozenset({"cushion", "sofa"})),
     ("G008-00051", "questions_follow_up", 0): ("counting", frozenset({"chair", "dining table"})),
     ("G008-00051", "questions_follow_up", 1): ("state", frozenset({"tv", _LR})),
     ("G012-00060", "questions_init", 0): ("existence", frozenset({"rug", _LR})),
     ("G012-00060", "questions_init", 1): ("counting", frozenset({"sink", _K})),
-    ("G012-00060", "questions_init", 2): ("existence", frozenset({_K})),
+    ("G012-00060", "questions_init", 2): ("existence", frozenset({"fire", _K})),
     ("G012-00060", "questions_follow_up", 0): ("state", frozenset({"refrigerator"})),
     ("G012-00060", "questions_follow_up", 1): ("location", frozenset({"printer"})),
     ("G016-00072", "questions_init", 0): ("existence", frozenset({"rug", "sofa", _LR})),
     ("G016-00072", "questions_init", 1): ("state", frozenset({"refrigerator"})),
-    ("G016-00072", "questions_init", 2): ("existence", frozenset({"dining table"})),
-    ("G016-00072", "questions_follow_up", 0): ("existence", frozenset({_K})),
+    ("G016-00072", "questions_init", 2): ("existence", frozenset({"dining table", "food"})),
+    ("G016-00072", "questions_follow_up", 0): ("existence", frozenset({"fire", _K})),
     ("G016-00072", "questions_follow_up", 1): ("counting", frozenset({"sink", _K})),
-    ("G020-00085", "questions_init", 0): ("counting", frozenset({"sofa", _LR})),
-    ("G020-00085", "questions_init", 1): ("existence", frozenset({_K})),
+    ("G020-00085", "questions_init", 0): ("counting", frozenset({"cushion", _LR, "sofa"})),
+    ("G020-00085", "questions_init", 1): ("existence", frozenset({"fruit", _K})),
     ("G020-00085", "questions_init", 2): ("relation", frozenset({"bed", _BR})),
-    ("G020-00085", "questions_follow_up", 0): ("existence", frozenset({_K})),
-    ("G020-00085", "questions_follow_up", 1): ("counting", frozenset({"chair", "dining table"})),
+    ("G020-00085", "questions_follow_up", 0): ("existence", frozenset({_K, "smoke"})),
+    ("G020-00085", "questions_follow_up", 1): ("counting", frozenset({"chair", "dining table", "flowers"})),
     ("G024-00095", "questions_init", 0): ("counting", frozenset({"sink", _K})),
     ("G024-00095", "questions_init", 1): ("state", frozenset({"refrigerator"})),
-    ("G024-00095", "questions_init", 2): ("existence", frozenset({_K})),
+    ("G024-00095", "questions_init", 2): ("existence", frozenset({"fire", _K})),
     ("G024-00095", "questions_follow_up", 0): ("state", frozenset({"tv", _LR})),
-    ("G024-00095", "questions_follow_up", 1): ("counting", frozenset({"sofa", _LR})),
-    ("G028-00100", "questions_init", 0): ("counting", frozenset({"dining table"})),
+    ("G024-00095", "questions_follow_up", 1): ("counting", frozenset({"cushion", _LR, "sofa"})),
+    ("G028-00100", "questions_init", 0): ("counting", frozenset({"dining table", "plate"})),
     ("G028-00100", "questions_init", 1): ("counting", frozenset({"chair", "dining table"})),
-    ("G028-00100", "questions_init", 2): ("existence", frozenset({_K})),
-    ("G028-00100", "questions_follow_up", 0): ("state", frozenset({"sofa", _LR})),
+    ("G028-00100", "questions_init", 2): ("existence", frozenset({_K, "smoke"})),
+    ("G028-00100", "questions_follow_up", 0): ("state", frozenset({"cushion", _LR, "sofa"})),
     ("G028-00100", "questions_follow_up", 1): ("state", frozenset({"tv", _LR})),
-    ("G032-00106", "questions_init", 0): ("counting", frozenset({"bed"})),
+    ("G032-00106", "questions_init", 0): ("counting", frozenset({"bed", "bed sheet", "bedspread", "cushion"})),
     ("G032-00106", "questions_init", 1): ("state", frozenset({"refrigerator"})),
-    ("G032-00106", "questions_init", 2): ("state", frozenset({_LR})),
-    ("G032-00106", "questions_follow_up", 0): ("existence", frozenset({_K})),
+    ("G032-00106", "questions_init", 2): ("state", frozenset({"clock", _LR})),
+    ("G032-00106", "questions_follow_up", 0): ("existence", frozenset({_K, "smoke"})),
     ("G032-00106", "questions_follow_up", 1): ("location", frozenset({"backpack", "laptop"})),
-    ("G036-00118", "questions_init", 0): ("counting", frozenset({"sofa", _LR})),
+    ("G036-00118", "questions_init", 0): ("counting", frozenset({"cushion", _LR, "sofa"})),
     ("G036-00118", "questions_init", 1): ("state", frozenset({"sink", _K})),
-    ("G036-00118", "questions_init", 2): ("existence", frozenset({_K})),
+    ("G036-00118", "questions_init", 2): ("existence", frozenset({_K, "smoke"})),
     ("G036-00118", "questions_follow_up", 0): ("existence", frozenset({"rug", _LR})),
     ("G036-00118", "questions_follow_up", 1): ("existence", frozenset({"bathtub", _BA})),
 }
