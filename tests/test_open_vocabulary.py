@@ -48,9 +48,9 @@ def test_every_catalog_name_and_synonym_maps_to_its_own_category(table):
 
 
 @pytest.mark.parametrize(("phrase", "category"), [
-    ("bedside rug", "rug"), ("recycling bin", "trash can"), ("stuffed animal", "teddy bear"),
+    ("bedside rug", "rug"), ("rubbish bin", "trash can"), ("stuffed animal", "teddy bear"),
     ("school desk", "desk"), ("utility cupboard", "cabinet"), ("electric kettle", "kettle"),
-    ("hand towels", "towel"),  # a plural the word list holds in the singular
+    ("bath towels", "towel"),  # a plural the word list holds in the singular
     ("big school desk", "desk"),  # the head-noun fallback of a phrase the list does not hold
 ])
 def test_household_synonyms_map_to_their_category_above_the_threshold(table, phrase, category):
@@ -58,7 +58,7 @@ def test_household_synonyms_map_to_their_category_above_the_threshold(table, phr
     assert best == category and sim >= table.threshold
 
 
-@pytest.mark.parametrize("phrase", ["scarf", "piano", "globe", "quilt", "smoke", "wall", "fire or flame"])
+@pytest.mark.parametrize("phrase", ["trampoline", "passport", "scenery", "crumbs", "jigsaw puzzle", "cobwebs", "parcel"])
 def test_household_things_the_catalog_lacks_stay_below_the_threshold(table, phrase):
     near = table.nearest(phrase)
     assert not near or near[0][1] < table.threshold, near
@@ -74,8 +74,8 @@ def test_a_shared_modifier_is_not_a_match():
 
 
 def test_a_table_naming_a_category_the_catalog_lacks_drops_it_and_a_bad_one_names_its_file():
-    text = json.dumps({"header": {"threshold": 0.5}, "entries": {"duvet": [["unicorn", 0.9], ["bed", 0.7]]}})
-    assert ConceptTable.from_json(text, "t.json").nearest("duvets") == (("bed", 0.7),)
+    text = json.dumps({"header": {"threshold": 0.5}, "entries": {"eiderdown": [["unicorn", 0.9], ["bed", 0.7]]}})
+    assert ConceptTable.from_json(text, "t.json").nearest("eiderdowns") == (("bed", 0.7),)
     with pytest.raises(ValidationError, match=r"t\.json"):
         ConceptTable.from_json('{"entries": {}}', "t.json")
     with pytest.raises(ValidationError, match="threshold"):
@@ -100,30 +100,30 @@ class _Fixed:
 
 
 def test_an_unperceivable_subject_is_flagged_with_the_reason_and_the_nearest(parser):
-    p = parser.parse("Where is my scarf?")
-    assert (p.grounded, p.object, p.unknown) == (False, None, "scarf")
-    assert p.ungrounded_reason is not None and p.ungrounded_reason.startswith("'scarf' names no thing")
+    p = parser.parse("Where is my passport?")
+    assert (p.grounded, p.object, p.unknown) == (False, None, "passport")
+    assert p.ungrounded_reason is not None and p.ungrounded_reason.startswith("'passport' names no thing")
     assert "nearest: " in p.ungrounded_reason
 
 
 def test_an_anchor_does_not_ground_a_question_whose_asked_thing_does_not_map(parser):
-    p = parser.parse("How many cushions are there on the sofa in the living room?")
-    assert (p.grounded, p.object, p.landmark, p.unknown) == (False, None, "sofa", "cushions")
-    assert "cushions" in (p.ungrounded_reason or "")
+    p = parser.parse("How many crumbs are there on the sofa in the living room?")
+    assert (p.grounded, p.object, p.landmark, p.unknown) == (False, None, "sofa", "crumbs")
+    assert "crumbs" in (p.ungrounded_reason or "")
     q = parser.parse("How many chairs are around the dining table?")
     assert (q.grounded, q.object, q.landmark, q.ungrounded_reason) == (True, "chair", "dining table", None)
 
 
 def test_a_subject_maps_by_meaning_but_never_to_a_category_named_elsewhere():
-    p = Parser(UrgencyClassifier.from_examples(), concepts=_Fixed({"duvet": (("bed", 0.8), ("sofa", 0.61))}))
-    where = p.parse("Where is the duvet?")
-    assert (where.grounded, where.object, where.unknown, where.similarity) == (True, "bed", "duvet", 0.8)
+    p = Parser(UrgencyClassifier.from_examples(), concepts=_Fixed({"eiderdown": (("bed", 0.8), ("sofa", 0.61))}))
+    where = p.parse("Where is the eiderdown?")
+    assert (where.grounded, where.object, where.unknown, where.similarity) == (True, "bed", "eiderdown", 0.8)
     assert "bed" in where.targets
-    on_bed = p.parse("Is the duvet on the bed?")  # the duvet on the bed is not the bed: the next one clears 0.6
+    on_bed = p.parse("Is the eiderdown on the bed?")  # the eiderdown on the bed is not the bed: the next one clears 0.6
     assert (on_bed.object, on_bed.landmark, on_bed.grounded) == ("sofa", "bed", True)
-    low = Parser(UrgencyClassifier.from_examples(), concepts=_Fixed({"duvet": (("bed", 0.5),)}))
-    assert low.parse("Where is the duvet?").ungrounded_reason == (
-        "'duvet' names no thing the perception can label; nearest: bed 0.50")
+    low = Parser(UrgencyClassifier.from_examples(), concepts=_Fixed({"eiderdown": (("bed", 0.5),)}))
+    assert low.parse("Where is the eiderdown?").ungrounded_reason == (
+        "'eiderdown' names no thing the perception can label; nearest: bed 0.50")
 
 
 def test_the_shipped_index_reads_a_household_word_as_its_category(parser):
@@ -166,27 +166,27 @@ def test_coneqsa_parse_prints_the_reason(tmp_path):
 
     ds = generate_dataset("test", 1, 0)
     sc = ds.scenarios[0]
-    q0 = sc.questions[0].model_copy(update={"text": "Where did I leave my scarf?"})
+    q0 = sc.questions[0].model_copy(update={"text": "Where did I leave my passport?"})
     ds = ds.model_copy(update={"scenarios": (sc.model_copy(update={"questions": (q0, *sc.questions[1:])}),)})
     path = tmp_path / "ds.json"
     save_dataset(ds, path)
     r = CliRunner().invoke(app, ["parse", str(path)])
     assert r.exit_code == 0, r.output
     (line,) = [x for x in r.output.splitlines() if "NOT GROUNDED" in x]
-    assert "NOT GROUNDED: 'scarf' names no thing the perception can label; nearest: " in line
+    assert "NOT GROUNDED: 'passport' names no thing the perception can label; nearest: " in line
     rows = [json.loads(x) for x in CliRunner().invoke(app, ["parse", str(path), "--json"]).output.splitlines()]
-    assert rows[0]["ungrounded_reason"].startswith("'scarf'") and rows[1]["ungrounded_reason"] is None
+    assert rows[0]["ungrounded_reason"].startswith("'passport'") and rows[1]["ungrounded_reason"] is None
 
 
 # --------------------------------------------------------------------------------- the episode
 def test_an_anchored_question_about_an_unperceivable_thing_is_answered_in_few_steps_with_low_confidence():
-    """The cushions on the sofa: the sofa is in the house, the cushions are nothing the perception labels.
+    """The crumbs on the sofa: the sofa is in the house, crumbs are nothing the perception labels.
     Grounded through the sofa, the old agent searched for it with the budget; now it stops within a step
     or two and its answer claims little."""
     choices = ("One", "Two", "Three", "Four")
-    q = Question(id="q1", text="How many cushions are there on the sofa?", choices=choices, answer="B",
+    q = Question(id="q1", text="How many crumbs are there on the sofa?", choices=choices, answer="B",
                  urgency=0.2, arrival_s=0.0, category="counting")
-    sc = Scenario(id="cushions", scene=kitchen_house(), max_steps=25, init_pose=InitPose(x=1.5, y=1.0, yaw=0.0),
+    sc = Scenario(id="crumbs", scene=kitchen_house(), max_steps=25, init_pose=InitPose(x=1.5, y=1.0, yaw=0.0),
                   questions=(q,))
     r = run_scenario(sc, method("coneqsa"), toolkit=Toolkit())
     parsed = next(e for e in r.events if e.type == "question_parsed")
@@ -236,6 +236,6 @@ def test_a_compound_subject_is_its_last_noun(parser):
     assert parser.parse("Is my laptop bag in the hallway?").object == "backpack"
     assert parser.parse("Is the laptop or the bag in the hallway?").object == "laptop"  # two things, not one
     assert parser.parse("Is the baby sleeping in the crib?").unknown == "baby"
-    wet = parser.parse("Is there water on the bathroom floor?")  # a bare noun after "is there"
-    assert (wet.unknown, wet.grounded, wet.room) == ("water", False, "bathroom")
+    wet = parser.parse("Is there water on the bathroom floor?")  # a bare noun after "is there", read by meaning
+    assert (wet.object, wet.unknown, wet.grounded, wet.room) == ("puddle", "water", True, "bathroom")
     assert parser.parse("Is there still a cup on the table?").object == "cup"
