@@ -209,10 +209,10 @@ def test_the_minilm_index_scores_as_the_shipped_table_and_reads_any_text():
         (c1, s1), *_ = index.nearest(phrase)
         (c2, s2), *_ = table.nearest(phrase)
         assert c1 == c2 and abs(s1 - s2) <= 0.01, (phrase, c1, s1, c2, s2)
-    text = "Is there a stuffed toy animal in the bedroom?"  # words the table does not hold
+    text = "Is there a cuddly plush animal in the bedroom?"  # words the table does not hold
     assert not Parser(UrgencyClassifier.from_examples()).parse(text).grounded
     p = Parser(UrgencyClassifier.from_examples(), concepts=index).parse(text)
-    assert (p.grounded, p.object, p.unknown) == (True, "teddy bear", "stuffed toy animal")
+    assert (p.grounded, p.object, p.unknown) == (True, "teddy bear", "cuddly plush animal")
 
 
 def test_ask_notes_say_what_a_subject_was_read_as():
