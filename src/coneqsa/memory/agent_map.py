@@ -351,6 +351,11 @@ class AgentMap:
                     self._room_cells[k] = (v > 0) & (v >= best) & free
         return self._room_cells
 
+    def room_areas_m2(self) -> dict[str, float]:
+        """The free area (m²) whose most-voted room is each label: how much of a room the map has seen."""
+        cell = self.resolution * self.resolution
+        return {k: float(np.count_nonzero(v)) * cell for k, v in sorted(self._room_cells_map().items())}
+
     def room_mask(self, labels: tuple[str, ...]) -> np.ndarray | None:
         """The union of ``room_cells`` over ``labels`` (free cells), or None when it is empty; cached until
         the map changes, and read-only (it is shared)."""

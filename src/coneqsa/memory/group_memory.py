@@ -226,4 +226,5 @@ def track_view(t: ObjectTrack) -> TrackView:
         if value is not None:
             attrs[key] = (value, share)
     return TrackView.model_construct(track_id=t.track_id, label=t.label, confidence=t.confidence,
-                                     position=t.position, room=t.room, n_views=t.n_views, attributes=attrs)
+                                     position=t.position, room=t.room, n_views=t.n_views, attributes=attrs,
+                                     label_views=t.label_views, mean_logit=round(t.mean_logit, 6))

@@ -79,7 +79,8 @@ class ObjectTrack:
     """
 
     __slots__ = (
-        "_attr_votes", "_conf", "_label", "_label_miss_log", "_label_votes", "_pos", "_pos_sum", "_pos_weight",
+        "_attr_votes", "_conf", "_label", "_label_logit", "_label_miss_log", "_label_n", "_label_votes", "_pos",
+        "_pos_sum", "_pos_weight",
         "_room_votes", "first_step", "item_ids", "last_step", "max_confidence", "n_views", "track_id",
     )
 
@@ -87,6 +88,8 @@ class ObjectTrack:
         self.track_id = track_id
         self._label_votes: dict[str, float] = {}
         self._label_miss_log: dict[str, float] = {}
+        self._label_logit: dict[str, float] = {}
+        self._label_n: dict[str, int] = {}
         self._attr_votes: dict[str, dict[str, float]] = {}
         self._room_votes: dict[str, float] = {}
         self._pos_sum = [0.0, 0.0, 0.0]  # Python floats: the same IEEE sums as a float64 array, cheaper
@@ -105,6 +108,9 @@ class ObjectTrack:
         conf = min(max(float(det.confidence), 0.0), _MAX_CONF)
         self._label_votes[det.label] = self._label_votes.get(det.label, 0.0) + max(conf, _MIN_WEIGHT)
         self._label_miss_log[det.label] = self._label_miss_log.get(det.label, 0.0) + math.log1p(-conf)
+        c = min(max(conf, _MIN_WEIGHT), _MAX_CONF)
+        self._label_logit[det.label] = self._label_logit.get(det.label, 0.0) + math.log(c / (1.0 - c))
+        self._label_n[det.label] = self._label_n.get(det.label, 0) + 1
         w = _view_weight(det)
         for key, value in det.attributes.items():
             votes = self._attr_votes.setdefault(key, {})
@@ -145,6 +151,18 @@ class ObjectTrack:
             else:
                 self._conf = (1.0 - math.exp(self._label_miss_log[label])) * self._label_votes[label] / total
         return self._conf
+
+    @property
+    def label_views(self) -> int:
+        """How many views gave the winning label."""
+        return self._label_n.get(self.label, 0)
+
+    @property
+    def mean_logit(self) -> float:
+        """Mean confidence logit of the views that gave the winning label (0 when none): what a
+        reasoner compares with its detector's confidence for real and for spurious detections."""
+        n = self._label_n.get(self.label, 0)
+        return self._label_logit[self.label] / n if n else 0.0
 
     @property
     def position(self) -> tuple[float, float, float]:

@@ -316,5 +316,6 @@ class Planner(Module):
         self._summary = MapSummary(
             step=self._steps, rooms_seen=tuple(sorted(amap.rooms_seen())), frontiers=tuple(views),
             open_frontier_m2={k: round(v, 3) for k, v in sorted(open_m2.items())},
-            dead_ends=tuple(self.dead_ends), explored_m2=round(math.fsum([amap.explored_area_m2]), 3))
+            dead_ends=tuple(self.dead_ends), explored_m2=round(math.fsum([amap.explored_area_m2]), 3),
+            room_explored_m2={k: round(v, 3) for k, v in amap.room_areas_m2().items()})
         return self._summary

@@ -45,7 +45,9 @@ class TrackView(BaseModel):
     """One remembered object: label, confidence, estimated position, the room of the views that saw it.
 
     ``attributes`` maps an attribute ("color", "state") to its best-supported value and that value's
-    share of the votes.
+    share of the votes. ``label_views`` counts the views that gave the winning label and ``mean_logit``
+    is their mean confidence logit: with the detector's datasheet they tell a real object from a
+    spurious one better than the fused ``confidence`` does.
     """
 
     model_config = _FROZEN
@@ -57,6 +59,8 @@ class TrackView(BaseModel):
     room: str | None = None
     n_views: int = 0
     attributes: dict[str, tuple[str, float]] = {}
+    label_views: int = 0
+    mean_logit: float = 0.0
 
 
 class FrontierView(BaseModel):
@@ -82,7 +86,8 @@ class MapSummary(BaseModel):
 
     ``frontiers`` are the frontiers opening at least the Planner's minimum gain, best first;
     ``open_frontier_m2`` sums their gain per room label; ``dead_ends`` are the places where a frontier
-    could not be opened.
+    could not be opened; ``room_explored_m2`` is the explored area the map labels with each room (with
+    ``open_frontier_m2``, how much of a room has been seen: the coverage that makes "not seen" evidence).
     """
 
     model_config = _FROZEN
@@ -93,6 +98,7 @@ class MapSummary(BaseModel):
     open_frontier_m2: dict[str, float] = {}
     dead_ends: tuple[tuple[float, float], ...] = ()
     explored_m2: float = 0.0
+    room_explored_m2: dict[str, float] = {}
 
 
 class MemoryItemView(BaseModel):

@@ -12,7 +12,10 @@ ends), plus the question's text, reading and choices. It answers two calls:
   visit. Commonsense room priors come from the reasoner's own table
   (``coneqsa.reasoning.commonsense``), written apart from the world's, never from this scene.
 
-Confidence rules (what makes a "yes", a "no" or a count trustworthy) are spelled out in ``assess``.
+Confidence rules (what makes a "yes", a "no" or a count trustworthy) are spelled out in ``assess``:
+each confidence is meant as the chance the answer is right, from the agent's datasheet of its own
+perception (``coneqsa.reasoning.perception_model``): existence by Bayes over coverage and detections
+(``coneqsa.reasoning.coverage``), attributes with the persistent error that repeated views share.
 """
 
 from __future__ import annotations
@@ -28,11 +31,16 @@ from coneqsa.catalog import CATEGORIES
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView, TrackView
 from coneqsa.reasoning.commonsense import Commonsense
+from coneqsa.reasoning.coverage import coverage, existence_posterior, undetected_share
+from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FreeCalls, FrontierCandidate
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.text import number_value
 
 __all__ = ["ReasonerConfig", "SymbolicReasoner"]
+
+#: Rooms nearly every home has: while the house is not explored, the ones not seen yet may hold the thing.
+_USUAL_ROOMS = ("kitchen", "living room", "bedroom", "bathroom")
 
 _STATE_WORDS = {"on": "on", "off": "off", "open": "open", "closed": "closed", "running": "on",
                 "door open": "open", "door closed": "closed", "shut": "closed", "lit": "on", "working": "on"}
@@ -109,9 +117,12 @@ class _Choices:
 class SymbolicReasoner(FreeCalls):
     """The offline reasoner over evidence snapshots; see the module docstring."""
 
-    def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None) -> None:
+    def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None,
+                 perception: PerceptionModel | None = None) -> None:
         self.config = config or ReasonerConfig()
         self.commonsense = commonsense if commonsense is not None else Commonsense.default()
+        self.perception = perception if perception is not None else PerceptionModel()
+        self._room_mass: dict[str, float] = {}
         # room_relevance and label_relevance by everything they read: ``advise`` asks them for every
         # frontier and every remembered track at every step.
         self._relevance: dict[tuple, float] = {}
@@ -282,12 +293,69 @@ class SymbolicReasoner(FreeCalls):
 
     # --------------------------------------------------------------------------------------- kinds
     def _existence(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
-        tracks = self._in_room(self._seen(ev, q.object), q.room)
-        if tracks:
-            return ch.yes(), min(self.config.yes_conf, tracks[0].confidence), f"saw {tracks[0].label}"
-        return ch.no(), self._explored_conf(q.room, ev, q.object), "not seen"
+        """Yes iff P(exists | coverage, detections) > 0.5, with that posterior (or its complement)."""
+        post = self.existence_probability(q.object, q.room, ev)
+        seen = self._in_room(self._seen(ev, q.object), q.room)
+        why = f"saw {q.object}" if seen else "not seen"
+        if post > 0.5:
+            return ch.yes(), post, f"{why}; P(exists) {post:.2f}"
+        return ch.no(), 1.0 - post, f"{why}; P(exists) {post:.2f}"
+
+    def existence_probability(self, obj: str | None, room: str | None, ev: EvidenceSnapshot) -> float:
+        """P(``obj`` is in ``room`` (None: anywhere in the house) | the evidence): per room, Bayes over
+        the commonsense prior with the room's coverage and tracks; the house is the union of its rooms,
+        with the usual rooms not seen yet at their prior while frontiers remain. A thing the
+        commonsense does not know has prior 0.5 for the region."""
+        if obj is None:
+            return 0.5
+        size = self._size(obj)
+        tracks = [t for t in ev.tracks if t.label == obj]
+        known = self.commonsense.knows(obj)
+        if room is not None:
+            prior = self.commonsense.room_prior(obj, room) if known else 0.5
+            return existence_posterior(prior, coverage(ev, room), self._in_room(tracks, room), self.perception,
+                                       size, self._share(obj, room))
+        labels = sorted(set(ev.map.rooms_seen) | set(ev.views_per_room) | {t.room for t in tracks if t.room})
+        if not known:
+            cov = coverage(ev, None)
+            return existence_posterior(0.5, cov, tracks, self.perception, size, 0.02)
+        absent = 1.0
+        for lab in labels:
+            in_room = [t for t in tracks if t.room == lab]
+            post = existence_posterior(self.commonsense.room_prior(obj, lab), coverage(ev, lab), in_room,
+                                       self.perception, size, self._share(obj, lab))
+            absent *= 1.0 - post
+        if not self._area_explored(None, ev):
+            for rtype in _USUAL_ROOMS:
+                if not any(room_matches(lab, rtype) for lab in labels):
+                    absent *= 1.0 - self.commonsense.room_prior(obj, rtype)
+        return 1.0 - absent
+
+    def _size(self, obj: str | None) -> float:
+        """The object's largest side (m), the catalog's size of the category (0.5 m when unknown)."""
+        cat = CATEGORIES.get(obj or "")
+        return max(cat.size) if cat is not None else 0.5
+
+    def _share(self, obj: str, room: str) -> float:
+        """The share of ``obj`` among the things the commonsense expects in ``room``: how often a
+        spurious detection there would carry its label."""
+        mass = self._room_mass.get(room)
+        if mass is None:
+            table = getattr(self.commonsense, "table", {}) or {}
+            mass = sum(self.commonsense.room_prior(t, room) for t in table) or 1.0
+            if len(self._room_mass) > 4096:
+                self._room_mass.clear()
+            self._room_mass[room] = mass
+        return min(1.0, self.commonsense.room_prior(obj, room) / mass) if self.commonsense.knows(obj) else 0.02
+
+    def track_probability(self, t: TrackView, ev: EvidenceSnapshot, prior: float = 0.9) -> float:
+        """P(track ``t`` is a real ``t.label``), the question presupposing one exists (``prior``)."""
+        return existence_posterior(prior, coverage(ev, t.room), [t], self.perception, self._size(t.label),
+                                   self._share(t.label, t.room) if t.room else 0.02)
 
     def _counting(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
+        """The number of tracks; its confidence is the chance every counted track is real, none was
+        missed (half the time there is one more to miss) and a choice says that number."""
         tracks = self._seen(ev, q.object, self.config.count_track_conf)
         region: str | None = q.room
         if q.landmark is not None and q.landmark != q.object:
@@ -297,11 +365,17 @@ class SymbolicReasoner(FreeCalls):
             ax, ay, _ = anchors[0].position
             tracks = [t for t in tracks if _dist(t, ax, ay) <= self.config.near_radius_m + 0.4]
             region = anchors[0].room
-            conf = self._explored_conf(region, ev, q.object) if region else self.config.unexplored_conf
         else:
             tracks = self._in_room(tracks, q.room)
-            conf = self._explored_conf(region, ev, q.object)
-        return ch.nearest_number(len(tracks)), conf, f"counted {len(tracks)}"
+        i = ch.nearest_number(len(tracks))
+        conf = 1.0
+        for t in tracks:
+            conf *= self.track_probability(t, ev, 0.7)
+        missed = undetected_share(coverage(ev, region), self.perception, self._size(q.object))
+        conf *= 1.0 - 0.5 * missed
+        if i is None or ch.number(i) != len(tracks):
+            conf *= 0.5
+        return i, conf, f"counted {len(tracks)}"
 
     def _best_object(self, q: QuestionView, ev: EvidenceSnapshot) -> TrackView | None:
         tracks = self._in_room(self._seen(ev, q.object), q.room)
@@ -315,7 +389,12 @@ class SymbolicReasoner(FreeCalls):
         value, support = track.attributes.get(key, (None, 0.0))
         if value is None:
             return self._attribute_prior(q, ch), 0.0, "attribute not seen"
-        conf = min(track.confidence, support / max(self.config.attr_support, 1e-6) * self.config.no_conf)
+        cat = CATEGORIES.get(q.object or "")
+        others = (max(len(cat.colors) - 1, 1) if cat is not None and cat.colors else 4) if key == "color" else 1
+        n = max(track.n_views, 1)
+        right = self.perception.attribute_posterior(support * n, n, others, prior=None)
+        real = self.track_probability(track, ev)
+        conf = real * right + (1.0 - real) / (others + 1)
         if key == "color":
             return ch.containing(value), conf, f"colour {value}"
         asked = _STATE_WORDS.get(q.attribute or "", q.attribute)
@@ -341,7 +420,8 @@ class SymbolicReasoner(FreeCalls):
         if room is None:
             return None, 0.0, "room unknown"
         i = self._room_choice(ch, room)
-        return i, (track.confidence if i is not None else 0.0), f"in {room}"
+        conf = self.track_probability(track, ev) * (1.0 - self.perception.room_error_rate)
+        return i, (conf if i is not None else 0.0), f"in {room}"
 
     @staticmethod
     def _room_choice(ch: _Choices, room: str) -> int | None:
@@ -383,7 +463,8 @@ class SymbolicReasoner(FreeCalls):
             if i is None:
                 continue
             if found is None:
-                found = i, min(t.confidence, anchor.confidence), f"{t.label} {rel} {anchor.label}"
+                conf = self.track_probability(t, ev, 0.5) * self.track_probability(anchor, ev)
+                found = i, conf, f"{t.label} {rel} {anchor.label}"
             elif i != found[0]:  # other choices by the anchor, farther away
                 alternatives[i] = max(alternatives.get(i, 0.0), min(t.confidence, anchor.confidence))
         return found or (None, 0.3 * anchor.confidence, "nothing among the choices by the anchor")

@@ -30,10 +30,12 @@ from coneqsa.perception.base import Annotator
 from coneqsa.protocol.blobs import BlobStore
 from coneqsa.reasoning.commonsense import Commonsense
 from coneqsa.reasoning.parsing import Parser
+from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Reasoner
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.runtime.calls import CallCounter, CountingReasoner
 from coneqsa.runtime.oracle import GroundTruth
+from coneqsa.runtime.stack import DEFAULT_PROFILE
 from coneqsa.runtime.toolkit import Toolkit
 from coneqsa.types import Pose
 
@@ -59,6 +61,7 @@ class Episode:
     blobs: BlobStore
     calls: CallCounter
     annotator: Callable[[], Annotator]
+    profile: str = DEFAULT_PROFILE
     _truth: GroundTruth | None = field(default=None, repr=False)
 
     def truth(self) -> GroundTruth:
@@ -72,11 +75,16 @@ class Episode:
         impl = self.method.implementation(role)
         return self.method.make(role, self.truth() if impl.reads_ground_truth else None)
 
+    def perception_model(self) -> PerceptionModel:
+        """The datasheet of the method's perception, the profile its agent settings name (the run's
+        when they say ``run``): what the reasoner may know of its sensor's errors."""
+        return PerceptionModel.for_profile(self.method.agent.perception_profile(self.profile))
+
     def reasoned(self, make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
         """The module ``make`` builds around ``role``'s reasoner: symbolic, or (config) a model's."""
         kit, calls = self.toolkit, self.calls
         commonsense = kit.commonsense if self.method.agent.commonsense else Commonsense.flat()
-        symbolic = SymbolicReasoner(commonsense=commonsense)
+        symbolic = SymbolicReasoner(commonsense=commonsense, perception=self.perception_model())
         models = kit.models
         if models is None or not models.uses_model(role):
             return make(CountingReasoner(symbolic, calls, name))

@@ -25,7 +25,7 @@ from coneqsa.protocol.messages import EpisodeStart
 from coneqsa.runtime.assembly import Episode, build_modules
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.kernel import Kernel
-from coneqsa.runtime.stack import DEFAULT_PROFILE
+from coneqsa.runtime.stack import DEFAULT_PROFILE, run_profile
 from coneqsa.runtime.toolkit import AnnotatorFactory, Toolkit
 from coneqsa.sim.spec import SceneSpec
 
@@ -62,7 +62,8 @@ def episode(scenario: Scenario, method: MethodLike, toolkit: Toolkit, *, seed: i
     ep_seed = episode_seed(scene, seed)
     factory = annotator_factory or toolkit.annotator(resolved, perception)
     return Episode(scenario, resolved, toolkit, scene, ep_seed, blobs if blobs is not None else MemoryBlobStore(),
-                   calls if calls is not None else CallCounter(), lambda: factory(scene, ep_seed))
+                   calls if calls is not None else CallCounter(), lambda: factory(scene, ep_seed),
+                   run_profile(toolkit.stack.config, perception))
 
 
 def run_scenario(
