@@ -62,9 +62,10 @@ def coverage(ev: EvidenceSnapshot, room: str | None) -> Coverage:
     area = sum(a for lab, a in ev.map.room_explored_m2.items() if hit(lab))
     if room is None:
         area = max(area, ev.map.explored_m2)
-    open_m2 = sum(f.gain_m2 for f in ev.map.frontiers if not f.blocked and (
-        room is None or (f.room is not None and room_matches(f.room, room))
-        or any(room_matches(lab, room) for lab in f.probe_rooms)))
+    if room is None:
+        open_m2 = sum(f.gain_m2 for f in ev.map.frontiers if not f.blocked)
+    else:
+        open_m2 = sum(a for lab, a in ev.map.open_frontier_m2.items() if hit(lab))
     rooms = sum(1 for lab in ev.map.rooms_seen if hit(lab))
     return Coverage(views, area, open_m2, max(rooms, 1))
 

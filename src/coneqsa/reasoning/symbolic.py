@@ -59,6 +59,10 @@ class ReasonerConfig:
     count misses every object seen only once; chosen on the validation split among 0.3-0.45).
     Objects no larger than ``small_object_m`` are only seen from nearby: a "no" or a count for them needs
     ``min_room_views`` views taken inside the room, else its confidence is ``unvisited_conf``.
+    Two factors the datasheet does not give, chosen on the validation split (``benchmarks/existence.py``
+    prints the reliability they give): ``count_merge_reliability``, the chance the object map's merge
+    rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
+    real track's voted room is the object's room (views through doors, mislabelled views).
     """
 
     min_track_conf: float = 0.6
@@ -73,6 +77,8 @@ class ReasonerConfig:
     small_object_m: float = 0.35
     min_room_views: int = 2
     unvisited_conf: float = 0.6
+    count_merge_reliability: float = 0.55
+    room_reliability: float = 0.7
 
 
 class _Choices:
@@ -372,7 +378,7 @@ class SymbolicReasoner(FreeCalls):
         for t in tracks:
             conf *= self.track_probability(t, ev, 0.7)
         missed = undetected_share(coverage(ev, region), self.perception, self._size(q.object))
-        conf *= 1.0 - 0.5 * missed
+        conf *= (1.0 - 0.5 * missed) * self.config.count_merge_reliability
         if i is None or ch.number(i) != len(tracks):
             conf *= 0.5
         return i, conf, f"counted {len(tracks)}"
@@ -385,10 +391,10 @@ class SymbolicReasoner(FreeCalls):
         track = self._best_object(q, ev)
         key = "color" if q.kind == "color" else "state"
         if track is None:
-            return self._attribute_prior(q, ch), 0.0, "object not seen"
+            return self._attribute_prior(q, ch), self._prior_conf(q), "object not seen"
         value, support = track.attributes.get(key, (None, 0.0))
         if value is None:
-            return self._attribute_prior(q, ch), 0.0, "attribute not seen"
+            return self._attribute_prior(q, ch), self._prior_conf(q), "attribute not seen"
         cat = CATEGORIES.get(q.object or "")
         others = (max(len(cat.colors) - 1, 1) if cat is not None and cat.colors else 4) if key == "color" else 1
         n = max(track.n_views, 1)
@@ -405,6 +411,11 @@ class SymbolicReasoner(FreeCalls):
             i = ch.containing(value)
         return i, conf, f"state {value}"
 
+    @staticmethod
+    def _prior_conf(q: QuestionView) -> float:
+        """A state guessed unseen is one of two (a coin); no colour is guessed."""
+        return 0.5 if q.kind == "state" else 0.0
+
     def _attribute_prior(self, q: QuestionView, ch: _Choices) -> int | None:
         return ch.no() if q.kind == "state" else None
 
@@ -415,12 +426,13 @@ class SymbolicReasoner(FreeCalls):
                 alternatives[j] = max(alternatives.get(j, 0.0), t.confidence)
         track = self._best_object(q, ev)
         if track is None:
-            return self._likely_room(q, ch), 0.0, "object not seen"
+            i, share = self._likely_room(q, ch)
+            return i, share, "object not seen"
         room = track.room
         if room is None:
             return None, 0.0, "room unknown"
         i = self._room_choice(ch, room)
-        conf = self.track_probability(track, ev) * (1.0 - self.perception.room_error_rate)
+        conf = self.track_probability(track, ev) * self.config.room_reliability
         return i, (conf if i is not None else 0.0), f"in {room}"
 
     @staticmethod
@@ -432,15 +444,20 @@ class SymbolicReasoner(FreeCalls):
             i = ch.containing(room) or (ch.containing(rtype) if rtype else None)
         return i
 
-    def _likely_room(self, q: QuestionView, ch: _Choices) -> int | None:
-        """Best guess for an unseen object: the choice whose room type usually holds it (commonsense)."""
+    def _likely_room(self, q: QuestionView, ch: _Choices) -> tuple[int | None, float]:
+        """Best guess for an unseen object: the choice whose room type usually holds it (commonsense),
+        and its share of the choices' priors (the chance it is the one, as far as priors tell)."""
         if not self.commonsense.knows(q.object):
-            return None
+            return None, 0.0
         scored = []
         for i in ch.valid:
             prior = self.commonsense.room_prior(q.object or "", ch.raw[i])
             scored.append((-prior, i))
-        return min(scored)[1] if scored else None
+        if not scored:
+            return None, 0.0
+        best, i = min(scored)
+        total = -sum(p for p, _ in scored)
+        return i, (-best / total if total > 0 else 0.0)
 
     def _relation(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot, alternatives: dict[int, float]):
         """What stands on / next to the anchor, or (``asks == "reference"``) what the anchor stands on."""
