@@ -197,8 +197,8 @@ class SymbolicReasoner(FreeCalls):
             i, conf, why = self._location(q, ch, ev, alternatives)
         else:
             i, conf, why = self._relation(q, ch, ev, alternatives)
-        if i is None:
-            i, conf = ch.first(), 0.0
+        if i is None:  # nothing to go by: a uniform guess among the real choices, as likely right as that
+            i, conf = ch.first(), 1.0 / max(len(ch.valid), 1)
         conf = float(min(max(conf, 0.0), 1.0))
         return Assessment(LETTERS[i], conf, why, _scores(len(ch.raw), i, conf, alternatives))
 
