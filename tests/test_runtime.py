@@ -185,7 +185,10 @@ def test_waiting_question_is_answered_when_another_question_finds_its_evidence(k
     # that the test is of the Finishing Module and not of whether a noise stream shows the refrigerator.
     stove = _yes_no("q1", "Is the stove on?", _stove_state(2), 0.9, 0.0, "state")
     fridge = _yes_no("q2", "Is there a refrigerator in the kitchen?", True, 0.1, 0.0, "existence")
-    r = run_scenario(_scenario([stove, fridge], 2), method("coneqsa"), toolkit=kit,
+    # The commonsense alone gives a refrigerator in a kitchen 0.9, a calibrated "yes" on arrival at the
+    # default tau_direct (0.8): a stricter threshold keeps the question waiting for evidence.
+    strict = method("coneqsa").renamed("strict").with_component("finishing", tau_direct=0.95)
+    r = run_scenario(_scenario([stove, fridge], 2), strict, toolkit=kit,
                      annotator_factory=annotator_factory("perfect"))
     res = {x.qid: x for x in question_results(list(r.events))}
     assert res["q2"].used_steps == 0 and res["q2"].correct
