@@ -89,9 +89,9 @@ def _ask(reasoner: SymbolicReasoner, ev: EvidenceSnapshot) -> tuple[str, float]:
 
 def test_the_reasoner_says_no_only_once_the_room_was_looked_at():
     r = SymbolicReasoner()
-    # Before any view: the commonsense prior (a kitchen has a stove), so Yes.
+    # Before any view: the commonsense prior (a kitchen has a stove), held less firmly, so Yes.
     letter, conf = _ask(r, EvidenceSnapshot(qid="q", memory_version=0))
-    assert letter == "A" and conf == pytest.approx(Commonsense.default().room_prior("stove", "kitchen"), abs=1e-3)
+    assert letter == "A" and 0.5 < conf <= Commonsense.default().room_prior("stove", "kitchen")
     # The kitchen looked round at close range, no stove: No (its confidence is held back by the
     # objects a detector misses from every view, the datasheet's persistent miss).
     letter, conf = _ask(r, _snapshot(12, 0.0))

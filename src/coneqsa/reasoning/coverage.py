@@ -24,7 +24,8 @@ from coneqsa.protocol.evidence import EvidenceSnapshot, TrackView
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.rooms import room_matches
 
-__all__ = ["Coverage", "coverage", "existence_posterior", "track_real_ratio", "undetected_share"]
+__all__ = ["Coverage", "coverage", "evidence_ratio", "existence_posterior", "posterior", "track_real_ratio",
+           "undetected_share"]
 
 #: Spread of a real detection's mean logit around the datasheet's mean (distances and sizes vary).
 _REAL_SPREAD = 0.7
@@ -100,21 +101,32 @@ def undetected_share(cov: Coverage, model: PerceptionModel, size_m: float) -> fl
     return 1.0 - cov.explored * (1.0 - model.all_missed(k, d, size_m))
 
 
+def evidence_ratio(cov: Coverage, tracks: Sequence[TrackView], model: PerceptionModel, size_m: float,
+                   label_share: float) -> float:
+    """P(evidence | the thing is in the region) / P(evidence | it is not): ``undetected_share`` without a
+    track, else P(undetected) + P(detected) * sum_t g_real(t) / (lambda * g_spur(t)) (inf: certain)."""
+    undetected = undetected_share(cov, model, size_m)
+    if not tracks:
+        return undetected
+    d = cov.distance_m(model.max_range_m)
+    lam = model.spurious_tracks(max(cov.views // max(cov.rooms, 1), 1), label_share)
+    confused = model.persistent_confusion * model.stickiness * min(1.0, 4.0 * label_share)
+    fp = max(lam - confused, 0.0)
+    detected = max(1.0 - undetected, 0.1)
+    total = sum(track_real_ratio(t, model, d, size_m, fp * cov.rooms, confused * cov.rooms) for t in tracks)
+    return math.inf if math.isinf(total) else undetected + detected * total
+
+
+def posterior(prior: float, ratio: float) -> float:
+    """Bayes in odds: the prior times the evidence ratio."""
+    if math.isinf(ratio):
+        return 1.0
+    prior = min(max(prior, 1e-4), 1 - 1e-4)
+    odds = prior / (1 - prior) * ratio
+    return odds / (1 + odds)
+
+
 def existence_posterior(prior: float, cov: Coverage, tracks: Sequence[TrackView], model: PerceptionModel,
                         size_m: float, label_share: float) -> float:
     """P(the thing is in the region | coverage and tracks); see the module docstring."""
-    prior = min(max(prior, 1e-4), 1 - 1e-4)
-    d = cov.distance_m(model.max_range_m)
-    undetected = undetected_share(cov, model, size_m)
-    ratio = undetected
-    if tracks:
-        lam = model.spurious_tracks(max(cov.views // max(cov.rooms, 1), 1), label_share)
-        confused = model.persistent_confusion * model.stickiness * min(1.0, 4.0 * label_share)
-        fp = max(lam - confused, 0.0)
-        detected = max(1.0 - undetected, 0.1)
-        total = sum(track_real_ratio(t, model, d, size_m, fp * cov.rooms, confused * cov.rooms) for t in tracks)
-        if math.isinf(total):
-            return 1.0
-        ratio = undetected + detected * total
-    odds = prior / (1 - prior) * ratio
-    return odds / (1 + odds)
+    return posterior(prior, evidence_ratio(cov, tracks, model, size_m, label_share))

@@ -31,7 +31,7 @@ from coneqsa.catalog import CATEGORIES
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView, TrackView
 from coneqsa.reasoning.commonsense import Commonsense
-from coneqsa.reasoning.coverage import coverage, existence_posterior, undetected_share
+from coneqsa.reasoning.coverage import coverage, evidence_ratio, existence_posterior, posterior, undetected_share
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FreeCalls, FrontierCandidate
 from coneqsa.rooms import room_matches, room_type_of
@@ -62,7 +62,9 @@ class ReasonerConfig:
     Two factors the datasheet does not give, chosen on the validation split (``benchmarks/existence.py``
     prints the reliability they give): ``count_merge_reliability``, the chance the object map's merge
     rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
-    real track's voted room is the object's room (views through doors, mislabelled views).
+    real track's voted room is the object's room (views through doors, mislabelled views). And
+    ``prior_temperature``: existence priors enter with their logit scaled by it (1: as the commonsense
+    states them), chosen on the validation split too.
     """
 
     min_track_conf: float = 0.6
@@ -79,6 +81,7 @@ class ReasonerConfig:
     unvisited_conf: float = 0.6
     count_merge_reliability: float = 0.55
     room_reliability: float = 0.7
+    prior_temperature: float = 1.0
 
 
 class _Choices:
@@ -308,34 +311,48 @@ class SymbolicReasoner(FreeCalls):
         return ch.no(), 1.0 - post, f"{why}; P(exists) {post:.2f}"
 
     def existence_probability(self, obj: str | None, room: str | None, ev: EvidenceSnapshot) -> float:
-        """P(``obj`` is in ``room`` (None: anywhere in the house) | the evidence): per room, Bayes over
-        the commonsense prior with the room's coverage and tracks; the house is the union of its rooms,
-        with the usual rooms not seen yet at their prior while frontiers remain. A thing the
-        commonsense does not know has prior 0.5 for the region."""
+        """P(``obj`` is in ``room`` (None: anywhere in the house) | the evidence): Bayes over the
+        commonsense prior, tempered (``prior_temperature``), with the evidence ratio of the region's
+        coverage and tracks. For the house the prior is that of any of its rooms (those seen, and the
+        usual ones not seen yet while frontiers remain) and the ratio is the rooms' ratios weighted by
+        where the thing would be. A thing the commonsense does not know has prior 0.5."""
         if obj is None:
             return 0.5
         size = self._size(obj)
         tracks = [t for t in ev.tracks if t.label == obj]
         known = self.commonsense.knows(obj)
         if room is not None:
-            prior = self.commonsense.room_prior(obj, room) if known else 0.5
+            prior = self._tempered(self.commonsense.room_prior(obj, room)) if known else 0.5
             return existence_posterior(prior, coverage(ev, room), self._in_room(tracks, room), self.perception,
                                        size, self._share(obj, room))
-        labels = sorted(set(ev.map.rooms_seen) | set(ev.views_per_room) | {t.room for t in tracks if t.room})
         if not known:
-            cov = coverage(ev, None)
-            return existence_posterior(0.5, cov, tracks, self.perception, size, 0.02)
-        absent = 1.0
+            return existence_posterior(0.5, coverage(ev, None), tracks, self.perception, size, 0.02)
+        labels = sorted(set(ev.map.rooms_seen) | set(ev.views_per_room) | {t.room for t in tracks if t.room})
+        parts = []  # (prior of the room, evidence ratio of the room)
         for lab in labels:
             in_room = [t for t in tracks if t.room == lab]
-            post = existence_posterior(self.commonsense.room_prior(obj, lab), coverage(ev, lab), in_room,
-                                       self.perception, size, self._share(obj, lab))
-            absent *= 1.0 - post
+            parts.append((self.commonsense.room_prior(obj, lab),
+                          evidence_ratio(coverage(ev, lab), in_room, self.perception, size, self._share(obj, lab))))
         if not self._area_explored(None, ev):
             for rtype in _USUAL_ROOMS:
                 if not any(room_matches(lab, rtype) for lab in labels):
-                    absent *= 1.0 - self.commonsense.room_prior(obj, rtype)
-        return 1.0 - absent
+                    parts.append((self.commonsense.room_prior(obj, rtype), 1.0))
+        if not parts:
+            return 0.5
+        absent = 1.0
+        for p, _ in parts:
+            absent *= 1.0 - p
+        mass = sum(p for p, _ in parts)
+        if any(math.isinf(r) for _, r in parts):
+            return 1.0
+        ratio = sum(p * r for p, r in parts) / mass if mass > 0 else 1.0
+        return posterior(self._tempered(1.0 - absent), ratio)
+
+    def _tempered(self, p: float) -> float:
+        """The commonsense prior with its logit scaled by ``prior_temperature``: the agent's belief was
+        written apart from the world, so it is held less firmly than it is stated."""
+        p = min(max(p, 1e-4), 1 - 1e-4)
+        return 1.0 / (1.0 + math.exp(-self.config.prior_temperature * math.log(p / (1 - p))))
 
     def _size(self, obj: str | None) -> float:
         """The object's largest side (m), the catalog's size of the category (0.5 m when unknown)."""
