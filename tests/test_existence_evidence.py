@@ -117,3 +117,14 @@ def test_coverage_reads_views_area_and_frontiers_of_the_room():
 def test_the_symbolic_reasoner_still_conforms():
     check_reasoner(SymbolicReasoner())
     check_reasoner(SymbolicReasoner(perception=PerceptionModel.blind()))
+
+
+def test_a_count_is_as_likely_as_its_tracks_are_real_and_nothing_was_missed():
+    from coneqsa.reasoning.symbolic import _count_distribution
+
+    sure = _count_distribution([1.0, 1.0, 1.0], 0.0)
+    assert sure[3] == pytest.approx(1.0)
+    doubtful = _count_distribution([0.9, 0.9, 0.6], 0.0)
+    assert doubtful[3] < sure[3] and sum(doubtful) == pytest.approx(1.0)
+    unexplored = _count_distribution([1.0, 1.0, 1.0], 1.0)
+    assert unexplored[3] < sure[3] and unexplored[4] > 0.0

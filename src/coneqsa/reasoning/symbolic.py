@@ -61,7 +61,8 @@ class ReasonerConfig:
     ``min_room_views`` views taken inside the room, else its confidence is ``unvisited_conf``.
     Two factors the datasheet does not give, chosen on the validation split (``benchmarks/existence.py``
     prints the reliability they give): ``count_merge_reliability``, the chance the object map's merge
-    rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
+    rule turned the real instances into exactly as many tracks, ``count_merged_share``, the instances per
+    track that the merge rule folded into it (neighbours seen in separate views), and ``room_reliability``, the chance a
     real track's voted room is the object's room (views through doors, mislabelled views). And
     ``prior_temperature``: existence priors enter with their logit scaled by it (1: as the commonsense
     states them), chosen on the validation split too.
@@ -79,8 +80,9 @@ class ReasonerConfig:
     small_object_m: float = 0.35
     min_room_views: int = 2
     unvisited_conf: float = 0.6
-    count_merge_reliability: float = 0.55
-    room_reliability: float = 0.7
+    count_merge_reliability: float = 0.5
+    count_merged_share: float = 0.0
+    room_reliability: float = 0.9
     prior_temperature: float = 1.0
 
 
@@ -377,8 +379,12 @@ class SymbolicReasoner(FreeCalls):
                                    self._share(t.label, t.room) if t.room else 0.02)
 
     def _counting(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
-        """The number of tracks; its confidence is the chance every counted track is real, none was
-        missed (half the time there is one more to miss) and a choice says that number."""
+        """The choice nearest the number of tracks. Its confidence is that number's probability when each
+        counted track is real with its own chance and instances not seen yet or merged into a seen one's
+        track come as Poisson(missed share x (expected real + 0.5) + ``count_merged_share`` x expected
+        real), trusted as far as the merge rule is (``count_merge_reliability``; else a uniform guess).
+        (Choosing the likeliest number instead counted worse on the validation split: the tracks'
+        chances of being real pull it down, and the merge rule already undercounts.)"""
         tracks = self._seen(ev, q.object, self.config.count_track_conf)
         region: str | None = q.room
         if q.landmark is not None and q.landmark != q.object:
@@ -390,15 +396,17 @@ class SymbolicReasoner(FreeCalls):
             region = anchors[0].room
         else:
             tracks = self._in_room(tracks, q.room)
-        i = ch.nearest_number(len(tracks))
-        conf = 1.0
-        for t in tracks:
-            conf *= self.track_probability(t, ev, 0.7)
+        reals = [self.track_probability(t, ev, 0.7) for t in tracks]
         missed = undetected_share(coverage(ev, region), self.perception, self._size(q.object))
-        conf *= (1.0 - 0.5 * missed) * self.config.count_merge_reliability
-        if i is None or ch.number(i) != len(tracks):
-            conf *= 0.5
-        return i, conf, f"counted {len(tracks)}"
+        expected = sum(reals)
+        dist = _count_distribution(reals, missed * (expected + 0.5) + self.config.count_merged_share * expected)
+        best = ch.nearest_number(len(tracks))
+        n = ch.number(best) if best is not None else None
+        if n is None:
+            return best, 0.0, f"counted {len(tracks)}"
+        r = self.config.count_merge_reliability
+        conf = r * _at(dist, n) + (1.0 - r) / max(len(ch.valid), 1)
+        return best, conf, f"counted {len(tracks)}, P({n}) {_at(dist, n):.2f}"
 
     def _best_object(self, q: QuestionView, ev: EvidenceSnapshot) -> TrackView | None:
         tracks = self._in_room(self._seen(ev, q.object), q.room)
@@ -502,6 +510,29 @@ class SymbolicReasoner(FreeCalls):
             elif i != found[0]:  # other choices by the anchor, farther away
                 alternatives[i] = max(alternatives.get(i, 0.0), min(t.confidence, anchor.confidence))
         return found or (None, 0.3 * anchor.confidence, "nothing among the choices by the anchor")
+
+
+def _count_distribution(reals: Sequence[float], missed_mean: float, top: int = 40) -> list[float]:
+    """P(N = n) for n = 0..top: a Poisson-binomial of the tracks' chances of being real plus a Poisson
+    of the instances missed."""
+    dist = [1.0] + [0.0] * top
+    for p in reals:
+        nxt = [0.0] * (top + 1)
+        for n, v in enumerate(dist):
+            if v:
+                nxt[n] += v * (1.0 - p)
+                if n < top:
+                    nxt[n + 1] += v * p
+        dist = nxt
+    lam = max(missed_mean, 0.0)
+    pois = [math.exp(-lam)]
+    for k in range(1, top + 1):
+        pois.append(pois[-1] * lam / k)
+    return [sum(dist[j] * pois[n - j] for j in range(n + 1)) for n in range(top + 1)]
+
+
+def _at(dist: list[float], n: int) -> float:
+    return dist[n] if 0 <= n < len(dist) else 0.0
 
 
 def _scores(n: int, best: int, conf: float, alternatives: dict[int, float]) -> tuple[float, ...]:
