@@ -35,7 +35,7 @@ def test_unseen_room_keeps_the_prior():
 
 def test_room_seen_closely_without_a_detection_says_absent():
     post = existence_posterior(0.65, SEEN, [], MODEL, 0.8, 0.05)
-    assert post < 0.2
+    assert post < 0.3
     # Half the room still unknown: the absence says less.
     half = dataclasses.replace(SEEN, open_m2=14.0)
     assert post < existence_posterior(0.65, half, [], MODEL, 0.8, 0.05) < 0.65
@@ -47,7 +47,7 @@ def test_one_weak_detection_says_less_than_many_confident_views():
     weak = existence_posterior(0.2, SEEN, [_track(1, -1.0)], MODEL, 0.8, 0.05)
     strong = existence_posterior(0.2, SEEN, [_track(6, 1.5)], MODEL, 0.8, 0.05)
     assert weak < strong
-    assert strong > 0.9
+    assert strong > 0.8 and strong > weak + 0.3
     assert weak < 0.6
 
 
@@ -80,24 +80,27 @@ def _snapshot(views: int, open_m2: float, tracks: tuple[TrackView, ...] = ()) ->
     return EvidenceSnapshot(qid="q", memory_version=1, tracks=tracks, views_per_room={"kitchen": views}, map=summary)
 
 
-def _ask(reasoner: SymbolicReasoner, ev: EvidenceSnapshot) -> tuple[str, float]:
-    q = QuestionView(qid="q", text="Is there a stove in the kitchen?", choices=("Yes", "No", "-", "-"),
-                     kind="existence", targets=("stove",), object="stove", room="kitchen", room_type="kitchen")
+def _ask(reasoner: SymbolicReasoner, ev: EvidenceSnapshot, thing: str = "stove") -> tuple[str, float]:
+    q = QuestionView(qid="q", text=f"Is there a {thing} in the kitchen?", choices=("Yes", "No", "-", "-"),
+                     kind="existence", targets=(thing,), object=thing, room="kitchen", room_type="kitchen")
     a = reasoner.assess_one(q, ev)
     return a.letter, a.confidence
 
 
 def test_the_reasoner_says_no_only_once_the_room_was_looked_at():
     r = SymbolicReasoner()
-    # Before any view: the commonsense prior (a kitchen has a stove), held less firmly, so Yes.
-    letter, conf = _ask(r, EvidenceSnapshot(qid="q", memory_version=0))
-    assert letter == "A" and 0.5 < conf <= Commonsense.default().room_prior("stove", "kitchen")
-    # The kitchen looked round at close range, no stove: No (its confidence is held back by the
-    # objects a detector misses from every view, the datasheet's persistent miss).
-    letter, conf = _ask(r, _snapshot(12, 0.0))
-    assert letter == "B" and conf > 0.5
-    # Half the kitchen still behind frontiers: the prior keeps its Yes.
-    assert _ask(r, _snapshot(12, 14.0))[0] == "A"
+    # Before any view: the commonsense prior (a kitchen has a stove, often a dishwasher).
+    letter, arrival = _ask(r, EvidenceSnapshot(qid="q", memory_version=0))
+    assert letter == "A" and arrival == pytest.approx(Commonsense.default().room_prior("stove", "kitchen"), abs=1e-3)
+    assert _ask(r, EvidenceSnapshot(qid="q", memory_version=0), "dishwasher")[0] == "B"
+    # The kitchen looked round at close range, no stove: the "yes" loses most of its odds (not all: a
+    # detector misses some objects from every view, and some are hidden), and more views take more.
+    letter, looked = _ask(r, _snapshot(12, 0.0))
+    assert letter == "B" or looked < arrival - 0.2
+    assert _ask(r, _snapshot(36, 0.0))[1] <= looked or _ask(r, _snapshot(36, 0.0))[0] == "B"
+    # Half the kitchen still behind frontiers: less taken away.
+    half = _ask(r, _snapshot(12, 14.0))
+    assert half[0] == "A" and half[1] > looked
     # A confident stove seen there: Yes.
     letter, conf = _ask(r, _snapshot(12, 0.0, (_track(5, 1.5),)))
     assert letter == "A" and conf > 0.9
@@ -128,3 +131,10 @@ def test_a_count_is_as_likely_as_its_tracks_are_real_and_nothing_was_missed():
     assert doubtful[3] < sure[3] and sum(doubtful) == pytest.approx(1.0)
     unexplored = _count_distribution([1.0, 1.0, 1.0], 1.0)
     assert unexplored[3] < sure[3] and unexplored[4] > 0.0
+
+
+def test_objects_no_view_can_show_keep_absence_from_being_proof():
+    seeing_all = dataclasses.replace(MODEL, hidden_share=0.0)
+    some_hidden = dataclasses.replace(MODEL, hidden_share=0.3)
+    assert (existence_posterior(0.65, SEEN, [], seeing_all, 0.8, 0.05)
+            < existence_posterior(0.65, SEEN, [], some_hidden, 0.8, 0.05))

@@ -6,7 +6,7 @@ is Bayes over the agent's prior that the thing is there:
 
     odds(exists | tracks) = odds(prior) * (P(undetected) + P(detected) * sum_t g_real(t) / (lambda * g_spur(t)))
 
-where P(undetected) = 1 - explored * (1 - E_z[miss(d, size, z) ** k]) is the chance the views so far
+where P(undetected) = 1 - explored * (1 - hidden) * (1 - E_z[miss(d, size, z) ** k]) is the chance the views so far
 missed it (``k`` views with the spot in their field, the per-object miss logit ``z`` shared by them:
 ``PerceptionModel.all_missed``), each track ``t`` of the label either is the object (density
 ``g_real`` of its views' mean confidence logit) or one of ``lambda`` expected spurious tracks (false
@@ -98,7 +98,7 @@ def undetected_share(cov: Coverage, model: PerceptionModel, size_m: float) -> fl
     """Chance the views so far missed an object of ``size_m`` that is in the region."""
     d = cov.distance_m(model.max_range_m)
     k = model.views_in_field(cov.views) / max(cov.rooms, 1)
-    return 1.0 - cov.explored * (1.0 - model.all_missed(k, d, size_m))
+    return 1.0 - cov.explored * (1.0 - model.hidden_share) * (1.0 - model.all_missed(k, d, size_m))
 
 
 def evidence_ratio(cov: Coverage, tracks: Sequence[TrackView], model: PerceptionModel, size_m: float,

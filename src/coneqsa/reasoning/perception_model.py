@@ -46,6 +46,9 @@ class PerceptionModel:
     ``confidence_noise`` per view. ``attribute_error(d)``: per-view colour/state error; with chance
     ``persistent_attribute_error`` an object's attribute is misread alike in a share ``stickiness`` of
     its views. ``persistent_confusion``: share of objects read as a fixed similar label.
+    ``hidden_share`` is not the sensor's but the homes': the share of objects that no view from where the
+    agent walks shows (behind or under furniture); it is chosen on the validation split, not read from
+    the annotator.
     """
 
     sees: bool = True
@@ -73,6 +76,7 @@ class PerceptionModel:
     stickiness: float = 0.8
     persistent_confusion: float = 0.15
     room_error_rate: float = 0.12
+    hidden_share: float = 0.15
 
     @classmethod
     def from_annotator(cls, cfg: AnnotatorConfig, intrinsics: CameraIntrinsics | None = None) -> PerceptionModel:
