@@ -83,7 +83,7 @@ class ReasonerConfig:
     count_merge_reliability: float = 0.5
     count_merged_share: float = 0.0
     room_reliability: float = 0.9
-    prior_temperature: float = 1.0
+    prior_temperature: float = 0.8
 
 
 class _Choices:
