@@ -50,38 +50,31 @@ _STATE_WORDS = {"on": "on", "off": "off", "open": "open", "closed": "closed", "r
 class ReasonerConfig:
     """Evidence thresholds.
 
-    ``min_track_conf``: a track counts as seen when its confidence reaches this. ``yes_conf``: the
-    confidence given to a positive sighting is the track's own, capped here. ``no_conf``: the
-    confidence of a "no" (or of a count) once the relevant rooms are explored; ``unexplored_conf``
-    the same before that. ``attr_support``: share of attribute votes needed to trust a state or colour.
+    ``min_track_conf``: a track counts as seen when its confidence reaches this. ``unexplored_conf``:
+    half of it is the confidence of a count around a landmark not seen yet.
     ``min_frontier_gain_m2``: frontiers opening less unknown area than this do not keep an area unexplored.
     ``count_track_conf``: counts include tracks from this confidence (lower than ``min_track_conf``: a
     count misses every object seen only once; chosen on the validation split among 0.3-0.45).
-    Objects no larger than ``small_object_m`` are only seen from nearby: a "no" or a count for them needs
-    ``min_room_views`` views taken inside the room, else its confidence is ``unvisited_conf``.
+    Objects no larger than ``small_object_m`` are only seen from nearby: the Planner visits the room
+    for them until ``min_room_views`` views were taken inside it (``needs_visit``).
     Two factors the datasheet does not give, chosen on the validation split (``benchmarks/existence.py``
     prints the reliability they give): ``count_merge_reliability``, the chance the object map's merge
-    rule turned the real instances into exactly as many tracks, ``count_merged_share``, the instances per
-    track that the merge rule folded into it (neighbours seen in separate views), and ``room_reliability``, the chance a
+    rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
     real track's voted room is the object's room (views through doors, mislabelled views). And
     ``prior_temperature``: existence priors enter with their logit scaled by it (1: as the commonsense
-    states them), chosen on the validation split too.
+    states them; 0.8 was chosen on 200 validation scenes among 0.5-1.0: the agent's commonsense was
+    written apart from the houses, and held at full strength it answered too firmly from priors alone).
     """
 
     min_track_conf: float = 0.6
-    yes_conf: float = 0.95
-    no_conf: float = 0.9
     unexplored_conf: float = 0.2
-    attr_support: float = 0.6
     near_radius_m: float = 1.6
     on_radius_m: float = 0.9
     min_frontier_gain_m2: float = 1.0
     count_track_conf: float = 0.45
     small_object_m: float = 0.35
     min_room_views: int = 2
-    unvisited_conf: float = 0.6
     count_merge_reliability: float = 0.5
-    count_merged_share: float = 0.0
     room_reliability: float = 0.9
     prior_temperature: float = 0.8
 
@@ -179,15 +172,18 @@ class SymbolicReasoner(FreeCalls):
     def assess_one(self, q: QuestionView, ev: EvidenceSnapshot) -> Assessment:
         """The best letter now and its confidence.
 
-        - existence: a seen track of the object (in the room, when one is named) is a "yes" with the
-          track's confidence; otherwise "no", confident only once the room (or, for the whole house,
-          every known room) has no frontier left.
-        - counting: the number of seen tracks (around the landmark, in the room or in the house),
-          confident once that area is explored.
-        - state / color: the best-supported attribute of the object's best track; confident when the
-          track is and the attribute's vote share reaches ``attr_support``.
-        - location: the room of the object's best track, confident with the track.
-        - relation: what stands on (or next to) the landmark's track, among the choices.
+        Each confidence is meant as the chance the answer is right (module docstring).
+
+        - existence: Yes iff P(exists | coverage, tracks) > 0.5 (``existence_probability``), with the
+          posterior of the chosen answer.
+        - counting: the number of seen tracks (around the landmark, in the room or in the house), with
+          the chance that number is right (``_counting``).
+        - state / color: the best-supported attribute of the object's best track, with the posterior of
+          that value under persistent and per-view errors, times the chance the track is real.
+        - location: the room of the object's best track, with the chance the track is real and its room
+          right; unseen, the commonsense's likeliest choice with its share of the choices' priors.
+        - relation: what stands on (or next to) the landmark's track, among the choices, with the
+          chance both tracks are real.
         """
         ch = _Choices(q.choices)
         kind = q.kind
@@ -293,15 +289,6 @@ class SymbolicReasoner(FreeCalls):
             return False
         return not any(room_matches(lab, room) for f in frontiers for lab in f.probe_rooms)
 
-    def _explored_conf(self, room: str | None, ev: EvidenceSnapshot, obj: str | None = None) -> float:
-        """Confidence that nothing more is to be found: the area is explored and, for an object too
-        small to be seen from afar, the agent has also stood in the room (``needs_visit``)."""
-        if not self._area_explored(room, ev):
-            return self.config.unexplored_conf
-        if room is not None and self.needs_visit(obj, room, ev):
-            return self.config.unvisited_conf
-        return self.config.no_conf
-
     # --------------------------------------------------------------------------------------- kinds
     def _existence(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
         """Yes iff P(exists | coverage, detections) > 0.5, with that posterior (or its complement)."""
@@ -380,11 +367,10 @@ class SymbolicReasoner(FreeCalls):
 
     def _counting(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
         """The choice nearest the number of tracks. Its confidence is that number's probability when each
-        counted track is real with its own chance and instances not seen yet or merged into a seen one's
-        track come as Poisson(missed share x (expected real + 0.5) + ``count_merged_share`` x expected
-        real), trusted as far as the merge rule is (``count_merge_reliability``; else a uniform guess).
-        (Choosing the likeliest number instead counted worse on the validation split: the tracks'
-        chances of being real pull it down, and the merge rule already undercounts.)"""
+        counted track is real with its own chance and instances not seen yet come as Poisson(missed
+        share x (expected real + 0.5)), trusted as far as the merge rule is (``count_merge_reliability``;
+        else a uniform guess). (Choosing the likeliest number instead, or adding instances merged into a
+        seen one's track, counted worse on the validation split: the merge rule already undercounts.)"""
         tracks = self._seen(ev, q.object, self.config.count_track_conf)
         region: str | None = q.room
         if q.landmark is not None and q.landmark != q.object:
@@ -398,8 +384,7 @@ class SymbolicReasoner(FreeCalls):
             tracks = self._in_room(tracks, q.room)
         reals = [self.track_probability(t, ev, 0.7) for t in tracks]
         missed = undetected_share(coverage(ev, region), self.perception, self._size(q.object))
-        expected = sum(reals)
-        dist = _count_distribution(reals, missed * (expected + 0.5) + self.config.count_merged_share * expected)
+        dist = _count_distribution(reals, missed * (sum(reals) + 0.5))
         best = ch.nearest_number(len(tracks))
         n = ch.number(best) if best is not None else None
         if n is None:
