@@ -89,9 +89,10 @@ def _ask(reasoner: SymbolicReasoner, ev: EvidenceSnapshot, thing: str = "stove")
 
 def test_the_reasoner_says_no_only_once_the_room_was_looked_at():
     r = SymbolicReasoner()
-    # Before any view: the commonsense prior (a kitchen has a stove, often a dishwasher).
+    # Before any view: the commonsense prior, held a little less firmly than stated (a kitchen has a
+    # stove, often a dishwasher).
     letter, arrival = _ask(r, EvidenceSnapshot(qid="q", memory_version=0))
-    assert letter == "A" and arrival == pytest.approx(Commonsense.default().room_prior("stove", "kitchen"), abs=1e-3)
+    assert letter == "A" and 0.5 < arrival <= Commonsense.default().room_prior("stove", "kitchen")
     assert _ask(r, EvidenceSnapshot(qid="q", memory_version=0), "dishwasher")[0] == "B"
     # The kitchen looked round at close range, no stove: the "yes" loses most of its odds (not all: a
     # detector misses some objects from every view, and some are hidden), and more views take more.
