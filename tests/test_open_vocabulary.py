@@ -58,7 +58,8 @@ def test_household_synonyms_map_to_their_category_above_the_threshold(table, phr
     assert best == category and sim >= table.threshold
 
 
-@pytest.mark.parametrize("phrase", ["trampoline", "passport", "scenery", "crumbs", "jigsaw puzzle", "cobwebs", "parcel"])
+@pytest.mark.parametrize("phrase", ["trampoline", "passport", "scenery", "crumbs", "jigsaw puzzle", "cobwebs",
+                                    "parcel"])
 def test_household_things_the_catalog_lacks_stay_below_the_threshold(table, phrase):
     near = table.nearest(phrase)
     assert not near or near[0][1] < table.threshold, near
@@ -193,7 +194,7 @@ def test_an_anchored_question_about_an_unperceivable_thing_is_answered_in_few_st
     assert parsed.grounded is False and parsed.landmark == "sofa"
     assert sum(isinstance(e, StepTaken) for e in r.events) <= 2
     (answered,) = [e for e in r.events if e.type == "answered"]
-    assert answered.confidence <= 0.2
+    assert answered.confidence <= 1 / len(choices)  # no more than a uniform guess
 
 
 # ------------------------------------------------------------------------------ the MiniLM index

@@ -12,7 +12,10 @@ ends), plus the question's text, reading and choices. It answers two calls:
   visit. Commonsense room priors come from the reasoner's own table
   (``coneqsa.reasoning.commonsense``), written apart from the world's, never from this scene.
 
-Confidence rules (what makes a "yes", a "no" or a count trustworthy) are spelled out in ``assess``.
+Confidence rules (what makes a "yes", a "no" or a count trustworthy) are spelled out in ``assess``:
+each confidence is meant as the chance the answer is right, from the agent's datasheet of its own
+perception (``coneqsa.reasoning.perception_model``): existence by Bayes over coverage and detections
+(``coneqsa.reasoning.coverage``), attributes with the persistent error that repeated views share.
 """
 
 from __future__ import annotations
@@ -28,11 +31,16 @@ from coneqsa.catalog import CATEGORIES
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView, TrackView
 from coneqsa.reasoning.commonsense import Commonsense
+from coneqsa.reasoning.coverage import coverage, evidence_ratio, existence_posterior, posterior, undetected_share
+from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FreeCalls, FrontierCandidate
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.text import number_value
 
 __all__ = ["ReasonerConfig", "SymbolicReasoner"]
+
+#: Rooms nearly every home has: while the house is not explored, the ones not seen yet may hold the thing.
+_USUAL_ROOMS = ("kitchen", "living room", "bedroom", "bathroom")
 
 _STATE_WORDS = {"on": "on", "off": "off", "open": "open", "closed": "closed", "running": "on",
                 "door open": "open", "door closed": "closed", "shut": "closed", "lit": "on", "working": "on"}
@@ -42,29 +50,33 @@ _STATE_WORDS = {"on": "on", "off": "off", "open": "open", "closed": "closed", "r
 class ReasonerConfig:
     """Evidence thresholds.
 
-    ``min_track_conf``: a track counts as seen when its confidence reaches this. ``yes_conf``: the
-    confidence given to a positive sighting is the track's own, capped here. ``no_conf``: the
-    confidence of a "no" (or of a count) once the relevant rooms are explored; ``unexplored_conf``
-    the same before that. ``attr_support``: share of attribute votes needed to trust a state or colour.
+    ``min_track_conf``: a track counts as seen when its confidence reaches this. ``unexplored_conf``:
+    half of it is the confidence of a count around a landmark not seen yet.
     ``min_frontier_gain_m2``: frontiers opening less unknown area than this do not keep an area unexplored.
     ``count_track_conf``: counts include tracks from this confidence (lower than ``min_track_conf``: a
     count misses every object seen only once; chosen on the validation split among 0.3-0.45).
-    Objects no larger than ``small_object_m`` are only seen from nearby: a "no" or a count for them needs
-    ``min_room_views`` views taken inside the room, else its confidence is ``unvisited_conf``.
+    Objects no larger than ``small_object_m`` are only seen from nearby: the Planner visits the room
+    for them until ``min_room_views`` views were taken inside it (``needs_visit``).
+    Two factors the datasheet does not give, chosen on the validation split (``benchmarks/existence.py``
+    prints the reliability they give): ``count_merge_reliability``, the chance the object map's merge
+    rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
+    real track's voted room is the object's room (views through doors, mislabelled views). And
+    ``prior_temperature``: existence priors enter with their logit scaled by it (1: as the commonsense
+    states them; 0.8 was chosen on 200 validation scenes among 0.5-1.0: the agent's commonsense was
+    written apart from the houses, and held at full strength it answered too firmly from priors alone).
     """
 
     min_track_conf: float = 0.6
-    yes_conf: float = 0.95
-    no_conf: float = 0.9
     unexplored_conf: float = 0.2
-    attr_support: float = 0.6
     near_radius_m: float = 1.6
     on_radius_m: float = 0.9
     min_frontier_gain_m2: float = 1.0
     count_track_conf: float = 0.45
     small_object_m: float = 0.35
     min_room_views: int = 2
-    unvisited_conf: float = 0.6
+    count_merge_reliability: float = 0.5
+    room_reliability: float = 0.9
+    prior_temperature: float = 0.8
 
 
 class _Choices:
@@ -109,9 +121,12 @@ class _Choices:
 class SymbolicReasoner(FreeCalls):
     """The offline reasoner over evidence snapshots; see the module docstring."""
 
-    def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None) -> None:
+    def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None,
+                 perception: PerceptionModel | None = None) -> None:
         self.config = config or ReasonerConfig()
         self.commonsense = commonsense if commonsense is not None else Commonsense.default()
+        self.perception = perception if perception is not None else PerceptionModel()
+        self._room_mass: dict[str, float] = {}
         # room_relevance and label_relevance by everything they read: ``advise`` asks them for every
         # frontier and every remembered track at every step.
         self._relevance: dict[tuple, float] = {}
@@ -157,17 +172,20 @@ class SymbolicReasoner(FreeCalls):
     def assess_one(self, q: QuestionView, ev: EvidenceSnapshot) -> Assessment:
         """The best letter now and its confidence.
 
-        - existence: a seen track of the object (in the room, when one is named) is a "yes" with the
-          track's confidence; otherwise "no", confident only once the room (or, for the whole house,
-          every known room) has no frontier left.
-        - counting: the number of seen tracks (around the landmark, in the room or in the house),
-          confident once that area is explored.
-        - state / color: the best-supported attribute of the object's best track; confident when the
-          track is and the attribute's vote share reaches ``attr_support``.
-        - location: the room of the object's best track, confident with the track.
-        - relation: what stands on (or next to) the landmark's track, among the choices.
+        Each confidence is meant as the chance the answer is right (module docstring).
+
+        - existence: Yes iff P(exists | coverage, tracks) > 0.5 (``existence_probability``), with the
+          posterior of the chosen answer.
+        - counting: the number of seen tracks (around the landmark, in the room or in the house), with
+          the chance that number is right (``_counting``).
+        - state / color: the best-supported attribute of the object's best track, with the posterior of
+          that value under persistent and per-view errors, times the chance the track is real.
+        - location: the room of the object's best track, with the chance the track is real and its room
+          right; unseen, the commonsense's likeliest choice with its share of the choices' priors.
+        - relation: what stands on (or next to) the landmark's track, among the choices, with the
+          chance both tracks are real.
         - a question with no object (the Parser could not ground the asked thing): the same rules, the
-          confidence capped low (``_ungrounded``).
+          confidence at most a uniform guess's (``_ungrounded``): what was seen says nothing of the thing.
         """
         ch = _Choices(q.choices)
         kind = q.kind
@@ -182,11 +200,11 @@ class SymbolicReasoner(FreeCalls):
             i, conf, why = self._location(q, ch, ev, alternatives)
         else:
             i, conf, why = self._relation(q, ch, ev, alternatives)
-        if i is None:
-            i, conf = ch.first(), 0.0
+        if i is None:  # nothing to go by: a uniform guess among the real choices, as likely right as that
+            i, conf = ch.first(), 1.0 / max(len(ch.valid), 1)
         conf = float(min(max(conf, 0.0), 1.0))
         if q.object is None:
-            conf, why = _ungrounded(conf, why)
+            conf, why = _ungrounded(conf, why, len(ch.valid))
         return Assessment(LETTERS[i], conf, why, _scores(len(ch.raw), i, conf, alternatives))
 
     def room_relevance(self, q: QuestionView, room_label: str | None) -> float:
@@ -275,23 +293,88 @@ class SymbolicReasoner(FreeCalls):
             return False
         return not any(room_matches(lab, room) for f in frontiers for lab in f.probe_rooms)
 
-    def _explored_conf(self, room: str | None, ev: EvidenceSnapshot, obj: str | None = None) -> float:
-        """Confidence that nothing more is to be found: the area is explored and, for an object too
-        small to be seen from afar, the agent has also stood in the room (``needs_visit``)."""
-        if not self._area_explored(room, ev):
-            return self.config.unexplored_conf
-        if room is not None and self.needs_visit(obj, room, ev):
-            return self.config.unvisited_conf
-        return self.config.no_conf
-
     # --------------------------------------------------------------------------------------- kinds
     def _existence(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
-        tracks = self._in_room(self._seen(ev, q.object), q.room)
-        if tracks:
-            return ch.yes(), min(self.config.yes_conf, tracks[0].confidence), f"saw {tracks[0].label}"
-        return ch.no(), self._explored_conf(q.room, ev, q.object), "not seen"
+        """Yes iff P(exists | coverage, detections) > 0.5, with that posterior (or its complement)."""
+        post = self.existence_probability(q.object, q.room, ev)
+        seen = self._in_room(self._seen(ev, q.object), q.room)
+        why = f"saw {q.object}" if seen else "not seen"
+        if post > 0.5:
+            return ch.yes(), post, f"{why}; P(exists) {post:.2f}"
+        return ch.no(), 1.0 - post, f"{why}; P(exists) {post:.2f}"
+
+    def existence_probability(self, obj: str | None, room: str | None, ev: EvidenceSnapshot) -> float:
+        """P(``obj`` is in ``room`` (None: anywhere in the house) | the evidence): Bayes over the
+        commonsense prior, tempered (``prior_temperature``), with the evidence ratio of the region's
+        coverage and tracks. For the house the prior is that of any of its rooms (those seen, and the
+        usual ones not seen yet while frontiers remain) and the ratio is the rooms' ratios weighted by
+        where the thing would be. A thing the commonsense does not know has prior 0.5."""
+        if obj is None:
+            return 0.5
+        size = self._size(obj)
+        tracks = [t for t in ev.tracks if t.label == obj]
+        known = self.commonsense.knows(obj)
+        if room is not None:
+            prior = self._tempered(self.commonsense.room_prior(obj, room)) if known else 0.5
+            return existence_posterior(prior, coverage(ev, room), self._in_room(tracks, room), self.perception,
+                                       size, self._share(obj, room))
+        if not known:
+            return existence_posterior(0.5, coverage(ev, None), tracks, self.perception, size, 0.02)
+        labels = sorted(set(ev.map.rooms_seen) | set(ev.views_per_room) | {t.room for t in tracks if t.room})
+        parts = []  # (prior of the room, evidence ratio of the room)
+        for lab in labels:
+            in_room = [t for t in tracks if t.room == lab]
+            parts.append((self.commonsense.room_prior(obj, lab),
+                          evidence_ratio(coverage(ev, lab), in_room, self.perception, size, self._share(obj, lab))))
+        if not self._area_explored(None, ev):
+            for rtype in _USUAL_ROOMS:
+                if not any(room_matches(lab, rtype) for lab in labels):
+                    parts.append((self.commonsense.room_prior(obj, rtype), 1.0))
+        if not parts:
+            return 0.5
+        absent = 1.0
+        for p, _ in parts:
+            absent *= 1.0 - p
+        mass = sum(p for p, _ in parts)
+        if any(math.isinf(r) for _, r in parts):
+            return 1.0
+        ratio = sum(p * r for p, r in parts) / mass if mass > 0 else 1.0
+        return posterior(self._tempered(1.0 - absent), ratio)
+
+    def _tempered(self, p: float) -> float:
+        """The commonsense prior with its logit scaled by ``prior_temperature``: the agent's belief was
+        written apart from the world, so it is held less firmly than it is stated."""
+        p = min(max(p, 1e-4), 1 - 1e-4)
+        return 1.0 / (1.0 + math.exp(-self.config.prior_temperature * math.log(p / (1 - p))))
+
+    def _size(self, obj: str | None) -> float:
+        """The object's largest side (m), the catalog's size of the category (0.5 m when unknown)."""
+        cat = CATEGORIES.get(obj or "")
+        return max(cat.size) if cat is not None else 0.5
+
+    def _share(self, obj: str, room: str) -> float:
+        """The share of ``obj`` among the things the commonsense expects in ``room``: how often a
+        spurious detection there would carry its label."""
+        mass = self._room_mass.get(room)
+        if mass is None:
+            table = getattr(self.commonsense, "table", {}) or {}
+            mass = sum(self.commonsense.room_prior(t, room) for t in table) or 1.0
+            if len(self._room_mass) > 4096:
+                self._room_mass.clear()
+            self._room_mass[room] = mass
+        return min(1.0, self.commonsense.room_prior(obj, room) / mass) if self.commonsense.knows(obj) else 0.02
+
+    def track_probability(self, t: TrackView, ev: EvidenceSnapshot, prior: float = 0.9) -> float:
+        """P(track ``t`` is a real ``t.label``), the question presupposing one exists (``prior``)."""
+        return existence_posterior(prior, coverage(ev, t.room), [t], self.perception, self._size(t.label),
+                                   self._share(t.label, t.room) if t.room else 0.02)
 
     def _counting(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot):
+        """The choice nearest the number of tracks. Its confidence is that number's probability when each
+        counted track is real with its own chance and instances not seen yet come as Poisson(missed
+        share x (expected real + 0.5)), trusted as far as the merge rule is (``count_merge_reliability``;
+        else a uniform guess). (Choosing the likeliest number instead, or adding instances merged into a
+        seen one's track, counted worse on the validation split: the merge rule already undercounts.)"""
         tracks = self._seen(ev, q.object, self.config.count_track_conf)
         region: str | None = q.room
         if q.landmark is not None and q.landmark != q.object:
@@ -301,11 +384,18 @@ class SymbolicReasoner(FreeCalls):
             ax, ay, _ = anchors[0].position
             tracks = [t for t in tracks if _dist(t, ax, ay) <= self.config.near_radius_m + 0.4]
             region = anchors[0].room
-            conf = self._explored_conf(region, ev, q.object) if region else self.config.unexplored_conf
         else:
             tracks = self._in_room(tracks, q.room)
-            conf = self._explored_conf(region, ev, q.object)
-        return ch.nearest_number(len(tracks)), conf, f"counted {len(tracks)}"
+        reals = [self.track_probability(t, ev, 0.7) for t in tracks]
+        missed = undetected_share(coverage(ev, region), self.perception, self._size(q.object))
+        dist = _count_distribution(reals, missed * (sum(reals) + 0.5))
+        best = ch.nearest_number(len(tracks))
+        n = ch.number(best) if best is not None else None
+        if n is None:
+            return best, 0.0, f"counted {len(tracks)}"
+        r = self.config.count_merge_reliability
+        conf = r * _at(dist, n) + (1.0 - r) / max(len(ch.valid), 1)
+        return best, conf, f"counted {len(tracks)}, P({n}) {_at(dist, n):.2f}"
 
     def _best_object(self, q: QuestionView, ev: EvidenceSnapshot) -> TrackView | None:
         tracks = self._in_room(self._seen(ev, q.object), q.room)
@@ -315,11 +405,16 @@ class SymbolicReasoner(FreeCalls):
         track = self._best_object(q, ev)
         key = "color" if q.kind == "color" else "state"
         if track is None:
-            return self._attribute_prior(q, ch), 0.0, "object not seen"
+            return self._attribute_prior(q, ch), self._prior_conf(q), "object not seen"
         value, support = track.attributes.get(key, (None, 0.0))
         if value is None:
-            return self._attribute_prior(q, ch), 0.0, "attribute not seen"
-        conf = min(track.confidence, support / max(self.config.attr_support, 1e-6) * self.config.no_conf)
+            return self._attribute_prior(q, ch), self._prior_conf(q), "attribute not seen"
+        cat = CATEGORIES.get(q.object or "")
+        others = (max(len(cat.colors) - 1, 1) if cat is not None and cat.colors else 4) if key == "color" else 1
+        n = max(track.n_views, 1)
+        right = self.perception.attribute_posterior(support * n, n, others, prior=None)
+        real = self.track_probability(track, ev)
+        conf = real * right + (1.0 - real) / (others + 1)
         if key == "color":
             return ch.containing(value), conf, f"colour {value}"
         asked = _STATE_WORDS.get(q.attribute or "", q.attribute)
@@ -329,6 +424,11 @@ class SymbolicReasoner(FreeCalls):
         if i is None:
             i = ch.containing(value)
         return i, conf, f"state {value}"
+
+    @staticmethod
+    def _prior_conf(q: QuestionView) -> float:
+        """A state guessed unseen is one of two (a coin); no colour is guessed."""
+        return 0.5 if q.kind == "state" else 0.0
 
     def _attribute_prior(self, q: QuestionView, ch: _Choices) -> int | None:
         return ch.no() if q.kind == "state" else None
@@ -340,12 +440,14 @@ class SymbolicReasoner(FreeCalls):
                 alternatives[j] = max(alternatives.get(j, 0.0), t.confidence)
         track = self._best_object(q, ev)
         if track is None:
-            return self._likely_room(q, ch), 0.0, "object not seen"
+            i, share = self._likely_room(q, ch)
+            return i, share, "object not seen"
         room = track.room
         if room is None:
             return None, 0.0, "room unknown"
         i = self._room_choice(ch, room)
-        return i, (track.confidence if i is not None else 0.0), f"in {room}"
+        conf = self.track_probability(track, ev) * self.config.room_reliability
+        return i, (conf if i is not None else 0.0), f"in {room}"
 
     @staticmethod
     def _room_choice(ch: _Choices, room: str) -> int | None:
@@ -356,15 +458,20 @@ class SymbolicReasoner(FreeCalls):
             i = ch.containing(room) or (ch.containing(rtype) if rtype else None)
         return i
 
-    def _likely_room(self, q: QuestionView, ch: _Choices) -> int | None:
-        """Best guess for an unseen object: the choice whose room type usually holds it (commonsense)."""
+    def _likely_room(self, q: QuestionView, ch: _Choices) -> tuple[int | None, float]:
+        """Best guess for an unseen object: the choice whose room type usually holds it (commonsense),
+        and its share of the choices' priors (the chance it is the one, as far as priors tell)."""
         if not self.commonsense.knows(q.object):
-            return None
+            return None, 0.0
         scored = []
         for i in ch.valid:
             prior = self.commonsense.room_prior(q.object or "", ch.raw[i])
             scored.append((-prior, i))
-        return min(scored)[1] if scored else None
+        if not scored:
+            return None, 0.0
+        best, i = min(scored)
+        total = -sum(p for p, _ in scored)
+        return i, (-best / total if total > 0 else 0.0)
 
     def _relation(self, q: QuestionView, ch: _Choices, ev: EvidenceSnapshot, alternatives: dict[int, float]):
         """What stands on / next to the anchor, or (``asks == "reference"``) what the anchor stands on."""
@@ -387,22 +494,41 @@ class SymbolicReasoner(FreeCalls):
             if i is None:
                 continue
             if found is None:
-                found = i, min(t.confidence, anchor.confidence), f"{t.label} {rel} {anchor.label}"
+                conf = self.track_probability(t, ev, 0.5) * self.track_probability(anchor, ev)
+                found = i, conf, f"{t.label} {rel} {anchor.label}"
             elif i != found[0]:  # other choices by the anchor, farther away
                 alternatives[i] = max(alternatives.get(i, 0.0), min(t.confidence, anchor.confidence))
         return found or (None, 0.3 * anchor.confidence, "nothing among the choices by the anchor")
 
 
-#: The most an answer about a thing no category names may claim (the unexplored level): what was seen says
-#: nothing of it, so the answer is the reading's default and its priors, never a direct or confident one.
-_UNGROUNDED_CONF = 0.2
-
-
-def _ungrounded(conf: float, why: str) -> tuple[float, str]:
+def _ungrounded(conf: float, why: str, n_choices: int) -> tuple[float, str]:
     """A question whose asked thing maps to no category (the Parser's ``object`` is None, ``grounded``
-    False): the evidence of the kind's rule is about nothing the perception labels, so its confidence is
-    capped at ``_UNGROUNDED_CONF``."""
-    return min(conf, _UNGROUNDED_CONF), f"ungrounded: {why}"
+    False): the evidence of the kind's rule is about nothing the perception labels, so the answer is a
+    guess and claims no more than a uniform guess among the real choices (never a direct or confident one)."""
+    return min(conf, 1.0 / max(n_choices, 1)), f"ungrounded: {why}"
+
+
+def _count_distribution(reals: Sequence[float], missed_mean: float, top: int = 40) -> list[float]:
+    """P(N = n) for n = 0..top: a Poisson-binomial of the tracks' chances of being real plus a Poisson
+    of the instances missed."""
+    dist = [1.0] + [0.0] * top
+    for p in reals:
+        nxt = [0.0] * (top + 1)
+        for n, v in enumerate(dist):
+            if v:
+                nxt[n] += v * (1.0 - p)
+                if n < top:
+                    nxt[n + 1] += v * p
+        dist = nxt
+    lam = max(missed_mean, 0.0)
+    pois = [math.exp(-lam)]
+    for k in range(1, top + 1):
+        pois.append(pois[-1] * lam / k)
+    return [sum(dist[j] * pois[n - j] for j in range(n + 1)) for n in range(top + 1)]
+
+
+def _at(dist: list[float], n: int) -> float:
+    return dist[n] if 0 <= n < len(dist) else 0.0
 
 
 def _scores(n: int, best: int, conf: float, alternatives: dict[int, float]) -> tuple[float, ...]:
