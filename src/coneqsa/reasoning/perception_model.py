@@ -48,7 +48,8 @@ class PerceptionModel:
     its views. ``persistent_confusion``: share of objects read as a fixed similar label.
     ``hidden_share`` is not the sensor's but the homes': the share of objects that no view from where the
     agent walks shows (behind or under furniture); it is chosen on the validation split, not read from
-    the annotator.
+    the annotator (0.15 on the 63-category houses; 0.3 on the 266-category ones, which hold 2.5x as many
+    objects, chosen on 60 validation scenes among 0.15, 0.3, 0.45).
     """
 
     sees: bool = True
@@ -76,7 +77,7 @@ class PerceptionModel:
     stickiness: float = 0.8
     persistent_confusion: float = 0.15
     room_error_rate: float = 0.12
-    hidden_share: float = 0.15
+    hidden_share: float = 0.3
 
     @classmethod
     def from_annotator(cls, cfg: AnnotatorConfig, intrinsics: CameraIntrinsics | None = None) -> PerceptionModel:

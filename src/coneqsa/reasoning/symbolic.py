@@ -62,8 +62,11 @@ class ReasonerConfig:
     rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
     real track's voted room is the object's room (views through doors, mislabelled views). And
     ``prior_temperature``: existence priors enter with their logit scaled by it (1: as the commonsense
-    states them; 0.8 was chosen on 200 validation scenes among 0.5-1.0: the agent's commonsense was
-    written apart from the houses, and held at full strength it answered too firmly from priors alone).
+    states them). With the MiniLM commonsense on the 266-category world, 0.15 and ``room_reliability``
+    0.8 were chosen on 60 validation scenes (among 0.8, 0.5, 0.3, 0.15 and 0.9, 0.8; by ECE, keeping
+    existence accuracy): a language model's room belief is weak evidence (r = 0.47 with the world's
+    priors), and held near full strength it answered too firmly from priors alone (direct answers right
+    76 % of the time at tau_direct 0.8, against 93 % now).
     """
 
     min_track_conf: float = 0.6
@@ -75,8 +78,8 @@ class ReasonerConfig:
     small_object_m: float = 0.35
     min_room_views: int = 2
     count_merge_reliability: float = 0.5
-    room_reliability: float = 0.9
-    prior_temperature: float = 0.8
+    room_reliability: float = 0.8
+    prior_temperature: float = 0.15
 
 
 class _Choices:
@@ -393,9 +396,12 @@ class SymbolicReasoner(FreeCalls):
         n = ch.number(best) if best is not None else None
         if n is None:
             return best, 0.0, f"counted {len(tracks)}"
+        # The answer is right when the true number's nearest choice is this one (choices are spaced: "Two,
+        # Four, Six"), so its chance is the mass of every number that rounds to it, not of ``n`` alone.
+        p_best = sum(v for k, v in enumerate(dist) if v and ch.nearest_number(k) == best)
         r = self.config.count_merge_reliability
-        conf = r * _at(dist, n) + (1.0 - r) / max(len(ch.valid), 1)
-        return best, conf, f"counted {len(tracks)}, P({n}) {_at(dist, n):.2f}"
+        conf = r * p_best + (1.0 - r) / max(len(ch.valid), 1)
+        return best, conf, f"counted {len(tracks)}, P(nearest {n}) {p_best:.2f}"
 
     def _best_object(self, q: QuestionView, ev: EvidenceSnapshot) -> TrackView | None:
         tracks = self._in_room(self._seen(ev, q.object), q.room)
