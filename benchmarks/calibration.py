@@ -24,15 +24,22 @@ from coneqsa.bench.tables import direct_threshold
 from coneqsa.errors import ConEQsAError
 from coneqsa.methods import resolve
 from coneqsa.metrics import question_results, split_scenarios
-from coneqsa.metrics_calibration import Calibration, answer_confidences, calibration, scored_answers
+from coneqsa.metrics_calibration import (
+    ScoredAnswer,
+    answer_confidences,
+    calibrated_ece_draws,
+    calibrated_ece_range,
+    calibration,
+    scored_answers,
+)
 from coneqsa.protocol import read_log
 
 #: Issue 19's target for coneqsa's expected calibration error on the realistic test split.
 ECE_TARGET = 0.05
 
 
-def folder_calibration(root: Path) -> dict[str, Calibration]:
-    """Each method's calibration, from ``root/logs/<method>/<scenario>.jsonl``, in summary.json's order."""
+def folder_answers(root: Path) -> dict[str, list[ScoredAnswer]]:
+    """Each method's scored answers, from ``root/logs/<method>/<scenario>.jsonl``, in summary.json's order."""
     order = list(json.loads((root / "summary.json").read_text(encoding="utf-8"))) if (root / "summary.json").is_file() \
         else sorted(p.name for p in (root / "logs").iterdir() if p.is_dir())
     out = {}
@@ -42,7 +49,7 @@ def folder_calibration(root: Path) -> dict[str, Calibration]:
             for events in split_scenarios(read_log(log)):
                 conf = {(log.stem, q): c for q, c in answer_confidences(events).items()}
                 scored += scored_answers(question_results(events, scenario=log.stem), conf)
-        out[method] = calibration(scored)
+        out[method] = scored
     return out
 
 
@@ -53,6 +60,12 @@ def tau_of(method: str, root: Path) -> float | None:
     except ConEQsAError:
         block = json.loads((root / "summary.json").read_text(encoding="utf-8")).get(method, {}).get("calibration", {})
         return block.get("tau_direct")
+
+
+def _share_at_most(answers: list[ScoredAnswer], bound: float) -> float:
+    """Share of a perfectly calibrated method's redrawn ECEs (same confidences) that are at most ``bound``."""
+    eces = calibrated_ece_draws([a.confidence for a in answers])
+    return sum(e <= bound for e in eces) / len(eces)
 
 
 def _f(v: float | None) -> str:
@@ -74,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
                             str(args.scenes), "--workers", str(args.workers), "--format", "csv"],
                            check=True, stdout=subprocess.DEVNULL)
         manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
-        cal = folder_calibration(root)
+        answers = folder_answers(root)
+    cal = {m: calibration(a) for m, a in answers.items()}
     ds = manifest["dataset"]
     print(f"bench {root}: dataset {ds['name']} ({ds['scenarios']} scenes), seed {manifest['seed']}, "
           f"code {manifest.get('code_version')}")
@@ -100,6 +114,11 @@ def main(argv: list[str] | None = None) -> int:
               f"acc {_f(b.accuracy)}  {gap}")
     print(f"  after exploring: n {c.explored_n}, accuracy {_f(c.explored_accuracy)}, mean confidence "
           f"{_f(c.explored_confidence)}")
+    band = calibrated_ece_range([a.confidence for a in answers[args.method]])
+    if band is not None:
+        print(f"  a perfectly calibrated method with these {c.n} confidences would measure ECE {band[0]:.3f} "
+              f"(95 % of 2000 redraws in [{band[1]:.3f}, {band[2]:.3f}]); it would meet ECE <= {ECE_TARGET} in "
+              f"{_share_at_most(answers[args.method], ECE_TARGET):.0%} of them")
     tau = taus[args.method]
     print(f"\ntargets (issue 19): {args.method} ECE {_f(c.ece)} (at most {ECE_TARGET}: "
           f"{'met' if c.ece is not None and c.ece <= ECE_TARGET else 'not met'}); direct answers' accuracy "

@@ -23,31 +23,17 @@ from pathlib import Path
 
 from coneqsa.dataset.schema import LETTERS
 from coneqsa.metrics import QuestionResult, paired_bootstrap_diff, results_from_log_file
+from coneqsa.metrics_calibration import AnswerConfidence, ScoredAnswer, answer_confidences, expected_calibration_error
 from coneqsa.modules.finishing import FinishingConfig
 from coneqsa.protocol.log import read_log
 
 METHODS = ("coneqsa", "prior-only")
 
 
-def quick_ece(pairs: list[tuple[float, bool]], bins: int = 10) -> float:
-    """Expected calibration error: sum over equal-width confidence bins of |accuracy - mean confidence|
-    weighted by the bin's share of the answers."""
-    if not pairs:
-        return float("nan")
-    groups: dict[int, list[tuple[float, bool]]] = defaultdict(list)
-    for c, ok in pairs:
-        groups[min(int(c * bins), bins - 1)].append((c, ok))
-    total = 0.0
-    for g in groups.values():
-        acc = sum(ok for _, ok in g) / len(g)
-        conf = sum(c for c, _ in g) / len(g)
-        total += len(g) / len(pairs) * abs(acc - conf)
-    return total
-
-
-def _confidences(log: Path) -> dict[str, float]:
-    """Each answered question's confidence, from the episode log's ``answered`` events."""
-    return {e.qid: float(e.confidence) for e in read_log(log) if getattr(e, "type", "") == "answered"}
+def quick_ece(pairs: list[tuple[float, bool]]) -> float:
+    """The package's ECE (10 equal-width bins) of (confidence, correct) pairs; nan with none."""
+    ece = expected_calibration_error([ScoredAnswer(c, ok) for c, ok in pairs])
+    return float("nan") if ece is None else ece
 
 
 def _choices(folder: Path) -> dict[str, tuple[str, ...]]:
@@ -79,12 +65,12 @@ def main() -> int:
         subprocess.run(cmd, check=True)
     choices = _choices(folder)
     results: dict[str, list[QuestionResult]] = {}
-    conf: dict[str, dict[str, float]] = {}
+    conf: dict[str, dict[str, AnswerConfidence]] = {}
     for m in METHODS:
         results[m], conf[m] = [], {}
         for log in sorted((folder / "logs" / m).glob("*.jsonl")):
             results[m].extend(results_from_log_file(log))
-            conf[m].update(_confidences(log))
+            conf[m].update(answer_confidences(read_log(log)))
     ex = {m: [r for r in results[m] if r.category == "existence"] for m in METHODS}
     print(f"bench folder: {folder}; {len({r.scenario for r in results['coneqsa']})} scenes")
     for m in METHODS:
@@ -96,21 +82,23 @@ def main() -> int:
     d, lo, hi = paired_bootstrap_diff(ex["coneqsa"], ex["prior-only"], "acc", n_resamples=2000)
     print(f"existence acc coneqsa - prior-only: {d:+.3f} [{lo:+.3f}, {hi:+.3f}] (paired bootstrap over scenes, 95%)")
     for m in METHODS:
-        pairs = [(conf[m].get(r.qid, 0.0), r.correct) for r in results[m]]
+        pairs = [(conf[m][r.qid].confidence, r.correct) for r in results[m] if r.answer is not None]
         print(f"{m:<11} ECE (10 bins) all answers {quick_ece(pairs):.3f} (n={len(pairs)}, "
               f"mean conf {sum(c for c, _ in pairs) / max(len(pairs), 1):.3f}, "
               f"acc {sum(ok for _, ok in pairs) / max(len(pairs), 1):.3f})")
         by_kind: dict[str, list[tuple[float, bool]]] = defaultdict(list)
         for r in results[m]:
-            by_kind[r.category].append((conf[m].get(r.qid, 0.0), r.correct))
+            if r.answer is not None:
+                by_kind[r.category].append((conf[m][r.qid].confidence, r.correct))
         print("    by kind: " + ", ".join(
             f"{k} {quick_ece(v):.3f} (conf {sum(c for c, _ in v) / len(v):.2f} acc {sum(o for _, o in v) / len(v):.2f})"
             for k, v in sorted(by_kind.items())))
     tau = FinishingConfig().tau_direct
-    direct = [r for r in results["coneqsa"] if r.direct]
+    direct = [r for r in results["coneqsa"] if r.direct and conf["coneqsa"][r.qid].from_memory]
     dacc = sum(r.correct for r in direct) / len(direct) if direct else float("nan")
     print(f"coneqsa direct answers from memory: {len(direct)}, accuracy {dacc:.3f} (tau_direct {tau:g})")
-    rows = [("coneqsa", r.qid, r.category, conf["coneqsa"].get(r.qid, 0.0), r.correct) for r in results["coneqsa"]]
+    rows = [("coneqsa", r.qid, r.category, conf["coneqsa"][r.qid].confidence, r.correct)
+            for r in results["coneqsa"] if r.answer is not None]
     with open(folder / "confidence.csv", "w", newline="") as fh:
         csv.writer(fh).writerows([("method", "qid", "category", "confidence", "correct"), *rows])
     return 0

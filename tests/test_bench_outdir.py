@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 
 from coneqsa.bench.checks import ArgumentError, method_list, output_file, step_budget, workers_for
 from coneqsa.bench.glyphs import drawable, drawable_text
-from coneqsa.bench.outdir import OutputFolder, OutputFolderError, write_dataset_streamed
+from coneqsa.bench.outdir import OutputFolder, OutputFolderError, package_digest, write_dataset_streamed
 from coneqsa.bench.runner import run_episodes
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.dataset.io import dump_dataset, scenario_digest, with_inline_scenes
@@ -139,3 +139,17 @@ def test_a_figure_with_cjk_and_emoji_saves_without_warnings(tmp_path):
         warnings.simplefilter("error")
         fig.savefig(tmp_path / "x.png")
     assert Path(tmp_path / "x.png").stat().st_size > 0
+
+
+def test_package_digest_follows_data_files_as_well_as_code(tmp_path: Path) -> None:
+    """A resumed run must not reuse episodes made with another vocabulary or commonsense table: the code
+    version covers the package's data files, not only its modules; compiled caches do not count."""
+    (tmp_path / "data").mkdir()
+    (tmp_path / "m.py").write_text("x = 1\n")
+    (tmp_path / "data" / "household.toml").write_text("[a]\n")
+    first = package_digest(tmp_path)
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "m.cpython-311.pyc").write_bytes(b"\0cache")
+    assert package_digest(tmp_path) == first
+    (tmp_path / "data" / "household.toml").write_text("[b]\n")
+    assert package_digest(tmp_path) != first

@@ -16,6 +16,7 @@ from coneqsa.metrics_calibration import (
     answer_confidences,
     bin_index,
     brier_score,
+    calibrated_ece_range,
     calibration,
     expected_calibration_error,
     reliability_bins,
@@ -140,3 +141,29 @@ def test_an_answer_without_a_confidence_is_named_and_an_unanswered_question_left
     assert len(scored) == 2
     with pytest.raises(ValidationError, match=r"scenario 's' question 'q2'.*confidence"):
         scored_answers(results, {("s", "q1"): AnswerConfidence(0.9, True)})
+
+
+def test_a_calibrated_method_measures_inside_the_calibrated_band_and_an_overconfident_one_above_it():
+    """The band is what sampling alone gives a calibrated method: answers drawn right with probability
+    their confidence land inside it; answers right half the time at confidence 0.9 land far above it."""
+    import random
+
+    rng = random.Random(7)
+    confs = [rng.uniform(0.25, 1.0) for _ in range(200)]
+    median, lo, hi = calibrated_ece_range(confs, draws=500, seed=1)
+    assert 0.0 < lo <= median <= hi < 0.2
+    honest = [ScoredAnswer(c, rng.random() < c) for c in confs]
+    assert lo <= expected_calibration_error(honest) <= hi
+    overconfident = [ScoredAnswer(0.9, i % 2 == 0) for i in range(200)]
+    assert expected_calibration_error(overconfident) > calibrated_ece_range([0.9] * 200, draws=500)[2]
+
+
+def test_calibrated_band_shrinks_with_more_answers_and_is_none_without_any():
+    """More answers, less sampling error: the band of 2,000 answers lies below that of 100."""
+    few = calibrated_ece_range([0.7] * 100, draws=300)
+    many = calibrated_ece_range([0.7] * 2000, draws=300)
+    assert many[2] < few[0]
+    assert calibrated_ece_range([]) is None
+    assert calibrated_ece_range([1.0] * 50, draws=20) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValidationError, match="confidence"):
+        calibrated_ece_range([1.5])

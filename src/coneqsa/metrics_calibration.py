@@ -13,11 +13,16 @@ after exploring, are the ``explored`` side.
 - **Brier**: ``(1/N) * sum_i (c_i - correct_i)^2``, binary, on the chosen answer only.
 
 With no answer at all every figure is None (nothing was measured), never 0.
+
+- **ECE of a calibrated method** (``calibrated_ece_range``): the ECE is biased upward on few answers (each bin's
+  accuracy is a sample), so a figure is read against what a perfectly calibrated method with the same
+  confidences would measure: each answer right with probability its confidence, redrawn many times.
 """
 
 from __future__ import annotations
 
 import math
+import random
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -34,6 +39,8 @@ __all__ = [
     "answer_confidences",
     "bin_index",
     "brier_score",
+    "calibrated_ece_draws",
+    "calibrated_ece_range",
     "calibration",
     "expected_calibration_error",
     "reliability_bins",
@@ -149,6 +156,28 @@ def calibration(answers: Sequence[ScoredAnswer], n_bins: int = N_BINS) -> Calibr
         explored_n=len(explored), explored_accuracy=_mean(float(a.correct) for a in explored),
         explored_confidence=_mean(a.confidence for a in explored),
     )
+
+
+def calibrated_ece_draws(confidences: Sequence[float], draws: int = 2000, seed: int = 0,
+                         n_bins: int = N_BINS) -> list[float]:
+    """The ECEs, sorted, that a perfectly calibrated method with these ``confidences`` measures over ``draws``
+    seeded redraws (each answer right with probability its confidence); empty with no answer."""
+    if not confidences:
+        return []
+    _check([ScoredAnswer(c, True) for c in confidences], n_bins)
+    rng = random.Random(seed)
+    return sorted(expected_calibration_error([ScoredAnswer(c, rng.random() < c) for c in confidences], n_bins)
+                  or 0.0 for _ in range(draws))
+
+
+def calibrated_ece_range(confidences: Sequence[float], draws: int = 2000, seed: int = 0,
+                         n_bins: int = N_BINS) -> tuple[float, float, float] | None:
+    """Median and central 95 % range of ``calibrated_ece_draws``; None with no answer. An observed ECE inside
+    the range is what calibration alone leaves at this sample size."""
+    eces = calibrated_ece_draws(confidences, draws, seed, n_bins)
+    if not eces:
+        return None
+    return eces[len(eces) // 2], eces[int(0.025 * (draws - 1))], eces[int(0.975 * (draws - 1))]
 
 
 def answer_confidences(events: Iterable[Event]) -> dict[str, AnswerConfidence]:

@@ -49,6 +49,7 @@ __all__ = [
     "dataset_digest",
     "method_digest",
     "output_files",
+    "package_digest",
     "read_run_folder",
     "vocabulary_record",
     "write_dataset_streamed",
@@ -117,21 +118,32 @@ def _sorted(value: object) -> object:
     return value
 
 
+#: The files of the package whose content decides an episode (compiled caches are left out).
+_VERSIONED_SUFFIXES = frozenset({".py", ".json", ".jsonl", ".toml", ".txt", ".md"})
+
+
 def code_version() -> str:
-    """The package version and a digest of its source files: a resumed run reuses only episodes of this code."""
+    """The package version and a digest of its source and data files (the vocabulary, the commonsense, the
+    concept index, the prompts): a resumed run reuses only episodes of this code and this data."""
     from importlib.metadata import PackageNotFoundError, version
 
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
-        h.update(p.relative_to(root).as_posix().encode())
-        h.update(b"\0")
-        h.update(p.read_bytes())
     try:
         v = version("coneqsa")
     except PackageNotFoundError:
         v = "0"
-    return f"{v}+{h.hexdigest()[:12]}"
+    return f"{v}+{package_digest(Path(__file__).resolve().parents[1])}"
+
+
+def package_digest(root: Path) -> str:
+    """First 12 hex of a digest of every source and data file under ``root`` (paths and contents)."""
+    h = hashlib.sha256()
+    files = [p for p in root.rglob("*") if p.is_file() and p.suffix in _VERSIONED_SUFFIXES
+             and "__pycache__" not in p.parts]
+    for p in sorted(files):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(p.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def dataset_digest(dataset: Dataset) -> str:
