@@ -18,8 +18,10 @@ it is anywhere in particular (an absolute one: a window is near every room, a gu
 with ``R`` the number of room types (a uniform thing scores log 1 = 0), the softmax over the room types
 only (a named room such as "child's bedroom" is scored against the same normaliser). The four constants
 (``tau`` on a grid, ``a``, ``b``, ``c`` by a ridge-penalised logistic fit with soft targets) are fitted to
-``ANCHORS``: obvious facts of general knowledge written here, mostly about things that are not in the
-catalog (a pillow, a frying pan, shampoo), none taken from ``catalog.py``. Nothing else is tuned.
+``ANCHORS``: 43 obvious facts of general knowledge about 20 things (a pillow, a frying pan, shampoo),
+written here and none taken from the vocabulary's priors (``data/household.toml``); they were chosen
+against the first 63-category catalog, outside it, and 19 of the 20 things are categories of the
+266-category vocabulary now. Nothing else is tuned.
 
 Named rooms (``NAMED_ROOMS``) are kept for a thing only where the name raises its chance by at least
 ``NAMED_MARGIN`` over the room's type (a crib in the child's bedroom): a bare type already stands for

@@ -35,8 +35,7 @@ DEFAULT_DATASET = {"name": "caeqs-synthetic-test-seed0", "split": "test", "scena
 _HEADS = {"acc": "Acc ↑", "dar": "DAR ↑", "dar_on_arrival": "DAR@arrival ↑", "ns": "NS ↓",
           "nuwl_exact": "NUWL-exact ↓ (headline)", "nuwl": "NUWL ↓ (start rule)",
           "nuwl_printed": "NUWL-printed ↓ (printed equation)"}
-_TABLE_I_COLS = ("acc", "dar", "dar_on_arrival", "ns", "nuwl_exact", "nuwl", "nuwl_printed")
-_SHORT_COLS = ("acc", "dar", "dar_on_arrival", "ns", "nuwl_exact")
+_COLS = ("acc", "dar", "dar_on_arrival", "ns", "nuwl_exact", "nuwl", "nuwl_printed")
 _DELTAS = (("acc", "ΔAcc"), ("ns", "ΔNS"), ("nuwl_exact", "ΔNUWL-exact"))
 
 
@@ -67,6 +66,46 @@ PAPER_TABLE_II: tuple[PaperRow, ...] = (
     PaperRow("w/o Reward", "wo-reward-paper", 0.64, 0.085, 0.374, 0.226),
     PaperRow("w/o Dependency", "wo-dependency-paper", 0.64, 0.085, 0.341, 0.218),
 )
+
+
+@dataclass(frozen=True, slots=True)
+class EarlierRow:
+    """One method's figures on the default bench of an earlier world, to set beside today's."""
+
+    method: str
+    acc: float
+    dar: float
+    ns: float
+    nuwl_exact: float
+
+
+#: The default bench on the 63-category world with the hand-written commonsense (main at e849242,
+#: 2026-12-23), as its README printed it: what the open world of issue 19 changed.
+BEFORE_OPEN_WORLD: tuple[EarlierRow, ...] = (
+    EarlierRow("coneqsa", 0.675, 0.345, 0.337, 0.209),
+    EarlierRow("explore-eqa", 0.600, 0.000, 0.722, 0.547),
+    EarlierRow("memory-eqa", 0.625, 0.000, 0.376, 0.322),
+    EarlierRow("wo-priority", 0.620, 0.420, 0.353, 0.239),
+    EarlierRow("wo-urgency", 0.600, 0.335, 0.344, 0.230),
+    EarlierRow("wo-reward", 0.670, 0.360, 0.340, 0.215),
+    EarlierRow("wo-dependency", 0.670, 0.350, 0.340, 0.210),
+    EarlierRow("wo-cost", 0.640, 0.370, 0.354, 0.227),
+    EarlierRow("coneqsa-paper-weights", 0.660, 0.345, 0.345, 0.219),
+    EarlierRow("coneqsa-reference", 0.615, 0.290, 0.525, 0.319),
+    EarlierRow("oracle", 0.905, 0.440, 0.309, 0.168),
+    EarlierRow("oracle-scheduler", 0.640, 0.425, 0.347, 0.224),
+    EarlierRow("blind", 0.375, 0.505, 0.337, 0.356),
+    EarlierRow("prior-only", 0.425, 0.505, 0.337, 0.356),
+)
+
+
+def _before_table(bench: Bench) -> list[str]:
+    """Each earlier row beside the same method's figure on this bench (before -> now)."""
+    head = ["Method", *(f"{_HEADS[k]} before → now" for k in ("acc", "dar", "ns", "nuwl_exact"))]
+    rows = [[f"`{r.method}`", *(f"{getattr(r, k):.3f} → {bench.summary[r.method][k]:.3f}"
+                                for k in ("acc", "dar", "ns", "nuwl_exact"))]
+            for r in BEFORE_OPEN_WORLD if r.method in bench.summary]
+    return _md(head, rows)
 
 
 class ReadmeError(ConEQsAError):
@@ -226,24 +265,24 @@ def results_block(bench: Bench) -> str:
         "",
         "**Table I: ConEQsA vs the sequential baselines**",
         "",
-        *_metric_table(bench, TABLE_I, _TABLE_I_COLS),
+        *_metric_table(bench, TABLE_I, _COLS),
         "",
         f"**Table II: ablations of the priority score, tuned weights** (Δ: paired difference to `{TABLE_II[0]}` on "
         "the same scene resamples, * where its 95% interval excludes 0; `= coneqsa`: that term's tuned weight is "
         "already 0, so the method is `coneqsa` itself)",
         "",
-        *_metric_table(bench, TABLE_II, _SHORT_COLS, base=TABLE_II[0]),
+        *_metric_table(bench, TABLE_II, _COLS, base=TABLE_II[0]),
         "",
         "**Table II with the paper's weights (1, 1, 1, 3)** (`wo-priority` has no weights, so it is the row above), "
         "and `coneqsa-reference`, what the authors' released code runs "
         f"(Δ: paired difference to `{TABLE_II_PAPER[0]}`)",
         "",
-        *_metric_table(bench, TABLE_II_PAPER, _SHORT_COLS, base=TABLE_II_PAPER[0]),
+        *_metric_table(bench, TABLE_II_PAPER, _COLS, base=TABLE_II_PAPER[0]),
         "",
         f"**Bounds (read ground truth) and floors (no perception)**; a uniform guess among the real choices "
         f"scores Acc {chance:.3f}",
         "",
-        *_metric_table(bench, (*BOUNDS, *FLOORS), _SHORT_COLS),
+        *_metric_table(bench, (*BOUNDS, *FLOORS), _COLS),
         "",
         "**Beside the paper.** Our episodes scored the way the authors' evaluator scores theirs (`coneqsa bench "
         "--protocol reference`: Acc, DAR and NS averaged per scene first, NS over explored questions only, NUWL "
@@ -255,6 +294,11 @@ def results_block(bench: Bench) -> str:
         *_paper_table(bench, PAPER_TABLE_II, extra=("coneqsa-reference",)),
         "",
         _one_formula_sentence(bench),
+        "",
+        "**Before the open world.** The same bench on the first world (63 categories, hand-written commonsense; "
+        "main at e849242, 2026-12-23) beside this one:",
+        "",
+        *_before_table(bench),
     ]
     return "\n".join(lines)
 
