@@ -96,7 +96,7 @@ def test_bench_twice_gives_identical_summary_and_workers_do_not_matter(small_dat
     assert list(summary) == list(METHODS)  # "all" is the built-in methods, whatever plugins are installed
     for row in summary.values():
         assert set(row) == {"acc", "dar", "dar_on_arrival", "ns", "nuwl", "nuwl_printed", "nuwl_exact", "n_questions",
-                            "calls_per_step"}
+                            "calls_per_step", "calibration"}
         assert row["dar_on_arrival"] <= row["dar"]
         assert row["n_questions"] == 15
         calls = row["calls_per_step"]
@@ -162,7 +162,7 @@ def test_tune_writes_its_winner_as_a_method_file_that_run_and_bench_take(tmp_pat
 def test_a_hand_edited_method_file_runs_and_differs_from_the_built_in(tmp_path, small_dataset):
     shown = coneqsa("methods", "show", "coneqsa", "--toml")
     assert shown.returncode == 0
-    edited = (shown.stdout.replace('name = "coneqsa"', 'name = "mine"').replace("tau_stop = 0.8", "tau_stop = 0.95")
+    edited = (shown.stdout.replace('name = "coneqsa"', 'name = "mine"').replace("tau_stop = 0.8", "tau_stop = 0.7")
               .replace("w_u = 1.0", "w_u = 3.0"))
     mine = tmp_path / "mine.toml"
     mine.write_text(edited)
@@ -177,4 +177,4 @@ def test_a_hand_edited_method_file_runs_and_differs_from_the_built_in(tmp_path, 
     assert logs.keys() == base.keys() and any(logs[k] != base[k] for k in logs)  # the edits changed what it did
     stops = [json.loads(line) for f in (runs / "mine").glob("*.jsonl")
              for line in f.read_text().splitlines() if '"stop_checked"' in line]
-    assert any("0.95" in s["reason"] for s in stops if s["stop"])
+    assert any(">= 0.7)" in s["reason"] for s in stops if s["stop"])  # stopped by the edited threshold

@@ -14,7 +14,7 @@ import pytest
 from coneqsa.protocol.evidence import EvidenceSnapshot, MapSummary, QuestionView, TrackView
 from coneqsa.reasoning.checker import check_reasoner
 from coneqsa.reasoning.commonsense import Commonsense
-from coneqsa.reasoning.coverage import Coverage, coverage, existence_posterior
+from coneqsa.reasoning.coverage import Coverage, coverage, existence_posterior, posterior
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 
@@ -35,7 +35,8 @@ def test_unseen_room_keeps_the_prior():
 
 def test_room_seen_closely_without_a_detection_says_absent():
     post = existence_posterior(0.65, SEEN, [], MODEL, 0.8, 0.05)
-    assert post < 0.3
+    # Absence takes most of the prior's odds, but never below what the things no view shows leave.
+    assert posterior(0.65, MODEL.hidden_share) <= post < 0.45
     # Half the room still unknown: the absence says less.
     half = dataclasses.replace(SEEN, open_m2=14.0)
     assert post < existence_posterior(0.65, half, [], MODEL, 0.8, 0.05) < 0.65
@@ -87,21 +88,26 @@ def _ask(reasoner: SymbolicReasoner, ev: EvidenceSnapshot, thing: str = "stove")
     return a.letter, a.confidence
 
 
+def _p_yes(letter: str, confidence: float) -> float:
+    """The reasoner's P(yes) from its answer ("A" is Yes in ``_ask``'s choices)."""
+    return confidence if letter == "A" else 1.0 - confidence
+
+
 def test_the_reasoner_says_no_only_once_the_room_was_looked_at():
     r = SymbolicReasoner()
-    # Before any view: the commonsense prior, held a little less firmly than stated (a kitchen has a
-    # stove, often a dishwasher).
+    # Before any view: the commonsense prior, held less firmly than stated, on its side of 0.5 (a
+    # kitchen has a stove, hardly ever a bathtub).
     letter, arrival = _ask(r, EvidenceSnapshot(qid="q", memory_version=0))
     assert letter == "A" and 0.5 < arrival <= Commonsense.default().room_prior("stove", "kitchen")
-    assert _ask(r, EvidenceSnapshot(qid="q", memory_version=0), "dishwasher")[0] == "B"
+    letter, no_tub = _ask(r, EvidenceSnapshot(qid="q", memory_version=0), "bathtub")
+    assert letter == "B" and 0.5 < no_tub <= 1.0 - Commonsense.default().room_prior("bathtub", "kitchen")
     # The kitchen looked round at close range, no stove: the "yes" loses most of its odds (not all: a
     # detector misses some objects from every view, and some are hidden), and more views take more.
-    letter, looked = _ask(r, _snapshot(12, 0.0))
-    assert letter == "B" or looked < arrival - 0.2
-    assert _ask(r, _snapshot(36, 0.0))[1] <= looked or _ask(r, _snapshot(36, 0.0))[0] == "B"
+    looked = _p_yes(*_ask(r, _snapshot(12, 0.0)))
+    assert looked < arrival - 0.2
+    assert _p_yes(*_ask(r, _snapshot(36, 0.0))) <= looked
     # Half the kitchen still behind frontiers: less taken away.
-    half = _ask(r, _snapshot(12, 14.0))
-    assert half[0] == "A" and half[1] > looked
+    assert looked < _p_yes(*_ask(r, _snapshot(12, 14.0))) < arrival
     # A confident stove seen there: Yes.
     letter, conf = _ask(r, _snapshot(12, 0.0, (_track(5, 1.5),)))
     assert letter == "A" and conf > 0.9

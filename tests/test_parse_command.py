@@ -34,7 +34,7 @@ def _with_texts(texts: dict[int, str]):
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("parse") / "ds.json"
-    save_dataset(_with_texts({0: "Is there any smoke coming out of the kitchen?",
+    save_dataset(_with_texts({0: "Is there a trampoline in the kitchen?",
                               1: "Where's the kids' room's teddy bear?"}), path)
     return path
 

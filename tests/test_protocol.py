@@ -40,9 +40,11 @@ def _all_messages() -> list[Message]:
     Kernel.__init__ = init  # type: ignore[method-assign]
     try:
         run_scenario(scenarios[0], method("explore-eqa"), toolkit=kit)
-        for sc in scenarios:  # until an episode with a preemption (a few in 40)
+        rare = {"preempted", "directly_answered"}  # each in a few of the 40 episodes
+        for sc in scenarios:  # until both have occurred
             r = run_scenario(sc, method("coneqsa"), toolkit=kit)
-            if any(e.type == "preempted" for e in r.events):
+            rare -= {e.type for e in r.events}
+            if not rare:
                 break
     finally:
         Kernel.__init__ = original  # type: ignore[method-assign]

@@ -28,7 +28,7 @@ FAMILIES: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = (
      ("#3f007d", "#54278f", "#6a51a3", "#807dba", "#9e9ac8", "#bcbddc")),
     ("Table II, paper's weights", tuple(m for m in TABLE_II_PAPER if m not in TABLE_II),
      ("#7f2704", "#a63603", "#d94801", "#f16913", "#fd8d3c", "#fdae6b")),
-    ("Bounds (ground truth)", BOUNDS, ("#969696", "#cccccc")),
+    ("Bounds (ground truth)", BOUNDS, ("#969696", "#cccccc", "#737373")),
     ("Floors (no perception)", FLOORS, ("#252525", "#636363")),
 )
 #: Colours for methods outside every family (a bench of hand-made names): tab20's, none of the above.

@@ -86,7 +86,8 @@ def render_retrieved(ev: EvidenceSnapshot) -> str:
     return "\n".join(lines)
 
 
-_TRACK_COLUMNS = ("track_id", "label", "confidence", "position", "room", "n_views", "attributes")
+_TRACK_COLUMNS = ("track_id", "label", "confidence", "position", "room", "n_views", "attributes", "label_views",
+                  "mean_logit")
 
 
 def pack_evidence(ev: EvidenceSnapshot) -> dict:
@@ -137,12 +138,17 @@ def render_memory(ev: EvidenceSnapshot) -> str:
         attrs = ", ".join(f"{k} {v} ({s:.2f})" for k, (v, s) in sorted(t.attributes.items()))
         lines.append(f"- #{t.track_id} {t.label} conf {t.confidence:.2f} at ({t.position[0]:.1f}, "
                      f"{t.position[1]:.1f}, {t.position[2]:.1f}) in {t.room or 'unknown room'}, "
-                     f"{t.n_views} views{'; ' + attrs if attrs else ''}")
+                     f"{t.n_views} views ({t.label_views} as {t.label}, mean detector logit {t.mean_logit:+.2f})"
+                     f"{'; ' + attrs if attrs else ''}")
     if ev.views_per_room:
         lines.append("Views per room: " + ", ".join(f"{r} {n}" for r, n in sorted(ev.views_per_room.items())))
     m = ev.map
     lines.append(f"Map after step {m.step}: explored {m.explored_m2:.1f} m2; rooms seen: "
                  f"{', '.join(m.rooms_seen) or 'none'}")
+    rooms = sorted(set(m.room_explored_m2) | set(m.open_frontier_m2))
+    if rooms:
+        lines.append("Coverage per room (m2 seen / m2 still behind its frontiers): " + ", ".join(
+            f"{r} {m.room_explored_m2.get(r, 0.0):.1f} / {m.open_frontier_m2.get(r, 0.0):.1f}" for r in rooms))
     for f in m.frontiers:
         lines.append(f"- frontier at ({f.centroid[0]:.1f}, {f.centroid[1]:.1f}) opens {f.gain_m2:.1f} m2, room "
                      f"{f.room or 'unknown'}{', dead end' if f.blocked else ''}")
