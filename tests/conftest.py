@@ -8,6 +8,7 @@ everything, as ``.ci/run`` does. An explicit ``-m EXPR`` chooses for itself (``-
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 
@@ -40,6 +41,18 @@ def pytest_terminal_summary(terminalreporter, config: pytest.Config) -> None:
     if n:
         terminalreporter.write_line(f"fast suite: {n} slow tests left out; python -m pytest --full runs them too "
                                     "(the full suite, as .ci/run does)")
+
+
+@pytest.fixture(autouse=True)
+def _sigint_left_as_found():
+    """A test must leave Ctrl-C's handler as it found it: a process that ignores SIGINT passes that on to every
+    command a later test starts, whose Ctrl-C then does nothing."""
+    before = signal.getsignal(signal.SIGINT)
+    yield
+    after = signal.getsignal(signal.SIGINT)
+    if after is not before:
+        signal.signal(signal.SIGINT, before)
+        pytest.fail(f"the test left SIGINT's handler changed ({before!r} -> {after!r})")
 
 
 @pytest.fixture(scope="session")

@@ -98,6 +98,12 @@ def test_force_clears_previous_results_only(reference, data, tmp_path):
     assert files_of(out) == files_of(reference[0])
 
 
+def default_sigint() -> None:
+    """In the child before exec: Ctrl-C's default action, as a shell gives it, whatever this process inherited
+    (a Python started with SIGINT ignored keeps ignoring it and never raises KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.fixture(scope="module")
 def longer(tmp_path_factory) -> tuple[Path, Path]:
     """Eight scenes (16 episodes) and their uninterrupted bench: enough work left after the first episode
@@ -116,7 +122,7 @@ def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(longer, tmp
     out = tmp_path / "b"
     proc = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "bench", "--dataset", str(data), "--methods",
                              METHODS, "--workers", "2", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     deadline = time.monotonic() + 300
     while not list(out.glob("episodes/*/*.json")) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)

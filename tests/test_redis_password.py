@@ -37,6 +37,12 @@ def test_redact_leaves_a_url_without_a_password_alone():
     assert redact("redis://alice@127.0.0.1:6379/0") == "redis://alice@127.0.0.1:6379/0"
 
 
+def default_sigint() -> None:
+    """In the child before exec: Ctrl-C's default action, as a shell gives it, whatever this process inherited
+    (a Python started with SIGINT ignored keeps ignoring it and never raises KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "coneqsa.cli", *args], text=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env={**os.environ, **(env or {})}, **kw)
@@ -60,7 +66,7 @@ def test_no_output_of_an_interrupted_resumed_or_failed_run_shows_the_password(tm
     outputs: dict[str, str] = {}
     worker = _cli("worker", "--claim-idle-ms", "2000", env={"CONEQSA_REDIS": url})
     try:
-        proc = _cli(*bench)
+        proc = _cli(*bench, preexec_fn=default_sigint)
         deadline = time.monotonic() + 300
         while not list(out.glob("episodes/*/*.json")) and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.02)
