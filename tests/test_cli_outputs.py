@@ -117,6 +117,7 @@ def longer(tmp_path_factory) -> tuple[Path, Path]:
     return path, folder / "bench"
 
 
+@pytest.mark.serial
 def test_sigint_keeps_finished_episodes_and_resume_is_byte_identical(longer, tmp_path):
     data, reference = longer
     out = tmp_path / "b"

@@ -24,7 +24,7 @@ from coneqsa.runtime.redis import BrokerError, Keys, connect
 from coneqsa.runtime.redis.live_intake import GROUP, AskIntake, ensure_ask_group
 from coneqsa.runtime.redis.testing import LocalRedis
 
-pytestmark = pytest.mark.slow  # Redis servers and `coneqsa live` in subprocesses
+pytestmark = [pytest.mark.slow, pytest.mark.serial]  # Redis servers and `coneqsa live` in subprocesses
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from coneqsa.errors import ValidationError
 from coneqsa.runtime.redis.live_entry import check_question, question_problems
 from coneqsa.runtime.redis.testing import LocalRedis
 
-pytestmark = pytest.mark.slow  # the live agent and its clients on Redis
+pytestmark = [pytest.mark.slow, pytest.mark.serial]  # the live agent and its clients on Redis; timing
 
 
 def test_question_text_is_bounded_and_control_characters_are_refused():

@@ -53,6 +53,7 @@ def _folder_text(folder: Path) -> str:
 
 
 @pytest.mark.slow
+@pytest.mark.serial
 def test_no_output_of_an_interrupted_resumed_or_failed_run_shows_the_password(tmp_path, redis_server_binary):
     data = tmp_path / "four.json"
     gen = subprocess.run([sys.executable, "-m", "coneqsa.cli", "-q", "generate", "--scenes", "4", "--seed", "1",

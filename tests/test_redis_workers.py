@@ -16,7 +16,7 @@ import pytest
 from coneqsa.bench.outdir import output_files
 from coneqsa.runtime.redis.testing import LocalRedis
 
-pytestmark = pytest.mark.slow  # Redis workers in subprocesses
+pytestmark = [pytest.mark.slow, pytest.mark.serial]  # Redis workers in subprocesses, killed on cue
 
 
 def test_two_workers_one_killed_mid_episode_give_the_local_bench(tmp_path, redis_server_binary):
