@@ -129,6 +129,7 @@ def test_the_memo_stays_bounded_and_answers_as_before(monkeypatch) -> None:
         assert len(table._memo) <= 8
 
 
+@pytest.mark.slow
 def test_the_build_script_reproduces_the_shipped_file():
     """Needs the minilm extra (torch and the bundled weights); the default install skips it."""
     pytest.importorskip("sentence_transformers")

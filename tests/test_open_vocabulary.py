@@ -138,6 +138,7 @@ def test_a_question_naming_nothing_says_so(parser):
     assert not p.grounded and p.ungrounded_reason == "the question names no thing the perception can label"
 
 
+@pytest.mark.slow
 def test_the_generated_questions_stay_grounded_with_no_reason(parser):
     ds = generate_dataset("test", 4, 0)
     parsed = [parser.parse(q.text, q.choices) for sc in ds.scenarios for q in sc.questions]
@@ -198,6 +199,7 @@ def test_an_anchored_question_about_an_unperceivable_thing_is_answered_in_few_st
 
 
 # ------------------------------------------------------------------------------ the MiniLM index
+@pytest.mark.slow
 def test_the_minilm_index_scores_as_the_shipped_table_and_reads_any_text():
     """Only with the ``minilm`` extra (the default tests install no torch)."""
     pytest.importorskip("sentence_transformers")

@@ -428,6 +428,7 @@ def test_report_renders_in_headless_chromium(bench_dir, report_html, tmp_path):
 
 
 # ------------------------------------------------------------------------------------------ calibration
+@pytest.mark.slow
 def test_summary_carries_each_methods_calibration_as_its_logs_give_it(bench_dir):
     """Every method's block counts every answered question once, its bins partition them, and its figures are
     those recomputed here from the episode logs alone (read_log, not the bench's own path)."""
@@ -513,6 +514,7 @@ def test_calibration_formats_agree_with_the_scores(small_bench):
     assert rows["explore-eqa"]["tau_direct"] == "" and rows["explore-eqa"]["direct_accuracy"] == ""
 
 
+@pytest.mark.slow
 def test_report_shows_the_calibration_table_and_the_reliability_diagrams(bench_dir, report_html):
     text = report_html.read_text(encoding="utf-8")
     summary = json.loads((bench_dir / "summary.json").read_text())

@@ -173,6 +173,7 @@ def test_a_user_category_that_enters_houses_does_so_where_its_file_says(tmp_path
     assert any("unknown object category" in p.reason for p in scene_problems(spec))
 
 
+@pytest.mark.slow
 def test_a_user_category_leaves_a_generated_dataset_that_does_not_use_it_byte_identical(tmp_path):
     from coneqsa.dataset.generator import generate_dataset
 
@@ -191,6 +192,7 @@ def test_a_generated_split_asks_about_non_objects():
     assert "hazard" in kinds and "surface" in kinds
 
 
+@pytest.mark.slow
 def test_a_dataset_holding_a_user_category_validates_with_its_vocabulary_only(tmp_path):
     from coneqsa.dataset.generator import generate_dataset
     from coneqsa.dataset.io import dataset_problems

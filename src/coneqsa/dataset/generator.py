@@ -133,7 +133,7 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
 #: Blocks generated in this process, by (split, seed, block): a block is a pure function of them (its
 #: scenarios frozen), and a small dataset costs a whole block's houses, which tests and small benches
 #: would otherwise build again for every call.
-_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(4)  # by (split, seed, block, vocabulary digest)
+_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(12)  # by (split, seed, block, vocabulary digest)
 
 
 def _block_rng(code: int, seed: int, block: int) -> np.random.Generator:
