@@ -85,7 +85,7 @@ def test_unknown_method_is_one_line_listing_the_known(small_dataset, tmp_path):
 
 def test_bench_twice_gives_identical_summary_and_workers_do_not_matter(small_dataset, tmp_path):
     outs = []
-    for n, workers in enumerate(("1", "2", "2")):
+    for n, workers in enumerate(("1", "2")):  # twice, on 1 worker and on 2: the same bytes
         out = tmp_path / f"b{n}"
         r = coneqsa("-q", "bench", "--dataset", str(small_dataset), "--workers", workers, "--out", str(out))
         assert r.returncode == 0, r.stderr

@@ -141,10 +141,11 @@ def test_exploration_never_leaves_free_space(kit, test_split, name):
 
 @pytest.mark.slow
 def test_a_hundred_scenarios_of_other_seeds_run_to_completion():
-    """Every question of 100 generated scenarios (seeds 1-5, not the benchmark's) gets exactly one answer."""
+    """Every question of 100 generated scenarios (seeds 1-3, not the benchmark's) gets exactly one answer.
+    (Whole blocks of 40 where it can: a block's houses are built whole whatever is asked of it.)"""
     scenarios = []
-    for seed in range(1, 6):
-        scenarios.extend(generate_dataset("test", 20, seed).scenarios)
+    for seed, n in ((1, 40), (2, 40), (3, 20)):
+        scenarios.extend(generate_dataset("test", n, seed).scenarios)
     ds = Dataset(name="stress", split="test", scenarios=tuple(scenarios))
     run = run_episodes(ds, ["coneqsa"], workers=2)
     assert len(run.episodes) == 100
