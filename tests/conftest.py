@@ -8,9 +8,13 @@ everything, as ``.ci/run`` does. An explicit ``-m EXPR`` chooses for itself (``-
 from __future__ import annotations
 
 import os
+import shutil
 import signal
+import tempfile
 
 import pytest
+
+from coneqsa.dataset.block_cache import CACHE_ENV
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -18,7 +22,24 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                      help="run the full suite (as CI does), with the tests marked slow")
 
 
-_LEFT_OUT = pytest.StashKey[int]()  # how many slow tests the fast suite left out
+_LEFT_OUT = pytest.StashKey[int]()
+_BLOCKS_DIR = pytest.StashKey[str]()  # the session's generated-block cache, made by the controlling process
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """One folder of generated blocks for the whole session (xdist workers and the ``coneqsa`` subprocesses
+    inherit it through the environment): a block of 40 houses is built once per run, not once per process.
+    A folder the user set is used as it is; the session's own is removed at the end."""
+    if os.environ.get(CACHE_ENV) or os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    config.stash[_BLOCKS_DIR] = os.environ[CACHE_ENV] = tempfile.mkdtemp(prefix="coneqsa-blocks-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    folder = config.stash.get(_BLOCKS_DIR, None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop(CACHE_ENV, None)  # how many slow tests the fast suite left out
 
 
 def _fast_only(config: pytest.Config) -> bool:
@@ -53,6 +74,31 @@ def _sigint_left_as_found():
     if after is not before:
         signal.signal(signal.SIGINT, before)
         pytest.fail(f"the test left SIGINT's handler changed ({before!r} -> {after!r})")
+
+
+@pytest.fixture
+def fresh_blocks(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Datasets generated from scratch in this test: no block kept in memory or on disk is reused (for the
+    tests of generation itself)."""
+    from coneqsa.dataset import generator
+
+    monkeypatch.delenv(CACHE_ENV, raising=False)
+    monkeypatch.setattr(generator, "_BLOCKS", _Forgetful())
+
+
+class _Forgetful:
+    """A memo that keeps nothing: every call of the generator builds its blocks."""
+
+    size = 1
+
+    def get(self, key: object) -> None:
+        return None
+
+    def put(self, key: object, value: object) -> object:
+        return value
+
+    def clear(self) -> None:
+        pass
 
 
 @pytest.fixture(scope="session")

@@ -103,16 +103,19 @@ def test_high_urgency_questions_are_about_safety(test40: Dataset):
 
 # ------------------------------------------------------------------------------------------ determinism
 @pytest.mark.slow
+@pytest.mark.usefixtures("fresh_blocks")  # built again, not read back from the session's block cache
 def test_same_seed_gives_byte_identical_dump(test40: Dataset):
     assert dump_dataset(generate_dataset("test", 40, 0)) == dump_dataset(test40)
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("fresh_blocks")
 def test_houses_built_in_worker_processes_give_the_same_dataset(test40: Dataset):
     assert dump_dataset(generate_dataset("test", 40, 0, workers=2)) == dump_dataset(test40)
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("fresh_blocks")  # the subprocess inherits no block cache either
 def test_same_seed_is_identical_across_processes_and_hash_seeds():
     code = ("import sys; from coneqsa.dataset.generator import generate_dataset; "
             "from coneqsa.dataset.io import dump_dataset; "

@@ -28,7 +28,7 @@ def _scenes(ds: Dataset) -> list[str]:
     return [json.dumps(sc.model_dump(mode="json"), sort_keys=True) for sc in ds.scenarios]
 
 
-@pytest.mark.usefixtures("memo_houses")
+@pytest.mark.usefixtures("memo_houses", "fresh_blocks")
 @pytest.mark.parametrize(("split", "seed"), [("test", 0), ("val", 3), ("train", 1)])
 def test_fewer_scenes_are_the_first_of_the_full_block(split: str, seed: int):
     full = _scenes(gen.generate_dataset(split, gen.BLOCK_SCENES, seed))
@@ -36,7 +36,7 @@ def test_fewer_scenes_are_the_first_of_the_full_block(split: str, seed: int):
         assert _scenes(gen.generate_dataset(split, n, seed)) == full[:n], n
 
 
-@pytest.mark.usefixtures("memo_houses")
+@pytest.mark.usefixtures("memo_houses", "fresh_blocks")
 def test_every_block_is_made_whole_so_later_blocks_are_prefixes_too(monkeypatch: pytest.MonkeyPatch):
     monkeypatch.setattr(gen, "BLOCK_SCENES", 3)  # small blocks: the same code, four blocks for little
     full = _scenes(gen.generate_dataset("val", 12, 5))
@@ -48,7 +48,7 @@ def test_every_block_is_made_whole_so_later_blocks_are_prefixes_too(monkeypatch:
     assert len({json.dumps(q) for q in questions}) == 12  # blocks draw from streams of their own
 
 
-@pytest.mark.usefixtures("memo_houses")
+@pytest.mark.usefixtures("memo_houses", "fresh_blocks")
 def test_every_whole_block_has_the_scaled_paper_counts(monkeypatch: pytest.MonkeyPatch):
     monkeypatch.setattr(gen, "BLOCK_SCENES", 3)
     ds = gen.generate_dataset("test", 6, 5)

@@ -209,13 +209,13 @@ def test_a_dataset_holding_a_user_category_validates_with_its_vocabulary_only(tm
 
 
 @pytest.mark.slow  # two blocks of houses
+@pytest.mark.usefixtures("fresh_blocks")
 def test_houses_with_a_user_category_are_the_same_built_in_worker_processes(tmp_path):
-    from coneqsa.dataset.generator import _BLOCKS, generate_dataset
+    from coneqsa.dataset.generator import generate_dataset
 
     path = _user(tmp_path, '[[category]]\nname = "defibrillator"\nsize = [0.3, 0.15, 0.35]\nplacement = "wall"\n'
                            'elevation = 1.2\nrooms = {hallway = 1.0}\nin_houses = true\n')
     vocab = load_vocabulary(path)  # crosses to the house builders pickled
     forked = dump_dataset(generate_dataset("val", n_scenes=2, seed=1, workers=2, vocabulary=vocab))
-    _BLOCKS.clear()
     assert dump_dataset(generate_dataset("val", n_scenes=2, seed=1, vocabulary=vocab)) == forked
     assert "defibrillator" in forked

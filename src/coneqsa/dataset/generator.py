@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coneqsa.catalog import Vocabulary, builtin_vocabulary
+from coneqsa.dataset.block_cache import BlockCache, BlockKey
 from coneqsa.dataset.drafts import (
     Dependents,
     Draft,
@@ -118,22 +119,36 @@ def generate_dataset(split: str = "test", n_scenes: int = 40, seed: int = 0, *, 
     if problems:
         raise ValidationError("invalid dataset generator arguments", problems)
     n_blocks = -(-n_scenes // BLOCK_SCENES)
-    blocks = [_BLOCKS.get((split, seed, b, vocab.digest)) for b in range(n_blocks)]
+    disk = BlockCache.from_environment()
+    keys = [BlockKey(split, seed, b, BLOCK_SCENES, vocab) for b in range(n_blocks)]
+    blocks = [_BLOCKS.get(key.memo_key()) or _kept(disk, key) for key in keys]
     if all(blocks):
         if meanwhile is not None:
             meanwhile()
         houses: dict[int, SceneSpec] = {}
     else:
         houses = _houses(split, seed, n_blocks * BLOCK_SCENES, workers, meanwhile, vocab)
-    scenarios = [sc for b, made in enumerate(blocks) for sc in made or _BLOCKS.put(
-        (split, seed, b, vocab.digest), _Builder(split, seed, b, _block_rng(code, seed, b), houses, vocab).build())]
+    scenarios = [sc for key, made in zip(keys, blocks, strict=True) for sc in made or _made(
+        disk, key, _Builder(split, seed, key.block, _block_rng(code, seed, key.block), houses, vocab).build())]
     return Dataset(name=f"caeqs-synthetic-{split}-seed{seed}", split=split, scenarios=tuple(scenarios[:n_scenes]))
 
 
-#: Blocks generated in this process, by (split, seed, block): a block is a pure function of them (its
-#: scenarios frozen), and a small dataset costs a whole block's houses, which tests and small benches
-#: would otherwise build again for every call.
-_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(12)  # by (split, seed, block, vocabulary digest)
+#: Blocks generated in this process, by (split, seed, block, block size, vocabulary): a block is a pure
+#: function of them (its scenarios frozen), and a small dataset costs a whole block's houses, which tests
+#: and small benches would otherwise build again for every call. Across processes: ``BlockCache``.
+_BLOCKS: BoundedMemo[tuple[Scenario, ...]] = BoundedMemo(12)
+
+
+def _kept(disk: BlockCache, key: BlockKey) -> tuple[Scenario, ...] | None:
+    """A block from the disk cache (then kept in memory too), or None."""
+    made = disk.get(key)
+    return None if made is None else _BLOCKS.put(key.memo_key(), made)
+
+
+def _made(disk: BlockCache, key: BlockKey, scenarios: tuple[Scenario, ...]) -> tuple[Scenario, ...]:
+    """A block just built, kept in memory and on disk."""
+    disk.put(key, scenarios)
+    return _BLOCKS.put(key.memo_key(), scenarios)
 
 
 def _block_rng(code: int, seed: int, block: int) -> np.random.Generator:
