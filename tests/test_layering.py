@@ -19,6 +19,7 @@ LAYERS: dict[str, int] = {
     "modules": 3,
     "methods": 4, "runtime": 4, "interop": 4,
     "bench": 5,
+    "console": 5,
     "cli": 6, "__init__": 6, "__main__": 6,
 }
 #: Command-line sub-apps that live beside what they drive but belong to the top layer.

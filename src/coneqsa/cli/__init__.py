@@ -15,7 +15,7 @@ from typing import Annotated
 
 import typer
 
-from coneqsa.cli import bench, compare, dataset, figures, importers, parse
+from coneqsa.cli import bench, compare, dataset, figures, importers, parse, web
 from coneqsa.cli import methods as _methods_cli
 from coneqsa.cli.console import STATE as _state
 from coneqsa.cli.console import err as _err
@@ -64,7 +64,7 @@ for _name, _cmd in _COMMANDS:
     app.command(_name)(_cmd)
 app.add_typer(_methods_cli.app, name="methods")
 app.add_typer(_config_app, name="config")
-for _cmd in (_redis_cli.serve, _redis_cli.live, _redis_cli.ask, _redis_cli.watch, _redis_cli.worker):
+for _cmd in (_redis_cli.serve, _redis_cli.live, _redis_cli.ask, _redis_cli.watch, _redis_cli.worker, web.console):
     app.command()(_cmd)
 
 

@@ -1,11 +1,10 @@
-"""Live mode: the same modules on a wall clock, exploring a built-in house, taking questions from people.
+"""Live mode on Redis: the wall-clock kernel (``runtime.live``) exploring a built-in house, taking questions
+from people over the ask stream and publishing what it does on the events stream.
 
-``LiveKernel`` is the event kernel with a real-time clock (SimPy's ``rt`` idea): it waits for the
-wall-clock moment of the next message, and while it waits it takes questions from the ask stream,
-each posted at the current simulated time (a step of ``step_seconds`` lasts ``step_seconds/speed``
-wall seconds). Every message of interest goes to the events stream, which ``ask`` (for its own
-answer) and ``watch`` (for people) read (``live_clients``); a parsed question carries the agent's
-notes on what it did not understand, an answer the steps explored for it. The ask stream's side,
+Every message of interest goes to the events stream, which ``ask`` (for its own answer), ``watch`` and the
+web console (for people) read (``live_clients``, ``coneqsa.console``); a parsed question carries the agent's
+notes on what it did not understand, an answer the steps explored for it and the evidence it was read from.
+``P:live:house`` says which house the agent explores and where its events begin. The ask stream's side,
 with what it promises (one agent per prefix, no question taken in lost or answered twice), is
 ``live_intake``; what an ask entry must hold, ``live_entry``.
 """
@@ -13,107 +12,35 @@ with what it promises (one agent per prefix, no question taken in lost or answer
 from __future__ import annotations
 
 import json
-import math
 import time
-from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
-from coneqsa.dataset.schema import DUMMY_CHOICE, InitPose, Question, Scenario
+from coneqsa.dataset.schema import Scenario
 from coneqsa.methods import MethodLike, ResolvedMethod, resolve
 from coneqsa.protocol.envelope import Message
-from coneqsa.protocol.messages import Answered, EpisodeDrained, EpisodeStart, QuestionAsked, QuestionParsed, StepTaken
-from coneqsa.reasoning.understanding import Understanding
-from coneqsa.runtime.assembly import MODULE_ROLES, build_module
-from coneqsa.runtime.embedded import Toolkit, episode
-from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
+from coneqsa.protocol.messages import EpisodeStart, QuestionAsked
+from coneqsa.runtime.live import EventNotes, LiveKernel, WallClock, in_process, live_scenario
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, subscriptions
 from coneqsa.runtime.redis._keys import Keys
-from coneqsa.runtime.redis.live_clients import EVENT_TYPES
 from coneqsa.runtime.redis.live_intake import AskIntake
 from coneqsa.runtime.redis.lockstep import RedisTransport, new_run
 from coneqsa.runtime.redis.service import ensure_groups
-from coneqsa.sim.navgrid import NavGrid
-from coneqsa.sim.scenegen import generate_scene
 
 __all__ = ["LiveKernel", "WallClock", "live_scenario", "run_live"]
 
 
-@dataclass(slots=True)
-class WallClock:
-    """Simulated seconds from the wall clock: ``speed`` simulated seconds pass per wall second."""
-
-    speed: float = 10.0
-    start: float = 0.0
-
-    def __post_init__(self) -> None:
-        self.start = time.monotonic()
-
-    def now(self) -> float:
-        return (time.monotonic() - self.start) * self.speed
-
-    def advance_to(self, t: float) -> None:
-        """The kernel's ``Clock``: live mode waits in ``LiveKernel`` instead, so this never sleeps."""
-
-    def wall_until(self, t: float) -> float:
-        return max(0.0, t / self.speed - (time.monotonic() - self.start))
-
-
-Intake = Callable[[float], list[QuestionAsked]]
-
-
-class LiveKernel(Kernel):
-    """The kernel driven on a wall clock (``Kernel.step`` when a message is due), with questions arriving
-    from outside while it waits."""
-
-    def run_live(self, first: Message, intake: Intake, clock: WallClock, *, stop: Callable[[], bool]) -> list[Message]:
-        self.post(first)
-        closing, polled = False, -1.0
-        while True:
-            due = self.next_due()
-            wait = min(clock.wall_until(due) if due is not None else 0.5, 0.5)
-            asked: list[QuestionAsked] = []
-            if not closing and (wait > 0 or time.monotonic() - polled > 0.02):
-                asked, polled = intake(wait), time.monotonic()
-            now = max(clock.now(), self.clock_now())
-            for q in asked:
-                self.post(q.model_copy(update={"t": now}))
-            if asked:
-                continue
-            if not closing and stop():
-                closing = True
-                self.post(EpisodeDrained(t=now))
-                continue
-            if due is None:
-                if closing:
-                    return self.log
-                continue
-            if clock.now() + 1e-9 < due and not closing:
-                continue
-            self.step()
-
-
-def live_scenario(seed: int) -> Scenario:
-    """A built-in house with the agent in the hallway; the one placeholder question is never asked."""
-    spec = generate_scene(seed)
-    grid = NavGrid.from_scene(spec)
-    hall = next((r for r in spec.rooms if r.type == "hallway"), spec.rooms[0])
-    x0, y0, x1, y1 = hall.rect
-    fx, fy = grid.nearest_free((x0 + x1) / 2, (y0 + y1) / 2)
-    placeholder = Question(id="placeholder", text="Is there a chair?", choices=("Yes", "No", DUMMY_CHOICE,
-                           DUMMY_CHOICE), answer="A", urgency=0.1, arrival_s=0.0, category="existence")
-    return Scenario(id=f"live-{seed}", scene=spec, max_steps=int(3 * math.sqrt(grid.navigable_area_m2)),
-                    init_pose=InitPose(x=fx, y=fy, yaw=0.0), questions=(placeholder,))
-
-
-def _in_process(sc: Scenario, method: ResolvedMethod, seed: int,
-                config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
-    """The episode's modules in this process (the generator aside: people ask the questions)."""
-    ep = episode(sc, method, Toolkit(config), seed=seed)
-    modules = [build_module(role, ep) for role in MODULE_ROLES if role != "generator"]
-    return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
+def announce_house(client: Any, keys: Keys, sc: Scenario, *, seed: int, speed: float, method: str,
+                   url: str = "") -> None:
+    """``P:live:house``: which built-in house the agent explores, on what clock, and the events stream's last
+    entry before its own first event, so a web console can draw the house and read this agent's events
+    from their start (``coneqsa.console``). Nothing in it is a secret."""
+    with translate(url, "announcing the live house"):
+        last = client.xrevrange(keys.live("events"), count=1)
+        house = {"seed": seed, "scenario": sc.id, "max_steps": sc.max_steps, "speed": speed, "method": method,
+                 "started_unix": time.time(), "events_from": last[0][0].decode() if last else "0-0"}
+        client.set(keys.live("house"), json.dumps(house))
 
 
 def _on_services(client: Any, keys: Keys, sc: Scenario, method: ResolvedMethod, seed: int, url: str,
@@ -162,26 +89,27 @@ def _explore(client: Any, keys: Keys, intake: AskIntake, *, seed: int, speed: fl
     if services:
         transport, subs, run_keys = _on_services(client, keys, sc, method, seed, url, ttl_s, config)
     else:
-        transport, subs = _in_process(sc, method, seed, config)
-    understanding = Understanding()
-    steps: Counter[str] = Counter()
+        transport, subs = in_process(sc, method, seed, config)
+    extras = EventNotes()
 
     def publish(msg: Message) -> None:
-        """An event, with what people need beside the message: notes, steps, a question taken over."""
-        if msg.type not in EVENT_TYPES:
+        """An event, with what people need beside the message: notes, steps, evidence, a question taken over."""
+        got = extras.observe(msg)
+        if got is None:
             return
-        extra: dict[str, str] = {}
-        if isinstance(msg, QuestionParsed) and (notes := understanding.notes(msg)):
-            extra["notes"] = json.dumps(list(notes))
-        elif isinstance(msg, StepTaken):
-            steps[msg.qid] += 1
-        elif isinstance(msg, Answered):
-            extra["steps"] = str(steps.pop(msg.qid, 0))
-        elif isinstance(msg, QuestionAsked) and msg.qid in intake.recovered:
-            extra["recovered"] = "1"
-        intake.publish(msg, extra)
+        fields: dict[str, str] = {}
+        if "notes" in got:
+            fields["notes"] = json.dumps(list(got["notes"]))
+        if "steps" in got:
+            fields["steps"] = str(got["steps"])
+        if got.get("evidence"):
+            fields["evidence"] = json.dumps(list(got["evidence"]))
+        if isinstance(msg, QuestionAsked) and msg.qid in intake.recovered:
+            fields["recovered"] = "1"
+        intake.publish(msg, fields)
 
     kernel = LiveKernel(f"{sc.id}/{method.name}", subs, transport, on_message=publish)
+    announce_house(client, keys, sc, seed=seed, speed=speed, method=method.name, url=url)
     t_end = None if duration_s is None else time.monotonic() + duration_s
     where = f"on the services of prefix {keys.prefix!r}" if services else "in this process"
     say(f"live: exploring scene {seed} ({sc.id}) {where}, {speed:g} simulated s per wall s; waiting for questions")

@@ -17,7 +17,6 @@ from typing import Any
 
 from coneqsa.errors import MessageError, Problem, ValidationError
 from coneqsa.protocol.codec import decode
-from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import (
     Answered,
     DirectlyAnswered,
@@ -28,36 +27,21 @@ from coneqsa.protocol.messages import (
     Selected,
     StepTaken,
 )
+from coneqsa.runtime.live import EVENT_TYPES, LiveEvent
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._errors import DeliveryError
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis.live_entry import check_question
 from coneqsa.runtime.redis.live_intake import ensure_ask_group
 
-__all__ = ["EVENT_TYPES", "Event", "Reply", "ask", "describe", "read_event", "reply_lines", "watch"]
+__all__ = ["EVENT_TYPES", "Event", "Reply", "ask", "describe", "read_event", "read_events", "reply_lines", "submit",
+           "watch"]
 
-#: Types the events stream carries (what ``watch`` shows and ``ask`` waits for).
-EVENT_TYPES = frozenset({"question_asked", "question_parsed", "enqueued", "selected", "preempted", "step_taken",
-                         "directly_answered", "answered"})
 Report = Callable[[str], None]
 
 
-@dataclass(frozen=True, slots=True)
-class Event:
-    """One readable entry of the events stream: a message with what the agent added to it, or a refusal.
-
-    ``notes``: on a ``question_parsed``, what the agent did not understand of the question. ``steps``: on
-    an ``answered``, the steps the agent explored for it. ``recovered``: on a ``question_asked``, taken
-    over from an agent that stopped or died. ``rejected``: the reasons a question (``qid``) was refused.
-    """
-
-    eid: str
-    msg: Message | None = None
-    notes: tuple[str, ...] = ()
-    steps: int | None = None
-    recovered: bool = False
-    rejected: str | None = None
-    qid: str = ""
+#: One readable entry of the events stream (``runtime.live.LiveEvent``).
+Event = LiveEvent
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,18 +77,21 @@ def read_event(eid: bytes, fields: dict[bytes, bytes]) -> Event | str:
         msg = decode(fields[b"m"], where="m")
         if msg.type not in EVENT_TYPES:
             return f"a {msg.type!r} message is not an event of the live agent"
-        notes = json.loads(_text(fields[b"notes"], "notes")) if b"notes" in fields else []
-        if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
-            return "field 'notes' is not a JSON list of strings"
+        lines = {}
+        for name in ("notes", "evidence"):
+            got = json.loads(_text(fields[name.encode()], name)) if name.encode() in fields else []
+            if not isinstance(got, list) or not all(isinstance(n, str) for n in got):
+                return f"field {name!r} is not a JSON list of strings"
+            lines[name] = tuple(got)
         steps = int(_text(fields[b"steps"], "steps")) if b"steps" in fields else None
     except MessageError as exc:
         return f"not a message of the protocol: {exc.problems[0] if exc.problems else exc}"
     except ValueError as exc:  # UTF-8, JSON, an int
         return str(exc).splitlines()[0][:200]
-    return Event(sid, msg, tuple(notes), steps, fields.get(b"recovered") == b"1")
+    return Event(sid, msg, lines["notes"], steps, fields.get(b"recovered") == b"1", evidence=lines["evidence"])
 
 
-def _events(client: Any, key: str, cursor: bytes, report: Report, block_ms: int = 500):
+def read_events(client: Any, key: str, cursor: bytes, report: Report, block_ms: int = 500):
     """(cursor after the batch, readable events) of the next batch after ``cursor``; the rest reported."""
     got = client.xread({key: cursor}, count=100, block=block_ms)
     out = []
@@ -124,24 +111,35 @@ def _start(client: Any, key: str) -> bytes:
     return last[0][0] if last else b"0-0"
 
 
+def submit(client: Any, keys: Keys, text: str, choices: Sequence[str], *, user: str | None = None,
+           url: str = "") -> str:
+    """Check a question (a ``ValidationError`` listing every problem), give it an id from ``P:live:qids`` and
+    put it on the ask stream; its id. The answer comes on the events stream (``ask`` waits for it)."""
+    check_question(text, choices, user)
+    ensure_ask_group(client, keys, url)
+    with translate(url, "asking"):
+        qid = f"{user or 'q'}-{int(client.incr(keys.live('qids')))}"
+        fields = {"qid": qid, "text": text, "choices": json.dumps(list(choices))}
+        if user:
+            fields["user"] = user
+        client.xadd(keys.live("ask"), fields, maxlen=10_000, approximate=True)
+    return qid
+
+
 def ask(client: Any, keys: Keys, text: str, choices: Sequence[str], *, user: str | None = None,
         timeout_s: float = 120.0, url: str = "", report: Report = lambda _line: None) -> Reply:
     """Submit a question and wait for its answer. Refused questions raise a ``ValidationError``; entries
     of the events stream that cannot be read go to ``report``."""
     check_question(text, choices, user)
-    ask_key, events_key = keys.live("ask"), keys.live("events")
-    ensure_ask_group(client, keys, url)
+    events_key = keys.live("events")
     notes: tuple[str, ...] = ()
     with translate(url, "asking"):
-        qid = f"{user or 'q'}-{int(client.incr(keys.live('qids')))}"
         cursor = _start(client, events_key)
-        fields = {"qid": qid, "text": text, "choices": json.dumps(list(choices))}
-        if user:
-            fields["user"] = user
-        client.xadd(ask_key, fields, maxlen=10_000, approximate=True)
+    qid = submit(client, keys, text, choices, user=user, url=url)
+    with translate(url, "asking"):
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            cursor, events = _events(client, events_key, cursor, report)
+            cursor, events = read_events(client, events_key, cursor, report)
             for ev in events:
                 if ev.rejected is not None and ev.qid == qid:
                     raise ValidationError("question refused by the agent", [Problem("question", "(agent)",
@@ -209,7 +207,7 @@ def watch(client: Any, keys: Keys, *, say: Callable[[str], None] = print, timeou
     with translate(url, "watching"):
         cursor = _start(client, events_key)
         while deadline is None or time.monotonic() < deadline:
-            cursor, events = _events(client, events_key, cursor, report)
+            cursor, events = read_events(client, events_key, cursor, report)
             for ev in events:
                 if ev.msg is not None and ev.msg.type == "step_taken" and not steps:
                     continue
