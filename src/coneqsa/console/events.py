@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from coneqsa.console.state import Board, Robot
-from coneqsa.runtime.live import LiveEvent
+from coneqsa.runtime.live_events import LiveEvent
 
 __all__ = ["Feed", "House", "Resume", "Update", "parse_event_id"]
 

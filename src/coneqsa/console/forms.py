@@ -57,6 +57,8 @@ def _problems(exc: PydanticValidationError) -> tuple[Problem, ...]:
     out = []
     for e in exc.errors(include_input=False, include_url=False):
         loc = [str(p) for p in e["loc"]]
+        if loc and loc[0] not in AskForm.model_fields:  # a name the sender made up: never echoed
+            loc = ["(a field not of a question)"]
         field = loc[0] + "".join(f"[{p}]" for p in loc[1:]) if loc else "(body)"
         out.append(Problem(_WHERE, field, _REASONS.get(e["type"], "is not valid")))
     return tuple(out)

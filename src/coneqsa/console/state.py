@@ -26,7 +26,7 @@ from coneqsa.protocol.messages import (
     Selected,
     StepTaken,
 )
-from coneqsa.runtime.live import LiveEvent
+from coneqsa.runtime.live_events import LiveEvent
 
 __all__ = ["STATUSES", "Board", "Card", "Robot", "Status"]
 

@@ -36,37 +36,12 @@ from coneqsa.reasoning.understanding import Understanding
 from coneqsa.runtime.assembly import MODULE_ROLES, build_module
 from coneqsa.runtime.embedded import Toolkit, episode
 from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
+from coneqsa.runtime.live_events import EVENT_TYPES, LiveEvent
 from coneqsa.sim.navgrid import NavGrid
 from coneqsa.sim.scenegen import generate_scene
 
 __all__ = ["EVENT_TYPES", "EventNotes", "Intake", "LiveEvent", "LiveKernel", "WallClock", "evidence_lines",
            "in_process", "live_scenario"]
-
-#: Types people see of a live agent (what ``watch`` and the web console show, ``ask`` waits for).
-EVENT_TYPES = frozenset({"question_asked", "question_parsed", "enqueued", "selected", "preempted", "step_taken",
-                         "directly_answered", "answered"})
-
-
-@dataclass(frozen=True, slots=True)
-class LiveEvent:
-    """One event of a live agent as people see it: a message with what the agent added to it, or a refusal.
-
-    ``eid``: where it came from (an events-stream entry id, or a sequence number in one process). ``notes``:
-    on a ``question_parsed``, what the agent did not understand of the question. ``steps`` and ``evidence``:
-    on an ``answered``, the steps the agent explored for it and what it read the answer from (lines for
-    people). ``recovered``: on a ``question_asked``, taken over from an agent that stopped or died.
-    ``rejected``: the reasons a question (``qid``) was refused.
-    """
-
-    eid: str
-    msg: Message | None = None
-    notes: tuple[str, ...] = ()
-    steps: int | None = None
-    recovered: bool = False
-    rejected: str | None = None
-    qid: str = ""
-    evidence: tuple[str, ...] = ()
-
 
 @dataclass(slots=True)
 class WallClock:

@@ -27,7 +27,7 @@ from coneqsa.protocol.messages import (
     Selected,
     StepTaken,
 )
-from coneqsa.runtime.live import EVENT_TYPES, LiveEvent
+from coneqsa.runtime.live_events import EVENT_TYPES, LiveEvent
 from coneqsa.runtime.redis._client import translate
 from coneqsa.runtime.redis._errors import DeliveryError
 from coneqsa.runtime.redis._keys import Keys
