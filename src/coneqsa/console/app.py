@@ -17,6 +17,7 @@ console through DNS rebinding). A bad request is answered with its reasons; it n
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import AsyncIterator, Sequence
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -24,6 +25,7 @@ from typing import Any
 
 from sse_starlette import EventSourceResponse, ServerSentEvent
 from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
 from starlette.middleware import Middleware
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.requests import Request
@@ -126,7 +128,7 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
         if seed is None:
             return _refused(404, [Problem("request", "house", "no live agent has said which house it explores yet")],
                             error="no house yet")
-        drawn = house_plan(seed)
+        drawn = await run_in_threadpool(house_plan, seed)  # drawing takes a while: not on the event loop
         return Response(drawn.svg, media_type="image/svg+xml",
                         headers={"x-plan-view": ",".join(f"{v:g}" for v in drawn.view), "cache-control": "no-store"})
 
@@ -139,7 +141,7 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
             seq = start.after
             if start.snapshot is not None:
                 yield _event(start.snapshot, feed.epoch)
-            while True:
+            while not feed.closed:
                 for u in await feed.wait_after(seq, _PING_S):
                     yield _event(u, feed.epoch)
                     seq = u.seq
@@ -170,6 +172,8 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
     async def lifespan(_app: Starlette) -> AsyncIterator[dict[str, Any]]:
         if manage:
             source.start()
+        if feed.house.seed is not None:  # drawn while the first page loads
+            threading.Thread(target=house_plan, args=(feed.house.seed,), name="console-plan", daemon=True).start()
         try:
             yield {}
         finally:

@@ -84,6 +84,7 @@ class Feed:
         self._seq = 0
         self._waiters: set[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = set()
         self.notice: str = ""
+        self.closed = False
 
     # -------------------------------------------------------------------------------- writers (any thread)
     def publish(self, ev: LiveEvent) -> int:
@@ -109,6 +110,11 @@ class Feed:
             seq = self._push("update", {"notice": notice})
         self._wake()
         return seq
+
+    def close(self) -> None:
+        """The console is stopping: every stream waiting on the feed ends now, instead of at its next ping."""
+        self.closed = True
+        self._wake()
 
     def _push(self, kind: str, data: dict[str, Any]) -> int:
         self._seq += 1
@@ -168,7 +174,7 @@ class Feed:
             self._waiters.add(waiter)
         try:
             got = self.after(seq)
-            if got:
+            if got or self.closed:
                 return got
             try:
                 await asyncio.wait_for(event.wait(), timeout_s)

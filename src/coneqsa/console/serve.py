@@ -50,6 +50,19 @@ def _listen(host: str, port: int) -> socket.socket:
     return sock
 
 
+class _Server(uvicorn.Server):
+    """uvicorn's server that ends the console's event streams first when it is told to stop (a signal), so that
+    it need not wait them out."""
+
+    def __init__(self, config: uvicorn.Config, on_exit: Callable[[], None]) -> None:
+        super().__init__(config)
+        self._on_exit = on_exit
+
+    def handle_exit(self, sig: int, frame: object) -> None:
+        self._on_exit()
+        super().handle_exit(sig, frame)  # type: ignore[arg-type]
+
+
 class ConsoleServer:
     """``source`` behind the console app on ``host:port`` (port 0: a free one, known once ``started``)."""
 
@@ -59,7 +72,7 @@ class ConsoleServer:
         self.app = console_app(source, access, hosts=hosts)
         config = uvicorn.Config(self.app, host=host, port=port, log_level="warning", access_log=False,
                                 lifespan="on", timeout_graceful_shutdown=3, ws="none")
-        self.server = uvicorn.Server(config)
+        self.server = _Server(config, source.feed.close)
         self._socket = _listen(host, port)
         self.port: int = int(self._socket.getsockname()[1])
         self._thread: threading.Thread | None = None
@@ -84,7 +97,12 @@ class ConsoleServer:
             end = time.monotonic() + duration_s
             while time.monotonic() < end and not self.server.should_exit:
                 time.sleep(0.05)
-            self.server.should_exit = True
+            self.shutdown()
+
+    def shutdown(self) -> None:
+        """Stop serving: the event streams end at once, then the server."""
+        self.source.feed.close()
+        self.server.should_exit = True
 
     # ------------------------------------------------------------------------------- in a thread (tests)
     def start(self, timeout_s: float = 30.0) -> ConsoleServer:
@@ -100,6 +118,6 @@ class ConsoleServer:
         return self
 
     def stop(self, timeout_s: float = 10.0) -> None:
-        self.server.should_exit = True
+        self.shutdown()
         if self._thread is not None:
             self._thread.join(timeout=timeout_s)
