@@ -40,15 +40,16 @@ def console(
     import coneqsa.console
 
     coneqsa.console.require()  # before anything heavy: without the extra, one line naming it
+    if redis is not None and house is not None:
+        raise ConEQsAError("--house runs an agent in this process; with --redis (or CONEQSA_REDIS) the house is the "
+                           "live agent's: give one of them")
     from coneqsa.console.access import Access
+
+    access = Access.from_env(private)
     from coneqsa.console.serve import ConsoleServer, is_loopback, link
     from coneqsa.console.source import Source
     from coneqsa.methods import resolve
 
-    if redis is not None and house is not None:
-        raise ConEQsAError("--house runs an agent in this process; with --redis (or CONEQSA_REDIS) the house is the "
-                           "live agent's: give one of them")
-    access = Access.from_env(private)
     source: Source
     if redis is not None:
         from coneqsa.console.redis_source import RedisAgent
