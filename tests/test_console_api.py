@@ -150,7 +150,7 @@ def test_the_page_is_local_and_guarded_and_a_foreign_host_is_refused(stub):
         assert "default-src 'self'" in csp and "frame-ancestors 'none'" in csp
         assert page.headers["x-content-type-options"] == "nosniff"
         assert c.get("/static/console.js").status_code == 200
-        plan = c.get("/api/plan.svg")
+        plan = c.get("/api/plan.svg", timeout=120)  # drawn on first use
         assert plan.status_code == 200 and plan.content.lstrip().startswith(b"<?xml")
         x0, y0, x1, y1 = map(float, plan.headers["x-plan-view"].split(","))
         assert x0 < x1 and y0 < y1
@@ -167,7 +167,7 @@ def test_a_private_console_needs_the_token_to_watch():
                 assert c.get(path).status_code == 401, path
                 assert c.get(path, params={"token": "x" * 24}).status_code == 401, path
             assert c.get("/api/state", params={"token": TOKEN}).status_code == 200
-            assert c.get("/api/plan.svg", headers={"x-coneqsa-token": TOKEN}).status_code == 200
+            assert c.get("/api/plan.svg", headers={"x-coneqsa-token": TOKEN}, timeout=120).status_code == 200
     finally:
         server.stop()
     assert agent.stopped

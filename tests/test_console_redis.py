@@ -90,7 +90,7 @@ def test_two_consoles_and_an_ask_client_share_one_live_agent_and_no_password_rea
         seen = []
         for url in (url_a, url_b):
             for path in ("/", "/api/info", "/api/state", "/static/console.js", "/api/plan.svg"):
-                seen.append(httpx.get(f"{url}{path}").text)
+                seen.append(httpx.get(f"{url}{path}", timeout=120).text)
             with httpx.stream("GET", f"{url}/api/events", timeout=30) as r:
                 for line in r.iter_lines():
                     seen.append(line)

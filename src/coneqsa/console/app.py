@@ -37,7 +37,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from coneqsa.console.access import Access
 from coneqsa.console.events import Update, parse_event_id
 from coneqsa.console.forms import MAX_BODY, AskForm, Refusal, read_form
-from coneqsa.console.plan import house_plan
+from coneqsa.console.plan import Plans
 from coneqsa.console.source import Source
 from coneqsa.errors import ConEQsAError, Problem, ValidationError
 
@@ -102,6 +102,7 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
     """The app over ``source`` (started and stopped with the app when ``manage``), guarded by ``access``;
     ``hosts``: the names a request's ``Host`` may carry (``("*",)``: any)."""
     feed = source.feed
+    plans = Plans()
 
     def watch_denied(request: Request) -> Response | None:
         if access.may_watch(access.shown(request.headers, request.query_params)):
@@ -128,7 +129,7 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
         if seed is None:
             return _refused(404, [Problem("request", "house", "no live agent has said which house it explores yet")],
                             error="no house yet")
-        drawn = await run_in_threadpool(house_plan, seed)  # drawing takes a while: not on the event loop
+        drawn = await run_in_threadpool(plans.of, seed)  # drawing takes a while: not on the event loop
         return Response(drawn.svg, media_type="image/svg+xml",
                         headers={"x-plan-view": ",".join(f"{v:g}" for v in drawn.view), "cache-control": "no-store"})
 
@@ -173,7 +174,7 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
         if manage:
             source.start()
         if feed.house.seed is not None:  # drawn while the first page loads
-            threading.Thread(target=house_plan, args=(feed.house.seed,), name="console-plan", daemon=True).start()
+            threading.Thread(target=plans.of, args=(feed.house.seed,), name="console-plan", daemon=True).start()
         try:
             yield {}
         finally:

@@ -9,8 +9,8 @@ the figures are: it reads the scene, and nothing drawn here reaches the agent.
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
-from functools import lru_cache
+import threading
+from dataclasses import dataclass, field
 
 import matplotlib
 from matplotlib.backends.backend_svg import FigureCanvasSVG
@@ -20,9 +20,11 @@ from coneqsa.runtime.live import live_scenario
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.sim.topdown import draw_scene
 
-__all__ = ["Plan", "draw_plan", "house_plan"]
+__all__ = ["Plan", "Plans", "draw_plan"]
 
 _SCALE_IN_PER_M = 0.55
+#: matplotlib's rcParams are the process's: two drawings in two threads must not swap them under each other.
+_RC_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,7 +40,7 @@ def draw_plan(spec: SceneSpec) -> Plan:
     x0, y0, x1, y1 = spec.bounds
     view = (x0 - 0.3, y0 - 1.0, x1 + 0.3, y1 + 0.3)
     w, h = view[2] - view[0], view[3] - view[1]
-    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "coneqsa"}):
+    with _RC_LOCK, matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "coneqsa"}):
         fig = Figure(figsize=(w * _SCALE_IN_PER_M, h * _SCALE_IN_PER_M))
         FigureCanvasSVG(fig)
         ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
@@ -51,7 +53,19 @@ def draw_plan(spec: SceneSpec) -> Plan:
     return Plan(buf.getvalue(), view)
 
 
-@lru_cache(maxsize=8)
-def house_plan(seed: int) -> Plan:
-    """The plan of built-in house ``seed`` (the house ``coneqsa live --scene`` and ``console --house`` explore)."""
-    return draw_plan(live_scenario(seed).scene)  # type: ignore[arg-type]
+@dataclass
+class Plans:
+    """The plans of built-in houses a console has shown (the house ``coneqsa live --scene`` and ``console
+    --house`` explore), each drawn once however many pages ask at the same time."""
+
+    keep: int = 8
+    _drawn: dict[int, Plan] = field(default_factory=dict)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def of(self, seed: int) -> Plan:
+        with self._lock:
+            if seed not in self._drawn:
+                if len(self._drawn) >= self.keep:
+                    self._drawn.pop(next(iter(self._drawn)))
+                self._drawn[seed] = draw_plan(live_scenario(seed).scene)  # type: ignore[arg-type]
+            return self._drawn[seed]
