@@ -98,6 +98,13 @@ def test_two_consoles_and_an_ask_client_share_one_live_agent_and_no_password_rea
                         snapshot = json.loads(line[6:])
                         assert len(snapshot["questions"]) == 3
                         break
+        stop.set()  # the agent stops: the consoles say so, and keep its last picture
+        live.join(timeout=30)
+        deadline = time.monotonic() + 30
+        while "no `coneqsa live` holds prefix 'C'" not in (state := httpx.get(f"{url_a}/api/state").json())["notice"]:
+            assert time.monotonic() < deadline, state["notice"]
+            time.sleep(0.2)
+        assert len(state["questions"]) == 3
         there.send_signal(2)
         printed = "".join(there.communicate(timeout=30)) + opened + "".join(said)
         assert "console: stopped" in printed

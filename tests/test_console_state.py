@@ -135,7 +135,7 @@ def test_the_form_takes_a_good_question_and_makes_the_checks_of_coneqsa_ask():
 
 
 @pytest.mark.parametrize(("body", "status", "field", "says"), [
-    (b"x" * (MAX_BODY + 1), 413, "(body)", "at most"),
+    (b"x" * (MAX_BODY + 1), 413, "(body)", "the request is 16385 bytes; at most 16384"),
     (b'{"text": "\xff\xfe", "choices": ["a", "b"]}', 400, "(body)", "not UTF-8"),
     (b"not json", 400, "(body)", "not JSON"),
     (b"[1, 2]", 422, "(body)", "JSON object"),

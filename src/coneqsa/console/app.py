@@ -36,7 +36,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from coneqsa.console.access import Access
 from coneqsa.console.events import Update, parse_event_id
-from coneqsa.console.forms import MAX_BODY, AskForm, Refusal, read_form
+from coneqsa.console.forms import MAX_BODY, AskForm, Refusal, read_form, too_large
 from coneqsa.console.plan import Plans
 from coneqsa.console.source import Source
 from coneqsa.errors import ConEQsAError, Problem, ValidationError
@@ -83,12 +83,12 @@ async def _body(request: Request) -> bytes | Refusal:
     """The request body, read no further than one byte past ``MAX_BODY``."""
     declared = request.headers.get("content-length", "")
     if declared.isdigit() and int(declared) > MAX_BODY:
-        return Refusal(413, (Problem("question", "(body)", f"{int(declared)} bytes; at most {MAX_BODY}"),))
+        return Refusal(413, (Problem("question", "(body)", too_large(int(declared))),))
     chunks, size = [], 0
     async for chunk in request.stream():
         size += len(chunk)
         if size > MAX_BODY:
-            return Refusal(413, (Problem("question", "(body)", f"more than {MAX_BODY} bytes"),))
+            return Refusal(413, (Problem("question", "(body)", too_large(None)),))
         chunks.append(chunk)
     return b"".join(chunks)
 

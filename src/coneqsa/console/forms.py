@@ -16,9 +16,9 @@ from pydantic import BaseModel, ConfigDict, Field, StrictStr
 from pydantic import ValidationError as PydanticValidationError
 
 from coneqsa.errors import Problem
-from coneqsa.runtime.redis.live_entry import question_problems
+from coneqsa.runtime.redis.live_entry import MAX_TEXT, question_problems
 
-__all__ = ["MAX_BODY", "AskForm", "Refusal", "read_form"]
+__all__ = ["MAX_BODY", "AskForm", "Refusal", "read_form", "too_large"]
 
 #: A question of 300 characters with four choices of 80, every character escaped as \uXXXX, fits in 4 KiB x 4.
 MAX_BODY = 16 * 1024
@@ -64,10 +64,16 @@ def _problems(exc: PydanticValidationError) -> tuple[Problem, ...]:
     return tuple(out)
 
 
+def too_large(size: int | None) -> str:
+    """The reason a body of ``size`` bytes (None: more than the limit, size unknown) is refused."""
+    got = f"{size} bytes" if size is not None else f"more than {MAX_BODY} bytes"
+    return f"the request is {got}; at most {MAX_BODY} (a question is at most {MAX_TEXT} characters)"
+
+
 def read_form(body: bytes) -> AskForm | Refusal:
     """The question in ``body``, or why it is refused (see the module docstring)."""
     if len(body) > MAX_BODY:
-        return Refusal(413, (Problem(_WHERE, "(body)", f"{len(body)} bytes; at most {MAX_BODY}"),))
+        return Refusal(413, (Problem(_WHERE, "(body)", too_large(len(body))),))
     try:
         raw = body.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -82,6 +82,15 @@ class RedisAgent:
         with translate(self._url, "reading the live house"):
             return _house(self._client.get(self._keys.live("house")), self._keys.prefix)
 
+    def _say_whether_live(self, house: House | None) -> None:
+        """A line on every page while no agent holds the prefix's lease (the picture is then the last one's)."""
+        with translate(self._url, "reading the live agent's lease"):
+            alive = bool(self._client.exists(self._keys.live("agent")))
+        notice = "" if alive or house is None else (
+            f"no `coneqsa live` holds prefix {self._keys.prefix!r} now: this is what the last agent did")
+        if notice != self.feed.notice and not self.feed.notice.startswith("the broker"):
+            self.feed.say(notice)
+
     def _run(self) -> None:
         house: House | None = None
         cursor = b"0-0"
@@ -95,6 +104,7 @@ class RedisAgent:
                     if now is not None and (house is None or now[0].started_unix != house.started_unix):
                         house, cursor = now
                         self.feed.reset(house, _start_robot(house.seed))
+                    self._say_whether_live(house)
                     if house is None:
                         self._stop.wait(0.5)
                         continue
