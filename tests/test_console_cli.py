@@ -16,6 +16,9 @@ def _run(code: str, **kw) -> subprocess.CompletedProcess:
 
 
 def test_without_the_console_extra_it_is_one_line_naming_it():
+    lazy = _run("import sys, coneqsa.cli\n"
+                "assert not {'starlette', 'uvicorn', 'sse_starlette', 'coneqsa.console'} & set(sys.modules)")
+    assert lazy.returncode == 0, lazy.stderr  # the command line does not import the console until it runs
     r = _run("import sys; sys.modules['sse_starlette'] = None\n"
              "from coneqsa.cli import main; main(['console'])")
     assert r.returncode == 1, r.stderr
