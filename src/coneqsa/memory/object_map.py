@@ -9,10 +9,12 @@ Counting questions depend on the merge rule, so it is explicit.
 
    where ``d`` is the detection's distance from the camera (position noise grows with range) and
    ``extent`` the label's largest footprint side (a partly seen object's centroid moves with what is
-   visible); the height difference must be within the gate plus half the label's height.
+   visible); the height difference must be within the gate plus half the label's height. Sizes are the
+   agent's beliefs (``reasoning.object_beliefs``), never the world's.
 2. Labels must be compatible: the same label, or one the track has already been voted as; or, inside
-   ``similar_gate_scale`` times the gate and at a cost of ``similar_penalty``, a label the catalog lists
-   as confusable with the track's winning label.
+   ``similar_gate_scale`` times the gate and at a cost of ``similar_penalty``, a label the agent's
+   commonsense lists as a look-alike of the track's winning label (``similar``; never the world's
+   detector confusions).
 3. All detections of one record are assigned at once (minimum total of distance / gate over feasible
    pairs, each track used at most once); unassigned ones start new tracks. Two instances seen together
    therefore never merge, while two same-label objects closer than the gate that are only ever seen in
@@ -29,12 +31,13 @@ from collections.abc import Iterable, Iterator, Mapping
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from coneqsa.catalog import CATEGORIES
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.memory.growing_array import GrowingArray
+from coneqsa.reasoning.commonsense import shipped_similar_labels
+from coneqsa.reasoning.object_beliefs import ObjectBeliefs
 from coneqsa.types import Detection, SemanticRecord
 
-__all__ = ["ObjectMap", "ObjectTrack", "catalog_similar_labels"]
+__all__ = ["ObjectMap", "ObjectTrack"]
 
 _MAX_CONF = 0.999
 _MIN_WEIGHT = 1e-3
@@ -58,16 +61,6 @@ def _argmax(votes: Mapping[str, float]) -> str | None:
 def _view_weight(det: Detection) -> float:
     """Evidence weight of one detection: its confidence, discounted by its distance from the camera."""
     return max(float(det.confidence), _MIN_WEIGHT) / (1.0 + max(float(det.distance_m), 0.0))
-
-
-def catalog_similar_labels() -> dict[str, frozenset[str]]:
-    """The catalog's confusable labels, made symmetric."""
-    out: dict[str, set[str]] = {}
-    for cat in CATEGORIES.values():
-        for other in cat.similar:
-            out.setdefault(cat.name, set()).add(other)
-            out.setdefault(other, set()).add(cat.name)
-    return {k: frozenset(v) for k, v in out.items()}
 
 
 class ObjectTrack:
@@ -217,6 +210,7 @@ class ObjectMap:
         similar: Mapping[str, Iterable[str]] | None = None,
         similar_gate_scale: float = 0.5,
         similar_penalty: float = 0.5,
+        sizes: ObjectBeliefs | None = None,
     ) -> None:
         problems = []
         if not merge_radius_m > 0:
@@ -233,9 +227,10 @@ class ObjectMap:
         self.merge_radius_per_m = float(merge_radius_per_m)
         self.max_merge_radius_m = float(max_merge_radius_m)
         self.size_gain = float(size_gain)
-        self._extent = {c.name: max(c.size[0], c.size[1]) for c in CATEGORIES.values()}
-        self._height = {c.name: c.size[2] for c in CATEGORIES.values()}
-        source = catalog_similar_labels() if similar is None else similar
+        beliefs = sizes if sizes is not None else ObjectBeliefs.default()
+        self._extent = {t: beliefs.footprint(t, 0.0) for t in beliefs.sizes}
+        self._height = {t: beliefs.height(t, 0.0) for t in beliefs.sizes}
+        source = shipped_similar_labels() if similar is None else similar
         self._similar = {k: frozenset(v) for k, v in source.items()}
         self.similar_gate_scale = float(similar_gate_scale)
         self.similar_penalty = float(similar_penalty)

@@ -29,7 +29,8 @@ _MEMO_KEPT = 65536
 #: The shipped belief, in the package's data folder.
 DATA_FILE = "commonsense_minilm.json"
 
-__all__ = ["DATA_FILE", "UNLISTED", "Commonsense", "shipped", "shipped_lookalikes", "shipped_similar_labels"]
+__all__ = ["DATA_FILE", "UNLISTED", "Commonsense", "shipped", "shipped_home_rooms", "shipped_lookalikes",
+           "shipped_similar_labels"]
 
 #: Any thing the table does not list, or a room it cannot place: people leave things anywhere.
 UNLISTED = 0.02
@@ -61,6 +62,13 @@ def shipped_lookalikes(thing: str | None) -> tuple[str, ...]:
 def shipped_similar_labels() -> Mapping[str, frozenset[str]]:
     """The shipped look-alikes, symmetric: the labels Group Memory's object map may merge."""
     return MappingProxyType(Commonsense.default().similar_labels())
+
+
+@functools.cache
+def shipped_home_rooms() -> Mapping[str, str]:
+    """The shipped belief's home rooms (``Commonsense.home_room``) of every thing that has one."""
+    cs = Commonsense.default()
+    return MappingProxyType({t: room for t in cs.table if (room := cs.home_room(t)) is not None})
 
 
 def _frozen(table: Mapping[str, Mapping[str, float]]) -> Mapping[str, Mapping[str, float]]:
@@ -133,6 +141,16 @@ class Commonsense:
                 out.setdefault(a, set()).add(b)
                 out.setdefault(b, set()).add(a)
         return {k: frozenset(v) for k, v in out.items()}
+
+    def home_room(self, thing: str) -> str | None:
+        """The named room (not a bare type: "child's bedroom") the table rates likelier for ``thing`` than
+        any other room, if there is one: the room a question about the thing also concerns (a crib)."""
+        row = self.table.get(thing)
+        if not row:
+            return None
+        best = max(row.values())
+        named = sorted(r for r, p in row.items() if p == best and r not in ROOM_TYPES)
+        return named[0] if named and all(p < best for r, p in row.items() if r in ROOM_TYPES) else None
 
     def room_prior(self, thing: str, room: str) -> float:
         """Chance of finding ``thing`` in a room called ``room``: a room's own name ("child's bedroom")

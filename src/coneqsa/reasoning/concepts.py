@@ -33,8 +33,8 @@ from typing import Any, Final, Protocol
 
 import numpy as np
 
-from coneqsa.catalog import CATEGORIES
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.reasoning.lexicon import lexicon
 from coneqsa.text import singular, word_tokens
 
 __all__ = [
@@ -81,8 +81,9 @@ def normalise(phrase: str) -> str:
 def category_labels(categories: Iterable[str] | None = None) -> dict[str, tuple[str, ...]]:
     """Each catalog category's labels for scoring: its name, then its synonyms (normalised, deduplicated)."""
     out: dict[str, tuple[str, ...]] = {}
-    for name in categories if categories is not None else CATEGORIES:
-        cat = CATEGORIES[name]
+    words = lexicon()
+    for name in categories if categories is not None else words:
+        cat = words[name]
         labels = dict.fromkeys(normalise(x) for x in (cat.name, *cat.synonyms))
         out[name] = tuple(x for x in labels if x)
     return out
@@ -157,9 +158,10 @@ class ConceptTable:
             data = json.loads(text)
             header, raw = data["header"], data["entries"]
             threshold = float(header.get("threshold", DEFAULT_THRESHOLD))
+            known = lexicon()
             entries: dict[str, Nearest] = {}
             for phrase, near in raw.items():
-                kept = tuple((str(c), float(s)) for c, s in near if c in CATEGORIES)
+                kept = tuple((str(c), float(s)) for c, s in near if c in known)
                 entries[str(phrase)] = kept
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise ValidationError("bad concept table", [Problem(where, "entries", f"unreadable: {exc}")]) from None

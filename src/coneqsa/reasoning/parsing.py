@@ -39,9 +39,9 @@ Scope, first rule that fires:
   6. state, color or relation of one definite object ("Is the stove on?"): local; of a plural or
      quantified object ("Are any windows open?"), or of no named object: global.
 
-Targets: every object category and room named, plus the room a category implies in the catalog (a
-crib implies the child's bedroom) and the room word of a phrase the catalog's name lacks ("the kitchen
-table" is a dining table in the kitchen).
+Targets: every object category and room named, plus the named room a category implies in the agent's
+commonsense (its likeliest room when that is a named one: a crib implies the child's bedroom) and the
+room word of a phrase the catalog's name lacks ("the kitchen table" is a dining table in the kitchen).
 
 Open vocabulary. A subject that names no catalog phrase keeps the user's words (``unknown``) and is
 read by meaning through the concept index (``reasoning.concepts``): its nearest category at or above
@@ -58,13 +58,15 @@ sentence when the question proper starts after the comma.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Final, Literal
 
-from coneqsa.catalog import CATEGORIES, COLORS, ROOM_TYPES, STATE_PAIRS, opposite_state
+from coneqsa.catalog import COLORS, ROOM_TYPES, STATE_PAIRS, opposite_state
 from coneqsa.errors import Problem, ValidationError
+from coneqsa.reasoning.commonsense import shipped_home_rooms
 from coneqsa.reasoning.concepts import ConceptIndex, ConceptTable
+from coneqsa.reasoning.lexicon import lexicon
 from coneqsa.reasoning.urgency import UrgencyClassifier, UrgencyEstimator
 from coneqsa.reasoning.vocabulary import (
     ROOM_ALIASES,
@@ -319,9 +321,12 @@ def _subject_from(words: Sequence[str], q0: int, objects: Sequence[Mention]) -> 
 
 class Parser:
     """The offline Parser; holds its vocabulary, concept index and urgency estimator, so build it once and
-    reuse it. ``concepts``: None for the shipped table (``ConceptTable.shipped()``)."""
+    reuse it. ``concepts``: None for the shipped table (``ConceptTable.shipped()``). ``home_rooms``: the
+    named room a thing implies (None: the shipped commonsense's, ``shipped_home_rooms``)."""
 
-    def __init__(self, urgency: UrgencyEstimator | None = None, concepts: ConceptIndex | None = None) -> None:
+    def __init__(self, urgency: UrgencyEstimator | None = None, concepts: ConceptIndex | None = None,
+                 home_rooms: Mapping[str, str] | None = None) -> None:
+        self._home_rooms: Mapping[str, str] = shipped_home_rooms() if home_rooms is None else home_rooms
         if urgency is None:
             urgency = UrgencyClassifier.from_examples()
         self._urgency: UrgencyEstimator = urgency
@@ -377,7 +382,7 @@ class Parser:
 
         targets = {m.name for m in objects} | {name for name, _ in rooms}
         for m in objects:
-            implied = CATEGORIES[m.name].extra.get("room_name")
+            implied = self._home_rooms.get(m.name)
             if implied:
                 targets.add(implied)
         u = float(self._urgency.estimate(body))
@@ -419,7 +424,7 @@ class Parser:
         named = {m.name for m in objects}
         threshold = float(getattr(self._concepts, "threshold", 1.0))
         for name, sim in near:
-            if sim >= threshold and name not in named and name in CATEGORIES:
+            if sim >= threshold and name not in named and name in lexicon():
                 last = words.split(" ")[-1]
                 mention = Mention(subj.start, subj.end, "object", name, singular(last) != last)
                 return _Subject(mention, subj.unknown, subj.start, subj.end), sim, None
@@ -446,7 +451,7 @@ class Parser:
             for m in mentions:
                 if m.kind != "object":
                     continue
-                own = set(CATEGORIES[m.name].name.split(" "))
+                own = set(lexicon()[m.name].name.split(" "))
                 for k in range(m.start, m.end):
                     if words[k] in ROOM_TYPES and words[k] not in own:
                         found.append((k, words[k], words[k]))

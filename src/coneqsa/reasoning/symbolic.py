@@ -10,7 +10,8 @@ ends), plus the question's text, reading and choices. It answers two calls:
 - ``advise``: how promising each frontier is for the question, from the room it lies in and the
   objects seen near it (the Planner's semantic-value map), and whether the question's room needs a
   visit. Commonsense room priors come from the reasoner's own table
-  (``coneqsa.reasoning.commonsense``), written apart from the world's, never from this scene.
+  (``coneqsa.reasoning.commonsense``), sizes and usual supports from its own object beliefs
+  (``coneqsa.reasoning.object_beliefs``), both written apart from the world's, never from this scene.
 
 Confidence rules (what makes a "yes", a "no" or a count trustworthy) are spelled out in ``assess``:
 each confidence is meant as the chance the answer is right, from the agent's datasheet of its own
@@ -27,11 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coneqsa.catalog import CATEGORIES
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView, TrackView
 from coneqsa.reasoning.commonsense import Commonsense
 from coneqsa.reasoning.coverage import coverage, evidence_ratio, existence_posterior, posterior, undetected_share
+from coneqsa.reasoning.lexicon import lexicon
+from coneqsa.reasoning.object_beliefs import ObjectBeliefs
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FreeCalls, FrontierCandidate
 from coneqsa.rooms import room_matches, room_type_of
@@ -125,10 +127,11 @@ class SymbolicReasoner(FreeCalls):
     """The offline reasoner over evidence snapshots; see the module docstring."""
 
     def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None,
-                 perception: PerceptionModel | None = None) -> None:
+                 perception: PerceptionModel | None = None, objects: ObjectBeliefs | None = None) -> None:
         self.config = config or ReasonerConfig()
         self.commonsense = commonsense if commonsense is not None else Commonsense.default()
-        self.perception = perception if perception is not None else PerceptionModel()
+        self.perception = perception if perception is not None else PerceptionModel.for_profile("realistic")
+        self.objects = objects if objects is not None else ObjectBeliefs.default()
         self._room_mass: dict[str, float] = {}
         # room_relevance and label_relevance by everything they read: ``advise`` asks them for every
         # frontier and every remembered track at every step.
@@ -238,30 +241,30 @@ class SymbolicReasoner(FreeCalls):
     def label_relevance(self, q: QuestionView, label: str) -> float:
         """How much a seen object labelled so points towards the answer, in [0, 1].
 
-        The target itself scores 1 and its usual supports 0.6. Any other object scores by how much
-        its room priors overlap the target's (a refrigerator seen through a door suggests the room
-        where a microwave would be), or by its prior for the room the question names.
+        The target itself scores 1; a support of it 0.6 times the chance the target usually stands on
+        it (the agent's object beliefs). Any other object scores by how much its room priors overlap
+        the target's (a refrigerator seen through a door suggests the room where a microwave would be),
+        or by its prior for the room the question names; the largest of these counts.
         """
         if label in (q.object, q.landmark):
             return 1.0
-        obj = q.object or q.landmark
-        if obj in CATEGORIES and label in CATEGORIES[obj].on:
-            return 0.6
-        if label not in CATEGORIES:
+        words = lexicon()
+        if label not in words:
             return 0.0
-        rel = 0.0
-        if obj in CATEGORIES:
-            rel = 0.8 * self.commonsense.cooccurrence(obj, label)
+        obj = q.object or q.landmark
+        rel = 0.6 * self.objects.support(obj, label) if obj is not None else 0.0
+        if obj in words:
+            rel = max(rel, 0.8 * self.commonsense.cooccurrence(obj, label))
         if q.room_type is not None and self.commonsense.knows(label):
             rel = max(rel, 0.8 * self.commonsense.room_prior(label, q.room_type))
         return rel
 
     def needs_visit(self, obj: str | None, room: str | None, ev: EvidenceSnapshot) -> bool:
-        """True when ``obj`` is small and the agent has not taken ``min_room_views`` views inside ``room``."""
-        if obj not in CATEGORIES or room is None:
+        """True when ``obj`` is small (its believed largest side) and the agent has not taken
+        ``min_room_views`` views inside ``room``."""
+        if room is None or not self.objects.knows_size(obj):
             return False
-        sx, sy, h = CATEGORIES[obj].size
-        if max(sx, sy, h) > self.config.small_object_m:
+        if self.objects.largest(obj, math.inf) > self.config.small_object_m:
             return False
         views = sum(n for lab, n in ev.views_per_room.items() if room_matches(lab, room))
         return views < self.config.min_room_views
@@ -351,9 +354,8 @@ class SymbolicReasoner(FreeCalls):
         return 1.0 / (1.0 + math.exp(-self.config.prior_temperature * math.log(p / (1 - p))))
 
     def _size(self, obj: str | None) -> float:
-        """The object's largest side (m), the catalog's size of the category (0.5 m when unknown)."""
-        cat = CATEGORIES.get(obj or "")
-        return max(cat.size) if cat is not None else 0.5
+        """The object's believed largest side (m; 0.5 m for a thing the beliefs do not know)."""
+        return self.objects.largest(obj, 0.5)
 
     def _share(self, obj: str, room: str) -> float:
         """The share of ``obj`` among the things the commonsense expects in ``room``: how often a
@@ -415,8 +417,9 @@ class SymbolicReasoner(FreeCalls):
         value, support = track.attributes.get(key, (None, 0.0))
         if value is None:
             return self._attribute_prior(q, ch), self._prior_conf(q), "attribute not seen"
-        cat = CATEGORIES.get(q.object or "")
-        others = (max(len(cat.colors) - 1, 1) if cat is not None and cat.colors else 4) if key == "color" else 1
+        # The truth is one of the real choices, each as likely: the colours a thing comes in are the
+        # world's, not the agent's to know.
+        others = max(len(ch.valid) - 1, 1) if key == "color" else 1
         n = max(track.n_views, 1)
         right = self.perception.attribute_posterior(support * n, n, others, prior=None)
         real = self.track_probability(track, ev)

@@ -17,7 +17,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
-from coneqsa.catalog import CATEGORIES, ROOM_TYPES
+from coneqsa.catalog import ROOM_TYPES
+from coneqsa.reasoning.lexicon import lexicon
 from coneqsa.text import word_tokens
 
 __all__ = [
@@ -130,9 +131,9 @@ def phrase_table() -> PhraseTable:
     def put(phrase: str, entry: tuple[str, str, bool]) -> None:
         table.setdefault(tuple(word_tokens(phrase)), entry)
 
-    for cat in CATEGORIES.values():
+    for cat in lexicon().values():
         names = (cat.name, *cat.synonyms)
-        put(cat.plural_name, ("object", cat.name, True))  # first: "candles" is also a synonym of candle
+        put(cat.plural, ("object", cat.name, True))  # first: "candles" is also a synonym of candle
         for n in names:
             put(n, ("object", cat.name, False))
         for n in names:
