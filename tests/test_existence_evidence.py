@@ -15,12 +15,15 @@ from coneqsa.protocol.evidence import EvidenceSnapshot, MapSummary, QuestionView
 from coneqsa.reasoning.checker import check_reasoner
 from coneqsa.reasoning.commonsense import Commonsense
 from coneqsa.reasoning.coverage import Coverage, coverage, existence_posterior, posterior
+from coneqsa.reasoning.object_beliefs import ObjectBeliefs
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 
 MODEL = PerceptionModel.for_profile("realistic")
 SEEN = Coverage(views=12, explored_m2=14.0, open_m2=0.0, rooms=1)  # a small room, looked round well
 UNSEEN = Coverage(views=0, explored_m2=0.0, open_m2=0.0, rooms=1)
+#: Sizes stated here, so the reasoning is tested apart from the shipped (MiniLM) beliefs.
+SIZES = ObjectBeliefs.from_tables({"stove": (0.75, 0.9), "bathtub": (1.7, 0.6)}, {})
 
 
 def _track(n: int, logit: float, tid: int = 0, label: str = "stove", room: str = "kitchen") -> TrackView:
@@ -94,7 +97,7 @@ def _p_yes(letter: str, confidence: float) -> float:
 
 
 def test_the_reasoner_says_no_only_once_the_room_was_looked_at():
-    r = SymbolicReasoner()
+    r = SymbolicReasoner(objects=SIZES)
     # Before any view: the commonsense prior, held less firmly than stated, on its side of 0.5 (a
     # kitchen has a stove, hardly ever a bathtub).
     letter, arrival = _ask(r, EvidenceSnapshot(qid="q", memory_version=0))

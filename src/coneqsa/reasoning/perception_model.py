@@ -2,17 +2,22 @@
 accuracy and how much of each error persists per object.
 
 A robot's detector comes with such a sheet; the reasoner uses it to turn "not seen" into evidence of
-absence and to fuse repeated views as correlated evidence. ``PerceptionModel.for_profile`` reads the
-simulated annotator's published noise model (``coneqsa.perception.config``) for the profile the
-method's agent settings name (``AgentSettings.perception``): the error model of the sensor, never a
-scene, its objects or the world's room priors. ``PerceptionModel.blind()`` is the sheet of an annotator
-that sees nothing (the ``none`` profile of the floors): not seeing a thing then says nothing.
+absence and to fuse repeated views as correlated evidence. The sheet has one source, the sensor's
+published noise model: ``PerceptionModel.for_profile`` reads the simulated annotator's profile
+(``coneqsa.perception.config.AnnotatorConfig``) that the method's agent settings name
+(``AgentSettings.perception``), and the class holds no numbers of its own for the sensor (its fields
+have no defaults but ``sees`` and ``hidden_share``), so the agent's model cannot drift from the sensor
+it describes nor copy it silently. That profile is the error model of the sensor, as a datasheet
+states one, never a scene, its objects, the world's room priors or its confusion lists (docs/design.md
+§8b says why reading it is legitimate, and what it idealises). ``PerceptionModel.blind()`` is the sheet
+of an annotator that sees nothing (the ``none`` profile of the floors): not seeing a thing then says
+nothing.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -52,31 +57,31 @@ class PerceptionModel:
     objects, chosen on 60 validation scenes among 0.15, 0.3, 0.45).
     """
 
+    miss_max: float
+    miss_bias: float
+    miss_per_m: float
+    miss_per_log_area: float
+    persistent_miss_sd: float
+    min_pixels: int
+    max_range_m: float
+    focal_px: float
+    hfov_deg: float
+    fp_per_view: float
+    phantoms_per_room: float
+    phantom_view_rate: float
+    fp_confidence_logit: float
+    confidence_bias: float
+    confidence_per_m: float
+    confidence_per_log_area: float
+    confidence_noise: float
+    attribute_error_max: float
+    attribute_error_mid_m: float
+    attribute_error_scale_m: float
+    persistent_attribute_error: float
+    stickiness: float
+    persistent_confusion: float
+    room_error_rate: float
     sees: bool = True
-    miss_max: float = 0.97
-    miss_bias: float = -0.3
-    miss_per_m: float = 0.5
-    miss_per_log_area: float = 0.7
-    persistent_miss_sd: float = 1.6
-    min_pixels: int = 12
-    max_range_m: float = 6.5
-    focal_px: float = CameraIntrinsics().focal_px
-    hfov_deg: float = CameraIntrinsics().hfov_deg
-    fp_per_view: float = 0.35
-    phantoms_per_room: float = 0.6
-    phantom_view_rate: float = 0.6
-    fp_confidence_logit: float = 0.0
-    confidence_bias: float = 1.2
-    confidence_per_m: float = 0.3
-    confidence_per_log_area: float = 0.25
-    confidence_noise: float = 0.9
-    attribute_error_max: float = 0.5
-    attribute_error_mid_m: float = 3.5
-    attribute_error_scale_m: float = 1.2
-    persistent_attribute_error: float = 0.2
-    stickiness: float = 0.8
-    persistent_confusion: float = 0.15
-    room_error_rate: float = 0.12
     hidden_share: float = 0.3
 
     @classmethod
@@ -103,7 +108,8 @@ class PerceptionModel:
 
     @classmethod
     def blind(cls) -> PerceptionModel:
-        return cls(sees=False)
+        """The sheet of a sensor that sees nothing (only ``sees`` is read then)."""
+        return replace(cls.for_profile("realistic"), sees=False)
 
     # --------------------------------------------------------------------------------- detection
     def pixel_area(self, size_m: float, distance_m: float) -> float:
