@@ -26,8 +26,9 @@ on the floor), fitted with a small ridge penalty to the anchors (the header reco
 accuracy). For each thing the file keeps the ``SUPPORTS_KEPT`` likeliest supports among the
 vocabulary's other things with P at least ``SUPPORT_MIN``; the rest count as 0.
 
-Re-run whenever the catalog's names change (the thing list's digest is in the header; a test checks the
-shipped file covers every category name, and with the ``minilm`` extra that it reproduces the file):
+Re-run whenever the catalog's names or this script's anchors change (the header holds the digests of the
+thing list and of this script's inputs, which a fast test checks; a rebuild from MiniLM is checked by a
+test that runs with ``CONEQSA_REBUILD_CHECK=1`` and the ``minilm`` extra, or by ``--check``):
 
     PYTHONPATH=src /path/to/venv-with-minilm/bin/python scripts/build_object_beliefs.py [--check]
 """
@@ -156,6 +157,14 @@ OUT = Path(__file__).resolve().parents[1] / "src" / "coneqsa" / "data" / "object
 
 def _digest(names: Sequence[str]) -> str:
     return hashlib.sha256("\n".join(names).encode()).hexdigest()[:16]
+
+
+def inputs_digest() -> str:
+    """Digest of everything written in this script that the build reads (anchors, templates, grids,
+    constants): a test compares it with the shipped file's header, so an edit here without a rebuild fails."""
+    parts = (NAME_TEMPLATES, TAUS, NEIGHBOUR_COUNTS, SURFACE_SENTENCE, RIDGE, SUPPORTS_KEPT, SUPPORT_MIN,
+             SIZE_ANCHORS, SUPPORT_ANCHORS)
+    return _digest([repr(p) for p in parts])
 
 
 def name_vectors(embed: Embed, names: Sequence[str]) -> np.ndarray:
@@ -318,6 +327,7 @@ def build(embed: Embed, model: str) -> dict:
                      "min": SUPPORT_MIN},
         "things": len(things),
         "things_digest": _digest(things),
+        "inputs_digest": inputs_digest(),
         "built_by": "scripts/build_object_beliefs.py",
     }
     size_rows = {t: [round(float(f), 3), round(float(h), 3)] for t, (f, h) in zip(things, sizes, strict=True)}
