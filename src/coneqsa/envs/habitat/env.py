@@ -1,9 +1,12 @@
-"""Habitat-sim (0.3.x) on HM3D behind the ``Environment`` protocol.
+"""Habitat-sim behind the ``Environment`` protocol: HM3D scenes, and built-in scenes exported for it.
 
 One RGB-D camera (+ semantic when the scene has annotations) at ``camera_height_m``, pitched by
 ``tilt_deg``; the agent moves along navmesh shortest paths by at most ``max_step_m`` per step and faces
-the way it went (or the target's yaw once there). habitat-sim has no Linux wheel on PyPI: install it
-with conda (see the README); the rest is ``pip install 'coneqsa[habitat]'``.
+the way it went (or the target's yaw once there). A built-in ``SceneSpec`` is exported to a z-up glb
+(``export``) with habitat-sim's own navmesh, and its instance image is labelled from Habitat's depth
+(``visibility``). Any other ``.glb`` must be z-up metres (``frame``). Written for habitat-sim 0.3.x
+(conda; see the README) and verified on the registry's 0.2.2 build (``scripts/habitat/real_sim.sh``),
+whose pathfinder has no islands.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from coneqsa.dataset.schema import HabitatScene
+from coneqsa.envs.habitat.export import ExportedScene, export_scene, read_exported
+from coneqsa.envs.habitat.frame import check_glb_frame
 from coneqsa.envs.habitat.frames import (
     advance_along,
     clean_depth,
@@ -27,8 +32,11 @@ from coneqsa.envs.habitat.frames import (
     step_budget,
     to_habitat,
 )
+from coneqsa.envs.habitat.navmesh import build_navmesh, navmesh_settings
 from coneqsa.envs.habitat.scenes import HabitatSettings, SceneFiles, resolve_scene
+from coneqsa.envs.habitat.visibility import SceneSolids
 from coneqsa.errors import BackendUnavailableError, NavigationError, Problem, ValidationError
+from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import NO_INSTANCE, CameraIntrinsics, Observation, Pose
 
 __all__ = ["HabitatEnv", "HabitatObject", "import_habitat"]
@@ -77,15 +85,21 @@ class HabitatEnv:
         self._island = -1
         self._steps = 0
         self._table = np.full(1, NO_INSTANCE, dtype=np.int32)
+        self._solids: SceneSolids | None = None
         self.objects: tuple[HabitatObject, ...] = ()
 
     # ------------------------------------------------------------------------------ protocol
-    def reset(self, scene: HabitatScene | str | Path, init_pose: Pose, *, seed: int | None = None) -> Observation:
-        """Load ``scene`` (kept when unchanged), stand at ``init_pose`` on its floor, observe (step 0)."""
-        files = resolve_scene(scene, self.settings.scene_dir, self.settings.scene_dataset_config)
+    def reset(self, scene: SceneSpec | HabitatScene | str | Path, init_pose: Pose, *,
+              seed: int | None = None) -> Observation:
+        """Load ``scene`` (kept when unchanged), stand at ``init_pose`` on its floor, observe (step 0).
+
+        ``scene``: a built-in spec (exported on first use under ``settings.export_dir``), an HM3D reference,
+        or a ``.glb`` path (refused, in one line, when it is not z-up metres)."""
+        files, exported = self._scene_files(scene)
         if self._files is None or self._files.glb != files.glb or self._sim is None:
             self.close()
             self._sim = self._make_simulator(files, seed or 0)
+            self._solids = SceneSolids(exported.spec) if exported is not None else None
         self._files = files
         pf = self._sim.pathfinder
         if seed is not None:
@@ -96,13 +110,13 @@ class HabitatEnv:
                                                             f"{files.floor} not in [0, {len(floors)})")])
         self._floor_y = floors[files.floor]
         self._table, self.objects = self._semantic_objects()
-        start = np.asarray(pf.snap_point(to_habitat(init_pose.x, init_pose.y, self._floor_y)), dtype=np.float64)
+        start = np.asarray(_snap(pf, to_habitat(init_pose.x, init_pose.y, self._floor_y), -1), dtype=np.float64)
         off = math.hypot(start[0] - init_pose.x, start[2] + init_pose.y) if np.all(np.isfinite(start)) else math.inf
         if off > _START_TOLERANCE_M:
             raise NavigationError(f"init_pose (x={init_pose.x:.3f}, y={init_pose.y:.3f}) of scene "
                                   f"{files.scene_id!r} is not on the navmesh of floor {files.floor}")
         start[0], start[2] = init_pose.x, -init_pose.y
-        self._island = int(pf.get_island(start))
+        self._island = int(pf.get_island(start)) if hasattr(pf, "get_island") else -1
         self._steps = 0
         self._place(start, Pose(float(init_pose.x), float(init_pose.y), float(init_pose.yaw)))
         return self._observe()
@@ -111,7 +125,7 @@ class HabitatEnv:
         """Walk the navmesh shortest path towards ``target`` (snapped to the agent's island), at most ``max_step_m``."""
         sim, pose, here = self._require()
         pf = sim.pathfinder
-        goal = np.asarray(pf.snap_point(to_habitat(target.x, target.y, self._floor_y), self._island),
+        goal = np.asarray(_snap(pf, to_habitat(target.x, target.y, self._floor_y), self._island),
                           dtype=np.float64)
         points = np.array([here])
         if np.all(np.isfinite(goal)):
@@ -134,7 +148,7 @@ class HabitatEnv:
     def close(self) -> None:
         if self._sim is not None:
             self._sim.close()
-        self._sim, self._files, self._pose, self._position = None, None, None, None
+        self._sim, self._files, self._pose, self._position, self._solids = None, None, None, None, None
 
     # ------------------------------------------------------------------------------ extras
     @property
@@ -152,6 +166,26 @@ class HabitatEnv:
         return step_budget(area)
 
     # ------------------------------------------------------------------------------ internals
+    def _scene_files(self, scene: SceneSpec | HabitatScene | str | Path) -> tuple[SceneFiles, ExportedScene | None]:
+        """The files to load, and the exported scene they come from (None for HM3D and foreign meshes)."""
+        s = self.settings
+        if isinstance(scene, SceneSpec):
+            exported: ExportedScene | None = export_scene(scene, s.scenes_cache)
+            assert exported is not None
+            glb: HabitatScene | str | Path = exported.glb
+        else:
+            glb = scene
+            exported = None
+        files = resolve_scene(glb, s.scene_dir, s.scene_dataset_config)
+        if isinstance(scene, HabitatScene) or files.glb.name.endswith(".basis.glb"):
+            return files, None  # HM3D: its dataset config gives the frame
+        check_glb_frame(files.glb)
+        exported = exported or read_exported(files.glb)
+        if exported is not None and files.navmesh is None:
+            navmesh = build_navmesh(self._hs, exported, s.agent_radius_m, s.camera_height_m)
+            files = SceneFiles(files.scene_id, files.floor, files.glb, navmesh, files.semantic, files.dataset_config)
+        return files, exported
+
     def _require(self) -> tuple[Any, Pose, np.ndarray]:
         if self._sim is None or self._pose is None or self._position is None:
             raise NavigationError("the Habitat environment has no scene: call reset() first")
@@ -192,10 +226,7 @@ class HabitatEnv:
         if not pf.is_loaded and files.navmesh is not None:
             pf.load_nav_mesh(str(files.navmesh))
         if not pf.is_loaded:  # a scene shipped without a navmesh: build one for this agent
-            nav = hs.NavMeshSettings()
-            nav.set_defaults()
-            nav.agent_radius, nav.agent_height = s.agent_radius_m, s.camera_height_m
-            sim.recompute_navmesh(pf, nav)
+            sim.recompute_navmesh(pf, navmesh_settings(hs, s.agent_radius_m, s.camera_height_m))
         if not pf.is_loaded:
             sim.close()
             raise ValidationError("no navmesh", [Problem("HabitatEnv", "navmesh",
@@ -230,10 +261,20 @@ class HabitatEnv:
         rgb = np.ascontiguousarray(np.asarray(raw["rgb"])[..., :3], dtype=np.uint8)
         if "semantic" in raw:
             instance = semantic_to_instance(raw["semantic"], self._table)
+        elif self._solids is not None:
+            instance = self._solids.instance_image(depth, self.intrinsics, pose)
         else:
             instance = np.full(depth.shape, NO_INSTANCE, dtype=np.int32)
         return Observation(step=self._steps, pose=pose, depth=depth, instance=instance,
                            intrinsics=self.intrinsics, rgb=rgb)
+
+
+def _snap(pathfinder: Any, point: np.ndarray, island: int) -> Any:
+    """``snap_point`` onto ``island`` (habitat-sim 0.3.x), or onto the whole navmesh where the pathfinder
+    has no islands (0.2.x, whose ``snap_point`` takes the point alone)."""
+    if island >= 0 and hasattr(pathfinder, "get_island"):
+        return pathfinder.snap_point(point, island)
+    return pathfinder.snap_point(point)
 
 
 def _np_quaternion(w: float, x: float, y: float, z: float) -> Any:

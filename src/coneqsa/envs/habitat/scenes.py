@@ -7,6 +7,7 @@ semantic annotations are installed.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +26,8 @@ class HabitatSettings:
 
     ``budget_area`` picks the area behind the step budget: ``navigable`` (the navmesh's area) or
     ``bbox`` (its bounding box on the floor plan, which is what the authors' code measures).
+    ``export_dir`` holds the built-in scenes exported for Habitat (default: the user's cache,
+    ``$XDG_CACHE_HOME/coneqsa/habitat-scenes``).
     """
 
     scene_dir: Path | None = None
@@ -40,6 +43,7 @@ class HabitatSettings:
     gpu_device_id: int = 0
     budget_area: str = "navigable"
     scene_dataset_config: Path | None = None
+    export_dir: Path | None = None
 
     def __post_init__(self) -> None:
         problems = []
@@ -56,6 +60,14 @@ class HabitatSettings:
                                     f"must be navigable or bbox, got {self.budget_area!r}"))
         if problems:
             raise ValidationError("invalid Habitat settings", problems)
+
+    @property
+    def scenes_cache(self) -> Path:
+        """Where exported built-in scenes go."""
+        if self.export_dir is not None:
+            return Path(self.export_dir)
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        return Path(base) / "coneqsa" / "habitat-scenes"
 
     @property
     def intrinsics(self) -> CameraIntrinsics:
