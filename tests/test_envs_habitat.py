@@ -137,13 +137,14 @@ def test_without_habitat_sim_the_error_names_the_route() -> None:
         HabitatEnv()
 
 
-def _write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5) -> None:
-    """A 6 m x 6 m room (floor facing up, four walls both ways) as a binary glTF, y-up like Habitat."""
+def write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5, *, z_up: bool = True) -> None:
+    """A 6 m x 6 m room (floor facing up, four walls both ways) as a binary glTF with no frame marker: z-up
+    as habitat-sim reads a bare .glb, or (``z_up=False``) y-up as glTF itself would have it."""
     import json
     import struct
 
     s = size
-    floor = [(0, 0, 0), (s, 0, -s), (0, 0, -s), (0, 0, 0), (s, 0, 0), (s, 0, -s)]
+    floor = [(0, 0, 0), (s, 0, -s), (0, 0, -s), (0, 0, 0), (s, 0, 0), (s, 0, -s)]  # y-up: x-z floor, -z north
     corners = [(0, 0), (s, 0), (s, -s), (0, -s), (0, 0)]
     tris = list(floor)
     for (x0, z0), (x1, z1) in itertools.pairwise(corners):
@@ -151,6 +152,8 @@ def _write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5) -> None:
         quad = [a, b, c, a, c, d]
         tris += quad + quad[::-1]
     pos = np.array(tris, dtype=np.float32)
+    if z_up:  # (x, y, z) y-up -> (x, -z, y) z-up: our own frame, which habitat-sim maps back to its y-up
+        pos = np.stack([pos[:, 0], -pos[:, 2], pos[:, 1]], axis=1)
     idx = np.arange(len(pos), dtype=np.uint32)
     binary = pos.tobytes() + idx.tobytes()
     doc = {
@@ -170,13 +173,32 @@ def _write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5) -> None:
     path.write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
 
 
-@pytest.mark.skipif(not HAVE_HABITAT, reason="habitat_sim does not import (conda install, see the README)")
+def test_a_y_up_or_centimetre_glb_is_refused_in_one_line(tmp_path: Path) -> None:
+    from coneqsa.envs.habitat.frame import check_glb_frame
+
+    check_glb_frame(_room(tmp_path / "zup.glb"))
+    with pytest.raises(ValidationError) as info:
+        check_glb_frame(_room(tmp_path / "yup.glb", z_up=False))
+    assert "y-up" in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(ValidationError, match="metres"):
+        check_glb_frame(_room(tmp_path / "cm.glb", size=600.0, wall=250.0))
+    (tmp_path / "not.glb").write_bytes(b"PK\3\4 not a glb at all")
+    with pytest.raises(ValidationError, match="not a binary glTF"):
+        check_glb_frame(tmp_path / "not.glb")
+
+
+def _room(path: Path, **kw) -> Path:
+    write_room_glb(path, **kw)
+    return path
+
+
+@pytest.mark.skipif(not HAVE_HABITAT, reason="habitat_sim does not import (scripts/habitat/real_sim.sh test runs it)")
 def test_check_environment_and_a_walk_in_a_generated_room(tmp_path: Path) -> None:
     from coneqsa.envs.checker import check_environment
     from coneqsa.envs.habitat import HabitatEnv
 
     glb = tmp_path / "room.basis.glb"
-    _write_room_glb(glb)
+    write_room_glb(glb)
     env = HabitatEnv(HabitatSettings(width=160, height=120, max_step_m=1.0))
     try:
         start = Pose(3.0, 3.0, 0.0)

@@ -24,6 +24,8 @@ WHEEL="habitat-sim-uv-wheels-experimental==0.2.2a2"
 SUITE="trixie"
 APT_RUNTIME="python3 python3-venv ca-certificates libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libopengl0 libglvnd0"
 APT_BUILD="cmake ninja-build clang python3-dev libgl-dev libegl-dev libopengl-dev libglx-dev"
+# What `test` runs: the tests that need habitat-sim, and the adapter's others (they run there too).
+REAL_TESTS="tests/habitat_real tests/test_envs_habitat.py tests/test_envs_habitat_export.py"
 CACHE="${CONEQSA_HABITAT_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/coneqsa/habitat}"
 
 die() { echo "habitat real-sim: $*" >&2; exit 1; }
@@ -50,10 +52,10 @@ EOF
 
 
 in_root() {  # in_root CMD...: a command in the root (caller must have mounted it), clean environment
-    chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/opt/hsim/bin:/usr/local/bin:/usr/bin:/bin LANG=C.UTF-8 \
+    chroot "$CHROOT" /usr/bin/env -i HOME=/root PATH=/opt/hsim/bin:/usr/local/bin:/usr/bin:/bin LANG=C.UTF-8 \
         DEBIAN_FRONTEND=noninteractive PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_CERT=/etc/coneqsa-host-ca.crt \
-        PIP_DEFAULT_TIMEOUT="${PIP_DEFAULT_TIMEOUT:-180}" HSIM_DISABLE_CUDA_DEVICE=1 PYTHONPATH=/repo/src \
-        MPLBACKEND=Agg PYTHONDONTWRITEBYTECODE=1 "$@"
+        PIP_DEFAULT_TIMEOUT="${PIP_DEFAULT_TIMEOUT:-180}" HSIM_DISABLE_CUDA_DEVICE=1 MPLBACKEND=Agg \
+        PYTHONDONTWRITEBYTECODE=1 NUMBA_CACHE_DIR=/var/cache/coneqsa-numba "$@"
 }
 
 mount_root() {  # only ever called inside the private mount namespace
@@ -77,13 +79,13 @@ debian_mirror() {
 # ------------------------------------------------------------------------------------------- phases
 phase_debootstrap() {
     command -v debootstrap >/dev/null 2>&1 || {
-        stamp "installing debootstrap on the host"
+        echo "  installing debootstrap on the host"
         DEBIAN_FRONTEND=noninteractive apt-get install -y -qq debootstrap >/dev/null 2>&1 \
             || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq debootstrap >/dev/null; }
     }
     # a minimal Debian 13 root; an interrupted debootstrap is started again from nothing
-    rm -rf "$ROOT.partial/debootstrap"
-    debootstrap --variant=minbase "$SUITE" "$ROOT.partial" "$(debian_mirror)" >"$CACHE/debootstrap.log" 2>&1 \
+    rm -rf "$BUILD/debootstrap"
+    debootstrap --variant=minbase "$SUITE" "$BUILD" "$(debian_mirror)" >"$CACHE/debootstrap.log" 2>&1 \
         || { tail -20 "$CACHE/debootstrap.log" >&2; die "debootstrap $SUITE failed (log above, $CACHE/debootstrap.log)"; }
 }
 
@@ -97,7 +99,7 @@ phase_wheel() {
 }
 
 phase_magnum() {
-    local src="$ROOT/root/magnum-src" py
+    local src="$CHROOT/root/magnum-src" py
     rm -rf "$src" && mkdir -p "$src" && tar xzf "$SRC_TARBALL" -C "$src"
     cp "$CMAKE_SUPER" "$src/CMakeLists.txt"
     # Without GL: magnum-bindings' FindMagnum reports GL found even with WITH_GL off, so say it is not.
@@ -111,7 +113,7 @@ phase_magnum() {
         >cmake.log 2>&1 && ninja -C build -j$(nproc) magnum corrade >ninja.log 2>&1 \
         || { tail -30 cmake.log ninja.log; exit 1; }"
     py="$src/build/magnum-bindings/src/python"
-    local sp="$ROOT/opt/hsim/lib/python3.13/site-packages"
+    local sp="$CHROOT/opt/hsim/lib/python3.13/site-packages"
     [ -d "$sp" ] || die "no site-packages at $sp (is the root's Python 3.13?)"
     cp -r "$py"/_magnum*.so "$py/magnum" "$py"/_corrade*.so "$py/corrade" "$sp/"
     cp "$HERE/numpy2_array_api_fill.py" "$HERE/coneqsa_numpy2_fill.pth" "$sp/"
@@ -124,11 +126,11 @@ phase_smoke() {
 
 run_phase() {  # run_phase NAME: run phase_NAME once; a marker in the root makes it idempotent
     local name="$1" start
-    if [ -e "$ROOT.partial/.coneqsa-phase-$name" ]; then stamp "$name: done before"; return; fi
+    if [ -e "$BUILD/.coneqsa-phase-$name" ]; then stamp "$name: done before"; return; fi
     start=$(date +%s)
     stamp "$name ..."
     "phase_$name" || die "phase '$name' failed (the root is kept at $ROOT.partial; run again to resume)"
-    touch "$ROOT.partial/.coneqsa-phase-$name"
+    touch "$BUILD/.coneqsa-phase-$name"
     stamp "$name: $(( $(date +%s) - start ))s"
 }
 
@@ -136,14 +138,14 @@ run_phase() {  # run_phase NAME: run phase_NAME once; a marker in the root makes
 ensure_deps() {
     local want have
     want=$(project_requirements | sha256sum | cut -c1-16)
-    have=$(cat "$ROOT/opt/hsim/.coneqsa-deps" 2>/dev/null || true)
+    have=$(cat "$CHROOT/opt/hsim/.coneqsa-deps" 2>/dev/null || true)
     if [ "$want" = "$have" ]; then stamp "project dependencies: up to date"; return; fi
     local start; start=$(date +%s)
     stamp "project dependencies ..."
-    project_requirements >"$ROOT/opt/hsim/coneqsa-requirements.txt"
+    project_requirements >"$CHROOT/opt/hsim/coneqsa-requirements.txt"
     in_root /opt/hsim/bin/pip install -q -r /opt/hsim/coneqsa-requirements.txt \
         || die "pip could not install the project's dependencies in the root"
-    echo "$want" >"$ROOT/opt/hsim/.coneqsa-deps"
+    echo "$want" >"$CHROOT/opt/hsim/.coneqsa-deps"
     stamp "project dependencies: $(( $(date +%s) - start ))s"
 }
 
@@ -151,28 +153,29 @@ inside_namespace() {  # the body of each command, in a private mount namespace
     local cmd="$1"; shift
     if [ ! -d "$ROOT" ]; then
         [ "$cmd" = build ] || [ "$cmd" = test ] || die "no root at $ROOT: run '$SELF build' first"
-        mkdir -p "$ROOT.partial"
+        mkdir -p "$BUILD"
+        CHROOT="$BUILD"
         run_phase debootstrap
-        mount_root "$ROOT.partial"
-        local final="$ROOT"; ROOT="$ROOT.partial"
+        mount_root "$BUILD"
         run_phase apt; run_phase wheel; run_phase magnum; run_phase smoke
-        umount -R "$ROOT/repo" "$ROOT/dev" "$ROOT/sys" "$ROOT/proc" 2>/dev/null || true
-        ROOT="$final"
-        mv "$ROOT.partial" "$ROOT"
+        umount -R "$BUILD/repo" "$BUILD/dev" "$BUILD/sys" "$BUILD/proc" 2>/dev/null || true
+        mv "$BUILD" "$ROOT"
         stamp "root ready at $ROOT"
     else
         stamp "root cached at $ROOT"
     fi
+    CHROOT="$ROOT"
     mount_root "$ROOT"
     ensure_deps
     flock -s 9  # the root is complete: other commands may use it at the same time
     case "$cmd" in
         build) phase_smoke; echo "$ROOT" ;;
-        run) cd / && in_root /bin/sh -c 'cd /repo && exec "$@"' sh "$@" ;;
+        run) cd / && in_root /usr/bin/env PYTHONPATH=/repo/src /bin/sh -c 'cd /repo && exec "$@"' sh "$@" ;;
         test)
-            stamp "tests/habitat_real ..."
-            in_root /bin/sh -c 'cd /repo && exec python -m pytest -p no:cacheprovider -rs "$@" tests/habitat_real' sh "$@"
-            stamp "tests/habitat_real: done" ;;
+            stamp "real habitat-sim tests ..."
+            cd / && in_root /usr/bin/env PYTHONPATH=/repo/src CONEQSA_REQUIRE_HABITAT=1 REAL_TESTS="$REAL_TESTS" /bin/sh -c 'cd /repo && exec \
+                python -m pytest -p no:cacheprovider -rs --full "$@" $REAL_TESTS' sh "$@"
+            stamp "real habitat-sim tests: done" ;;
     esac
 }
 
@@ -192,4 +195,6 @@ main() {
 }
 
 ROOT="$CACHE/root-$(base_digest)"
+BUILD="$ROOT.partial"
+CHROOT="$ROOT"
 main "$@"

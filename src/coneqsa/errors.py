@@ -7,6 +7,7 @@ Every error the package raises on purpose is a ``ConEQsAError``::
     │   ├── DatasetError         a CAEQs dataset file (carries every problem found)
     │   ├── SceneSpecError       a built-in simulator scene spec
     │   ├── MessageError         a bus message or episode-log line
+    │   ├── SceneFrameError      a mesh whose up axis or units the Habitat adapter cannot trust (one line)
     │   └── VocabularyError      a vocabulary file (the built-in one or a user's): file, entry, field
     ├── NavigationError          no collision-free path, or a pose off the navigation grid
     ├── DependencyCycleError     a question dependency would close a cycle in the DAG
@@ -40,6 +41,7 @@ __all__ = [
     "NavigationError",
     "OutputError",
     "Problem",
+    "SceneFrameError",
     "SceneSpecError",
     "UnknownNameError",
     "ValidationError",
@@ -98,6 +100,18 @@ class SceneSpecError(ValidationError):
 
 class MessageError(ValidationError):
     """A bus message or an episode-log line is malformed."""
+
+
+class SceneFrameError(ValidationError):
+    """A scene mesh whose up axis or units cannot be trusted: one line naming the file and what is wrong."""
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path, self.reason = Path(path), reason
+        self.problems = (Problem("HabitatEnv", "scene", reason),)
+        ConEQsAError.__init__(self, f"scene {self.path.name}: {reason}")
+
+    def __reduce__(self) -> tuple[type[SceneFrameError], tuple[str, str]]:
+        return type(self), (str(self.path), self.reason)
 
 
 class VocabularyError(ValidationError):

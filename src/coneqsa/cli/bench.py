@@ -23,6 +23,7 @@ from coneqsa.cli.console import progress as _progress
 from coneqsa.cli.console import say as _say
 from coneqsa.cli.options import (
     CONFIG,
+    ENV,
     FORCE,
     FORMAT,
     MAX_FALLBACK_RATE,
@@ -30,11 +31,13 @@ from coneqsa.cli.options import (
     PERCEPTION,
     RESUME,
     VOCABULARY,
+    EnvKind,
     Format,
     Perception,
     Protocol,
     check_split,
     read_config,
+    with_environment,
 )
 from coneqsa.cli.options import workers as _workers
 
@@ -313,6 +316,7 @@ def bench(
     redis: Annotated[str | None, typer.Option("--redis", envvar="CONEQSA_REDIS", show_default=False,
                      help="Redis URL for --runtime redis or --executor workers.")] = None,
     config: Annotated[Path | None, CONFIG] = None,
+    env: Annotated[EnvKind | None, ENV] = None,
     paired_base: Annotated[str | None, typer.Option("--paired-base", show_default=False,
                            help="The method every other method of the run is paired with in paired.json (and "
                            "a last table); default: Table II's bases, coneqsa and coneqsa-paper-weights.")] = None,
@@ -341,7 +345,7 @@ def bench(
         if executor == "workers" and config is not None:
             raise typer.BadParameter("`coneqsa worker` runs the symbolic backends; use --runtime redis or a local "
                                      "run", param_hint="--config")
-        cfg = read_config(config)
+        cfg = with_environment(read_config(config), env)
         profile = _profile(cfg, perception)
         checked.append((names, runner, cfg, profile, OutputFolder.open(out, resume=resume, force=force)))
         _load_episode_code()

@@ -13,8 +13,9 @@ import typer
 
 from coneqsa.cli.console import err, say
 
-__all__ = ["CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION", "RESUME",
-           "SPLITS", "VOCABULARY", "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
+__all__ = ["CONFIG", "ENV", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION",
+           "RESUME", "SPLITS", "VOCABULARY", "EnvKind", "Format", "Perception", "Protocol", "check_split",
+           "read_config", "with_environment", "workers"]
 
 #: The generator's splits (``coneqsa.dataset.generator.SPLITS``; a test keeps the two equal).
 SPLITS: tuple[str, ...] = ("test", "val", "train")
@@ -36,6 +37,11 @@ class Protocol(StrEnum):
     reference = "reference"
 
 
+class EnvKind(StrEnum):
+    builtin = "builtin"
+    habitat = "habitat"
+
+
 class Perception(StrEnum):
     realistic = "realistic"
     clean = "clean"
@@ -51,6 +57,10 @@ FORCE = typer.Option("--force", help="Clear the results already in --out first."
 VOCABULARY = typer.Option("--vocabulary", show_default=False,
                           help="A TOML file of extra categories (see docs/vocabulary.md) added to the built-in "
                           "household vocabulary; only those marked in_houses = true enter generated houses.")
+ENV = typer.Option("--env", show_default=False,
+                   help="The world: builtin (the default, unless --config's environment names one) or habitat "
+                   "(habitat-sim: built-in scenes exported for it, with the built-in camera; HM3D scenes need "
+                   "--config).")
 FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
 CONFIG = typer.Option("--config", help="coneqsa.toml: which reasoning roles run on models.")
 MAX_FALLBACK_RATE = typer.Option("--max-fallback-rate", min=0.0, max=1.0, show_default=False,
@@ -75,6 +85,37 @@ def workers(asked: int, jobs: int | None = None) -> int:
     if notice:
         say(err(), notice)
     return n
+
+
+def with_environment(config, env: EnvKind | None):
+    """``config`` (a ``ConeqsaConfig`` or None) with the world ``--env`` names. ``--env habitat`` without a
+    Habitat section in the config takes the built-in camera, level (the agent's map and the simulated
+    annotator assume it), so that a run compares with the built-in simulator on the same houses; it
+    needs habitat_sim importable (one line otherwise, before any work)."""
+    if env is None:
+        return config
+    from coneqsa.bench.checks import ArgumentError
+    from coneqsa.config.backends import backend
+    from coneqsa.config.models import ConeqsaConfig, EnvironmentSettings
+    from coneqsa.types import CameraIntrinsics
+
+    base = config if config is not None else ConeqsaConfig()
+    if base.environment.kind == env.value:
+        return config if config is not None else base
+    if config is not None and base.environment.kind != "builtin":
+        raise ArgumentError(f"--env {env.value}: --config's environment is {base.environment.kind!r}; drop one")
+    if env is EnvKind.builtin:
+        return config
+    from coneqsa.config.loader import module_installed
+
+    habitat = backend("environment", "habitat")
+    absent = [m for m in habitat.needs if not module_installed(m)]
+    if absent:
+        raise ArgumentError(f"--env habitat: needs {', '.join(absent)}, not installed: {habitat.install}")
+    k = CameraIntrinsics()
+    settings = EnvironmentSettings(kind="habitat", width=k.width, height=k.height, hfov_deg=k.hfov_deg,
+                                   camera_height_m=k.height_m, tilt_deg=0.0)
+    return base.model_copy(update={"environment": settings})
 
 
 def read_config(path: Path | None):

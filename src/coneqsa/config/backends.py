@@ -35,7 +35,8 @@ _STACK = "coneqsa.runtime.stack"
 BACKENDS: Final[dict[tuple[str, str], Backend]] = {(b.section, b.kind): b for b in (
     Backend("environment", "builtin", f"{_STACK}:builtin_environment"),
     Backend("environment", "habitat", f"{_STACK}:habitat_environment", ("habitat_sim", "quaternion"),
-            "habitat-sim 0.3.x from conda (README, 'The paper's stack'), then pip install 'coneqsa[habitat]'"),
+            "habitat-sim 0.3.x from conda (README, 'The paper's stack'), then pip install 'coneqsa[habitat]'; or "
+            "habitat-sim 0.2.2 on the CPU in a Debian 13 root: scripts/habitat/real_sim.sh"),
     Backend("embedder", "hashing", f"{_STACK}:hashing_embedder"),
     Backend("embedder", "minilm", f"{_STACK}:minilm_embedder", ("sentence_transformers",),
             "pip install 'coneqsa[minilm]'"),

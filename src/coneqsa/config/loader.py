@@ -160,9 +160,6 @@ def _resolved_sections(sections: dict[str, Any], base: Path, roles: Mapping[str,
     if ann.kind == "yolo" and env.kind == "builtin":
         problems.append(_p("annotator.kind", "'yolo' needs RGB, which environment.kind 'builtin' does not render; "
                                              "use environment 'habitat', or annotator 'simulated'"))
-    if ann.kind == "simulated" and env.kind == "habitat":
-        problems.append(_p("annotator.kind", "'simulated' reads the built-in scene's ground truth, which "
-                                             "environment.kind 'habitat' has not; use annotator 'yolo'"))
     return out
 
 

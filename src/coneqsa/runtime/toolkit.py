@@ -80,11 +80,13 @@ class Toolkit:
         return self.stack.annotator(method, perception, memo=self.perception)
 
     def scene_of(self, scenario: Scenario, base_dir: str | Path | None = None) -> Any:
-        """The scene the environment loads: a built-in spec, or (Habitat) the scenario's HM3D reference."""
-        if isinstance(self.env, HouseholdEnv):
-            return resolve_scene(scenario, base_dir)
-        if not isinstance(scenario.scene, HabitatScene):
-            raise DatasetError(f"scenario {scenario.id} has no HM3D scene", [Problem(
-                f"scenario {scenario.id}", "scene", "environment 'habitat' runs HM3D references "
-                "(`coneqsa import-caeqs`); this one is a built-in scene: use environment 'builtin'")])
-        return scenario.scene
+        """The scene the environment loads: a built-in spec (which the Habitat environment exports for
+        itself), or the scenario's HM3D reference (Habitat only, and not for the simulated annotator,
+        which reads a built-in scene's ground truth)."""
+        if isinstance(scenario.scene, HabitatScene) and not isinstance(self.env, HouseholdEnv):
+            if self.stack.annotator_kind == "simulated":
+                raise DatasetError(f"scenario {scenario.id}: HM3D scene with the simulated annotator", [Problem(
+                    f"scenario {scenario.id}", "scene", "the simulated annotator reads a built-in scene's ground "
+                    "truth, which an HM3D scene has not: use annotator 'yolo', or a built-in scene")])
+            return scenario.scene
+        return resolve_scene(scenario, base_dir)

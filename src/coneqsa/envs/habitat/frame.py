@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from coneqsa.envs.habitat.export import FRAME, FRAME_KEY
-from coneqsa.errors import Problem, ValidationError
+from coneqsa.errors import SceneFrameError
 
 __all__ = ["MAX_HEIGHT_M", "MAX_SIDE_M", "MIN_SIDE_M", "check_glb_frame", "glb_bounds", "glb_json"]
 
@@ -33,8 +33,8 @@ _GLB_MAGIC = b"glTF"
 _JSON_CHUNK = b"JSON"
 
 
-def _refuse(glb: Path, reason: str) -> ValidationError:
-    return ValidationError(f"untrusted scene frame: {glb.name}", [Problem("HabitatEnv", "scene", reason)])
+def _refuse(glb: Path, reason: str) -> SceneFrameError:
+    return SceneFrameError(glb, reason)
 
 
 def glb_json(glb: Path) -> dict:
@@ -42,14 +42,14 @@ def glb_json(glb: Path) -> dict:
     with open(glb, "rb") as f:
         head = f.read(20)
         if len(head) < 20 or head[:4] != _GLB_MAGIC:
-            raise _refuse(glb, f"{glb} is not a binary glTF file")
+            raise _refuse(glb, "not a binary glTF file")
         length, kind = struct.unpack("<I4s", head[12:20])
         if kind != _JSON_CHUNK:
-            raise _refuse(glb, f"{glb}: the first chunk is not JSON")
+            raise _refuse(glb, "its first chunk is not JSON: not a binary glTF file")
         try:
             return json.loads(f.read(length))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise _refuse(glb, f"{glb}: unreadable glTF JSON ({exc})") from None
+            raise _refuse(glb, f"unreadable glTF JSON ({exc})") from None
 
 
 def glb_bounds(doc: dict) -> np.ndarray | None:
@@ -105,20 +105,20 @@ def check_glb_frame(glb: Path) -> None:
     declared = extras.get(FRAME_KEY) if isinstance(extras, dict) else None
     if declared is not None:
         if declared != FRAME:
-            raise _refuse(glb, f"{glb.name} declares {FRAME_KEY} {declared}; habitat-sim reads a bare .glb "
+            raise _refuse(glb, f"declares {FRAME_KEY} {declared}; habitat-sim reads a bare .glb "
                                f"as {FRAME} (z up, metres): export the scene again (coneqsa export-habitat)")
         return
     bounds = glb_bounds(doc)
     if bounds is None:
-        raise _refuse(glb, f"{glb.name} has no vertex bounds to check its up axis and units against")
+        raise _refuse(glb, "no vertex bounds to check its up axis and units against")
     ext = bounds[1] - bounds[0]
     up = int(np.argmin(ext))
     if up != 2:
-        raise _refuse(glb, f"{glb.name} looks {'xyz'[up]}-up (its {'xyz'[up]} extent, {ext[up]:.2f}, is the "
+        raise _refuse(glb, f"looks {'xyz'[up]}-up (its {'xyz'[up]} extent, {ext[up]:.2f}, is the "
                            f"smallest; extents {np.round(ext, 2).tolist()}); habitat-sim reads a bare .glb z-up: "
                            "rotate it to z-up or export it with coneqsa")
     side = float(max(ext[0], ext[1]))
     if not (ext[2] <= MAX_HEIGHT_M and MIN_SIDE_M <= side <= MAX_SIDE_M):
-        raise _refuse(glb, f"{glb.name} is {side:g} x {ext[2]:g} (side x height) in file units, not a building in "
+        raise _refuse(glb, f"{side:g} x {ext[2]:g} (side x height) in file units, not a building in "
                            f"metres ({MIN_SIDE_M:g} to {MAX_SIDE_M:g} m a side, at most {MAX_HEIGHT_M:g} m high): "
                            "write it in metres")
