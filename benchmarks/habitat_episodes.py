@@ -1,0 +1,92 @@
+"""The same houses and questions on the built-in simulator and in habitat-sim, per method, with timings.
+
+Needs habitat_sim: ``scripts/habitat/real_sim.sh run python benchmarks/habitat_episodes.py --out runs/hab``.
+It writes the first ``--scenes`` scenarios of the generated test split to ``OUT/dataset.json``, runs
+``coneqsa bench --env builtin`` and ``coneqsa bench --env habitat`` on it with ``--methods`` (the built-in
+camera in both), prints each method's summary on both and the difference, the steps and seconds per
+episode, how many questions got the same answer, and draws one episode on each (``coneqsa show``) into
+``OUT/figures/``. The questions' ``max_steps`` are the built-in scene's budget in both runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from statistics import mean
+
+from coneqsa.dataset.generator import generate_dataset
+from coneqsa.dataset.io import save_dataset
+
+METRICS = ("acc", "dar", "ns", "nuwl_exact")
+
+
+def _bench(env: str, dataset: Path, methods: str, out: Path) -> float:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "coneqsa.cli", "-q", "bench", "--env", env, "--dataset", str(dataset),
+                    "--methods", methods, "--out", str(out), "--force", "--format", "json"],
+                   check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def _episodes(out: Path, name: str) -> dict[str, dict]:
+    return {p.stem: json.loads(p.read_text()) for p in sorted((out / "episodes" / name).glob("*.json"))}
+
+
+def _answers(out: Path) -> dict[tuple[str, str, str], tuple[str, str]]:
+    rows = (out / "questions.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    col = {k: head.index(k) for k in ("method", "scenario", "qid", "answer", "correct")}
+    return {(r[col["method"]], r[col["scenario"]], r[col["qid"]]): (r[col["answer"]], r[col["correct"]])
+            for r in (line.split(",") for line in rows[1:])}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=3)
+    ap.add_argument("--methods", default="coneqsa,explore-eqa")
+    ap.add_argument("--out", type=Path, default=Path("runs/habitat-vs-builtin"))
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    ds = generate_dataset("test", n_scenes=args.scenes, seed=0)
+    data = args.out / "dataset.json"
+    save_dataset(ds, data)
+    walls = {env: _bench(env, data, args.methods, args.out / env) for env in ("builtin", "habitat")}
+    summaries = {env: json.loads((args.out / env / "summary.json").read_text()) for env in walls}
+    answers = {env: _answers(args.out / env) for env in walls}
+    print(f"{args.scenes} houses of the generated test split, methods {args.methods}; bench wall time: "
+          + ", ".join(f"{env} {s:.1f} s" for env, s in walls.items()))
+    print("| method | world | " + " | ".join(METRICS) + " | steps / episode | s / episode |")
+    print("| --- | --- | " + " | ".join("---:" for _ in METRICS) + " | ---: | ---: |")
+    for name in args.methods.split(","):
+        for env in walls:
+            s, eps = summaries[env][name], list(_episodes(args.out / env, name).values())
+            steps, secs = mean(e["steps"] for e in eps), mean(e["wall_s"] for e in eps)
+            cells = " | ".join(f"{s[m]:.3f}" for m in METRICS)
+            print(f"| {name} | {env} | {cells} | {steps:.1f} | {secs:.2f} |")
+        diff = {m: summaries["habitat"][name][m] - summaries["builtin"][name][m] for m in METRICS}
+        print(f"| {name} | habitat - builtin | " + " | ".join(f"{diff[m]:+.3f}" for m in METRICS) + " | | |")
+    keys = sorted(answers["builtin"])
+    same = sum(answers["builtin"][k][0] == answers["habitat"].get(k, ("?",))[0] for k in keys)
+    print(f"same answer on both worlds: {same} of {len(keys)} questions")
+    for name in args.methods.split(","):
+        b, h = _episodes(args.out / "builtin", name), _episodes(args.out / "habitat", name)
+        print(f"{name}: steps per scenario, builtin / habitat: "
+              + ", ".join(f"{sid} {b[sid]['steps']}/{h[sid]['steps']}" for sid in sorted(b)))
+    figures = args.out / "figures"
+    figures.mkdir(exist_ok=True)
+    first = ds.scenarios[0].id
+    method = args.methods.split(",")[0]
+    for env in walls:
+        png = figures / f"{first}-{method}-{env}.png"
+        subprocess.run([sys.executable, "-m", "coneqsa.cli", "-q", "show",
+                        str(args.out / env / "logs" / method / f"{first}.jsonl"), "--dataset", str(data),
+                        "--out", str(png)], check=True)
+        print(f"figure: {png}")
+
+
+if __name__ == "__main__":
+    main()
