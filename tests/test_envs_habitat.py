@@ -93,6 +93,43 @@ def test_semantic_ids_become_instance_indices() -> None:
     assert inst.tolist() == [[NO_INSTANCE, WALL_INSTANCE, NO_INSTANCE], [0, 1, NO_INSTANCE]]
 
 
+class _Pathfinder03:
+    """A habitat-sim 0.3.x pathfinder as far as islands go: two islands, split at x = 5."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def get_island(self, point) -> int:
+        return int(point[0] > 5)
+
+    def snap_point(self, point, island_index: int = -1):
+        self.calls.append((tuple(point), island_index))
+        return point
+
+
+class _Pathfinder02:
+    """habitat-sim 0.2.2's: no islands, ``snap_point(point)`` only."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def snap_point(self, point):
+        self.calls.append((tuple(point),))
+        return point
+
+
+def test_snapping_keeps_to_the_agents_island_where_the_pathfinder_has_islands() -> None:
+    new, old = _Pathfinder03(), _Pathfinder02()
+    p = np.array([7.0, 0.0, -1.0])
+    assert F.island_of(new, p) == 1 and F.island_of(old, p) == -1
+    F.snap_point(new, p, 1)
+    F.snap_point(new, p, -1)
+    F.snap_point(old, p, -1)
+    F.snap_point(old, p, 1)  # an island from elsewhere: 0.2.x snaps onto the whole navmesh
+    assert new.calls == [((7.0, 0.0, -1.0), 1), ((7.0, 0.0, -1.0), -1)]
+    assert old.calls == [((7.0, 0.0, -1.0),), ((7.0, 0.0, -1.0),)]
+
+
 def test_depth_holes_become_out_of_range() -> None:
     d = F.clean_depth(np.array([[0.0, 1.5], [np.nan, 12.0]], dtype=np.float32)[..., None], 10.0)
     assert d.dtype == np.float32 and d.tolist() == [[10.0, 1.5], [10.0, 10.0]]

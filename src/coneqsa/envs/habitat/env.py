@@ -28,7 +28,9 @@ from coneqsa.envs.habitat.frames import (
     habitat_quaternion,
     heading_of,
     instance_table,
+    island_of,
     semantic_to_instance,
+    snap_point,
     step_budget,
     to_habitat,
 )
@@ -110,13 +112,13 @@ class HabitatEnv:
                                                             f"{files.floor} not in [0, {len(floors)})")])
         self._floor_y = floors[files.floor]
         self._table, self.objects = self._semantic_objects()
-        start = np.asarray(_snap(pf, to_habitat(init_pose.x, init_pose.y, self._floor_y), -1), dtype=np.float64)
+        start = np.asarray(snap_point(pf, to_habitat(init_pose.x, init_pose.y, self._floor_y), -1), dtype=np.float64)
         off = math.hypot(start[0] - init_pose.x, start[2] + init_pose.y) if np.all(np.isfinite(start)) else math.inf
         if off > _START_TOLERANCE_M:
             raise NavigationError(f"init_pose (x={init_pose.x:.3f}, y={init_pose.y:.3f}) of scene "
                                   f"{files.scene_id!r} is not on the navmesh of floor {files.floor}")
         start[0], start[2] = init_pose.x, -init_pose.y
-        self._island = int(pf.get_island(start)) if hasattr(pf, "get_island") else -1
+        self._island = island_of(pf, start)
         self._steps = 0
         self._place(start, Pose(float(init_pose.x), float(init_pose.y), float(init_pose.yaw)))
         return self._observe()
@@ -125,7 +127,7 @@ class HabitatEnv:
         """Walk the navmesh shortest path towards ``target`` (snapped to the agent's island), at most ``max_step_m``."""
         sim, pose, here = self._require()
         pf = sim.pathfinder
-        goal = np.asarray(_snap(pf, to_habitat(target.x, target.y, self._floor_y), self._island),
+        goal = np.asarray(snap_point(pf, to_habitat(target.x, target.y, self._floor_y), self._island),
                           dtype=np.float64)
         points = np.array([here])
         if np.all(np.isfinite(goal)):
@@ -267,14 +269,6 @@ class HabitatEnv:
             instance = np.full(depth.shape, NO_INSTANCE, dtype=np.int32)
         return Observation(step=self._steps, pose=pose, depth=depth, instance=instance,
                            intrinsics=self.intrinsics, rgb=rgb)
-
-
-def _snap(pathfinder: Any, point: np.ndarray, island: int) -> Any:
-    """``snap_point`` onto ``island`` (habitat-sim 0.3.x), or onto the whole navmesh where the pathfinder
-    has no islands (0.2.x, whose ``snap_point`` takes the point alone)."""
-    if island >= 0 and hasattr(pathfinder, "get_island"):
-        return pathfinder.snap_point(point, island)
-    return pathfinder.snap_point(point)
 
 
 def _np_quaternion(w: float, x: float, y: float, z: float) -> Any:

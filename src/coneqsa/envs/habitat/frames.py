@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -25,8 +26,10 @@ __all__ = [
     "habitat_quaternion",
     "heading_of",
     "instance_table",
+    "island_of",
     "pose_from_habitat",
     "semantic_to_instance",
+    "snap_point",
     "step_budget",
     "to_habitat",
     "yaw_from_habitat",
@@ -156,3 +159,17 @@ def clean_depth(depth: np.ndarray, max_depth_m: float) -> np.ndarray:
         d = d[..., 0]
     bad = ~np.isfinite(d) | (d <= 0.0) | (d > max_depth_m)
     return np.where(bad, np.float32(max_depth_m), d).astype(np.float32)
+
+
+def island_of(pathfinder: Any, point: np.ndarray) -> int:
+    """The navmesh island of ``point`` (habitat-sim 0.3.x), or -1, the whole navmesh, where the pathfinder
+    has no islands (0.2.x)."""
+    return int(pathfinder.get_island(point)) if hasattr(pathfinder, "get_island") else -1
+
+
+def snap_point(pathfinder: Any, point: np.ndarray, island: int) -> Any:
+    """``point`` snapped onto ``island`` (habitat-sim 0.3.x), or onto the whole navmesh where the
+    pathfinder has no islands (0.2.x, whose ``snap_point`` takes the point alone) or ``island`` is -1."""
+    if island >= 0 and hasattr(pathfinder, "get_island"):
+        return pathfinder.snap_point(point, island)
+    return pathfinder.snap_point(point)
