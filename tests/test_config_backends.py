@@ -176,14 +176,21 @@ def test_builtin_environment_takes_the_configured_camera() -> None:
     assert (kit.env.intrinsics.width, kit.env.intrinsics.height) == (96, 64)
 
 
-def test_habitat_runs_hm3d_references_and_refuses_builtin_scenes() -> None:
+def test_habitat_runs_hm3d_references_and_exports_builtin_scenes() -> None:
+    """Issue 20: a built-in scene goes to the Habitat environment as its spec (which it exports for
+    habitat-sim); an HM3D reference goes as it is, except to the simulated annotator, which needs a spec."""
+    import dataclasses
+
+    from coneqsa.config.models import AnnotatorSettings
     from coneqsa.dataset.schema import HabitatScene
 
     kit = Toolkit()
     kit.env = object()  # any environment but the built-in one (habitat_sim is not needed to resolve scenes)
     sc = generate_dataset("test", n_scenes=1, seed=3).scenarios[0]
-    with pytest.raises(ConEQsAError, match="HM3D"):
-        kit.scene_of(sc)
+    assert kit.scene_of(sc) == sc.scene
     ref = HabitatScene(hm3d="00853-5cdEh9F2hJL", floor=1)
+    with pytest.raises(ConEQsAError, match="simulated annotator"):
+        kit.scene_of(sc.model_copy(update={"scene": ref}))
+    kit.stack = dataclasses.replace(kit.stack, config=ConeqsaConfig(annotator=AnnotatorSettings(kind="yolo")))
     assert kit.scene_of(sc.model_copy(update={"scene": ref})) == ref
     assert isinstance(episode_seed(ref, 0), int)  # seeded from the reference's content, as a spec is

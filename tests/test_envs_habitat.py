@@ -249,3 +249,22 @@ def test_check_environment_and_a_walk_in_a_generated_room(tmp_path: Path) -> Non
         assert math.hypot(obs.pose.x - 5.0, obs.pose.y - 3.0) < 0.3 and obs.pose.yaw == pytest.approx(0.5)
     finally:
         env.close()
+
+
+def test_env_option_names_the_world_and_refuses_habitat_where_it_is_missing() -> None:
+    from coneqsa.bench.checks import ArgumentError
+    from coneqsa.cli.options import EnvKind, with_environment
+    from coneqsa.config.models import ConeqsaConfig, EnvironmentSettings
+
+    assert with_environment(None, None) is None and with_environment(None, EnvKind.builtin) is None
+    hm3d = ConeqsaConfig(environment=EnvironmentSettings(kind="habitat"))
+    with pytest.raises(ArgumentError, match="drop one"):
+        with_environment(hm3d, EnvKind.builtin)
+    if HAVE_HABITAT:
+        cfg = with_environment(None, EnvKind.habitat)
+        assert cfg.environment.kind == "habitat" and cfg.environment.tilt_deg == 0.0
+        assert (cfg.environment.width, cfg.environment.height) == (160, 120)
+    else:
+        with pytest.raises(ArgumentError, match="habitat_sim.*real_sim.sh") as info:
+            with_environment(None, EnvKind.habitat)
+        assert "\n" not in str(info.value)

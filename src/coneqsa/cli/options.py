@@ -101,7 +101,7 @@ def with_environment(config, env: EnvKind | None):
 
     base = config if config is not None else ConeqsaConfig()
     if base.environment.kind == env.value:
-        return config if config is not None else base
+        return config
     if config is not None and base.environment.kind != "builtin":
         raise ArgumentError(f"--env {env.value}: --config's environment is {base.environment.kind!r}; drop one")
     if env is EnvKind.builtin:
