@@ -265,6 +265,6 @@ def test_env_option_names_the_world_and_refuses_habitat_where_it_is_missing() ->
         assert cfg.environment.kind == "habitat" and cfg.environment.tilt_deg == 0.0
         assert (cfg.environment.width, cfg.environment.height) == (160, 120)
     else:
-        with pytest.raises(ArgumentError, match="habitat_sim.*real_sim.sh") as info:
+        with pytest.raises(ArgumentError, match=r"habitat_sim.*real_sim\.sh") as info:
             with_environment(None, EnvKind.habitat)
         assert "\n" not in str(info.value)

@@ -55,7 +55,8 @@ in_root() {  # in_root CMD...: a command in the root (caller must have mounted i
     chroot "$CHROOT" /usr/bin/env -i HOME=/root PATH=/opt/hsim/bin:/usr/local/bin:/usr/bin:/bin LANG=C.UTF-8 \
         DEBIAN_FRONTEND=noninteractive PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_CERT=/etc/coneqsa-host-ca.crt \
         PIP_DEFAULT_TIMEOUT="${PIP_DEFAULT_TIMEOUT:-180}" HSIM_DISABLE_CUDA_DEVICE=1 MPLBACKEND=Agg \
-        PYTHONDONTWRITEBYTECODE=1 NUMBA_CACHE_DIR=/var/cache/coneqsa-numba "$@"
+        PYTHONDONTWRITEBYTECODE=1 NUMBA_CACHE_DIR=/var/cache/coneqsa-numba HABITAT_SIM_LOG=quiet MAGNUM_LOG=quiet \
+        GLOG_minloglevel=2 "$@"
 }
 
 mount_root() {  # only ever called inside the private mount namespace

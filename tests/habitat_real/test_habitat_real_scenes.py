@@ -48,8 +48,8 @@ def test_the_exported_house_stands_where_the_spec_says(habitat: HabitatEnv) -> N
     grid_area = NavGrid.from_scene(spec, robot_radius=habitat.settings.agent_radius_m).navigable_area_m2
     assert 0.6 * floor_area < habitat.navigable_area_m2 < floor_area
     assert habitat.navigable_area_m2 == pytest.approx(grid_area, rel=0.1)
-    lo, hi = habitat._sim.pathfinder.get_bounds()
-    assert float(hi[1]) - float(lo[1]) < 0.3  # one level: Habitat's y is up, all of it at the floor
+    heights = np.array([v[1] for v in habitat._sim.pathfinder.build_navmesh_vertices()])
+    assert heights.max() - heights.min() < 0.3  # one level: Habitat's y is up, every vertex near the floor
 
 
 @pytest.mark.parametrize("view", VIEWS, ids=["hall", "kitchen-door", "living", "stove", "bedroom"])

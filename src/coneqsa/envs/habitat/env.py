@@ -88,6 +88,7 @@ class HabitatEnv:
         self._steps = 0
         self._table = np.full(1, NO_INSTANCE, dtype=np.int32)
         self._solids: SceneSolids | None = None
+        self._body_y: float | None = None
         self.objects: tuple[HabitatObject, ...] = ()
 
     # ------------------------------------------------------------------------------ protocol
@@ -111,6 +112,10 @@ class HabitatEnv:
             raise ValidationError("no such floor", [Problem("HabitatEnv.reset", "scene.floor",
                                                             f"{files.floor} not in [0, {len(floors)})")])
         self._floor_y = floors[files.floor]
+        # Recast's navmesh floats a few centimetres above the floor it was built on. An exported scene's floor
+        # is at z = 0, and the body stands there so that the camera is camera_height_m above it; HM3D's true
+        # floor is not known, and the body stands on the navmesh.
+        self._body_y = 0.0 if self._solids is not None else None
         self._table, self.objects = self._semantic_objects()
         start = np.asarray(snap_point(pf, to_habitat(init_pose.x, init_pose.y, self._floor_y), -1), dtype=np.float64)
         off = math.hypot(start[0] - init_pose.x, start[2] + init_pose.y) if np.all(np.isfinite(start)) else math.inf
@@ -250,7 +255,10 @@ class HabitatEnv:
     def _place(self, position: np.ndarray, pose: Pose) -> None:
         agent = self._sim.get_agent(0)
         state = self._hs.agent.AgentState()
-        state.position = np.asarray(position, dtype=np.float32)
+        body = np.asarray(position, dtype=np.float32).copy()
+        if self._body_y is not None:
+            body[1] = self._body_y
+        state.position = body
         w, x, y, z = habitat_quaternion(pose.yaw)
         state.rotation = _np_quaternion(w, x, y, z)
         agent.set_state(state, reset_sensors=True)

@@ -7,8 +7,8 @@ One scene gives three files beside each other:
 * ``<id>.glb``: what the camera renders: floors, walls with their doors cut out, ceilings and one box
   per object (nodes ``object_<index>_<id>``), coloured like the built-in false-colour view;
 * ``<id>.nav.glb``: what the agent collides with, for the navmesh only: the floors, the walls, every object
-  that blocks the built-in navigation grid raised to the ceiling, under one downward-facing ceiling, so
-  that no table top or roof becomes walkable;
+  that blocks the built-in navigation grid raised to the ceiling (walls and blockers without their top
+  faces), under one downward-facing ceiling, so that no table top or roof becomes walkable;
 * ``<id>.scene.json``: the scene spec, which the environment uses to say which object a depth pixel hit.
 
 ``<id>.navmesh`` is computed by habitat-sim from ``<id>.nav.glb`` (``navmesh.build_navmesh``), where the
@@ -156,16 +156,24 @@ def _render_scene(trimesh: Any, spec: SceneSpec) -> Any:
 def _nav_scene(trimesh: Any, spec: SceneSpec) -> Any:
     scene = trimesh.Scene()
     _floors(trimesh, spec, scene)
-    _walls(trimesh, spec, scene)
     h = spec.wall_height
+    for k, wall in enumerate(wall_boxes(spec)):
+        _add(scene, f"wall_{k}", _open_top(trimesh, _box(trimesh, _solid(wall), _WALL_RGB)))
     for obj, box in zip(spec.objects, object_boxes(spec), strict=True):
         if blocks_navigation(obj.elevation, obj.height):
             _add(scene, f"blocker_{box.instance}_{obj.id}",
-                 _box(trimesh, (box.x0, box.y0, box.x1, box.y1, 0.0, h), _WALL_RGB))
+                 _open_top(trimesh, _box(trimesh, (box.x0, box.y0, box.x1, box.y1, 0.0, h), _WALL_RGB)))
     x0, y0, x1, y1 = spec.bounds
     pad = spec.wall_thickness
     _add(scene, "ceiling", _down_facing_quad(trimesh, (x0 - pad, y0 - pad, x1 + pad, y1 + pad), h))
     return scene
+
+
+def _open_top(trimesh: Any, mesh: Any) -> Any:
+    """``mesh`` without its upward faces: Recast makes a solid's top walkable only through an upward face, and
+    a top at the ceiling would otherwise be a walkable roof."""
+    keep = mesh.face_normals[:, 2] < 0.5
+    return trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces[keep], process=False)
 
 
 def _down_facing_quad(trimesh: Any, rect: tuple[float, float, float, float], z: float) -> Any:

@@ -30,8 +30,11 @@ def build_navmesh(hs: Any, scene: ExportedScene, agent_radius_m: float, agent_he
     backend = hs.SimulatorConfiguration()
     backend.scene_id = str(scene.nav_glb)
     backend.enable_physics = False
+    backend.create_renderer = True  # habitat-sim keeps the scene's geometry only with a renderer
     agent = hs.agent.AgentConfiguration()
-    agent.sensor_specifications = []
+    tiny = hs.CameraSensorSpec()  # 0.2.2 starts no renderer for an agent without a sensor
+    tiny.uuid, tiny.sensor_type, tiny.resolution = "depth", hs.SensorType.DEPTH, [8, 8]
+    agent.sensor_specifications = [tiny]
     sim = hs.Simulator(hs.Configuration(backend, [agent]))
     try:
         pf = sim.pathfinder
