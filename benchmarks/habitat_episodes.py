@@ -3,9 +3,10 @@
 Needs habitat_sim: ``scripts/habitat/real_sim.sh run python benchmarks/habitat_episodes.py --out runs/hab``.
 It writes the first ``--scenes`` scenarios of the generated test split to ``OUT/dataset.json``, runs
 ``coneqsa bench --env builtin`` and ``coneqsa bench --env habitat`` on it with ``--methods`` (the built-in
-camera in both), prints each method's summary on both and the difference, the steps and seconds per
-episode, how many questions got the same answer, and draws one episode on each (``coneqsa show``) into
-``OUT/figures/``. The questions' ``max_steps`` are the built-in scene's budget in both runs.
+camera in both), prints each method's summary on both and the difference, the steps and the median
+seconds per episode (the first episodes of a fresh process include numba compiling its kernels), how
+many questions got the same answer, and draws one episode on each (``coneqsa show``) into ``OUT/figures/``,
+and both in one picture. The questions' ``max_steps`` are the built-in scene's budget in both runs.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from statistics import mean
+from statistics import mean, median
 
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.dataset.io import save_dataset
@@ -59,12 +60,12 @@ def main() -> None:
     answers = {env: _answers(args.out / env) for env in walls}
     print(f"{args.scenes} houses of the generated test split, methods {args.methods}; bench wall time: "
           + ", ".join(f"{env} {s:.1f} s" for env, s in walls.items()))
-    print("| method | world | " + " | ".join(METRICS) + " | steps / episode | s / episode |")
+    print("| method | world | " + " | ".join(METRICS) + " | steps / episode | s / episode (median) |")
     print("| --- | --- | " + " | ".join("---:" for _ in METRICS) + " | ---: | ---: |")
     for name in args.methods.split(","):
         for env in walls:
             s, eps = summaries[env][name], list(_episodes(args.out / env, name).values())
-            steps, secs = mean(e["steps"] for e in eps), mean(e["wall_s"] for e in eps)
+            steps, secs = mean(e["steps"] for e in eps), median(e["wall_s"] for e in eps)
             cells = " | ".join(f"{s[m]:.3f}" for m in METRICS)
             print(f"| {name} | {env} | {cells} | {steps:.1f} | {secs:.2f} |")
         diff = {m: summaries["habitat"][name][m] - summaries["builtin"][name][m] for m in METRICS}
@@ -80,12 +81,29 @@ def main() -> None:
     figures.mkdir(exist_ok=True)
     first = ds.scenarios[0].id
     method = args.methods.split(",")[0]
+    pngs = []
     for env in walls:
-        png = figures / f"{first}-{method}-{env}.png"
+        pngs.append(figures / f"{first}-{method}-{env}.png")
         subprocess.run([sys.executable, "-m", "coneqsa.cli", "-q", "show",
                         str(args.out / env / "logs" / method / f"{first}.jsonl"), "--dataset", str(data),
-                        "--out", str(png)], check=True)
-        print(f"figure: {png}")
+                        "--out", str(pngs[-1])], check=True)
+    both = figures / f"{first}-{method}-builtin-over-habitat.png"
+    _stack(pngs, both)
+    print(f"figures: {', '.join(str(p) for p in pngs)}; both, built-in above Habitat: {both}")
+
+
+def _stack(pngs: list[Path], out: Path) -> None:
+    """The figures one above the other, in one PNG."""
+    from PIL import Image
+
+    images = [Image.open(p).convert("RGB") for p in pngs]
+    width = max(i.width for i in images)
+    canvas = Image.new("RGB", (width, sum(i.height for i in images)), "white")
+    y = 0
+    for image in images:
+        canvas.paste(image, (0, y))
+        y += image.height
+    canvas.save(out, optimize=True)
 
 
 if __name__ == "__main__":

@@ -268,3 +268,20 @@ def test_env_option_names_the_world_and_refuses_habitat_where_it_is_missing() ->
         with pytest.raises(ArgumentError, match=r"habitat_sim.*real_sim\.sh") as info:
             with_environment(None, EnvKind.habitat)
         assert "\n" not in str(info.value)
+
+
+def test_labels_from_depth_give_back_the_builtin_instance_image() -> None:
+    """The Habitat environment labels an exported scene's pixels from depth alone; fed the built-in ray
+    caster's depth, it must say what the ray caster's own instance image says."""
+    from coneqsa.envs.habitat.visibility import SceneSolids
+    from coneqsa.sim.examples import kitchen_house
+    from coneqsa.sim.household import HouseholdEnv
+
+    spec = kitchen_house()
+    env, solids = HouseholdEnv(), SceneSolids(spec)
+    for pose in (Pose(1.5, 1.0, 0.0), Pose(1.5, 1.0, math.pi / 2), Pose(6.0, 3.0, math.pi / 2), Pose(2.5, 3.5, 2.6)):
+        obs = env.reset(spec, pose)
+        labels = solids.instance_image(obs.depth, obs.intrinsics, pose)
+        assert labels.dtype == np.int32 and labels.shape == obs.instance.shape
+        assert (labels == obs.instance).mean() > 0.99
+        assert set(np.unique(obs.instance).tolist()) <= set(np.unique(labels).tolist())

@@ -3,7 +3,8 @@
 Our exported meshes carry no semantic annotation habitat-sim 0.2.2 can render, so the environment labels a
 pixel from what Habitat measured: the pixel's depth is back-projected to the surface point it hit, and the
 point belongs to the smallest solid (object or wall box) it lies on, within ``tolerance_m``. Floor,
-ceiling and pixels with nothing in range are ``NO_INSTANCE``, as in the built-in ray caster. This is the
+ceiling (any point within the tolerance of it, where it meets the walls too) and pixels with nothing in
+range are ``NO_INSTANCE``, as in the built-in ray caster. This is the
 simulator's side reading its own scene (the agent never sees instance images).
 """
 
@@ -24,16 +25,28 @@ __all__ = ["DEFAULT_TOLERANCE_M", "SceneSolids"]
 DEFAULT_TOLERANCE_M = 0.02
 
 
+#: Side (m) of the floor-plan cells that index the solids: a point is tested against its cell's solids only.
+_CELL_M = 0.5
+
+
 @numba.njit(cache=True)
-def _label(points, valid, boxes, inst, volume, tol, out):
-    n = boxes.shape[0]
+def _label(points, valid, boxes, inst, volume, tol, ceiling, origin_x, origin_y, cell, ncols, nrows, starts, members,
+           out):
     for p in range(points.shape[0]):
         out[p] = NO_INSTANCE
         if not valid[p]:
             continue
         x, y, z = points[p, 0], points[p, 1], points[p, 2]
+        if z >= ceiling - tol:  # the ceiling, also where it meets a wall
+            continue
+        col = int(np.floor((x - origin_x) / cell))
+        row = int(np.floor((y - origin_y) / cell))
+        if col < 0 or row < 0 or col >= ncols or row >= nrows:
+            continue
+        c = row * ncols + col
         best = np.inf
-        for k in range(n):
+        for j in range(starts[c], starts[c + 1]):
+            k = members[j]
             b = boxes[k]
             if (b[0] - tol <= x <= b[2] + tol and b[1] - tol <= y <= b[3] + tol
                     and b[4] - tol <= z <= b[5] + tol and volume[k] < best):
@@ -46,10 +59,24 @@ class SceneSolids:
 
     def __init__(self, spec: SceneSpec, tolerance_m: float = DEFAULT_TOLERANCE_M) -> None:
         self.spec = spec
-        self.tolerance_m = float(tolerance_m)
+        self.tolerance_m = tol = float(tolerance_m)
         self._boxes, self._inst = boxes_array(scene_boxes(spec))
         b = self._boxes
         self._volume = np.ascontiguousarray((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) * (b[:, 5] - b[:, 4]))
+        # A grid of floor-plan cells, each listing the solids that reach into it (with the tolerance).
+        self._origin = (float(b[:, 0].min()) - tol, float(b[:, 1].min()) - tol) if len(b) else (0.0, 0.0)
+        ox, oy = self._origin
+        self._ncols = max(1, int(np.ceil((float(b[:, 2].max()) + tol - ox) / _CELL_M))) if len(b) else 1
+        self._nrows = max(1, int(np.ceil((float(b[:, 3].max()) + tol - oy) / _CELL_M))) if len(b) else 1
+        cells: list[list[int]] = [[] for _ in range(self._ncols * self._nrows)]
+        for k, (x0, y0, x1, y1, _z0, _z1) in enumerate(b):
+            c0, c1 = int((x0 - tol - ox) // _CELL_M), int((x1 + tol - ox) // _CELL_M)
+            r0, r1 = int((y0 - tol - oy) // _CELL_M), int((y1 + tol - oy) // _CELL_M)
+            for r in range(max(r0, 0), min(r1, self._nrows - 1) + 1):
+                for c in range(max(c0, 0), min(c1, self._ncols - 1) + 1):
+                    cells[r * self._ncols + c].append(k)
+        self._starts = np.cumsum([0, *(len(m) for m in cells)]).astype(np.int64)
+        self._members = np.array([k for m in cells for k in m], dtype=np.int64)
 
     def instance_image(self, depth: np.ndarray, intrinsics: CameraIntrinsics, pose: Pose) -> np.ndarray:
         """An int32 HxW instance image (indices into ``spec.objects``, ``WALL_INSTANCE``, ``NO_INSTANCE``)."""
@@ -57,5 +84,7 @@ class SceneSolids:
         points = backproject_image(d, intrinsics, pose).reshape(-1, 3)
         valid = (d < intrinsics.max_depth_m).ravel()
         out = np.empty(points.shape[0], dtype=np.int32)
-        _label(np.ascontiguousarray(points), valid, self._boxes, self._inst, self._volume, self.tolerance_m, out)
+        _label(np.ascontiguousarray(points), valid, self._boxes, self._inst, self._volume, self.tolerance_m,
+               float(self.spec.wall_height), self._origin[0], self._origin[1], _CELL_M, self._ncols, self._nrows,
+               self._starts, self._members, out)
         return out.reshape(d.shape)
