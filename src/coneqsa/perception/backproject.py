@@ -16,7 +16,7 @@ import numpy as np
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.types import Box, CameraIntrinsics, Pose
 
-__all__ = ["backproject", "backproject_box", "backproject_image", "project"]
+__all__ = ["backproject", "backproject_box", "backproject_image", "camera_basis", "project"]
 
 
 def _basis(pose: Pose, intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -28,6 +28,12 @@ def _basis(pose: Pose, intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, 
     right = np.array([s, -c, 0.0])
     up = np.array([-st * c, -st * s, ct])
     return centre, forward, right, up
+
+
+def camera_basis(pose: Pose, intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The camera's centre and its forward, right and up unit axes in the world frame (for kernels that
+    back-project pixel by pixel, as ``backproject`` does)."""
+    return _basis(pose, intr)
 
 
 def backproject(rows: np.ndarray, cols: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from coneqsa.perception.backproject import backproject_image
+from coneqsa.perception.backproject import camera_basis
 from coneqsa.sim.geometry import boxes_array, scene_boxes
 from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import NO_INSTANCE, CameraIntrinsics, Pose
@@ -30,28 +30,45 @@ _CELL_M = 0.5
 
 
 @numba.njit(cache=True)
-def _label(points, valid, boxes, inst, volume, tol, ceiling, origin_x, origin_y, cell, ncols, nrows, starts, members,
-           out):
-    for p in range(points.shape[0]):
-        out[p] = NO_INSTANCE
-        if not valid[p]:
-            continue
-        x, y, z = points[p, 0], points[p, 1], points[p, 2]
-        if z >= ceiling - tol:  # the ceiling, also where it meets a wall
-            continue
-        col = int(np.floor((x - origin_x) / cell))
-        row = int(np.floor((y - origin_y) / cell))
-        if col < 0 or row < 0 or col >= ncols or row >= nrows:
-            continue
-        c = row * ncols + col
-        best = np.inf
-        for j in range(starts[c], starts[c + 1]):
-            k = members[j]
-            b = boxes[k]
-            if (b[0] - tol <= x <= b[2] + tol and b[1] - tol <= y <= b[3] + tol
-                    and b[4] - tol <= z <= b[5] + tol and volume[k] < best):
-                best = volume[k]
-                out[p] = inst[k]
+def _label(depth, max_depth, fx, fy, cx, cy, basis, boxes, inst, volume, tol, ceiling, origin_x, origin_y, cell,
+           ncols, nrows, starts, members, out):
+    height, width = depth.shape
+    for r in range(height):
+        yu = (cy - (r + 0.5)) / fy
+        for q in range(width):
+            out[r, q] = NO_INSTANCE
+            d = depth[r, q]
+            if d >= max_depth:
+                continue
+            xr = (q + 0.5 - cx) / fx
+            # the surface point the pixel saw, as perception.backproject computes it
+            x = basis[0, 0] + d * (basis[1, 0] + xr * basis[2, 0] + yu * basis[3, 0])
+            y = basis[0, 1] + d * (basis[1, 1] + xr * basis[2, 1] + yu * basis[3, 1])
+            z = basis[0, 2] + d * (basis[1, 2] + xr * basis[2, 2] + yu * basis[3, 2])
+            out[r, q] = _solid_at(x, y, z, boxes, inst, volume, tol, ceiling, origin_x, origin_y, cell, ncols,
+                                  nrows, starts, members)
+
+
+@numba.njit(cache=True)
+def _solid_at(x, y, z, boxes, inst, volume, tol, ceiling, origin_x, origin_y, cell, ncols, nrows, starts, members):
+    """The instance of the smallest solid the point (x, y, z) lies on, else NO_INSTANCE."""
+    found = NO_INSTANCE
+    if z >= ceiling - tol:  # the ceiling, also where it meets a wall
+        return found
+    col = int(np.floor((x - origin_x) / cell))
+    row = int(np.floor((y - origin_y) / cell))
+    if col < 0 or row < 0 or col >= ncols or row >= nrows:
+        return found
+    c = row * ncols + col
+    best = np.inf
+    for j in range(starts[c], starts[c + 1]):
+        k = members[j]
+        b = boxes[k]
+        if (b[0] - tol <= x <= b[2] + tol and b[1] - tol <= y <= b[3] + tol
+                and b[4] - tol <= z <= b[5] + tol and volume[k] < best):
+            best = volume[k]
+            found = inst[k]
+    return found
 
 
 class SceneSolids:
@@ -80,11 +97,11 @@ class SceneSolids:
 
     def instance_image(self, depth: np.ndarray, intrinsics: CameraIntrinsics, pose: Pose) -> np.ndarray:
         """An int32 HxW instance image (indices into ``spec.objects``, ``WALL_INSTANCE``, ``NO_INSTANCE``)."""
-        d = np.asarray(depth, dtype=np.float64)
-        points = backproject_image(d, intrinsics, pose).reshape(-1, 3)
-        valid = (d < intrinsics.max_depth_m).ravel()
-        out = np.empty(points.shape[0], dtype=np.int32)
-        _label(np.ascontiguousarray(points), valid, self._boxes, self._inst, self._volume, self.tolerance_m,
-               float(self.spec.wall_height), self._origin[0], self._origin[1], _CELL_M, self._ncols, self._nrows,
-               self._starts, self._members, out)
-        return out.reshape(d.shape)
+        d = np.ascontiguousarray(depth, dtype=np.float64)
+        k = intrinsics
+        basis = np.ascontiguousarray(np.stack(camera_basis(pose, k)))
+        out = np.empty(d.shape, dtype=np.int32)
+        _label(d, float(k.max_depth_m), k.fx, k.fy, k.cx, k.cy, basis, self._boxes, self._inst, self._volume,
+               self.tolerance_m, float(self.spec.wall_height), self._origin[0], self._origin[1], _CELL_M,
+               self._ncols, self._nrows, self._starts, self._members, out)
+        return out
