@@ -24,6 +24,8 @@ WHEEL="habitat-sim-uv-wheels-experimental==0.2.2a2"
 SUITE="trixie"
 APT_RUNTIME="python3 python3-venv ca-certificates libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libopengl0 libglvnd0"
 APT_BUILD="cmake ninja-build clang python3-dev libgl-dev libegl-dev libopengl-dev libglx-dev"
+# How magnum is compiled (part of the digest); CONEQSA_MAGNUM_CMAKE_FLAGS overrides it, for experiments.
+MAGNUM_FLAGS="${CONEQSA_MAGNUM_CMAKE_FLAGS:--DCMAKE_BUILD_TYPE=Release}"
 # What `test` runs: the tests that need habitat-sim, and the adapter's others (they run there too).
 REAL_TESTS="tests/habitat_real tests/test_envs_habitat.py tests/test_envs_habitat_export.py"
 CACHE="${CONEQSA_HABITAT_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/coneqsa/habitat}"
@@ -35,7 +37,7 @@ stamp() { echo "[habitat $(( $(date +%s) - t0 ))s] $*"; }
 # The digest of everything the base root is made of: the phases' code and inputs (not the project's Python
 # dependencies: see ensure_deps). Editing the rest of this script keeps the cached root.
 base_digest() {
-    { echo "$WHEEL $SUITE $APT_RUNTIME $APT_BUILD"; declare -f phase_debootstrap phase_apt phase_wheel phase_magnum
+    { echo "$WHEEL $SUITE $APT_RUNTIME $APT_BUILD $MAGNUM_FLAGS"; declare -f phase_debootstrap phase_apt phase_wheel phase_magnum
       cat "$CMAKE_SUPER" "$HERE/numpy2_array_api_fill.py" "$HERE/coneqsa_numpy2_fill.pth"
       sha256sum "$SRC_TARBALL" | cut -d' ' -f1; } | sha256sum | cut -c1-16
 }
@@ -110,7 +112,7 @@ phase_magnum() {
         "$src/magnum-bindings/src/Magnum/CMakeLists.txt"
     # clang, as the wheel was built with: pybind11 shares types between modules only within one compiler's ABI tag
     in_root /bin/sh -c "cd /root/magnum-src && CC=clang CXX=clang++ cmake -S . -B build -G Ninja \
-        -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_POLICY_VERSION_MINIMUM=3.5 -Wno-dev \
+        $MAGNUM_FLAGS -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_POLICY_VERSION_MINIMUM=3.5 -Wno-dev \
         >cmake.log 2>&1 && ninja -C build -j$(nproc) magnum corrade >ninja.log 2>&1 \
         || { tail -30 cmake.log ninja.log; exit 1; }"
     py="$src/build/magnum-bindings/src/python"
