@@ -45,6 +45,20 @@ def _answers(out: Path) -> dict[tuple[str, str, str], tuple[str, str]]:
             for r in (line.split(",") for line in rows[1:])}
 
 
+def _steps(log: Path) -> list[tuple[list[float], list[float]]]:
+    """(pose, target) of every step of an episode log."""
+    rows = (json.loads(line) for line in log.read_text().splitlines())
+    return [(r["pose"], r["target"]) for r in rows if r["type"] == "step_taken"]
+
+
+def _first_difference(a: list, b: list, tol: float = 0.05) -> int | None:
+    """The first step (1-based) whose pose or target differs by more than ``tol`` m between two runs."""
+    for k, ((pa, ta), (pb, tb)) in enumerate(zip(a, b, strict=False), start=1):
+        if max(abs(pa[0] - pb[0]), abs(pa[1] - pb[1]), abs(ta[0] - tb[0]), abs(ta[1] - tb[1])) > tol:
+            return k
+    return None if len(a) == len(b) else min(len(a), len(b)) + 1
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3)
@@ -77,6 +91,11 @@ def main() -> None:
         b, h = _episodes(args.out / "builtin", name), _episodes(args.out / "habitat", name)
         print(f"{name}: steps per scenario, builtin / habitat: "
               + ", ".join(f"{sid} {b[sid]['steps']}/{h[sid]['steps']}" for sid in sorted(b)))
+        firsts = {sid: (_first_difference(_steps(args.out / "builtin" / "logs" / name / f"{sid}.jsonl"),
+                                          _steps(args.out / "habitat" / "logs" / name / f"{sid}.jsonl")))
+                  for sid in sorted(b)}
+        print(f"{name}: first step whose pose or target differs by over 5 cm: "
+              + ", ".join(f"{sid} {k}" for sid, k in firsts.items()))
     figures = args.out / "figures"
     figures.mkdir(exist_ok=True)
     first = ds.scenarios[0].id
