@@ -51,12 +51,14 @@ def _steps(log: Path) -> list[tuple[list[float], list[float]]]:
     return [(r["pose"], r["target"]) for r in rows if r["type"] == "step_taken"]
 
 
-def _first_difference(a: list, b: list, tol: float = 0.05) -> int | None:
-    """The first step (1-based) whose pose or target differs by more than ``tol`` m between two runs."""
+def _first_difference(a: list, b: list, tol: float = 0.05) -> str:
+    """The first step (1-based) whose pose or target differs by more than ``tol`` m between two runs, and
+    whether the agent had chosen the same target there (then the motion differed, not the decision)."""
     for k, ((pa, ta), (pb, tb)) in enumerate(zip(a, b, strict=False), start=1):
-        if max(abs(pa[0] - pb[0]), abs(pa[1] - pb[1]), abs(ta[0] - tb[0]), abs(ta[1] - tb[1])) > tol:
-            return k
-    return None if len(a) == len(b) else min(len(a), len(b)) + 1
+        target = max(abs(ta[0] - tb[0]), abs(ta[1] - tb[1])) <= tol
+        if not target or max(abs(pa[0] - pb[0]), abs(pa[1] - pb[1])) > tol:
+            return f"{k} ({'same target' if target else 'another target'})"
+    return "none" if len(a) == len(b) else f"{min(len(a), len(b)) + 1} (one run ended)"
 
 
 def main() -> None:
