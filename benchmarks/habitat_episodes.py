@@ -109,20 +109,22 @@ def main() -> None:
                         str(args.out / env / "logs" / method / f"{first}.jsonl"), "--dataset", str(data),
                         "--out", str(pngs[-1])], check=True)
     both = figures / f"{first}-{method}-builtin-over-habitat.png"
-    _stack(pngs, both)
+    _stack(pngs, both, [f"{env}: coneqsa bench --env {env}" for env in walls])
     print(f"figures: {', '.join(str(p) for p in pngs)}; both, built-in above Habitat: {both}")
 
 
-def _stack(pngs: list[Path], out: Path) -> None:
-    """The figures one above the other, in one PNG."""
-    from PIL import Image
+def _stack(pngs: list[Path], out: Path, labels: list[str]) -> None:
+    """The figures one above the other, in one PNG, each labelled at its top left."""
+    from PIL import Image, ImageDraw, ImageFont
 
     images = [Image.open(p).convert("RGB") for p in pngs]
     width = max(i.width for i in images)
     canvas = Image.new("RGB", (width, sum(i.height for i in images)), "white")
+    draw, font = ImageDraw.Draw(canvas), ImageFont.load_default(size=28)
     y = 0
-    for image in images:
+    for image, label in zip(images, labels, strict=True):
         canvas.paste(image, (0, y))
+        draw.text((20, y + 12), label, fill="black", font=font)
         y += image.height
     canvas.save(out, optimize=True)
 
