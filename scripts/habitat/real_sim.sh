@@ -137,12 +137,14 @@ run_phase() {  # run_phase NAME: run phase_NAME once; a marker in the root makes
     stamp "$name: $(( $(date +%s) - start ))s"
 }
 
+deps_wanted() { project_requirements | sha256sum | cut -c1-16; }
+deps_current() { [ "$(deps_wanted)" = "$(cat "$ROOT/opt/hsim/.coneqsa-deps" 2>/dev/null || true)" ]; }
+
 # The project's dependencies, in the root's venv; redone only when pyproject.toml's lists change.
 ensure_deps() {
-    local want have
-    want=$(project_requirements | sha256sum | cut -c1-16)
-    have=$(cat "$CHROOT/opt/hsim/.coneqsa-deps" 2>/dev/null || true)
-    if [ "$want" = "$have" ]; then stamp "project dependencies: up to date"; return; fi
+    local want
+    want=$(deps_wanted)
+    if deps_current; then stamp "project dependencies: up to date"; return; fi
     local start; start=$(date +%s)
     stamp "project dependencies ..."
     project_requirements >"$CHROOT/opt/hsim/coneqsa-requirements.txt"
@@ -154,6 +156,9 @@ ensure_deps() {
 
 inside_namespace() {  # the body of each command, in a private mount namespace
     local cmd="$1"; shift
+    if [ ! -d "$ROOT" ] || ! deps_current; then
+        flock 9 || die "could not lock $CACHE/.lock"  # building or installing: alone
+    fi
     if [ ! -d "$ROOT" ]; then
         [ "$cmd" = build ] || [ "$cmd" = test ] || die "no root at $ROOT: run '$SELF build' first"
         mkdir -p "$BUILD"
@@ -177,7 +182,7 @@ inside_namespace() {  # the body of each command, in a private mount namespace
         test)
             stamp "real habitat-sim tests ..."
             cd / && in_root /usr/bin/env PYTHONPATH=/repo/src CONEQSA_REQUIRE_HABITAT=1 REAL_TESTS="$REAL_TESTS" /bin/sh -c 'cd /repo && exec \
-                python -m pytest -p no:cacheprovider -rs --full "$@" $REAL_TESTS' sh "$@"
+                python -m pytest -p no:cacheprovider -vv -rs --full "$@" $REAL_TESTS' sh "$@"
             stamp "real habitat-sim tests: done" ;;
     esac
 }
@@ -193,11 +198,11 @@ main() {
     fi
     mkdir -p "$CACHE"
     exec 9>"$CACHE/.lock"
-    flock 9 || die "could not lock $CACHE/.lock"  # one build at a time; commands share the root afterwards
+    flock -s 9 || die "could not lock $CACHE/.lock"  # commands share a complete root; a build holds it alone
     inside_namespace "$cmd" "$@"
 }
 
 ROOT="$CACHE/root-$(base_digest)"
 BUILD="$ROOT.partial"
 CHROOT="$ROOT"
-main "$@"
+main "$@"; exit  # on one line: bash reads a script as it runs it, and this file may change meanwhile
