@@ -4,8 +4,10 @@ map is built from Habitat's depth, the simulated annotator labels what Habitat's
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -51,9 +53,8 @@ def _habitat_config() -> ConeqsaConfig:
 def kit(tmp_path_factory: pytest.TempPathFactory):
     toolkit = Toolkit(_habitat_config())
     assert isinstance(toolkit.env, HabitatEnv)
-    toolkit.env.settings = type(toolkit.env.settings)(**{  # exports into this test's folder, not the user's cache
-        **{f: getattr(toolkit.env.settings, f) for f in toolkit.env.settings.__dataclass_fields__},
-        "export_dir": tmp_path_factory.mktemp("scenes")})
+    # exports into this test's folder, not the user's cache
+    toolkit.env.settings = dataclasses.replace(toolkit.env.settings, export_dir=tmp_path_factory.mktemp("scenes"))
     yield toolkit
     toolkit.env.close()
 
@@ -88,6 +89,4 @@ def test_bench_env_habitat_writes_the_summary_of_both_methods(tmp_path: Path) ->
 
 
 def _environ() -> dict[str, str]:
-    import os
-
     return dict(os.environ)

@@ -176,14 +176,8 @@ class HabitatEnv:
     def _scene_files(self, scene: SceneSpec | HabitatScene | str | Path) -> tuple[SceneFiles, ExportedScene | None]:
         """The files to load, and the exported scene they come from (None for HM3D and foreign meshes)."""
         s = self.settings
-        if isinstance(scene, SceneSpec):
-            exported: ExportedScene | None = export_scene(scene, s.scenes_cache)
-            assert exported is not None
-            glb: HabitatScene | str | Path = exported.glb
-        else:
-            glb = scene
-            exported = None
-        files = resolve_scene(glb, s.scene_dir, s.scene_dataset_config)
+        exported = export_scene(scene, s.scenes_cache) if isinstance(scene, SceneSpec) else None
+        files = resolve_scene(exported.glb if exported is not None else scene, s.scene_dir, s.scene_dataset_config)
         if isinstance(scene, HabitatScene) or files.glb.name.endswith(".basis.glb"):
             return files, None  # HM3D: its dataset config gives the frame
         check_glb_frame(files.glb)
