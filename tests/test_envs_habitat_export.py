@@ -80,3 +80,21 @@ def test_a_file_that_declares_another_frame_is_refused(tmp_path: Path) -> None:
     with pytest.raises(SceneFrameError) as info:
         check_glb_frame(bad)
     assert "'+y'" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_export_habitat_writes_the_scenes_of_a_spec_a_dataset_or_a_seed(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from coneqsa.cli import app
+    from coneqsa.sim.spec import write_scene
+
+    write_scene(kitchen_house(), tmp_path / "kitchen.json")
+    r = CliRunner().invoke(app, ["export-habitat", "--spec", str(tmp_path / "kitchen.json"), "--seed", "3",
+                                 "--out", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    glbs = sorted(p.name for p in (tmp_path / "out").glob("*/*.glb"))
+    assert glbs == ["house-3.glb", "house-3.nav.glb", "kitchen-house.glb", "kitchen-house.nav.glb"]
+    for glb in (tmp_path / "out").glob("*/*.glb"):
+        check_glb_frame(glb)
+    r = CliRunner().invoke(app, ["export-habitat", "--out", str(tmp_path / "out")])
+    assert r.exit_code != 0 and "--spec, --dataset or --seed" in str(r.exception)

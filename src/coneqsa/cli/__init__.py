@@ -1,8 +1,8 @@
 """The ``coneqsa`` command line: generate and validate CAEQs data, draw scenes, run and score methods.
 
 This module holds the app, its global options and ``main``; each group of commands lives in a module of
-its own (``dataset``, ``importers``, ``parse``, ``bench``, ``compare``, ``figures``) as plain functions registered
-here in the order ``coneqsa --help`` lists them. Heavy imports happen inside each command so that
+its own (``dataset``, ``importers``, ``habitat``, ``parse``, ``bench``, ``compare``, ``figures``) as plain
+functions registered here in the order ``coneqsa --help`` lists them. Heavy imports happen inside each command so that
 ``coneqsa --help`` stays instant. Paths and options are checked before any work starts, and every error
 of our own or of the option parser prints as one line naming the option and what to do (``--debug``
 shows the traceback); bad datasets list every problem.
@@ -15,7 +15,7 @@ from typing import Annotated
 
 import typer
 
-from coneqsa.cli import bench, compare, dataset, figures, importers, parse
+from coneqsa.cli import bench, compare, dataset, figures, habitat, importers, parse
 from coneqsa.cli import methods as _methods_cli
 from coneqsa.cli.console import STATE as _state
 from coneqsa.cli.console import err as _err
@@ -58,7 +58,7 @@ _COMMANDS = (
     (None, bench.run), (None, bench.bench), (None, compare.compare), (None, bench.tune),
     (None, figures.show), (None, figures.report),
     ("import-caeqs", importers.import_caeqs_cmd), ("import-explore-eqa", importers.import_explore_eqa_cmd),
-    ("parse", parse.parse_command),
+    ("export-habitat", habitat.export_habitat), ("parse", parse.parse_command),
 )
 for _name, _cmd in _COMMANDS:
     app.command(_name)(_cmd)

@@ -116,7 +116,7 @@ def check_glb_frame(glb: Path) -> None:
     if up != 2:
         raise _refuse(glb, f"looks {'xyz'[up]}-up (its {'xyz'[up]} extent, {ext[up]:.2f}, is the "
                            f"smallest; extents {np.round(ext, 2).tolist()}); habitat-sim reads a bare .glb z-up: "
-                           "rotate it to z-up or export it with coneqsa")
+                           "rotate it to z-up, or export the scene with coneqsa export-habitat")
     side = float(max(ext[0], ext[1]))
     if not (ext[2] <= MAX_HEIGHT_M and MIN_SIDE_M <= side <= MAX_SIDE_M):
         raise _refuse(glb, f"{side:g} x {ext[2]:g} (side x height) in file units, not a building in "
