@@ -25,7 +25,10 @@ SUITE="trixie"
 APT_RUNTIME="python3 python3-venv ca-certificates libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libopengl0 libglvnd0"
 APT_BUILD="cmake ninja-build clang python3-dev libgl-dev libegl-dev libopengl-dev libglx-dev"
 # How magnum is compiled (part of the digest); CONEQSA_MAGNUM_CMAKE_FLAGS overrides it, for experiments.
-MAGNUM_FLAGS="${CONEQSA_MAGNUM_CMAKE_FLAGS:--DCMAKE_BUILD_TYPE=Release}"
+# Unoptimised: half the CPU time of a Release build (3.3 against 6.5 CPU minutes here), and the same frames per
+# second (benchmarks/habitat_speed.py): the simulator's own code is the wheel's, optimised; these modules only
+# carry its vectors and quaternions across to Python.
+MAGNUM_FLAGS="${CONEQSA_MAGNUM_CMAKE_FLAGS:--DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS=-O0}"
 # What `test` runs: the tests that need habitat-sim, and the adapter's others (they run there too).
 REAL_TESTS="tests/habitat_real tests/test_envs_habitat.py tests/test_envs_habitat_export.py"
 CACHE="${CONEQSA_HABITAT_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/coneqsa/habitat}"
