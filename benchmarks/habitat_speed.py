@@ -33,6 +33,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=200, help="renders and steps timed per camera")
     ap.add_argument("--scene", type=int, default=0, help="which house of the generated test split")
+    ap.add_argument("--frames-out", type=Path, help="also write each camera's first RGB frame here (PNG)")
     args = ap.parse_args()
     scenario = generate_dataset("test", n_scenes=args.scene + 1, seed=0).scenarios[args.scene]
     spec = resolve_scene(scenario)
@@ -43,15 +44,22 @@ def main() -> None:
         print(f"house {spec.id}: {len(spec.rooms)} rooms, {len(spec.objects)} objects; "
               f"glb export {time.perf_counter() - t0:.2f} s")
         for name, camera in CAMERAS.items():
-            _camera(name, HabitatSettings(export_dir=Path(tmp), **camera), spec, start, args.frames)
+            _camera(name, HabitatSettings(export_dir=Path(tmp), **camera), spec, start, args.frames, args.frames_out)
 
 
-def _camera(name: str, settings: HabitatSettings, spec, start: Pose, frames: int) -> None:
+def _camera(name: str, settings: HabitatSettings, spec, start: Pose, frames: int, frames_out: Path | None) -> None:
     env = HabitatEnv(settings)
     try:
         t0 = time.perf_counter()
-        env.reset(spec, start, seed=0)
+        obs = env.reset(spec, start, seed=0)
         first = time.perf_counter() - t0  # the navmesh (first camera only) and the simulator's start
+        if frames_out is not None and obs.rgb is not None:
+            from PIL import Image
+
+            frames_out.mkdir(parents=True, exist_ok=True)
+            png = frames_out / f"{spec.id}-{settings.width}x{settings.height}.png"
+            Image.fromarray(obs.rgb).save(png)
+            print(f"wrote {png}")
         sim = env._sim  # the simulator itself, to time its renders alone
         t0 = time.perf_counter()
         for _ in range(frames):

@@ -55,7 +55,8 @@ def import_habitat() -> Any:
         raise BackendUnavailableError(
             "habitat environment", "habitat",
             f"{exc}; habitat-sim 0.3.x itself comes from conda, for Python 3.11: conda install habitat-sim "
-            "headless -c conda-forge -c aihabitat-nightly") from None
+            "headless -c conda-forge -c aihabitat-nightly; or habitat-sim 0.2.2 on the CPU in a Debian 13 root: "
+            "scripts/habitat/real_sim.sh") from None
     return habitat_sim
 
 
