@@ -8,7 +8,8 @@
 #   scripts/habitat/real_sim.sh build            make (or find) the root; prints its path on the last line
 #   scripts/habitat/real_sim.sh run CMD [ARG..]  run CMD in the root, in this repository (mounted at /repo),
 #                                                with PYTHONPATH=/repo/src and the root's Python 3.13 first
-#   scripts/habitat/real_sim.sh test [ARGS..]    build, then pytest tests/habitat_real in the root
+#   scripts/habitat/real_sim.sh test [ARGS..]    build, then pytest (with ARGS) in the root: tests/habitat_real
+#                                                and the adapter's other tests (REAL_TESTS below)
 #
 # Needs root (debootstrap, chroot, mounts), apt's Debian mirror and PyPI. Cache: $CONEQSA_HABITAT_CACHE, else
 # $XDG_CACHE_HOME/coneqsa/habitat, else ~/.cache/coneqsa/habitat (about 2.5 GB). Every phase prints its time.
@@ -72,7 +73,8 @@ mount_root() {  # only ever called inside the private mount namespace
     mount --rbind /dev "$r/dev"
     mount --bind "$REPO" "$r/repo"
     cp /etc/resolv.conf "$r/etc/resolv.conf"
-    cp "${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}" "$r/etc/coneqsa-host-ca.crt"
+    local ca="${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}"  # the host's CAs, for a TLS-intercepting proxy
+    if [ -f "$ca" ]; then cp "$ca" "$r/etc/coneqsa-host-ca.crt"; else : >"$r/etc/coneqsa-host-ca.crt"; fi
 }
 
 debian_mirror() {
