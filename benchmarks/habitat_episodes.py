@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import time
@@ -51,13 +52,17 @@ def _steps(log: Path) -> list[tuple[list[float], list[float]]]:
     return [(r["pose"], r["target"]) for r in rows if r["type"] == "step_taken"]
 
 
-def _first_difference(a: list, b: list, tol: float = 0.05) -> str:
-    """The first step (1-based) whose pose or target differs by more than ``tol`` m between two runs, and
-    whether the agent had chosen the same target there (then the motion differed, not the decision)."""
+def _first_difference(a: list, b: list, tol_m: float = 0.01, tol_rad: float = 0.01) -> str:
+    """The first step (1-based) where two runs of an episode differ, and in what: the target the agent chose,
+    else the position it reached, else its heading (more than ``tol_m`` / ``tol_rad``)."""
     for k, ((pa, ta), (pb, tb)) in enumerate(zip(a, b, strict=False), start=1):
-        target = max(abs(ta[0] - tb[0]), abs(ta[1] - tb[1])) <= tol
-        if not target or max(abs(pa[0] - pb[0]), abs(pa[1] - pb[1])) > tol:
-            return f"{k} ({'same target' if target else 'another target'})"
+        turn = abs(math.remainder(pa[2] - pb[2], math.tau))
+        if max(abs(ta[0] - tb[0]), abs(ta[1] - tb[1])) > tol_m:
+            return f"{k} target"
+        if max(abs(pa[0] - pb[0]), abs(pa[1] - pb[1])) > tol_m:
+            return f"{k} position"
+        if turn > tol_rad:
+            return f"{k} heading ({math.degrees(turn):.1f} deg)"
     return "none" if len(a) == len(b) else f"{min(len(a), len(b)) + 1} (one run ended)"
 
 
@@ -96,7 +101,7 @@ def main() -> None:
         firsts = {sid: (_first_difference(_steps(args.out / "builtin" / "logs" / name / f"{sid}.jsonl"),
                                           _steps(args.out / "habitat" / "logs" / name / f"{sid}.jsonl")))
                   for sid in sorted(b)}
-        print(f"{name}: first step whose pose or target differs by over 5 cm: "
+        print(f"{name}: first step that differs (target, position by over 1 cm, heading by over 0.01 rad): "
               + ", ".join(f"{sid} {k}" for sid, k in firsts.items()))
     figures = args.out / "figures"
     figures.mkdir(exist_ok=True)
