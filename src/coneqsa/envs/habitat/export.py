@@ -19,7 +19,6 @@ checks before loading a scene (``frame.check_glb_frame``).
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -200,7 +199,3 @@ def _write_atomic(path: Path, data: bytes) -> None:
     tmp.write_bytes(data)
     tmp.replace(path)
 
-
-def object_node_names(spec: SceneSpec) -> Iterable[str]:
-    """The render mesh's node name of each object, in ``spec.objects`` order."""
-    return (f"object_{i}_{o.id}" for i, o in enumerate(spec.objects))
