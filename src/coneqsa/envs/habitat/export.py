@@ -19,6 +19,7 @@ checks before loading a scene (``frame.check_glb_frame``).
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -195,7 +196,7 @@ def _glb_bytes(scene: Any, title: str) -> bytes:
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")  # processes exporting one scene at once: no clash
     tmp.write_bytes(data)
     tmp.replace(path)
 

@@ -6,6 +6,7 @@ and height, and saved as ``<id>.navmesh`` beside the render mesh, where habitat-
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +42,7 @@ def build_navmesh(hs: Any, scene: ExportedScene, agent_radius_m: float, agent_he
         if not sim.recompute_navmesh(pf, navmesh_settings(hs, agent_radius_m, agent_height_m)) or not pf.is_loaded:
             raise ValidationError("no navmesh", [Problem("HabitatEnv", "navmesh",
                                                          f"habitat-sim built none from {scene.nav_glb}")])
-        tmp = scene.navmesh.with_name(scene.navmesh.name + ".tmp")
+        tmp = scene.navmesh.with_name(f"{scene.navmesh.name}.{os.getpid()}.tmp")
         if not pf.save_nav_mesh(str(tmp)):
             raise OutputError(tmp, "habitat-sim could not save the navmesh")
         tmp.replace(scene.navmesh)
