@@ -93,6 +93,43 @@ def test_semantic_ids_become_instance_indices() -> None:
     assert inst.tolist() == [[NO_INSTANCE, WALL_INSTANCE, NO_INSTANCE], [0, 1, NO_INSTANCE]]
 
 
+class _Pathfinder03:
+    """A habitat-sim 0.3.x pathfinder as far as islands go: two islands, split at x = 5."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def get_island(self, point) -> int:
+        return int(point[0] > 5)
+
+    def snap_point(self, point, island_index: int = -1):
+        self.calls.append((tuple(point), island_index))
+        return point
+
+
+class _Pathfinder02:
+    """habitat-sim 0.2.2's: no islands, ``snap_point(point)`` only."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def snap_point(self, point):
+        self.calls.append((tuple(point),))
+        return point
+
+
+def test_snapping_keeps_to_the_agents_island_where_the_pathfinder_has_islands() -> None:
+    new, old = _Pathfinder03(), _Pathfinder02()
+    p = np.array([7.0, 0.0, -1.0])
+    assert F.island_of(new, p) == 1 and F.island_of(old, p) == -1
+    F.snap_point(new, p, 1)
+    F.snap_point(new, p, -1)
+    F.snap_point(old, p, -1)
+    F.snap_point(old, p, 1)  # an island from elsewhere: 0.2.x snaps onto the whole navmesh
+    assert new.calls == [((7.0, 0.0, -1.0), 1), ((7.0, 0.0, -1.0), -1)]
+    assert old.calls == [((7.0, 0.0, -1.0),), ((7.0, 0.0, -1.0),)]
+
+
 def test_depth_holes_become_out_of_range() -> None:
     d = F.clean_depth(np.array([[0.0, 1.5], [np.nan, 12.0]], dtype=np.float32)[..., None], 10.0)
     assert d.dtype == np.float32 and d.tolist() == [[10.0, 1.5], [10.0, 10.0]]
@@ -137,13 +174,14 @@ def test_without_habitat_sim_the_error_names_the_route() -> None:
         HabitatEnv()
 
 
-def _write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5) -> None:
-    """A 6 m x 6 m room (floor facing up, four walls both ways) as a binary glTF, y-up like Habitat."""
+def write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5, *, z_up: bool = True) -> None:
+    """A 6 m x 6 m room (floor facing up, four walls both ways) as a binary glTF with no frame marker: z-up
+    as habitat-sim reads a bare .glb, or (``z_up=False``) y-up as glTF itself would have it."""
     import json
     import struct
 
     s = size
-    floor = [(0, 0, 0), (s, 0, -s), (0, 0, -s), (0, 0, 0), (s, 0, 0), (s, 0, -s)]
+    floor = [(0, 0, 0), (s, 0, -s), (0, 0, -s), (0, 0, 0), (s, 0, 0), (s, 0, -s)]  # y-up: x-z floor, -z north
     corners = [(0, 0), (s, 0), (s, -s), (0, -s), (0, 0)]
     tris = list(floor)
     for (x0, z0), (x1, z1) in itertools.pairwise(corners):
@@ -151,6 +189,8 @@ def _write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5) -> None:
         quad = [a, b, c, a, c, d]
         tris += quad + quad[::-1]
     pos = np.array(tris, dtype=np.float32)
+    if z_up:  # (x, y, z) y-up -> (x, -z, y) z-up: our own frame, which habitat-sim maps back to its y-up
+        pos = np.stack([pos[:, 0], -pos[:, 2], pos[:, 1]], axis=1)
     idx = np.arange(len(pos), dtype=np.uint32)
     binary = pos.tobytes() + idx.tobytes()
     doc = {
@@ -170,13 +210,32 @@ def _write_room_glb(path: Path, size: float = 6.0, wall: float = 2.5) -> None:
     path.write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
 
 
-@pytest.mark.skipif(not HAVE_HABITAT, reason="habitat_sim does not import (conda install, see the README)")
+def test_a_y_up_or_centimetre_glb_is_refused_in_one_line(tmp_path: Path) -> None:
+    from coneqsa.envs.habitat.frame import check_glb_frame
+
+    check_glb_frame(_room(tmp_path / "zup.glb"))
+    with pytest.raises(ValidationError) as info:
+        check_glb_frame(_room(tmp_path / "yup.glb", z_up=False))
+    assert "y-up" in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(ValidationError, match="metres"):
+        check_glb_frame(_room(tmp_path / "cm.glb", size=600.0, wall=250.0))
+    (tmp_path / "not.glb").write_bytes(b"PK\3\4 not a glb at all")
+    with pytest.raises(ValidationError, match="not a binary glTF"):
+        check_glb_frame(tmp_path / "not.glb")
+
+
+def _room(path: Path, **kw) -> Path:
+    write_room_glb(path, **kw)
+    return path
+
+
+@pytest.mark.skipif(not HAVE_HABITAT, reason="habitat_sim does not import (scripts/habitat/real_sim.sh test runs it)")
 def test_check_environment_and_a_walk_in_a_generated_room(tmp_path: Path) -> None:
     from coneqsa.envs.checker import check_environment
     from coneqsa.envs.habitat import HabitatEnv
 
     glb = tmp_path / "room.basis.glb"
-    _write_room_glb(glb)
+    write_room_glb(glb)
     env = HabitatEnv(HabitatSettings(width=160, height=120, max_step_m=1.0))
     try:
         start = Pose(3.0, 3.0, 0.0)
@@ -190,3 +249,39 @@ def test_check_environment_and_a_walk_in_a_generated_room(tmp_path: Path) -> Non
         assert math.hypot(obs.pose.x - 5.0, obs.pose.y - 3.0) < 0.3 and obs.pose.yaw == pytest.approx(0.5)
     finally:
         env.close()
+
+
+def test_env_option_names_the_world_and_refuses_habitat_where_it_is_missing() -> None:
+    from coneqsa.bench.checks import ArgumentError
+    from coneqsa.cli.options import EnvKind, with_environment
+    from coneqsa.config.models import ConeqsaConfig, EnvironmentSettings
+
+    assert with_environment(None, None) is None and with_environment(None, EnvKind.builtin) is None
+    hm3d = ConeqsaConfig(environment=EnvironmentSettings(kind="habitat"))
+    with pytest.raises(ArgumentError, match="drop one"):
+        with_environment(hm3d, EnvKind.builtin)
+    if HAVE_HABITAT:
+        cfg = with_environment(None, EnvKind.habitat)
+        assert cfg.environment.kind == "habitat" and cfg.environment.tilt_deg == 0.0
+        assert (cfg.environment.width, cfg.environment.height) == (160, 120)
+    else:
+        with pytest.raises(ArgumentError, match=r"habitat_sim.*real_sim\.sh") as info:
+            with_environment(None, EnvKind.habitat)
+        assert "\n" not in str(info.value)
+
+
+def test_labels_from_depth_give_back_the_builtin_instance_image() -> None:
+    """The Habitat environment labels an exported scene's pixels from depth alone; fed the built-in ray
+    caster's depth, it must say what the ray caster's own instance image says."""
+    from coneqsa.envs.habitat.visibility import SceneSolids
+    from coneqsa.sim.examples import kitchen_house
+    from coneqsa.sim.household import HouseholdEnv
+
+    spec = kitchen_house()
+    env, solids = HouseholdEnv(), SceneSolids(spec)
+    for pose in (Pose(1.5, 1.0, 0.0), Pose(1.5, 1.0, math.pi / 2), Pose(6.0, 3.0, math.pi / 2), Pose(2.5, 3.5, 2.6)):
+        obs = env.reset(spec, pose)
+        labels = solids.instance_image(obs.depth, obs.intrinsics, pose)
+        assert labels.dtype == np.int32 and labels.shape == obs.instance.shape
+        assert (labels == obs.instance).mean() > 0.99
+        assert set(np.unique(obs.instance).tolist()) <= set(np.unique(labels).tolist())

@@ -1,9 +1,12 @@
-"""Habitat-sim (0.3.x) on HM3D behind the ``Environment`` protocol.
+"""Habitat-sim behind the ``Environment`` protocol: HM3D scenes, and built-in scenes exported for it.
 
 One RGB-D camera (+ semantic when the scene has annotations) at ``camera_height_m``, pitched by
 ``tilt_deg``; the agent moves along navmesh shortest paths by at most ``max_step_m`` per step and faces
-the way it went (or the target's yaw once there). habitat-sim has no Linux wheel on PyPI: install it
-with conda (see the README); the rest is ``pip install 'coneqsa[habitat]'``.
+the way it went (or the target's yaw once there). A built-in ``SceneSpec`` is exported to a z-up glb
+(``export``) with habitat-sim's own navmesh, and its instance image is labelled from Habitat's depth
+(``visibility``). Any other ``.glb`` must be z-up metres (``frame``). Written for habitat-sim 0.3.x
+(conda; see the README) and verified on the registry's 0.2.2 build (``scripts/habitat/real_sim.sh``),
+whose pathfinder has no islands.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from coneqsa.dataset.schema import HabitatScene
+from coneqsa.envs.habitat.export import ExportedScene, export_scene, read_exported
+from coneqsa.envs.habitat.frame import check_glb_frame
 from coneqsa.envs.habitat.frames import (
     advance_along,
     clean_depth,
@@ -23,12 +28,17 @@ from coneqsa.envs.habitat.frames import (
     habitat_quaternion,
     heading_of,
     instance_table,
+    island_of,
     semantic_to_instance,
+    snap_point,
     step_budget,
     to_habitat,
 )
+from coneqsa.envs.habitat.navmesh import build_navmesh, navmesh_settings
 from coneqsa.envs.habitat.scenes import HabitatSettings, SceneFiles, resolve_scene
+from coneqsa.envs.habitat.visibility import SceneSolids
 from coneqsa.errors import BackendUnavailableError, NavigationError, Problem, ValidationError
+from coneqsa.sim.spec import SceneSpec
 from coneqsa.types import NO_INSTANCE, CameraIntrinsics, Observation, Pose
 
 __all__ = ["HabitatEnv", "HabitatObject", "import_habitat"]
@@ -45,7 +55,8 @@ def import_habitat() -> Any:
         raise BackendUnavailableError(
             "habitat environment", "habitat",
             f"{exc}; habitat-sim 0.3.x itself comes from conda, for Python 3.11: conda install habitat-sim "
-            "headless -c conda-forge -c aihabitat-nightly") from None
+            "headless -c conda-forge -c aihabitat-nightly; or habitat-sim 0.2.2 on the CPU in a Debian 13 root: "
+            "scripts/habitat/real_sim.sh") from None
     return habitat_sim
 
 
@@ -77,15 +88,22 @@ class HabitatEnv:
         self._island = -1
         self._steps = 0
         self._table = np.full(1, NO_INSTANCE, dtype=np.int32)
+        self._solids: SceneSolids | None = None
+        self._body_y: float | None = None
         self.objects: tuple[HabitatObject, ...] = ()
 
     # ------------------------------------------------------------------------------ protocol
-    def reset(self, scene: HabitatScene | str | Path, init_pose: Pose, *, seed: int | None = None) -> Observation:
-        """Load ``scene`` (kept when unchanged), stand at ``init_pose`` on its floor, observe (step 0)."""
-        files = resolve_scene(scene, self.settings.scene_dir, self.settings.scene_dataset_config)
+    def reset(self, scene: SceneSpec | HabitatScene | str | Path, init_pose: Pose, *,
+              seed: int | None = None) -> Observation:
+        """Load ``scene`` (kept when unchanged), stand at ``init_pose`` on its floor, observe (step 0).
+
+        ``scene``: a built-in spec (exported on first use under ``settings.export_dir``), an HM3D reference,
+        or a ``.glb`` path (refused, in one line, when it is not z-up metres)."""
+        files, exported = self._scene_files(scene)
         if self._files is None or self._files.glb != files.glb or self._sim is None:
             self.close()
             self._sim = self._make_simulator(files, seed or 0)
+            self._solids = SceneSolids(exported.spec) if exported is not None else None
         self._files = files
         pf = self._sim.pathfinder
         if seed is not None:
@@ -95,14 +113,18 @@ class HabitatEnv:
             raise ValidationError("no such floor", [Problem("HabitatEnv.reset", "scene.floor",
                                                             f"{files.floor} not in [0, {len(floors)})")])
         self._floor_y = floors[files.floor]
+        # Recast's navmesh floats a few centimetres above the floor it was built on. An exported scene's floor
+        # is at z = 0, and the body stands there so that the camera is camera_height_m above it; HM3D's true
+        # floor is not known, and the body stands on the navmesh.
+        self._body_y = 0.0 if self._solids is not None else None
         self._table, self.objects = self._semantic_objects()
-        start = np.asarray(pf.snap_point(to_habitat(init_pose.x, init_pose.y, self._floor_y)), dtype=np.float64)
+        start = np.asarray(snap_point(pf, to_habitat(init_pose.x, init_pose.y, self._floor_y), -1), dtype=np.float64)
         off = math.hypot(start[0] - init_pose.x, start[2] + init_pose.y) if np.all(np.isfinite(start)) else math.inf
         if off > _START_TOLERANCE_M:
             raise NavigationError(f"init_pose (x={init_pose.x:.3f}, y={init_pose.y:.3f}) of scene "
                                   f"{files.scene_id!r} is not on the navmesh of floor {files.floor}")
         start[0], start[2] = init_pose.x, -init_pose.y
-        self._island = int(pf.get_island(start))
+        self._island = island_of(pf, start)
         self._steps = 0
         self._place(start, Pose(float(init_pose.x), float(init_pose.y), float(init_pose.yaw)))
         return self._observe()
@@ -111,7 +133,7 @@ class HabitatEnv:
         """Walk the navmesh shortest path towards ``target`` (snapped to the agent's island), at most ``max_step_m``."""
         sim, pose, here = self._require()
         pf = sim.pathfinder
-        goal = np.asarray(pf.snap_point(to_habitat(target.x, target.y, self._floor_y), self._island),
+        goal = np.asarray(snap_point(pf, to_habitat(target.x, target.y, self._floor_y), self._island),
                           dtype=np.float64)
         points = np.array([here])
         if np.all(np.isfinite(goal)):
@@ -134,7 +156,7 @@ class HabitatEnv:
     def close(self) -> None:
         if self._sim is not None:
             self._sim.close()
-        self._sim, self._files, self._pose, self._position = None, None, None, None
+        self._sim, self._files, self._pose, self._position, self._solids = None, None, None, None, None
 
     # ------------------------------------------------------------------------------ extras
     @property
@@ -152,6 +174,20 @@ class HabitatEnv:
         return step_budget(area)
 
     # ------------------------------------------------------------------------------ internals
+    def _scene_files(self, scene: SceneSpec | HabitatScene | str | Path) -> tuple[SceneFiles, ExportedScene | None]:
+        """The files to load, and the exported scene they come from (None for HM3D and foreign meshes)."""
+        s = self.settings
+        exported = export_scene(scene, s.scenes_cache) if isinstance(scene, SceneSpec) else None
+        files = resolve_scene(exported.glb if exported is not None else scene, s.scene_dir, s.scene_dataset_config)
+        if isinstance(scene, HabitatScene) or files.glb.name.endswith(".basis.glb"):
+            return files, None  # HM3D: its dataset config gives the frame
+        check_glb_frame(files.glb)
+        exported = exported or read_exported(files.glb)
+        if exported is not None and files.navmesh is None:
+            navmesh = build_navmesh(self._hs, exported, s.agent_radius_m, s.camera_height_m)
+            files = SceneFiles(files.scene_id, files.floor, files.glb, navmesh, files.semantic, files.dataset_config)
+        return files, exported
+
     def _require(self) -> tuple[Any, Pose, np.ndarray]:
         if self._sim is None or self._pose is None or self._position is None:
             raise NavigationError("the Habitat environment has no scene: call reset() first")
@@ -192,10 +228,7 @@ class HabitatEnv:
         if not pf.is_loaded and files.navmesh is not None:
             pf.load_nav_mesh(str(files.navmesh))
         if not pf.is_loaded:  # a scene shipped without a navmesh: build one for this agent
-            nav = hs.NavMeshSettings()
-            nav.set_defaults()
-            nav.agent_radius, nav.agent_height = s.agent_radius_m, s.camera_height_m
-            sim.recompute_navmesh(pf, nav)
+            sim.recompute_navmesh(pf, navmesh_settings(hs, s.agent_radius_m, s.camera_height_m))
         if not pf.is_loaded:
             sim.close()
             raise ValidationError("no navmesh", [Problem("HabitatEnv", "navmesh",
@@ -217,7 +250,10 @@ class HabitatEnv:
     def _place(self, position: np.ndarray, pose: Pose) -> None:
         agent = self._sim.get_agent(0)
         state = self._hs.agent.AgentState()
-        state.position = np.asarray(position, dtype=np.float32)
+        body = np.asarray(position, dtype=np.float32).copy()
+        if self._body_y is not None:
+            body[1] = self._body_y
+        state.position = body
         w, x, y, z = habitat_quaternion(pose.yaw)
         state.rotation = _np_quaternion(w, x, y, z)
         agent.set_state(state, reset_sensors=True)
@@ -230,6 +266,8 @@ class HabitatEnv:
         rgb = np.ascontiguousarray(np.asarray(raw["rgb"])[..., :3], dtype=np.uint8)
         if "semantic" in raw:
             instance = semantic_to_instance(raw["semantic"], self._table)
+        elif self._solids is not None:
+            instance = self._solids.instance_image(depth, self.intrinsics, pose)
         else:
             instance = np.full(depth.shape, NO_INSTANCE, dtype=np.int32)
         return Observation(step=self._steps, pose=pose, depth=depth, instance=instance,
