@@ -9,7 +9,6 @@ import pytest
 from coneqsa.catalog import CATEGORIES
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.memory.group_memory import GroupMemory
-from coneqsa.memory.object_map import catalog_similar_labels
 from coneqsa.methods import BOUNDS, METHODS, MethodError, MethodSpec, resolve
 from coneqsa.reasoning.commonsense import shipped_similar_labels
 from coneqsa.runtime.embedded import Toolkit, build_modules, episode
@@ -51,7 +50,17 @@ def test_the_bound_reasons_with_the_worlds_priors_and_coneqsa_with_its_own():
     assert own.room_prior("sofa", "living room") != world.room_prior("sofa", "living room")
 
 
+def _world_similar_labels() -> dict[str, frozenset[str]]:
+    """The world catalog's confusable labels, made symmetric (what the simulated annotator confuses)."""
+    out: dict[str, set[str]] = {}
+    for cat in CATEGORIES.values():
+        for other in cat.similar:
+            out.setdefault(cat.name, set()).add(other)
+            out.setdefault(other, set()).add(cat.name)
+    return {k: frozenset(v) for k, v in out.items()}
+
+
 def test_group_memory_merges_labels_by_the_agents_own_lookalikes():
     merged = GroupMemory().objects._similar
     assert merged == dict(shipped_similar_labels())
-    assert merged != catalog_similar_labels()
+    assert merged != _world_similar_labels()
