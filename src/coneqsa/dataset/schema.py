@@ -23,6 +23,7 @@ __all__ = [
     "MAX_ARRIVAL_S",
     "MAX_COORDINATE_M",
     "MAX_META_DEPTH",
+    "MAX_ROBOTS",
     "MAX_STEPS",
     "QUESTION_CATEGORIES",
     "Dataset",
@@ -85,6 +86,11 @@ class Question(_Frozen):
         return self.choices[LETTERS.index(self.answer)]
 
 
+#: The most robots a team may have (``--agents``, a scenario's ``init_poses``): each is a body, an
+#: environment state and a step loop; 8 keeps a 40-scene bench of a team within minutes.
+MAX_ROBOTS = 8
+
+
 class InitPose(_Frozen):
     """The start pose on the floor plane; ``height`` is the up coordinate where a backend has one
     (Habitat's y), omitted for the built-in simulator."""
@@ -131,13 +137,18 @@ class HabitatScene(_Frozen):
 
 
 class Scenario(_Frozen):
-    """One EQsA scenario: a scene (inline spec, a path to one, or an HM3D reference), budget, pose, questions."""
+    """One EQsA scenario: a scene (inline spec, a path to one, or an HM3D reference), budget, pose, questions.
+    ``init_poses``: the start poses of a team's robots, in order (a team of N takes the first N; without
+    them a single agent starts at ``init_pose`` and a team's other robots where the seed puts them); left
+    out of the file when absent."""
 
     id: str = Field(min_length=1)
     scene: SceneSpec | HabitatScene | str
     max_steps: int = Field(gt=0, le=MAX_STEPS)
     init_pose: InitPose
     questions: tuple[Question, ...] = Field(min_length=1)
+    init_poses: tuple[InitPose, ...] | None = Field(default=None, min_length=1, max_length=MAX_ROBOTS,
+                                                    exclude_if=lambda v: v is None)
 
 
 class Dataset(_Frozen):

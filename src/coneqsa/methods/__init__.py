@@ -11,7 +11,17 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-from coneqsa.methods.builtin import BOUNDS, FLOORS, TABLE_I, TABLE_II, TABLE_II_PAPER, builtin_methods
+from coneqsa.methods.builtin import (
+    BOUNDS,
+    FLOORS,
+    TABLE_I,
+    TABLE_II,
+    TABLE_II_PAPER,
+    TEAM,
+    TEAM_BOUNDS,
+    builtin_methods,
+    team_methods,
+)
 from coneqsa.methods.registry import (
     BUILTIN,
     ENTRY_POINT_GROUPS,
@@ -31,6 +41,8 @@ SEAMS: dict[str, str] = {
     **dict.fromkeys(("AnswerRule", "AnswerCase", "BestChoice"), "coneqsa.modules.answering"),
     **dict.fromkeys(("SettleRule", "ThresholdSettle", "NoFinishing"), "coneqsa.modules.finishing"),
     **dict.fromkeys(("ExplorationPolicy", "ExplorationTarget", "Explorer"), "coneqsa.modules.exploration"),
+    **dict.fromkeys(("Allocation", "AllocationView", "Candidate", "Decision", "RobotView", "AssignmentAllocation",
+                     "NearestAllocation", "IndependentAllocation"), "coneqsa.modules.allocation"),
     **dict.fromkeys(("Assessment", "QuestionParser", "DependencyInferer", "Reasoner", "FrontierCandidate",
                      "ExplorationAdvice"), "coneqsa.reasoning.port"),
     "ParsedQuestion": "coneqsa.reasoning.parsing",
@@ -40,11 +52,13 @@ SEAMS: dict[str, str] = {
 }
 
 __all__ = ["BOUNDS", "BUILTIN", "DEFAULTS", "ENTRY_POINT_GROUPS", "FLOORS", "METHODS", "ROLES", "TABLE_I", "TABLE_II",
-           "TABLE_II_PAPER", "AgentSettings", "Component", "Implementation", "ImplementationError", "MethodError",
-           "MethodLike", "MethodSpec", "Registry", "ResolvedMethod", "identical_by_construction", "is_method_file",
-           "builtin_methods", "method", "method_names", "resolve", *sorted(SEAMS)]
+           "TABLE_II_PAPER", "TEAM", "TEAM_BOUNDS", "AgentSettings", "Component", "Implementation",
+           "ImplementationError",
+           "MethodError", "MethodLike", "MethodSpec", "Registry", "ResolvedMethod", "identical_by_construction",
+           "is_method_file", "builtin_methods", "method", "method_names", "resolve", "team_methods", *sorted(SEAMS)]
 
-#: The built-in methods by name (specs as written; ``resolve`` normalizes them).
+#: The built-in methods by name (specs as written; ``resolve`` normalizes them): ``--methods all``. The team's
+#: baselines (``team_methods``) are known by name too.
 METHODS: dict[str, MethodSpec] = builtin_methods()
 
 MethodLike = str | Path | MethodSpec | ResolvedMethod

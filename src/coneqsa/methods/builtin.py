@@ -11,7 +11,8 @@ from typing import Any, Final
 
 from coneqsa.methods.spec import MethodSpec
 
-__all__ = ["BOUNDS", "FLOORS", "TABLE_I", "TABLE_II", "TABLE_II_PAPER", "builtin_methods"]
+__all__ = ["BOUNDS", "FLOORS", "TABLE_I", "TABLE_II", "TABLE_II_PAPER", "TEAM", "TEAM_BOUNDS", "builtin_methods",
+           "known_methods", "team_methods"]
 
 #: (w_u, w_s, w_r, w_d, w_c) of the authors' configs (``modules/priority.py:PAPER_WEIGHTS``).
 _PAPER: Final[dict[str, float]] = {"w_u": 1.0, "w_s": 1.0, "w_r": 1.0, "w_d": 3.0, "w_c": 0.0}
@@ -65,8 +66,26 @@ def _all() -> tuple[MethodSpec, ...]:
 
 
 def builtin_methods() -> dict[str, MethodSpec]:
-    """The built-in methods by name, in the order of the tables."""
+    """The built-in methods by name, in the order of the tables (``--methods all``)."""
     return {m.name: m for m in _all()}
+
+
+def team_methods() -> dict[str, MethodSpec]:
+    """The team's baselines and bound: ``coneqsa`` with another allocation (each is ``coneqsa`` itself for a
+    single robot, which asks no allocation). Not in ``--methods all``: a team bench names them."""
+    return {m.name: m for m in (
+        _spec("team-nearest", "team baseline: shared memory without allocation, each next question of the pool to "
+                              "the nearest free robot", allocation={"use": "nearest"}),
+        _spec("team-independent", "team baseline: independent robots, each with its own memory, map and pool, the "
+                                  "questions dealt round-robin", allocation={"use": "independent"}),
+        _spec("team-oracle", "bound, not a method: the allocation weighs annotated urgency by true geodesic steps",
+              allocation={"use": "oracle"}),
+    )}
+
+
+def known_methods() -> dict[str, MethodSpec]:
+    """Every built-in method a name may give: ``builtin_methods`` and ``team_methods``."""
+    return {**builtin_methods(), **team_methods()}
 
 
 TABLE_I: Final[tuple[str, ...]] = ("coneqsa", "explore-eqa", "memory-eqa")
@@ -81,3 +100,7 @@ TABLE_II_PAPER: Final[tuple[str, ...]] = ("coneqsa-paper-weights", "wo-priority"
 BOUNDS: Final[tuple[str, ...]] = ("oracle", "oracle-scheduler", "coneqsa-world-priors")
 #: Floor methods, reported under the tables: what answering without perception scores.
 FLOORS: Final[tuple[str, ...]] = ("blind", "prior-only")
+#: The team table's methods (``coneqsa bench --agents``), full method first: what each allocation gives.
+TEAM: Final[tuple[str, ...]] = ("coneqsa", "team-nearest", "team-independent")
+#: The team's bound: the allocation on ground truth.
+TEAM_BOUNDS: Final[tuple[str, ...]] = ("team-oracle",)

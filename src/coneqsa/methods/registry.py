@@ -50,6 +50,10 @@ BUILTIN: Final[dict[str, dict[str, str]]] = {
     "stopping": {"confidence": "coneqsa.modules.stopping:ConfidenceStop"},
     "answering": {"best": "coneqsa.modules.answering:BestChoice"},
     "memory": {"group-memory": "coneqsa.modules.group_memory:GroupMemoryModule"},
+    "allocation": {"assignment": "coneqsa.modules.allocation:AssignmentAllocation",
+                   "nearest": "coneqsa.modules.allocation:NearestAllocation",
+                   "independent": "coneqsa.modules.allocation:IndependentAllocation",
+                   "oracle": "coneqsa.runtime.oracle_allocation:OracleAllocation"},
 }
 #: Settings of a role's host module that its section holds beside the implementation's own parameters.
 HOSTS: Final[dict[str, str]] = {"planner": "coneqsa.modules.planner:PlannerConfig"}
@@ -282,7 +286,26 @@ class ResolvedMethod:
         return ResolvedMethod(self.spec.renamed(name, description), self.parts, self.hosts)
 
     def same_agent(self, other: ResolvedMethod) -> bool:
-        return self.spec.same_agent(other.spec) and self.identities() == other.identities()
+        mine, theirs = self.identities(), other.identities()
+        if self.spec.agent.robots == other.spec.agent.robots == 1:  # a single robot never asks its allocation
+            mine.pop("allocation", None)
+            theirs.pop("allocation", None)
+        return self.spec.same_agent(other.spec) and mine == theirs
+
+    @property
+    def robots(self) -> int:
+        return self.spec.agent.robots
+
+    @property
+    def separate_robots(self) -> bool:
+        """Whether a team's robots share nothing (the ``independent`` allocation): each runs alone."""
+        return self.robots > 1 and bool(getattr(self.parts["allocation"][0].obj, "separate", False))
+
+    def with_robots(self, robots: int) -> ResolvedMethod:
+        """This method run by a team of ``robots`` (its allocation and every other part kept)."""
+        if robots == self.robots:
+            return self
+        return ResolvedMethod(self.spec.with_robots(robots), self.parts, self.hosts)
 
     def identities(self) -> dict[str, str]:
         return {r: i.identity for r, (i, _) in self.parts.items()}
@@ -353,9 +376,9 @@ class Registry:
     @functools.cache
     def installed(cls) -> Registry:
         """The registry of this process: the package and the plugins installed in its environment."""
-        from coneqsa.methods.builtin import builtin_methods
+        from coneqsa.methods.builtin import known_methods
 
-        return cls(builtin_methods=builtin_methods)
+        return cls(builtin_methods=known_methods)
 
     # ------------------------------------------------------------------------ implementations
     def names(self, role: str) -> tuple[str, ...]:

@@ -34,18 +34,22 @@ from typing import Any, Final, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
+from coneqsa.dataset.schema import MAX_ROBOTS
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.modules.body import BodyConfig
 
-__all__ = ["DEFAULTS", "NAME_PATTERN", "ROLES", "AgentSettings", "Component", "MethodError", "MethodSpec",
+__all__ = ["DEFAULTS", "MAX_ROBOTS", "NAME_PATTERN", "ROLES", "AgentSettings", "Component", "MethodError", "MethodSpec",
            "pydantic_problems"]
 
-#: The module roles a method fills, in the order a method file lists them.
-ROLES: Final[tuple[str, ...]] = ("parser", "finishing", "pool", "planner", "stopping", "answering", "memory")
+#: The module roles a method fills, in the order a method file lists them (``allocation``, hosted by the
+#: Planner, matters only to a team of several robots).
+ROLES: Final[tuple[str, ...]] = ("parser", "finishing", "pool", "planner", "stopping", "answering", "memory",
+                                 "allocation")
 #: The implementation of each role when a method file leaves it out.
 DEFAULTS: Final[dict[str, str]] = {"parser": "rules", "finishing": "memory", "pool": "priority",
                                    "planner": "frontier", "stopping": "confidence", "answering": "best",
-                                   "memory": "group-memory"}
+                                   "memory": "group-memory", "allocation": "assignment"}
+
 #: A method name: it labels logs, episode ids (``<scenario>/<method>``) and file names.
 NAME_PATTERN: Final[str] = r"^[A-Za-z0-9][A-Za-z0-9._+-]{0,63}$"
 
@@ -86,7 +90,8 @@ class AgentSettings(BaseModel):
     """What every module of the agent shares: the perception profile (``run``: the run's, set by
     ``--perception``; ``none``: an annotator that sees nothing), whether the reasoner knows where things
     usually are (``commonsense``: true, its own shipped belief; false, nothing; ``"world"``, the world's
-    catalog priors, which makes the method a bound), and the body's step (clock cost and reach)."""
+    catalog priors, which makes the method a bound), the body's step (clock cost and reach), and how many
+    robots the team has (``robots``, 1 to ``MAX_ROBOTS``; ``--agents`` sets it for a run)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
 
@@ -94,11 +99,19 @@ class AgentSettings(BaseModel):
     commonsense: bool | Literal["world"] = True
     step_seconds: float = BodyConfig().step_seconds
     max_step_m: float = BodyConfig().max_step_m
+    robots: int = 1
 
     @pydantic.field_validator("step_seconds", "max_step_m")
     @classmethod
     def _positive(cls, v: float) -> float:
         return _finite_positive(v)
+
+    @pydantic.field_validator("robots")
+    @classmethod
+    def _team(cls, v: int) -> int:
+        if not 1 <= v <= MAX_ROBOTS:
+            raise ValueError(f"must be 1 to {MAX_ROBOTS} robots")
+        return v
 
     def perception_profile(self, run_profile: str) -> str:
         """The annotator profile this method runs with when the run asks for ``run_profile``."""
@@ -124,6 +137,7 @@ class MethodSpec(BaseModel):
     stopping: Component = Field(default_factory=lambda: _default("stopping"))
     answering: Component = Field(default_factory=lambda: _default("answering"))
     memory: Component = Field(default_factory=lambda: _default("memory"))
+    allocation: Component = Field(default_factory=lambda: _default("allocation"))
 
     def component(self, role: str) -> Component:
         return getattr(self, role)
@@ -139,9 +153,19 @@ class MethodSpec(BaseModel):
                                           "description": self.description if description is None else description})
 
     def same_agent(self, other: MethodSpec) -> bool:
-        """Whether the two configure the same agent: only their name and description differ (compare
-        normalized specs, ``ResolvedMethod.spec``, so that a default written out equals one left out)."""
-        return self.model_dump(exclude={"name", "description"}) == other.model_dump(exclude={"name", "description"})
+        """Whether the two configure the same agent: only their name and description differ, or, for a
+        single robot, their allocation too, which it never asks (compare normalized specs,
+        ``ResolvedMethod.spec``, so that a default written out equals one left out)."""
+        skip = {"name", "description"} | ({"allocation"} if self.agent.robots == other.agent.robots == 1 else set())
+        return self.model_dump(exclude=skip) == other.model_dump(exclude=skip)
+
+    def with_robots(self, robots: int) -> MethodSpec:
+        """This method run by a team of ``robots`` (1: a single agent); out of range, a ``MethodError``."""
+        try:
+            agent = AgentSettings.model_validate({**self.agent.model_dump(), "robots": robots})
+        except pydantic.ValidationError as exc:
+            raise MethodError("invalid team", pydantic_problems(f"method {self.name}", exc, prefix="agent")) from None
+        return self.model_copy(update={"agent": agent})
 
     # ------------------------------------------------------------------------------------ files
     def to_toml(self) -> str:

@@ -11,7 +11,7 @@ those very snapshots takes those assessments instead of asking again.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar, Protocol
 
 from coneqsa.errors import ImplementationError
@@ -32,6 +32,7 @@ from coneqsa.protocol.messages import (
     Preempted,
     QuestionDeferred,
     QuestionParsed,
+    Released,
     Selected,
     SettleRequested,
     StepTaken,
@@ -44,23 +45,28 @@ __all__ = ["FinishingConfig", "FinishingModule", "NoFinishing", "SettleRule", "T
 
 @dataclass(slots=True)
 class Waiting:
-    """The questions waiting in the pool other than the one being explored, folded from the Question
-    Pool's and the Planner's messages (the Finishing and the Stopping Modules keep one each)."""
+    """The questions waiting in the pool other than those being explored, folded from the Question Pool's
+    and the Planner's messages (the Finishing and the Stopping Modules keep one each). ``held``: the
+    question each robot explores for (one entry for a single agent: robot 0)."""
 
     pool: tuple[str, ...] = ()
-    current: str | None = None
+    held: dict[int, str] = field(default_factory=dict)
 
     def questions(self) -> tuple[str, ...]:
-        return tuple(q for q in self.pool if q != self.current)
+        busy = set(self.held.values())
+        return tuple(q for q in self.pool if q not in busy)
+
+    def holders(self, qid: str) -> tuple[int, ...]:
+        return tuple(r for r, q in self.held.items() if q == qid)
 
     def answered(self, qid: str) -> None:
-        if self.current == qid:
-            self.current = None
+        for r in self.holders(qid):
+            del self.held[r]
 
 
 class TracksWaiting:
     """The handlers that fold a module's ``Waiting`` from the Question Pool's and the Planner's messages
-    (mixed into the Finishing and the Stopping Modules, which subscribe to those four kinds)."""
+    (mixed into the Finishing and the Stopping Modules, which subscribe to those kinds)."""
 
     _wait: Waiting
 
@@ -69,11 +75,16 @@ class TracksWaiting:
         return []
 
     def on_selected(self, msg: Selected) -> Outbox:
-        self._wait.current = msg.qid
+        self._wait.held[msg.robot] = msg.qid
         return []
 
     def on_preempted(self, msg: Preempted) -> Outbox:
-        self._wait.current = None
+        self._wait.held.pop(msg.robot, None)
+        return []
+
+    def on_released(self, msg: Released) -> Outbox:
+        if self._wait.held.get(msg.robot) == msg.qid:
+            del self._wait.held[msg.robot]
         return []
 
     def on_answered(self, msg: Answered) -> Outbox:
@@ -123,24 +134,29 @@ class NoFinishing:
 
 class FinishingModule(TracksWaiting, Module):
     name = "finishing"
-    subscribes = (QuestionParsed, SettleRequested, MemoryChanged, PoolUpdated, Selected, Preempted, Answered,
-                  StepTaken, EvidenceProvided, Prechecked)
+    subscribes = (QuestionParsed, SettleRequested, MemoryChanged, PoolUpdated, Selected, Preempted, Released,
+                  Answered, StepTaken, EvidenceProvided, Prechecked)
 
-    def __init__(self, reasoner: Reasoner, rule: SettleRule | None = None, *, enabled: bool = True) -> None:
+    def __init__(self, reasoner: Reasoner, rule: SettleRule | None = None, *, enabled: bool = True,
+                 team: bool = False) -> None:
         """``rule``: None for ``ThresholdSettle`` with its default; ``enabled`` False switches the module off
-        (the method's ``finishing`` is ``off``: every question is explored for, none re-checked)."""
+        (the method's ``finishing`` is ``off``: every question is explored for, none re-checked). ``team``:
+        several robots share the memory, so the re-check after a step also covers the questions of the
+        robots standing at that moment (another robot's view may settle them at once)."""
         super().__init__()
         self.reasoner = reasoner
         self.rule: SettleRule = rule if rule is not None else ThresholdSettle()
         self.enabled = enabled
+        self.team = team
         self._questions: dict[str, QuestionParsed] = {}
         self._wait = Waiting()
         self._used: dict[str, int] = {}
         self._carried: dict[str, PrecheckItem] = {}
+        self._stepped: dict[int, float] = {}  # each robot's latest step end (a team's)
 
     def state(self) -> tuple:
-        return (tuple(self._questions), self._wait.pool, self._wait.current, tuple(sorted(self._used.items())),
-                tuple(self._carried.values()))
+        return (tuple(self._questions), self._wait.pool, tuple(sorted(self._wait.held.items())),
+                tuple(sorted(self._used.items())), tuple(self._carried.values()), tuple(sorted(self._stepped.items())))
 
     # ----------------------------------------------------------------------------- what it tracks
     def on_prechecked(self, msg: Prechecked) -> Outbox:
@@ -151,6 +167,7 @@ class FinishingModule(TracksWaiting, Module):
 
     def on_step_taken(self, msg: StepTaken) -> Outbox:
         self._used[msg.qid] = self._used.get(msg.qid, 0) + 1
+        self._stepped[msg.robot] = msg.t
         return []
 
     # ------------------------------------------------------------------------------------ checks
@@ -167,9 +184,18 @@ class FinishingModule(TracksWaiting, Module):
 
     def on_memory_changed(self, msg: MemoryChanged) -> Outbox:
         waiting = self._wait.questions()
+        if self.team:
+            waiting += self._standing(msg.t)
         if not self.enabled or not waiting:
             return []
         return [self._request(msg.t, f"recheck:{msg.version}", waiting)]
+
+    def _standing(self, t: float) -> tuple[str, ...]:
+        """The questions being explored whose every robot ended a step at ``t`` (they stand until the
+        Planner's choice of the moment): a team's, in pool order."""
+        held = set(self._wait.held.values())
+        return tuple(q for q in self._wait.pool if q in held
+                     and all(self._stepped.get(r) == t for r in self._wait.holders(q)))
 
     def on_evidence_provided(self, msg: EvidenceProvided) -> Outbox:
         why, _, _ = msg.purpose.partition(":")

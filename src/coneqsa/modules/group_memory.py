@@ -1,7 +1,7 @@
 """Group Memory as a module: it owns the memory items, the object map and the retriever of a scenario.
 
-It is written by observations (once each: a redelivered observation of a step already applied is
-ignored, so a track's confidence never grows from a duplicate), and it answers evidence requests with
+It is written by observations, every robot's of a team (once each: a redelivered observation of a step
+already applied is ignored, so a track's confidence never grows from a duplicate), and it answers evidence requests with
 snapshots: the top-K items its retriever finds for each question, the object tracks, the views per
 room, and the latest map summary the Planner published.
 """
@@ -54,7 +54,7 @@ class GroupMemoryModule(Module):
         self._map = MapSummary()
         self._last: SemanticRecord | None = None
         self._last_ref: str | None = None
-        self._applied: set[int] = set()
+        self._applied: set[tuple[int, int]] = set()  # (robot, step) of every observation written
         self._version = 0
         self._tracks: tuple[int, tuple[TrackView, ...], dict[str, int]] | None = None
         self._retrieved: dict[tuple[int, str], tuple] = {}
@@ -64,9 +64,10 @@ class GroupMemoryModule(Module):
         return (items, self.memory.track_views(), self._map, tuple(sorted(self._applied)), self._version)
 
     def on_observed(self, msg: Observed) -> Outbox:
-        if msg.step in self._applied:
+        key = (msg.robot, msg.step)
+        if key in self._applied:
             return []
-        self._applied.add(msg.step)
+        self._applied.add(key)
         self._last = record_from_view(msg.record)
         # A view with RGB names its image blob ("<sha256>:HxWxC") so that reasoners can show it.
         self._last_ref = None if msg.rgb is None else f"{msg.rgb.sha256}:{'x'.join(map(str, msg.rgb.shape))}"

@@ -48,25 +48,35 @@ class ParserModule(Module):
     name = "parser"
     subscribes = (QuestionAsked, Moving, IntakeReleased)
 
-    def __init__(self, understanding: Understanding) -> None:
+    def __init__(self, understanding: Understanding, *, robots: int = 1) -> None:
+        """``robots``: the team's size (a question waits for a step's end only while every robot moves)."""
         super().__init__()
         self._understanding = understanding
         self._history: list[tuple[str, ParsedQuestion]] = []
-        self._moving_until: float | None = None
+        self._moving_until: dict[int, float] = {}  # per robot, the end of its latest step
         self._held: list[QuestionAsked] = []
+        self._robots = robots
 
     def state(self) -> tuple:
-        return (tuple(self._history), self._moving_until, tuple(self._held))
+        return (tuple(self._history), tuple(sorted(self._moving_until.items())), tuple(self._held))
 
     def on_moving(self, msg: Moving) -> Outbox:
-        self._moving_until = msg.until
+        self._moving_until[msg.robot] = msg.until
         return []
 
+    def _busy_until(self, t: float) -> float | None:
+        """When the first robot stands again, if every robot is moving at ``t`` (None: one stands)."""
+        ends = [self._moving_until.get(r) for r in range(self._robots)]
+        if any(u is None or t > u + 1e-9 for u in ends):
+            return None
+        return min(ends)  # type: ignore[type-var]
+
     def on_question_asked(self, msg: QuestionAsked) -> Outbox:
-        if self._moving_until is not None and msg.t <= self._moving_until + 1e-9:
+        until = self._busy_until(msg.t)
+        if until is not None:
             first = not self._held
             self._held.append(msg)
-            return [IntakeReleased(t=self._moving_until)] if first else []
+            return [IntakeReleased(t=until)] if first else []
         return [self._parse(msg, msg.t)]
 
     def on_intake_released(self, msg: IntakeReleased) -> Outbox:

@@ -11,18 +11,23 @@ the Stopping Module asked. The look-around (turn in place before giving up) is t
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
 from coneqsa.memory.agent_map import AgentMap
+from coneqsa.modules.allocation import Allocation, check_decision
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.modules.exploration import ExplorationPolicy, ExplorationTarget, Explorer, near_any
+from coneqsa.modules.team import allocation_view, help_choice, unclaimed
 from coneqsa.protocol.blobs import BlobStore, get_array
 from coneqsa.protocol.evidence import FrontierView, MapSummary
 from coneqsa.protocol.messages import (
+    Allocated,
     Answered,
+    Assignment,
     EpisodeClosing,
     EpisodeDrained,
     EpisodeStart,
@@ -36,11 +41,13 @@ from coneqsa.protocol.messages import (
     PoolUpdated,
     Preempted,
     QuestionParsed,
+    Released,
     Selected,
     SettleRequested,
     StepTaken,
     StopRequested,
     Tick,
+    body_name,
 )
 from coneqsa.reasoning.port import Reasoner
 from coneqsa.types import CameraIntrinsics, Observation, Pose
@@ -86,44 +93,80 @@ class _Mode(Enum):
     STOPPING = "stopping"  # nothing left to explore: waiting for the answer
 
 
+@dataclass(slots=True)
+class _Robot:
+    """One robot's part of the Planner's state: what it does, for which question, where it is, and its
+    exploration policy's navigation state."""
+
+    index: int
+    explorer: ExplorationPolicy
+    mode: _Mode = _Mode.IDLE
+    current: str | None = None
+    settling: str | None = None
+    pose: Pose | None = None
+    last_obs: Observed | None = None
+    target: ExplorationTarget | None = None
+    looked_around: bool = False
+    served: str | None = None  # the question it explored for last (a team's: a new one resets the explorer)
+
+    def state(self) -> tuple:
+        return (self.index, self.mode, self.current, self.settling, self.pose, self.target, self.looked_around,
+                self.served, self.explorer.state())
+
+
 class Planner(Module):
+    """The Planner of one robot, or of a team (``team_explorers``, one exploration policy per further
+    robot, and an ``allocation``): the map is one, built from every robot's views; each robot has its
+    own pose, step loop and navigation state (``modules/team.py`` holds the team's rules)."""
+
     name = "planner"
     subscribes = (EpisodeStart, QuestionParsed, PoolUpdated, Tick, NotSettled, Answered, EvidenceProvided,
                   Observed, EpisodeDrained)
 
     def __init__(self, reasoner: Reasoner, blobs: BlobStore, config: PlannerConfig = PlannerConfig(),
-                 explorer: ExplorationPolicy | None = None) -> None:
-        """``explorer``: the exploration policy (None: the built-in ``Explorer`` with its defaults)."""
+                 explorer: ExplorationPolicy | None = None, *, team_explorers: Sequence[ExplorationPolicy] = (),
+                 allocation: Allocation | None = None, allocation_name: str = "") -> None:
+        """``explorer``: the exploration policy (None: the built-in ``Explorer`` with its defaults).
+        ``team_explorers``: the policies of the team's other robots (none: a single agent); ``allocation``
+        assigns the team's robots to questions (``allocation_name`` labels its decisions in the log)."""
         super().__init__()
         self.config, self.blobs, self.reasoner = config, blobs, reasoner
-        self.explorer: ExplorationPolicy = explorer if explorer is not None else Explorer()
+        first = explorer if explorer is not None else Explorer()
+        self._robots = [_Robot(i, e) for i, e in enumerate((first, *team_explorers))]
+        if len(self._robots) > 1 and allocation is None:
+            raise ValueError("a team's Planner needs an allocation")
+        self.allocation, self.allocation_name = allocation, allocation_name
         self.map = AgentMap()
         self.dead_ends: list[tuple[float, float]] = []
         self._scenario, self._max_steps = "", 1
         self._questions: dict[str, QuestionParsed] = {}
         self._pool: PoolUpdated = PoolUpdated()
-        self._mode = _Mode.IDLE
-        self._current: str | None = None
-        self._settling: str | None = None
         self._used: dict[str, int] = {}
         self._steps = 0
-        self._pose: Pose | None = None
-        self._last_obs: Observed | None = None
-        self._target: ExplorationTarget | None = None
-        self._looked_around = False
         self._tick_at: float | None = None
         self._summary = MapSummary()
+        self._answered: set[str] = set()
+        self._released: set[tuple[int, str, float]] = set()  # (robot, qid, t): not to be helped again at t
+        self._last_allocation: tuple = ()
         # Frontier views built at earlier steps: most frontiers are unchanged by one more view.
         self._frontier_views: dict[tuple, FrontierView] = {}
         # Per frontier centroid: how many dead ends were checked, and whether one was near. Dead ends
         # are only appended (or all cleared), so only the new ones need a look.
         self._blocked: dict[tuple[float, float], tuple[int, bool]] = {}
 
+    @property
+    def explorer(self) -> ExplorationPolicy:
+        """The first robot's exploration policy (a single agent's)."""
+        return self._robots[0].explorer
+
+    @property
+    def team(self) -> bool:
+        return len(self._robots) > 1
+
     def state(self) -> tuple:
-        return (self._scenario, tuple(self._questions), self._pool, self._mode, self._current, self._settling,
-                tuple(sorted(self._used.items())), self._steps, self._pose, self._target, self._looked_around,
-                self._tick_at, tuple(self.dead_ends), self.explorer.state(), self._summary,
-                self.map.explored.tobytes())
+        return (self._scenario, tuple(self._questions), self._pool, tuple(r.state() for r in self._robots),
+                tuple(sorted(self._used.items())), self._steps, self._tick_at, tuple(self.dead_ends), self._summary,
+                tuple(sorted(self._answered)), tuple(sorted(self._released)), self.map.explored.tobytes())
 
     # ------------------------------------------------------------------------------- what it hears
     def on_episode_start(self, msg: EpisodeStart) -> Outbox:
@@ -136,49 +179,132 @@ class Planner(Module):
 
     def on_pool_updated(self, msg: PoolUpdated) -> Outbox:
         self._pool = msg
-        return self._tick(msg.t) if self._mode is _Mode.IDLE and self._current is None else []
+        standing = any(r.mode is _Mode.IDLE and r.current is None for r in self._robots)
+        return self._tick(msg.t) if standing else []
 
     def on_answered(self, msg: Answered) -> Outbox:
-        if self._settling == msg.qid:
-            self._settling, self._mode = None, _Mode.IDLE
+        if not self.team:
+            return self._single_answered(msg)
+        self._answered.add(msg.qid)
+        out: Outbox = []
+        for r in self._robots:
+            if r.settling == msg.qid:
+                r.settling, r.mode = None, _Mode.IDLE
+                out += self._tick(msg.t)
+            elif r.current == msg.qid and r.mode is not _Mode.MOVING:  # a moving robot ends its step first
+                r.current = None
+                if r.mode is not _Mode.IDLE:
+                    r.mode = _Mode.IDLE
+                out += self._tick(msg.t)
+        return out
+
+    def _single_answered(self, msg: Answered) -> Outbox:
+        r = self._robots[0]
+        if r.settling == msg.qid:
+            r.settling, r.mode = None, _Mode.IDLE
             return self._tick(msg.t)
-        if self._current == msg.qid:
-            self._current = None
-            if self._mode is _Mode.STOPPING:
-                self._mode = _Mode.IDLE
+        if r.current == msg.qid:
+            r.current = None
+            if r.mode is _Mode.STOPPING:
+                r.mode = _Mode.IDLE
                 return self._tick(msg.t)
         return []
 
     def on_not_settled(self, msg: NotSettled) -> Outbox:
-        if self._mode is not _Mode.SETTLING or self._settling != msg.qid:
+        r = next((r for r in self._robots if r.mode is _Mode.SETTLING and r.settling == msg.qid), None)
+        if r is None:
             return []
-        self._settling, self._current = None, msg.qid
-        return self._plan(msg.t)
+        r.settling, r.current = None, msg.qid
+        return self._plan(r, msg.t)
 
     # ---------------------------------------------------------------------------------- selection
     def on_tick(self, msg: Tick) -> Outbox:
         self._tick_at = None
-        if self._mode is not _Mode.IDLE:
+        return self._team_tick(msg.t) if self.team else self._single_tick(msg.t)
+
+    def _single_tick(self, t: float) -> Outbox:
+        """A single agent: keep the question (unless a selectable one beats it by the margin), or take the
+        pool's first selectable question (the paper's rule)."""
+        r = self._robots[0]
+        if r.mode is not _Mode.IDLE:
             return []
         out: Outbox = []
-        if self._current is not None and self.config.preempt:
-            better = self._should_preempt(self._current)
+        if r.current is not None and self.config.preempt:
+            better = self._should_preempt(r.current)
             if better is not None:
-                out.append(Preempted(t=msg.t, qid=self._current, by=better))
-                self._current = None
-        if self._current is not None:
-            return out + self._plan(msg.t)
+                out.append(Preempted(t=t, qid=r.current, by=better))
+                r.current = None
+        if r.current is not None:
+            return out + self._plan(r, t)
         top = self._top()
         if top is None:
             return out
         qid = top.qid
-        out.append(Selected(t=msg.t, qid=qid, priorities={e.qid: round(e.priority, 6) for e in self._pool.entries}))
+        out.append(Selected(t=t, qid=qid, priorities=self._priorities()))
         if self._used.get(qid, 0) == 0:
-            self.explorer.reset()
+            r.explorer.reset()
             if not self.config.shared_memory:
-                out += self._restart_memory(msg.t, qid)
-        self._mode, self._settling = _Mode.SETTLING, qid
-        out.append(SettleRequested(t=msg.t, qid=qid, used_steps=self._used.get(qid, 0)))
+                out += self._restart_memory(r, t, qid)
+        r.mode, r.settling = _Mode.SETTLING, qid
+        out.append(SettleRequested(t=t, qid=qid, used_steps=self._used.get(qid, 0)))
+        return out
+
+    def _priorities(self) -> dict[str, float]:
+        return {e.qid: round(e.priority, 6) for e in self._pool.entries}
+
+    def _team_tick(self, t: float) -> Outbox:
+        """A team: the allocation assigns the standing robots to the open questions; robots left without
+        one help with a question being explored (``team.help_choice``); each robot then settles, plans or
+        keeps planning for its question."""
+        standing = [r for r in self._robots if r.mode is _Mode.IDLE]
+        if not standing:
+            return []
+        mine = {r.current for r in standing if r.current}
+        busy = {q for r in self._robots if r.mode is not _Mode.IDLE for q in (r.current, r.settling) if q} - mine
+        candidates = [e for e in self._pool.entries if (not self._pool.gate or e.status == "ready" or e.qid in mine)
+                      and e.qid not in busy and e.qid not in self._answered]
+        view = allocation_view(standing, candidates, self._questions, self._summary, self._max_steps,
+                               fifo=self._pool.fifo, preempt=self.config.preempt, margin=self.config.preempt_margin)
+        decision = check_decision(self.allocation, view, self.allocation.allocate(view))  # type: ignore[union-attr]
+        leads, reasons = dict(decision.assignments), dict(decision.reasons)
+        # What is being explored once these decisions stand: the moving robots' and the kept questions
+        # (a question just given to a robot goes to the Finishing Module first: nobody helps with it yet).
+        exploring = {r.index: r.current for r in self._robots if r.mode is not _Mode.IDLE and r.current}
+        exploring.update({r.index: r.current for r in standing if r.current and leads.get(r.index) == r.current})
+        for r in standing:
+            if r.index not in leads:
+                choice = help_choice(r.index, self._pool.entries, exploring, self._released, t)
+                if choice is not None:
+                    leads[r.index] = choice
+                    reasons[r.index] = f"helps with {choice}: no open question is left for it"
+        out: Outbox = []
+        if any(leads.get(r.index) != r.current for r in standing):
+            out.append(Allocated(t=t, policy=self.allocation_name, assignments=tuple(
+                Assignment(robot=r.index, qid=leads.get(r.index), reason=reasons.get(r.index, "nothing open for it"))
+                for r in standing)))
+        for r in standing:  # robots leaving a question first, so that no module sees a question held twice
+            new = leads.get(r.index)
+            if r.current is not None and new != r.current:
+                out.append(Preempted(t=t, qid=r.current, by=new, robot=r.index) if new is not None else
+                           Released(t=t, qid=r.current, robot=r.index, reason="its question went to another robot"))
+                r.current = None
+        explored = set(exploring.values())
+        for r in standing:
+            new = leads.get(r.index)
+            if new is None:
+                continue
+            if r.current == new:
+                out += self._plan(r, t)
+                continue
+            out.append(Selected(t=t, qid=new, priorities=self._priorities(), robot=r.index))
+            if r.served != new:
+                r.explorer.reset()
+            if new in explored:  # another robot explores for it: join in, memory was asked already
+                r.current = new
+                out += self._plan(r, t)
+            else:
+                r.mode, r.settling = _Mode.SETTLING, new
+                out.append(SettleRequested(t=t, qid=new, used_steps=self._used.get(new, 0)))
         return out
 
     def _top(self) -> PoolEntry | None:
@@ -197,61 +323,93 @@ class Planner(Module):
             return None
         return best.qid if best.priority - mine.priority > self.config.preempt_margin else None
 
-    def _restart_memory(self, t: float, qid: str) -> Outbox:
+    def _restart_memory(self, r: _Robot, t: float, qid: str) -> Outbox:
         """Explore-EQA: the question starts from empty memory and an empty map, but for the latest view."""
         self.map.reset()
         self.dead_ends.clear()
         self._blocked.clear()
-        if self._last_obs is not None:
-            self._integrate(self._last_obs)
+        if r.last_obs is not None:
+            self._integrate(r.last_obs)
         return [MemoryReset(t=t, qid=qid), MapPublished(t=t, summary=self._publish())]
 
     # ---------------------------------------------------------------------------------- the steps
-    def _plan(self, t: float) -> Outbox:
-        self._mode = _Mode.PLANNING
-        q = self._questions[self._current]  # type: ignore[index]
-        return [self.ask_evidence(t, f"plan:{self._steps}", q)]
+    def _plan(self, r: _Robot, t: float) -> Outbox:
+        r.mode = _Mode.PLANNING
+        q = self._questions[r.current]  # type: ignore[index]
+        purpose = f"plan:{self._steps}:{r.index}" if self.team else f"plan:{self._steps}"
+        return [self.ask_evidence(t, purpose, q)]
+
+    def _robot_of(self, purpose: str) -> _Robot:
+        parts = purpose.split(":")
+        return self._robots[int(parts[2]) if len(parts) > 2 else 0]
 
     def on_evidence_provided(self, msg: EvidenceProvided) -> Outbox:
-        if self._mode is not _Mode.PLANNING or self._current is None or self._pose is None:
+        r = self._robot_of(msg.purpose)
+        if r.mode is not _Mode.PLANNING or r.pose is None:
             return []
-        qid = self._current
+        qid = r.current
+        if qid is None and not self.team:
+            return []
+        if qid is None or qid in self._answered:  # a team's robot whose question was answered meanwhile
+            r.mode, r.current = _Mode.IDLE, None
+            return self._tick(msg.t)
         q = self.question_view(self._questions[qid])
-        pose = self._pose
-        target = self.explorer.next_target(q, pose, self.map, self._summary.frontiers, msg.snapshots[0],
-                                            self.reasoner)
-        if target is None and (not self._looked_around or (self._used.get(qid, 0) == 0 and self.config.min_one_step)):
-            target = self.explorer.look_around(pose)
+        pose = r.pose
+        frontiers = self._summary.frontiers
+        others = [x for x in self._robots if x is not r and x.current == qid]
+        if others:  # never the frontier another robot walks to for the same question
+            frontiers = unclaimed(frontiers, [x.target for x in others if x.target is not None])
+            if self._used.get(qid, 0) + sum(x.mode is _Mode.MOVING for x in others) >= self._max_steps:
+                return self._release(r, msg.t, "the steps under way take the rest of its budget")
+        target = r.explorer.next_target(q, pose, self.map, frontiers, msg.snapshots[0], self.reasoner)
+        if target is None and others:
+            return self._release(r, msg.t, "nothing left there that another robot is not exploring")
+        if target is None and (not r.looked_around or (self._used.get(qid, 0) == 0 and self.config.min_one_step)):
+            target = r.explorer.look_around(pose)
         if target is None:
-            self._mode = _Mode.STOPPING
+            r.mode = _Mode.STOPPING
             return [StopRequested(t=msg.t, qid=qid, used_steps=self._used.get(qid, 0), max_steps=self._max_steps,
-                                  exhausted=True, reason=self.explorer.done_reason)]
-        self._mode, self._target = _Mode.MOVING, target
+                                  exhausted=True, reason=r.explorer.done_reason)]
+        r.mode, r.target, r.served = _Mode.MOVING, target, qid
         p = target.pose
-        return [MoveCommand(t=msg.t, qid=qid, target=(p.x, p.y, p.yaw), reason=target.reason)]
+        return [MoveCommand(t=msg.t, to=body_name(r.index), qid=qid, target=(p.x, p.y, p.yaw), reason=target.reason)]
+
+    def _release(self, r: _Robot, t: float, reason: str) -> Outbox:
+        """A team's robot leaves its question to the others exploring for it; it may help elsewhere at once."""
+        qid = r.current
+        assert qid is not None
+        self._released.add((r.index, qid, t))
+        r.mode, r.current = _Mode.IDLE, None
+        return [Released(t=t, qid=qid, robot=r.index, reason=reason), *self._tick(t)]
 
     def on_observed(self, msg: Observed) -> Outbox:
-        before = self._pose
+        r = self._robots[msg.robot]
+        before = r.pose
         self._integrate(msg)
-        self._pose, self._last_obs = Pose(*msg.pose), msg
-        if msg.step == 0 or self._mode is not _Mode.MOVING or self._current is None:
+        r.pose, r.last_obs = Pose(*msg.pose), msg
+        if msg.step == 0 or r.mode is not _Mode.MOVING or r.current is None:
             return [MapPublished(t=msg.t, summary=self._publish())]
-        qid, target = self._current, self._target
+        qid, target = r.current, r.target
         assert target is not None and before is not None
-        dead = self.explorer.reached_or_stuck(before, self._pose)
+        dead = r.explorer.reached_or_stuck(before, r.pose)
         if dead is not None:
             self.dead_ends.append(dead)
-        self._looked_around = target.reason == "look around"
+        r.looked_around = target.reason == "look around"
         self._used[qid] = self._used.get(qid, 0) + 1
         self._steps += 1
-        self._mode, self._target = _Mode.IDLE, None
+        r.mode, r.target = _Mode.IDLE, None
         summary = self._publish()
-        p = self._pose
+        p = r.pose
         frontiers = tuple((round(f.centroid[0], 2), round(f.centroid[1], 2)) for f in summary.frontiers
-                          if f.gain_m2 >= self.explorer.min_gain_m2)
+                          if f.gain_m2 >= r.explorer.min_gain_m2)
+        step = StepTaken(t=msg.t, qid=qid, step=self._steps, pose=(round(p.x, 3), round(p.y, 3), round(p.yaw, 4)),
+                         target=(round(target.pose.x, 3), round(target.pose.y, 3)), frontiers=frontiers,
+                         robot=r.index)
+        if qid in self._answered:  # answered while this robot was on its way: the step is spent, nothing to stop
+            r.current = None
+            return [step, MapPublished(t=msg.t, summary=summary), *self._tick(msg.t)]
         return [
-            StepTaken(t=msg.t, qid=qid, step=self._steps, pose=(round(p.x, 3), round(p.y, 3), round(p.yaw, 4)),
-                      target=(round(target.pose.x, 3), round(target.pose.y, 3)), frontiers=frontiers),
+            step,
             MapPublished(t=msg.t, summary=summary),
             StopRequested(t=msg.t, qid=qid, used_steps=self._used[qid], max_steps=self._max_steps),
             *self._tick(msg.t),

@@ -275,7 +275,8 @@ class QuestionPoolModule(Module):
 
     Its scheduler (``scheduling.py``) scores the questions. For a scheduler that ``uses_costs`` it also
     hears the agent's pose and the Planner's map summary (agent knowledge, never the scene), estimates
-    each question's cost and re-ranks after every step.
+    each question's cost and re-ranks after every step. With a team, a question's cost is that of the
+    robot nearest to it (the Planner's allocation then weighs each robot's own).
     """
 
     name = "pool"
@@ -286,13 +287,13 @@ class QuestionPoolModule(Module):
         self.pool = QuestionPool(scheduler)
         self._questions: dict[str, QuestionParsed] = {}
         self._max_steps = 1
-        self._xy: tuple[float, float] | None = None
+        self._xy: dict[int, tuple[float, float]] = {}  # each robot's latest position
         self._summary = MapSummary()
 
     def state(self) -> tuple:
         return (tuple(self._questions), tuple(sorted(self.pool.priorities().items())),
                 tuple((q, self.pool.prerequisites(q)) for q in sorted(self.pool.priorities())),
-                self._max_steps, self._xy, self._summary)
+                self._max_steps, tuple(sorted(self._xy.items())), self._summary)
 
     @property
     def _costed(self) -> bool:
@@ -318,12 +319,12 @@ class QuestionPoolModule(Module):
     def _refresh_costs(self, extra: str | None = None) -> None:
         """Each pooled question's (and ``extra``'s) expected exploration, in step budgets, from the latest
         map and pose; nothing before the first observation (every cost 0)."""
-        if not self._costed or self._xy is None:
+        if not self._costed or not self._xy:
             return
         costs = {}
         for qid in (*self.pool.priorities(), *((extra,) if extra else ())):
             q = self._questions[qid]
-            steps = expected_steps(q.room_type or q.room, self._xy, self._summary)
+            steps = min(expected_steps(q.room_type or q.room, xy, self._summary) for xy in self._xy.values())
             costs[qid] = steps / self._max_steps
         self.pool.set_costs(costs)
 
@@ -332,8 +333,9 @@ class QuestionPoolModule(Module):
         return []
 
     def on_observed(self, msg: Observed) -> Outbox:
-        self._xy = (float(msg.pose[0]), float(msg.pose[1]))
-        self.pool.set_context(position=self._xy)
+        xy = self._xy[msg.robot] = (float(msg.pose[0]), float(msg.pose[1]))
+        if msg.robot == 0:
+            self.pool.set_context(position=xy)
         return []
 
     def on_question_deferred(self, msg: QuestionDeferred) -> Outbox:

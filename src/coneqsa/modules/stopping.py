@@ -31,6 +31,7 @@ from coneqsa.protocol.messages import (
     PrecheckItem,
     Preempted,
     QuestionParsed,
+    Released,
     Selected,
     StopChecked,
     StopRequested,
@@ -113,7 +114,8 @@ class ConfidenceStop:
 
 class StoppingModule(TracksWaiting, Module):
     name = "stopping"
-    subscribes = (QuestionParsed, StopRequested, EvidenceProvided, PoolUpdated, Selected, Preempted, Answered)
+    subscribes = (QuestionParsed, StopRequested, EvidenceProvided, PoolUpdated, Selected, Preempted, Released,
+                  Answered)
 
     def __init__(self, reasoner: Reasoner, rule: StopRule | None = None, *, recheck_waiting: bool = False) -> None:
         """``rule``: None for ``ConfidenceStop`` with its defaults. ``recheck_waiting``: the Finishing Module
@@ -128,7 +130,7 @@ class StoppingModule(TracksWaiting, Module):
         self._wait = Waiting()  # read only when the model also serves the Finishing Module
 
     def state(self) -> tuple:
-        return (tuple(self._questions), tuple(self._pending), self._wait.pool, self._wait.current)
+        return (tuple(self._questions), tuple(self._pending), self._wait.pool, tuple(sorted(self._wait.held.items())))
 
     def on_question_parsed(self, msg: QuestionParsed) -> Outbox:
         self._questions[msg.qid] = msg

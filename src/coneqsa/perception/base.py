@@ -14,9 +14,10 @@ class Annotator(Protocol):
     """Turns one observation into the semantic record stored in Group Memory.
 
     It must be deterministic given its seed and the sequence of observations it has seen since
-    ``reset``.
+    ``reset``. ``stream`` (given only to the second robot of a team and beyond) names the robot: its
+    per-view noise is its own, what persists about the world's objects is the seed's.
     """
 
-    def reset(self, *, seed: int | None = None) -> None: ...
+    def reset(self, *, seed: int | None = None, stream: int = 0) -> None: ...
 
     def annotate(self, obs: Observation) -> SemanticRecord: ...

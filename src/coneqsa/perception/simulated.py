@@ -116,17 +116,23 @@ class SimulatedAnnotator:
         self._phantoms: tuple[Phantom, ...] = ()
         self.reset(seed=seed)
 
-    def reset(self, *, seed: int | None = None) -> None:
-        """Restart the random stream: from ``seed``, or from the last seed given (fresh entropy if none)."""
+    def reset(self, *, seed: int | None = None, stream: int = 0) -> None:
+        """Restart the random stream: from ``seed``, or from the last seed given (fresh entropy if none).
+        ``stream`` > 0: another robot's annotator in the same episode: its per-view draws are its own, the
+        objects' persistent errors and the rooms' phantoms are the episode's (the world's, not a sensor's)."""
         if seed is not None:
             self._seed = seed
         elif self._seed is None:
             self._seed = int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
-        self._rng = np.random.default_rng(self._seed)
+        if stream < 0:
+            raise ValidationError("invalid annotator stream", [Problem("SimulatedAnnotator.reset", "stream",
+                                                                       f"must be >= 0, got {stream}")])
+        self._rng = np.random.default_rng(self._seed if stream == 0 else [self._seed & 0xFFFFFFFF, 0x7EA3, stream])
         # Persistent errors come from their own generators, so the per-view stream above is the same
         # whatever they are (the clean profile gives what it always gave).
         cfg, tab = self.config, self._tables
-        self._sticky_rng = np.random.default_rng([self._seed & 0xFFFFFFFF, 0x5717C4])
+        self._sticky_rng = np.random.default_rng([self._seed & 0xFFFFFFFF, 0x5717C4] if stream == 0 else
+                                                 [self._seed & 0xFFFFFFFF, 0x5717C4, stream])
         if cfg.persistent:
             memo, key = self._episodes, (cfg, self._seed)
             kept = memo.get(key) if memo is not None else None
@@ -475,7 +481,7 @@ def _fp_prior(room_type: str, room_name: str) -> tuple[tuple[str, ...], np.ndarr
 class NullAnnotator:
     """Sees nothing: room "unknown", no caption, no detections (proves that answers need perception)."""
 
-    def reset(self, *, seed: int | None = None) -> None:
+    def reset(self, *, seed: int | None = None, stream: int = 0) -> None:
         return None
 
     def annotate(self, obs: Observation) -> SemanticRecord:

@@ -79,7 +79,7 @@ class YoloAnnotator:
         self.labels = dict(labels or {})
         self.captioner = captioner
 
-    def reset(self, *, seed: int | None = None) -> None:
+    def reset(self, *, seed: int | None = None, stream: int = 0) -> None:
         return None
 
     def _detect(self, obs: Observation) -> tuple[Detection, ...]:

@@ -8,7 +8,7 @@ evaluator needs (true answer, annotated urgency); no agent module subscribes to 
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import BaseModel, Field
 
@@ -17,16 +17,31 @@ from coneqsa.protocol.envelope import WIRE_CONFIG, Message, Phase
 from coneqsa.protocol.evidence import EvidenceSnapshot, MapSummary, QuestionView
 
 __all__ = [
-    "AnswerRequested", "Answered", "DetectionView", "DirectlyAnswered", "Enqueued", "EpisodeClosing",
+    "Allocated", "AnswerRequested", "Answered", "Assignment", "DetectionView", "DirectlyAnswered", "Enqueued",
+    "EpisodeClosing",
     "EpisodeDrained", "EpisodeStart", "EvidenceProvided", "EvidenceRequested", "IntakeReleased",
     "MapPublished", "MemoryChanged", "MemoryReset", "ModelCall", "MoveCommand", "Moving", "NotSettled", "Observed",
     "PoolEntry", "PoolUpdated", "PrecheckItem", "Prechecked", "Preempted", "QuestionArrived", "QuestionAsked",
-    "QuestionDeferred", "QuestionParsed", "RecordView", "ScenarioFinished", "ScenarioStarted", "Selected",
-    "SettleRequested", "StepTaken", "StopChecked", "StopRequested", "Tick",
+    "QuestionDeferred", "QuestionParsed", "RecordView", "Released", "ScenarioFinished", "ScenarioStarted", "Selected",
+    "SettleRequested", "StepTaken", "StopChecked", "StopRequested", "TeamStarted", "Tick", "body_name",
 ]
 
 Letter = Literal["A", "B", "C", "D"]
 Pose3 = tuple[float, float, float]
+
+
+def _first_robot(robot: int) -> bool:
+    return robot == 0
+
+
+#: A robot's index in its team (0: the first, the only one of a single agent). Robot 0 is left out of a
+#: log line, so that a single agent's log is the one it always was.
+Robot = Annotated[int, Field(ge=0, exclude_if=_first_robot)]
+
+
+def body_name(robot: int) -> str:
+    """The module name of robot ``robot``'s body: ``body`` for the first (a single agent's), ``body1``, ..."""
+    return "body" if robot == 0 else f"body{robot}"
 
 
 class _Logged(Message):
@@ -111,16 +126,20 @@ class Selected(_Logged):
     type: Literal["selected"] = "selected"
     qid: str
     priorities: dict[str, float] = Field(default_factory=dict)
+    robot: Robot = 0
 
 
 class Preempted(_Logged):
+    """Robot ``robot`` stops exploring for ``qid`` to serve ``by``."""
+
     type: Literal["preempted"] = "preempted"
     qid: str
     by: str
+    robot: Robot = 0
 
 
 class StepTaken(_Logged):
-    """One exploration step for ``qid`` ended at ``t`` with the agent at ``pose``.
+    """One exploration step for ``qid`` ended at ``t`` with the agent (robot ``robot`` of a team) at ``pose``.
 
     ``frontiers`` are the centroids of the frontiers on the agent's own map after the step (for
     figures; no metric reads them).
@@ -132,6 +151,7 @@ class StepTaken(_Logged):
     pose: Pose3
     target: tuple[float, float] | None = None
     frontiers: tuple[tuple[float, float], ...] = ()
+    robot: Robot = 0
 
 
 class StopChecked(_Logged):
@@ -160,6 +180,46 @@ class ScenarioFinished(_Logged):
     scenario: str
     steps: int = Field(ge=0)
     objects: tuple[tuple[str, float, float, float], ...] = ()
+
+
+class TeamStarted(_Logged):
+    """A team of several robots begins (never logged for a single agent): each robot's start pose, whether
+    the scenario listed them (``init_poses``) or they were derived from the seed and the free space, and
+    the allocation policy that assigns questions to robots."""
+
+    PHASE: ClassVar[Phase | None] = Phase.START
+    type: Literal["team_started"] = "team_started"
+    robots: tuple[Pose3, ...] = Field(min_length=2)
+    source: Literal["init_poses", "derived"]
+    allocation: str
+
+
+class Assignment(BaseModel):
+    """One robot's part in an allocation: the question it serves (None: none is open for it) and why."""
+
+    model_config = WIRE_CONFIG
+    robot: int = Field(ge=0)
+    qid: str | None = None
+    reason: str = ""
+
+
+class Allocated(_Logged):
+    """The Planner's allocation of questions to the robots standing at this moment (a team only), logged
+    whenever it changes what a robot serves; ``assignments`` holds every robot it decided for."""
+
+    type: Literal["allocated"] = "allocated"
+    policy: str
+    assignments: tuple[Assignment, ...]
+
+
+class Released(_Logged):
+    """Robot ``robot`` stops serving ``qid`` without taking another question (a team only): nothing is
+    left for it to explore there that another robot is not exploring, or the question's budget is taken."""
+
+    type: Literal["released"] = "released"
+    qid: str
+    robot: int = Field(ge=0)
+    reason: str = ""
 
 
 class ModelCall(_Logged):
@@ -281,9 +341,11 @@ class MapPublished(Message):
 
 
 class MoveCommand(Message):
-    """Planner -> body: step towards ``target`` (x, y, yaw) for ``qid``."""
+    """Planner -> the body named ``to`` (one per robot: ``body_name``): step towards ``target`` (x, y, yaw)
+    for ``qid``."""
 
     type: Literal["move_command"] = "move_command"
+    to: str = "body"
     qid: str
     target: Pose3
     reason: str
@@ -294,6 +356,7 @@ class Moving(Message):
 
     type: Literal["moving"] = "moving"
     until: float
+    robot: Robot = 0
 
 
 class DetectionView(BaseModel):
@@ -328,6 +391,7 @@ class Observed(Message):
     depth: BlobRef
     intrinsics: dict[str, float]
     rgb: BlobRef | None = None
+    robot: Robot = 0
 
 
 class MemoryChanged(Message):

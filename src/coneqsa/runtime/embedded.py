@@ -14,18 +14,21 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from coneqsa.dataset.schema import HabitatScene, Scenario
+from coneqsa.dataset.io import scenario_digest
+from coneqsa.dataset.schema import HabitatScene, InitPose, Scenario
 from coneqsa.methods import MethodLike, resolve
+from coneqsa.modules.allocation import round_robin
 from coneqsa.protocol.blobs import BlobStore, MemoryBlobStore
 from coneqsa.protocol.envelope import Message
-from coneqsa.protocol.messages import EpisodeStart
+from coneqsa.protocol.messages import EpisodeStart, ScenarioStarted
 from coneqsa.runtime.assembly import Episode, build_modules
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.kernel import Kernel
 from coneqsa.runtime.stack import DEFAULT_PROFILE, run_profile
+from coneqsa.runtime.team import merge_team_logs
 from coneqsa.runtime.toolkit import AnnotatorFactory, Toolkit
 from coneqsa.sim.spec import SceneSpec
 
@@ -84,7 +87,42 @@ def run_scenario(
     ep = episode(scenario, method, kit, seed=seed, annotator_factory=annotator_factory, base_dir=base_dir,
                  perception=perception)
     name = ep.method.name
+    if ep.method.separate_robots:
+        return _independent(ep, seed, annotator_factory, base_dir, perception, t0)
     log = Kernel.in_process(f"{scenario.id}/{name}", build_modules(ep)).run(
         EpisodeStart(scenario=scenario.id, max_steps=scenario.max_steps))
     steps = sum(1 for e in log if e.type == "step_taken")
     return EpisodeResult(scenario.id, name, tuple(log), steps, time.perf_counter() - t0, ep.calls.counts())
+
+
+def _independent(ep: Episode, seed: int, annotator_factory: AnnotatorFactory | None, base_dir: str | Path | None,
+                 perception: str, t0: float) -> EpisodeResult:
+    """Independent robots: each robot's episode alone (one robot, its own modules, the questions dealt to it,
+    its start pose), merged on the clock into one team log (``runtime.team.merge_team_logs``)."""
+    sc, name, team = ep.scenario, ep.method.name, ep.team()
+    single = ep.method.with_robots(1)
+    dealt = round_robin([q.arrival_s for q in sc.questions], ep.robots)
+    logs, calls = [], CallCounter()
+    for r, idx in enumerate(dealt):
+        if not idx:
+            continue
+        p = team.poses[r]
+        part = sc.model_copy(update={"questions": tuple(sc.questions[i] for i in idx), "init_pose": InitPose(
+            x=p.x, y=p.y, yaw=p.yaw), "init_poses": None})
+        sub = episode(part, single, ep.toolkit, seed=seed, annotator_factory=annotator_factory, base_dir=base_dir,
+                      perception=perception, calls=calls)
+        sub = replace(sub, scene=ep.scene, seed=ep.seed, stream=r)
+        label = f"{sc.id}/{name}#r{r}"
+        logs.append(Kernel.in_process(label, build_modules(sub)).run(
+            EpisodeStart(scenario=sc.id, max_steps=sc.max_steps)))
+    episode_id = f"{sc.id}/{name}"
+    header = ScenarioStarted(t=0.0, scenario=sc.id, method=name, max_steps=sc.max_steps,
+                             step_seconds=ep.method.agent.step_seconds, n_questions=len(sc.questions),
+                             scenario_digest=scenario_digest(sc, ep.scene), id=f"{episode_id}#start",
+                             episode=episode_id)
+    started = team.event(ep.method.spec.allocation.use).model_copy(update={"id": f"{episode_id}#team",
+                                                                           "episode": episode_id})
+    log = merge_team_logs(header, started, logs)
+    steps = sum(1 for e in log if e.type == "step_taken")
+    return EpisodeResult(sc.id, name, tuple(log), steps, time.perf_counter() - t0, calls.counts())
+

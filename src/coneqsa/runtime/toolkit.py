@@ -65,6 +65,15 @@ class Toolkit:
         self.hashing = HashingEmbedder()  # the default embedder; it remembers rows by text (pure)
         self.commonsense = Commonsense.default()  # the reasoners' table, parsed once (its memo is pure)
         self._world_commonsense: Commonsense | None = None
+        self._robot_envs: dict[int, Any] = {}
+
+    def robot_env(self, robot: int) -> Any:
+        """The environment of a team's robot ``robot`` >= 1: a twin of ``env`` (its own pose, the same world
+        and caches), made once per process and reset by each episode's body."""
+        env = self._robot_envs.get(robot)
+        if env is None:
+            env = self._robot_envs[robot] = self.env.twin()
+        return env
 
     def world_commonsense(self) -> Commonsense:
         """The world's room priors as a table, for the ``coneqsa-world-priors`` bound only (built on first use)."""

@@ -135,6 +135,13 @@ class HouseholdEnv:
         self._pose = None
 
     # ------------------------------------------------------------------------------ extras
+    def twin(self) -> HouseholdEnv:
+        """Another robot in the same world: its own pose and step count, this simulator's settings and its
+        scene, move and view caches (pure functions of scene, pose and target, so shared safely)."""
+        other = HouseholdEnv(self.intrinsics, self.max_step_m, self.resolution, self.robot_radius, self.render_rgb)
+        other._cache, other._views, other._moves = self._cache, self._views, self._moves
+        return other
+
     @property
     def scene(self) -> SceneSpec:
         return self._require()[0].spec
