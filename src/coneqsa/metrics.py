@@ -12,7 +12,13 @@ Per question ``i`` of a scenario with question set ``Q``:
 - ``nuwl``: ``u_i * (sum of ns_j over j started before i started + ns_i)``;
 - ``nuwl_printed``: the paper's equation as printed, ``j`` started before ``i`` was requested;
 - ``nuwl_exact``: ``u_i *`` the steps that ended in ``(t_req_i, t_answer_i]``, each divided by the
-  ``max_steps`` of the question it served.
+  ``max_steps`` of the question it served. With a team (a ``team_started`` event), the robots' steps that
+  end at the same moment count once: the latency is on the clock, and robots stepping together make
+  one wait, not N (robots stepping out of phase would each count; the built-in runs keep them in phase).
+
+A team's log may hold a step for a question that ends after the question was answered (the robot was on
+its way when another robot's view settled it): it counts for that question's steps, and its robot must
+have started it before the answer.
 
 Benchmark numbers are means over all questions of all scenarios; the bootstrap resamples scenarios.
 """
@@ -40,6 +46,7 @@ from coneqsa.protocol import (
     Selected,
     StepTaken,
     StopChecked,
+    TeamStarted,
     read_log,
 )
 
@@ -180,6 +187,7 @@ class _Scan:
     tracks: dict[str, _Track]
     steps: list[StepTaken]
     end_t: float
+    team: bool = False
 
 
 def question_results(
@@ -338,6 +346,7 @@ def _scan(events: list[Event], name: str, allow_unanswered: bool) -> _Scan:
     steps: list[StepTaken] = []
     problems: list[Problem] = []
     header: ScenarioStarted | None = None
+    team = False
     last_t, last_step = 0.0, 0
 
     for n, event in enumerate(events, start=1):
@@ -353,6 +362,8 @@ def _scan(events: list[Event], name: str, allow_unanswered: bool) -> _Scan:
         match event:
             case ScenarioStarted():
                 header = event
+            case TeamStarted():
+                team = True
             case QuestionArrived(qid=qid):
                 if qid in tracks:
                     bad("qid", f"question {qid!r} arrived twice")
@@ -373,7 +384,7 @@ def _scan(events: list[Event], name: str, allow_unanswered: bool) -> _Scan:
                 track = tracks.get(qid)
                 if track is None:
                     bad("qid", f"step for unknown question {qid!r} (it has not arrived)")
-                elif track.answered is not None:
+                elif track.answered is not None and not (team and _under_way(event, track.answered, header)):
                     bad("qid", f"step for question {qid!r} after it was answered")
                 else:
                     track.used_steps += 1
@@ -422,7 +433,25 @@ def _scan(events: list[Event], name: str, allow_unanswered: bool) -> _Scan:
             problems.append(Problem(end, "answered", f"question {qid!r} has no answer (incomplete log)"))
     if problems:
         raise MessageError(f"episode log of scenario {name!r} is inconsistent", problems)
-    return _Scan(tracks, steps, last_t)
+    return _Scan(tracks, steps, last_t, team)
+
+
+def _under_way(step: StepTaken, answered: Answered, header: ScenarioStarted | None) -> bool:
+    """Whether a team's robot started ``step`` by the moment its question was answered (it ends a step later)."""
+    seconds = header.step_seconds if header is not None else 0.0
+    return step.t - seconds <= answered.t
+
+
+def _step_costs(scan: _Scan) -> list[tuple[float, float]]:
+    """(end time, cost) of each step, the cost its question's ``1 / max_steps``; a team's steps ending at the
+    same moment are one (the largest cost among them)."""
+    costs = [(s.t, 1.0 / scan.tracks[s.qid].arrived.max_steps) for s in scan.steps]
+    if not scan.team:
+        return costs
+    moments: dict[float, float] = {}
+    for t, c in costs:
+        moments[t] = max(c, moments.get(t, 0.0))
+    return list(moments.items())
 
 
 def _results(name: str, scan: _Scan) -> list[QuestionResult]:
@@ -432,7 +461,7 @@ def _results(name: str, scan: _Scan) -> list[QuestionResult]:
     t_start = {
         q: t.first_selected if t.first_selected is not None else t_answer[q] for q, t in tracks.items()
     }
-    step_cost = [(s.t, 1.0 / tracks[s.qid].arrived.max_steps) for s in scan.steps]
+    step_cost = _step_costs(scan)
 
     out: list[QuestionResult] = []
     for qid, track in tracks.items():

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from coneqsa.dataset.schema import Dataset
-from coneqsa.errors import ConEQsAError
+from coneqsa.errors import ConEQsAError, DatasetError, Problem
 
 __all__ = [
     "ArgumentError",
@@ -110,6 +110,18 @@ def resolve_methods(refs: Sequence[str], option: str = "--methods") -> list:
                                 "(the name labels logs and output folders)")
         seen[m.name] = ref
     return out
+
+
+def check_team_poses(ds: Dataset, robots: int) -> None:
+    """Refuse, before any work, a team larger than a scenario's ``init_poses`` (a ``DatasetError`` naming every
+    such scenario and the field); whether each pose lies on free space is the dataset check's."""
+    if robots <= 1:
+        return
+    problems = [Problem(f"scenario {sc.id}", "init_poses", f"lists {len(sc.init_poses)} start pose(s); a team of "
+                        f"{robots} robots needs {robots} (or leave init_poses out: the seed places them)")
+                for sc in ds.scenarios if sc.init_poses is not None and len(sc.init_poses) < robots]
+    if problems:
+        raise DatasetError(f"too few start poses for a team of {robots}", problems)
 
 
 def step_budget(navigable_area_m2: float) -> int:

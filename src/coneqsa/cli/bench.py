@@ -22,6 +22,7 @@ from coneqsa.cli.console import out as _out
 from coneqsa.cli.console import progress as _progress
 from coneqsa.cli.console import say as _say
 from coneqsa.cli.options import (
+    AGENTS,
     CONFIG,
     FORCE,
     FORMAT,
@@ -115,6 +116,11 @@ def _methods(text: str | None, files: list[Path] | None, option: str = "--method
     return resolve_methods(refs, option)
 
 
+def _teamed(methods: list, robots: int) -> list:
+    """``methods`` run by teams of ``robots`` (1: as they are, single agents)."""
+    return [m.with_robots(robots) for m in methods]
+
+
 def _profile(cfg, perception: Perception | None) -> str:
     """The run's perception profile from --perception and the config's ``annotator.profile``; a conflict is
     refused here, before the output folder is touched."""
@@ -134,9 +140,11 @@ def _run_methods(ds, methods: list, *, workers: int, seed: int, folder, referenc
                  vocabulary=None):
     """Run the resolved ``methods`` on ``ds`` into the checked ``folder``, streaming each episode; score the
     run. Ctrl-C keeps every finished episode, says how to resume and exits 130."""
+    from coneqsa.bench.checks import check_team_poses
     from coneqsa.bench.runner import run_episodes
     from coneqsa.bench.tables import direct_threshold, score_run, write_outputs
 
+    check_team_poses(ds, max(m.robots for m in methods))
     configs = _configs(methods, perception)
     names = [m.name for m in configs]
     out, resume = folder.path, folder.resume
@@ -269,13 +277,16 @@ def run(
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
     calibration: Annotated[bool, CALIBRATION] = False,
     vocabulary: Annotated[Path | None, VOCABULARY] = None,
+    agents: Annotated[str, AGENTS] = "1",
 ) -> None:
     """Run a method on a dataset: episode logs, per-question results and the summary."""
     from coneqsa.bench.outdir import OutputFolder
+    from coneqsa.bench.team import parse_agents
     from coneqsa.catalog import load_vocabulary
 
     vocab = load_vocabulary(vocabulary)
-    chosen = _methods(method, method_file, "--method")
+    (team,) = parse_agents(agents, many=False)
+    chosen = _teamed(_methods(method, method_file, "--method"), team)
     _fallback_rate_needs_config(max_fallback_rate, config)
     cfg = read_config(config)
     profile = _profile(cfg, perception)
@@ -319,20 +330,30 @@ def bench(
     max_fallback_rate: Annotated[float | None, MAX_FALLBACK_RATE] = None,
     calibration: Annotated[bool, CALIBRATION] = False,
     vocabulary: Annotated[Path | None, VOCABULARY] = None,
+    agents: Annotated[str, typer.Option("--agents", help="Robots in the team, 1 to 8, or several sizes (1,2,3): each "
+                      "size is a bench of its own under --out/agents-N, then the team table compares each with one "
+                      "robot (default methods: coneqsa, team-nearest, team-independent).")] = "1",
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
+    from coneqsa.bench.team import parse_agents
     from coneqsa.catalog import load_vocabulary
     from coneqsa.dataset.generator import generate_dataset
 
     vocab = load_vocabulary(vocabulary)
+    sizes = parse_agents(agents)
     checked = []
 
     def check() -> None:
         from coneqsa.bench.checks import ArgumentError
         from coneqsa.bench.outdir import OutputFolder
+        from coneqsa.methods import TEAM
 
-        names = _methods(methods if methods != "all" or not method_file else None, method_file)
+        if len(sizes) > 1 and methods == "all" and not method_file:
+            names = _methods(",".join(TEAM), None)
+        else:
+            names = _methods(methods if methods != "all" or not method_file else None, method_file)
+        teams = {n: _teamed(names, n) for n in sizes}  # a method that cannot be a team fails here
         if paired_base is not None and paired_base not in [m.name for m in names]:
             raise ArgumentError(f"--paired-base {paired_base!r}: not among the methods of this run "
                                 f"({', '.join(m.name for m in names)}); add it to --methods")
@@ -343,7 +364,9 @@ def bench(
                                      "run", param_hint="--config")
         cfg = read_config(config)
         profile = _profile(cfg, perception)
-        checked.append((names, runner, cfg, profile, OutputFolder.open(out, resume=resume, force=force)))
+        folders = {n: OutputFolder.open(out if len(sizes) == 1 else out / f"agents-{n}", resume=resume, force=force)
+                   for n in sizes}
+        checked.append((teams, runner, cfg, profile, folders))
         _load_episode_code()
 
     # The options are checked (and the episode code loaded) while the default split's houses are built in
@@ -360,7 +383,12 @@ def bench(
             ds = _load(dataset, scenes, workers, vocab)
     finally:
         gc.enable()
-    names, runner, cfg, profile, folder = checked[0]
+    teams, runner, cfg, profile, folders = checked[0]
+    if len(sizes) > 1:
+        _team_bench(ds, teams, folders, out, workers=workers, seed=seed, perception=profile, runner=runner,
+                    config=cfg, vocabulary=vocab, fmt=fmt)
+        return
+    names, folder = teams[sizes[0]], folders[sizes[0]]
     run_, scores = _run_methods(ds, names, workers=workers, seed=seed, folder=folder,
                                 reference=protocol is Protocol.reference, perception=profile,
                                 runner=runner, config=cfg, paired_base=paired_base, vocabulary=vocab)
@@ -381,6 +409,31 @@ def bench(
     _say(info, f"wrote {out}/: summary.json, intervals.json, paired.json, questions.csv, logs/")
     _report_fallbacks(run_, [m.name for m in names], cfg, max_fallback_rate)
     _exit_if_failed(run_)
+
+
+def _team_bench(ds, teams: dict, folders: dict, out: Path, *, workers: int, seed: int, perception: str, runner,
+                config, vocabulary, fmt: Format) -> None:
+    """Each team size as a bench of its own (``out/agents-N``), then the team table against one robot, printed
+    and written to ``out/team.json``."""
+    from coneqsa.bench.outdir import atomic_write_text
+    from coneqsa.bench.team import team_json, team_rows, team_table
+
+    runs = {}
+    for n, names in teams.items():
+        _say(_info(), f"team of {n}: {', '.join(m.name for m in names)} into {folders[n].path}")
+        runs[n], _ = _run_methods(ds, names, workers=workers, seed=seed, folder=folders[n], perception=perception,
+                                  runner=runner, config=config, vocabulary=vocabulary)
+    rows = team_rows(runs, [m.name for m in next(iter(teams.values()))])
+    atomic_write_text(out / "team.json", team_json(rows))
+    if fmt is Format.json:
+        sys.stdout.write(team_json(rows))
+    else:
+        _out().print(team_table(rows, f"Team on {len(ds.scenarios)} scenes: each size against one robot"))
+    wall = sum(r.wall_s for r in runs.values())
+    _say(_info(), f"{sum(len(r.episodes) for r in runs.values())} episodes in {wall:.1f} s wall; wrote "
+                  f"{out}/team.json and agents-N/ (each a bench folder)")
+    for r in runs.values():
+        _exit_if_failed(r)
 
 
 def _exit_if_failed(run) -> None:

@@ -13,7 +13,8 @@ import typer
 
 from coneqsa.cli.console import err, say
 
-__all__ = ["CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION", "RESUME",
+__all__ = ["AGENTS", "CONFIG", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION",
+           "RESUME",
            "SPLITS", "VOCABULARY", "Format", "Perception", "Protocol", "check_split", "read_config", "workers"]
 
 #: The generator's splits (``coneqsa.dataset.generator.SPLITS``; a test keeps the two equal).
@@ -52,6 +53,8 @@ VOCABULARY = typer.Option("--vocabulary", show_default=False,
                           help="A TOML file of extra categories (see docs/vocabulary.md) added to the built-in "
                           "household vocabulary; only those marked in_houses = true enter generated houses.")
 FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
+AGENTS = typer.Option("--agents", help="Robots in the team, 1 to 8: all share one Group Memory and Question Pool "
+                      "and step on one clock (the method's allocation assigns them questions).")
 CONFIG = typer.Option("--config", help="coneqsa.toml: which reasoning roles run on models.")
 MAX_FALLBACK_RATE = typer.Option("--max-fallback-rate", min=0.0, max=1.0, show_default=False,
                                  help="With --config: exit 1 (the outputs written) when more than this share of the "

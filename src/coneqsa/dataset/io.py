@@ -419,13 +419,24 @@ def _scene_problems(here: _Loc, sc: dict, scenes: _SceneCache) -> Iterator[tuple
         yield here.order, p
     if spec is None or problems:
         return
-    try:
-        pose = InitPose.model_validate(sc.get("init_pose"))
-    except PydanticValidationError:
-        return  # reported by the structural pass
     grid = scenes.grid(spec, path)
     if grid is None:
         return
+    poses = [("init_pose", sc.get("init_pose"))]
+    if isinstance(sc.get("init_poses"), list):  # a team's start poses (not a list: the structural pass says so)
+        poses += [(f"init_poses[{i}]", p) for i, p in enumerate(sc["init_poses"])]
+    for name, raw in poses:
+        try:
+            pose = InitPose.model_validate(raw)
+        except PydanticValidationError:
+            continue  # reported by the structural pass
+        problem = _pose_problem(pose, grid, spec)
+        if problem is not None:
+            yield here.order, Problem(here.where, name, problem)
+
+
+def _pose_problem(pose: InitPose, grid: Any, spec: SceneSpec) -> str | None:
+    """Why ``pose`` cannot start a robot in ``spec`` (off its free space, or cut off from its main area)."""
     if not grid.is_free(pose.x, pose.y):
         room = spec.room_at(pose.x, pose.y)
         why = f"in room {room.id!r}, too close to a wall or an object" if room else "outside every room"
@@ -434,13 +445,11 @@ def _scene_problems(here: _Loc, sc: dict, scenes: _SceneCache) -> Iterator[tuple
             hint = f"; nearest free point ({nx:.2f}, {ny:.2f})"
         except ConEQsAError:
             hint = ""
-        yield here.order, Problem(here.where, "init_pose",
-                                  f"({pose.x:.2f}, {pose.y:.2f}) is not navigable in scene {spec.id!r} "
-                                  f"({why}){hint}")
-    elif grid.component_of(pose.x, pose.y) != 0:
-        yield here.order, Problem(here.where, "init_pose",
-                                  f"({pose.x:.2f}, {pose.y:.2f}) is in a free pocket of scene {spec.id!r} "
-                                  "cut off from its main navigable area")
+        return f"({pose.x:.2f}, {pose.y:.2f}) is not navigable in scene {spec.id!r} ({why}){hint}"
+    if grid.component_of(pose.x, pose.y) != 0:
+        return (f"({pose.x:.2f}, {pose.y:.2f}) is in a free pocket of scene {spec.id!r} cut off from its main "
+                "navigable area")
+    return None
 
 
 class _NotBuiltIn(Exception):

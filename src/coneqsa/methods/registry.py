@@ -302,10 +302,15 @@ class ResolvedMethod:
         return self.robots > 1 and bool(getattr(self.parts["allocation"][0].obj, "separate", False))
 
     def with_robots(self, robots: int) -> ResolvedMethod:
-        """This method run by a team of ``robots`` (its allocation and every other part kept)."""
+        """This method run by a team of ``robots`` (its allocation and every other part kept); a team this
+        method cannot be is a ``MethodError`` naming the field."""
         if robots == self.robots:
             return self
-        return ResolvedMethod(self.spec.with_robots(robots), self.parts, self.hosts)
+        out = ResolvedMethod(self.spec.with_robots(robots), self.parts, self.hosts)
+        problems = _team_problems(out, f"method {self.name}")
+        if problems:
+            raise MethodError(f"{self.name} cannot run as a team of {robots}", problems)
+        return out
 
     def identities(self) -> dict[str, str]:
         return {r: i.identity for r, (i, _) in self.parts.items()}
@@ -329,6 +334,16 @@ def _fit(impl: Implementation) -> None:
         if not issubclass(impl.obj, GroupMemoryModule) or impl.reads_ground_truth:
             raise ImplementationError(f"{impl.label}: a memory must subclass "
                                       "coneqsa.modules.group_memory.GroupMemoryModule and not read ground truth")
+
+
+def _team_problems(method: ResolvedMethod, where: str) -> list[Problem]:
+    """What keeps ``method`` from running as its team: robots that share a memory cannot clear it for each
+    question (Explore-EQA's ``shared_memory = false``), unless they share nothing."""
+    planner = method.hosts.get("planner")
+    if method.robots > 1 and planner is not None and not planner.shared_memory and not method.separate_robots:
+        return [Problem(where, "planner.shared_memory", "false clears the one Group Memory a team's robots share; "
+                        "run one robot, or allocation 'independent' (robots that share nothing)")]
+    return []
 
 
 @functools.cache
@@ -435,9 +450,12 @@ class Registry:
                 problems.append(Problem(where, f"{role}.use", str(exc)))
             except MethodError as exc:
                 problems.extend(exc.problems)
+        if not problems:
+            resolved = ResolvedMethod(spec.model_copy(update=normal), parts, hosts)
+            problems = _team_problems(resolved, where)
         if problems:
             raise MethodError(f"invalid method {spec.name}", problems)
-        return ResolvedMethod(spec.model_copy(update=normal), parts, hosts)
+        return resolved
 
     # ----------------------------------------------------------------------------------- methods
     def methods(self) -> dict[str, MethodSpec]:

@@ -86,8 +86,8 @@ class Allocation(Protocol):
     same view gives the same decision)."""
 
     def allocate(self, view: AllocationView) -> Decision:
-        """At most one question per robot and one robot per question, among ``view``'s; a robot keeps
-        its ``current`` question unless it is given another."""
+        """At most one question per robot, among ``view``'s, and one robot per question it gives anew
+        (robots that explore for the same question may keep it); a robot left out stops its ``current``."""
         ...
 
 
@@ -102,7 +102,10 @@ def check_decision(policy: object, view: AllocationView, got: object) -> Decisio
     if bad_robots or bad_qids:
         raise ImplementationError(f"{policy!r}: allocate() assigned robots {bad_robots} or questions {bad_qids} "
                                   "that the view does not hold")
-    if len(set(got.assignments.values())) != len(got.assignments):
+    current = {r.robot: r.current for r in view.robots}
+    new = [q for r, q in got.assignments.items() if current.get(r) != q]
+    kept = {q for r, q in got.assignments.items() if current.get(r) == q}
+    if len(set(new)) != len(new) or kept & set(new):
         raise ImplementationError(f"{policy!r}: allocate() gave one question to several robots: "
                                   f"{dict(got.assignments)}")
     return got

@@ -21,7 +21,7 @@ from coneqsa.memory.agent_map import AgentMap
 from coneqsa.modules.allocation import Allocation, check_decision
 from coneqsa.modules.base import Module, Outbox
 from coneqsa.modules.exploration import ExplorationPolicy, ExplorationTarget, Explorer, near_any
-from coneqsa.modules.team import allocation_view, help_choice, unclaimed
+from coneqsa.modules.team import allocation_view, claimed, help_choice, unclaimed
 from coneqsa.protocol.blobs import BlobStore, get_array
 from coneqsa.protocol.evidence import FrontierView, MapSummary
 from coneqsa.protocol.messages import (
@@ -364,6 +364,8 @@ class Planner(Module):
         target = r.explorer.next_target(q, pose, self.map, frontiers, msg.snapshots[0], self.reasoner)
         if target is None and others:
             return self._release(r, msg.t, "nothing left there that another robot is not exploring")
+        if target is not None and others and claimed(target, [x.target for x in others if x.target is not None]):
+            return self._release(r, msg.t, f"another robot walks there already ({target.reason})")
         if target is None and (not r.looked_around or (self._used.get(qid, 0) == 0 and self.config.min_one_step)):
             target = r.explorer.look_around(pose)
         if target is None:

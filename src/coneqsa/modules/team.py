@@ -1,5 +1,6 @@
 """A team's rules in the Planner: what the allocation is shown, which question a robot without one helps
-with, and which frontiers are left to a robot when others explore for the same question.
+with, which frontiers are left to a robot when others explore for the same question, and whether a
+target is another robot's already.
 
 Pure functions of the Planner's state (the agent's knowledge: its map summary, the robots' own poses,
 the pool's ranking and the parsed questions); the Planner owns the state and turns the results into
@@ -19,7 +20,7 @@ from coneqsa.protocol.evidence import FrontierView, MapSummary
 from coneqsa.protocol.messages import PoolEntry, QuestionParsed
 from coneqsa.types import Pose
 
-__all__ = ["CLAIM_RADIUS_M", "allocation_view", "help_choice", "unclaimed"]
+__all__ = ["CLAIM_RADIUS_M", "allocation_view", "claimed", "help_choice", "unclaimed"]
 
 #: A frontier within this distance of where another robot walks for the same question is that robot's.
 CLAIM_RADIUS_M = 1.0
@@ -69,3 +70,10 @@ def unclaimed(frontiers: tuple[FrontierView, ...], claims: Iterable[ExplorationT
     spots = [(c.pose.x, c.pose.y) for c in claims]
     return tuple(f for f in frontiers
                  if all(math.hypot(f.centroid[0] - x, f.centroid[1] - y) > CLAIM_RADIUS_M for x, y in spots))
+
+
+def claimed(target: ExplorationTarget, claims: Iterable[ExplorationTarget]) -> bool:
+    """Whether ``target`` lies within ``CLAIM_RADIUS_M`` of one of ``claims`` (another robot's target for the
+    same question: the object it walks up to, the room it walks into)."""
+    x, y = target.pose.x, target.pose.y
+    return any(math.hypot(c.pose.x - x, c.pose.y - y) <= CLAIM_RADIUS_M for c in claims)

@@ -80,7 +80,7 @@ class Episode:
         """The team's start poses (a team of two or more; checked against the scene's free space)."""
         if self._team is None:
             env = self.toolkit.env
-            if not hasattr(env, "navgrid_for") or not hasattr(env, "twin"):
+            if not hasattr(env, "navgrid_for") or not callable(getattr(env, "twin", None)):
                 raise DatasetError(f"a team needs the built-in simulator (scenario {self.scenario.id})", [Problem(
                     f"method {self.method.name}", "agent.robots", f"{self.robots} robots run on the built-in "
                     "simulator only; this environment has one agent: run one robot")])
