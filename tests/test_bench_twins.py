@@ -29,10 +29,18 @@ def test_twins_pair_only_equal_configurations():
                # another implementation with the same parameters is another agent
                "e": resolve(base.renamed("e").with_component("pool", use="fifo"))}
     assert _twins(configs) == {"b": "a", "d": "a"}
-    # Every named method paired with another really configures the same agent.
+    # Every named method paired with another really configures the same agent: equal specs, but for the
+    # allocation of a single robot, which never asks it (the team baselines are coneqsa for one robot).
     named = {n: resolve(n) for n in method_names()}
     for twin, source in _twins(named).items():
-        assert named[twin].spec.renamed(source, named[source].description) == named[source].spec
+        spec = named[twin].spec.renamed(source, named[source].description)
+        if spec.agent.robots == 1:
+            spec = spec.model_copy(update={"allocation": named[source].spec.allocation})
+        assert spec == named[source].spec
+    assert {t for t, s in _twins(named).items() if s == "coneqsa"} >= {"team-nearest", "team-independent"}
+    # With a team they are other agents.
+    team = {n: named[n].with_robots(2) for n in ("coneqsa", "team-nearest", "team-independent")}
+    assert _twins(team) == {}
 
 
 def test_relabelled_twin_logs_equal_running_it(dataset):

@@ -9,7 +9,7 @@ import pytest
 
 from coneqsa.dataset.generator import generate_dataset
 from coneqsa.errors import MessageError
-from coneqsa.methods import method
+from coneqsa.methods import method, resolve
 from coneqsa.protocol import (
     MESSAGE_TYPES,
     Answered,
@@ -45,6 +45,12 @@ def _all_messages() -> list[Message]:
             r = run_scenario(sc, method("coneqsa"), toolkit=kit)
             rare -= {e.type for e in r.events}
             if not rare:
+                break
+        team = {"team_started", "allocated", "released"}  # a team's (issue 21)
+        for sc in scenarios:
+            r = run_scenario(sc, resolve("coneqsa").with_robots(3), toolkit=kit)
+            team -= {e.type for e in r.events}
+            if not team:
                 break
     finally:
         Kernel.__init__ = original  # type: ignore[method-assign]

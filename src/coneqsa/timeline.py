@@ -23,6 +23,7 @@ from coneqsa.protocol import (
     ScenarioStarted,
     Selected,
     StepTaken,
+    TeamStarted,
     read_log,
 )
 
@@ -68,6 +69,13 @@ class QuestionTimeline:
     direct: bool
     budget_spent: bool
     steps: int
+    #: A team's runs robot by robot: (robot, start, end); empty for a single agent (``runs`` says it all).
+    robot_runs: tuple[tuple[int, float, float], ...] = ()
+
+    @property
+    def robots(self) -> tuple[int, ...]:
+        """The robots that explored for this question (a team's), in order."""
+        return tuple(sorted({r for r, _, _ in self.robot_runs}))
 
     @property
     def correct(self) -> bool:
@@ -79,6 +87,7 @@ class EpisodeLog:
     """One scenario's log, digested per question; ``summary`` holds its Acc, NS and NUWL.
 
     ``scheduling`` is the method's rule ("priority" or "fifo") when the reader was told it, else None.
+    ``team``: a team's start poses, robot by robot (empty for a single agent).
     """
 
     path: Path
@@ -92,6 +101,11 @@ class EpisodeLog:
     summary: Summary
     complete: bool
     scheduling: str | None = None
+    team: tuple[tuple[float, float, float], ...] = ()
+
+    @property
+    def robots(self) -> int:
+        return max(1, len(self.team))
 
     def label(self, qid: str) -> str:
         return _short_label(qid, self.scenario)
@@ -129,11 +143,12 @@ def read_episode(path: str | Path, *, scheduling: Mapping[str, str] | None = Non
     header = next(e for e in group if isinstance(e, ScenarioStarted))
     steps = tuple(e for e in group if isinstance(e, StepTaken))
     end_t = max(e.t for e in group)
-    questions = tuple(_timeline(group, q, header.scenario, steps, header.step_seconds)
+    team = next((e.robots for e in group if isinstance(e, TeamStarted)), ())
+    questions = tuple(_timeline(group, q, header.scenario, steps, header.step_seconds, bool(team))
                       for q in group if isinstance(q, QuestionArrived))
     return EpisodeLog(path, header.scenario, header.method, header.step_seconds, end_t, tuple(group), steps,
                       questions, summarize(results), all(q.answer is not None for q in questions),
-                      (scheduling or {}).get(header.method))
+                      (scheduling or {}).get(header.method), tuple(team))
 
 
 def _one_line(exc: MessageError, prefix: str = "") -> MessageError:
@@ -154,7 +169,7 @@ def _short_label(qid: str, scenario: str) -> str:
 
 
 def _timeline(events: list[Event], arrived: QuestionArrived, scenario: str, steps: tuple[StepTaken, ...],
-              step_seconds: float) -> QuestionTimeline:
+              step_seconds: float, team: bool = False) -> QuestionTimeline:
     qid = arrived.qid
     mine = [e for e in events if getattr(e, "qid", None) == qid]
     answered = next((e for e in mine if isinstance(e, Answered)), None)
@@ -162,7 +177,8 @@ def _timeline(events: list[Event], arrived: QuestionArrived, scenario: str, step
     parsed = next((e for e in mine if isinstance(e, QuestionParsed)), None)
     enqueued = next((e for e in mine if isinstance(e, Enqueued)), None)
     preemptions = tuple((e.t, e.by) for e in mine if isinstance(e, Preempted))
-    runs = _runs(steps, qid, step_seconds)
+    robot_runs = _robot_runs(steps, qid, step_seconds) if team else ()
+    runs = _merged([(a, b) for _, a, b in robot_runs]) if team else _runs(steps, qid, step_seconds)
     t_end = answered.t if answered else max(e.t for e in events)
     own_steps = sum(1 for s in steps if s.qid == qid)
     return QuestionTimeline(
@@ -173,7 +189,7 @@ def _timeline(events: list[Event], arrived: QuestionArrived, scenario: str, step
         depends_on=parsed.depends_on if parsed else (), pending=enqueued is not None and enqueued.status == "pending",
         answer=answered.answer if answered else None, t_answer=answered.t if answered else None,
         direct=answered is not None and (answered.direct or own_steps == 0),
-        budget_spent=answered.budget_spent if answered else False, steps=own_steps)
+        budget_spent=answered.budget_spent if answered else False, steps=own_steps, robot_runs=robot_runs)
 
 
 def _runs(steps: tuple[StepTaken, ...], qid: str, step_seconds: float) -> tuple[tuple[float, float], ...]:
@@ -188,6 +204,26 @@ def _runs(steps: tuple[StepTaken, ...], qid: str, step_seconds: float) -> tuple[
             runs.append([max(0.0, s.t - step_seconds), s.t])
         prev_was_mine = mine
     return tuple((a, b) for a, b in runs)
+
+
+def _robot_runs(steps: tuple[StepTaken, ...], qid: str, step_seconds: float) -> tuple[tuple[int, float, float], ...]:
+    """A team's runs for ``qid``, robot by robot: each robot's consecutive steps for it (in that robot's own
+    sequence of steps) as (robot, start, end)."""
+    out = []
+    for r in sorted({s.robot for s in steps}):
+        out += [(r, a, b) for a, b in _runs(tuple(s for s in steps if s.robot == r), qid, step_seconds)]
+    return tuple(sorted(out, key=lambda x: (x[1], x[0])))
+
+
+def _merged(spans: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+    """Overlapping or touching intervals joined, in order."""
+    out: list[list[float]] = []
+    for a, b in sorted(spans):
+        if out and a <= out[-1][1] + 1e-9:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return tuple((a, b) for a, b in out)
 
 
 def _waits(t_arrived: float, t_end: float, runs: tuple[tuple[float, float], ...], steps: tuple[StepTaken, ...],

@@ -154,35 +154,41 @@ def team_rows(runs: Mapping[int, BenchRun], methods: Sequence[str]) -> list[Team
     return out
 
 
-def _cell(row: TeamRow, metric: str) -> str:
-    v = row.values[metric]
-    text = f"{v:.0f}" if metric == "makespan_s" else f"{v:.3f}"
+def _fmt(metric: str) -> str:
+    return ".0f" if metric == "makespan_s" else ".3f"
+
+
+def _diff(row: TeamRow, metric: str) -> str:
     if row.diff is None:
-        return text
+        return "(base)"
     d, lo, hi = row.diff[metric]
-    f = ".0f" if metric == "makespan_s" else ".3f"
-    mark = "*" if lo > 0 or hi < 0 else ""
-    return f"{text}\n{d:+{f}} [{lo:+{f}}, {hi:+{f}}]{mark}"
+    f = _fmt(metric)
+    mark = " *" if lo > 0 or hi < 0 else ""
+    return f"{d:+{f}} [{lo:+{f}}, {hi:+{f}}]{mark}"
 
 
-def team_table(rows: Sequence[TeamRow], title: str = "Team: each size against one robot") -> Table:
-    """The team table: a row per method and size; under each value its paired difference to N = 1 with the
-    95 % interval (``*``: the interval excludes 0); NS per robot; per robot the questions it served most
-    and its accuracy on them."""
-    t = Table(title=title, box=box.SIMPLE_HEAD, caption="under each value: the difference to N = 1, paired over "
-              "scenarios, 95 % interval; * excludes 0. NS per robot adds up to NS; served: the questions a robot "
-              "took most steps for, and its accuracy on them")
-    t.add_column("method")
-    t.add_column("N", justify="right")
-    for k in TEAM_METRICS:
-        t.add_column(_HEAD[k], justify="right")
-    t.add_column("NS per robot", justify="right")
-    t.add_column("served (acc) per robot", justify="right")
+def team_table(rows: Sequence[TeamRow], title: str = "Team") -> tuple[Table, Table]:
+    """The team tables: the values of each method at each size (with NS per robot, and per robot the
+    questions it served most and its accuracy on them), and each size's paired difference to N = 1 with
+    the 95 % interval (``*``: the interval excludes 0)."""
+    values = Table(title=f"{title}: values", box=box.SIMPLE_HEAD, caption="NS per robot adds up to NS; served: the "
+                   "questions a robot took most steps for (its accuracy on them)")
+    diffs = Table(title=f"{title}: difference to one robot (paired over scenarios, 95 % interval; * excludes 0)",
+                  box=box.SIMPLE_HEAD)
+    for t in (values, diffs):
+        t.add_column("method", overflow="fold")
+        t.add_column("N", justify="right")
+        for k in TEAM_METRICS:
+            t.add_column(_HEAD[k], justify="right", overflow="fold")
+    values.add_column("NS per robot", justify="right", overflow="fold")
+    values.add_column("served (acc)", justify="right", overflow="fold")
     for r in rows:
         per = " ".join(f"{v:.3f}" for v in r.ns_per_robot)
         served = " ".join(f"{n} ({c / n:.2f})" if n else "0" for n, c in r.served)
-        t.add_row(r.method, str(r.robots), *(_cell(r, k) for k in TEAM_METRICS), per, served)
-    return t
+        values.add_row(r.method, str(r.robots), *(f"{r.values[k]:{_fmt(k)}}" for k in TEAM_METRICS), per, served)
+        if r.diff is not None:
+            diffs.add_row(r.method, str(r.robots), *(_diff(r, k) for k in TEAM_METRICS))
+    return values, diffs
 
 
 def team_json(rows: Sequence[TeamRow]) -> str:

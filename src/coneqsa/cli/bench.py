@@ -428,7 +428,8 @@ def _team_bench(ds, teams: dict, folders: dict, out: Path, *, workers: int, seed
     if fmt is Format.json:
         sys.stdout.write(team_json(rows))
     else:
-        _out().print(team_table(rows, f"Team on {len(ds.scenarios)} scenes: each size against one robot"))
+        for table in team_table(rows, f"Team on {len(ds.scenarios)} scenes"):
+            _out().print(table)
     wall = sum(r.wall_s for r in runs.values())
     _say(_info(), f"{sum(len(r.episodes) for r in runs.values())} episodes in {wall:.1f} s wall; wrote "
                   f"{out}/team.json and agents-N/ (each a bench folder)")

@@ -19,8 +19,8 @@ from matplotlib.patches import Rectangle
 from matplotlib.text import Text
 
 from coneqsa.bench.figures.episode import scheduling_table
-from coneqsa.bench.figures.plan import PlanArtists, draw_plan, fog_rgba, frontiers_after, step_targets
-from coneqsa.bench.figures.scene import SceneContext, display_grid, episode_poses, explored_mask, find_scene
+from coneqsa.bench.figures.plan import PlanArtists, draw_plan, fog_rgba, frontiers_after, step_targets, trail
+from coneqsa.bench.figures.scene import SceneContext, display_grid, episode_masks, episode_poses, find_scene
 from coneqsa.bench.figures.style import question_color
 from coneqsa.bench.figures.timeline_chart import draw_timeline
 from coneqsa.bench.glyphs import drawable
@@ -53,7 +53,7 @@ def save_episode_animation(log: str | Path, out: str | Path, *, dataset: str | P
     ctx = find_scene(log, ep.scenario, dataset)
     poses = episode_poses(ep, ctx)
     x0, y0, nx, ny = display_grid(ep, ctx, poses)
-    masks = explored_mask(ctx.spec, poses, (x0, y0), (nx, ny))
+    masks = episode_masks(ctx.spec, ep, poses, (x0, y0), (nx, ny))
     frames = frame_steps(len(ep.steps), max_frames)
     fig, panels = _animation_figure(ep, ctx, poses, masks, (x0, y0))
     out = Path(out)
@@ -94,10 +94,9 @@ class _AnimPanels:
         t = ep.steps[k - 1].t if k > 0 else 0.0
         if k == len(ep.steps):
             t = ep.end_t
-        segs = np.array([[[a.x, a.y], [b.x, b.y]] for a, b in zip(self.poses[:k], self.poses[1:k + 1],
-                                                                  strict=True)]).reshape(-1, 2, 2)
+        segs, colors = trail(ep, self.poses, k)
         self.plan.trail.set_segments(list(segs))
-        self.plan.trail.set_colors([question_color(ep, s.qid) for s in ep.steps[:k]])
+        self.plan.trail.set_colors(colors)
         self.plan.fog.set_data(fog_rgba(self.masks[k], self.blank))
         where, colors = step_targets(ep, k)
         self.plan.targets.set_offsets(where)
@@ -111,7 +110,8 @@ class _AnimPanels:
         if self.caster is not None:
             depth, inst = self.caster.render(pose)
             self.view_img.set_data(self.caster.false_color(depth, inst))
-        self.view_ax.set_title(f"view after step {k}" + (f" (for {ep.label(serving)})" if serving else ""),
+        who = f" by robot {ep.steps[k - 1].robot}" if k > 0 and ep.team else ""
+        self.view_ax.set_title(f"view after step {k}{who}" + (f" (for {ep.label(serving)})" if serving else ""),
                                fontsize=8)
         self._draw_pool(t, serving)
         if self.timeline_veil is not None:

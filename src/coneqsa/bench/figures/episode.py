@@ -13,8 +13,8 @@ from coneqsa.bench.figures.scene import (
     CELL_M,
     SceneContext,
     display_grid,
+    episode_masks,
     episode_poses,
-    explored_mask,
     find_scene,
 )
 from coneqsa.bench.figures.timeline_chart import draw_timeline, timeline_legend
@@ -35,8 +35,9 @@ def scheduling_table() -> dict[str, str]:
 
 def _title(ep: EpisodeLog, ctx: SceneContext) -> str:
     s = ep.summary
+    team = f", {ep.robots} robots" if ep.team else ""
     head = (f"{ep.scenario} · {ep.method} — Acc {s.acc:.2f} · NS {s.ns:.2f} · NUWL-exact {s.nuwl_exact:.2f}"
-            f" ({s.n_questions} questions, {len(ep.steps)} steps)")
+            f" ({s.n_questions} questions, {len(ep.steps)} steps{team})")
     if not ep.complete:
         head += " — incomplete log"
     if ctx.spec is None:
@@ -56,7 +57,7 @@ def episode_figure(ep: EpisodeLog, ctx: SceneContext) -> Figure:
     """The static figure: floor plan with trajectory (left) and question timeline (right)."""
     poses = episode_poses(ep, ctx)
     x0, y0, nx, ny = display_grid(ep, ctx, poses)
-    masks = explored_mask(ctx.spec, poses, (x0, y0), (nx, ny))
+    masks = episode_masks(ctx.spec, ep, poses, (x0, y0), (nx, ny))
     w, h = _plan_size(ctx, masks)
     plan_w = min(9.0, max(5.0, w * 0.62))
     height = max(5.8, min(9.0, plan_w * h / w + 1.6), 1.25 * len(ep.questions) + 1.8)
@@ -69,7 +70,7 @@ def episode_figure(ep: EpisodeLog, ctx: SceneContext) -> Figure:
     plan_legend(plan, ep, ctx.spec is not None)
     tl = fig.add_subplot(grid[0, 1])
     draw_timeline(tl, ep)
-    timeline_legend(tl, fig)
+    timeline_legend(tl, fig, ep)
     fig.suptitle(_title(ep, ctx), fontsize=10.5, fontweight="bold")
     return fig
 

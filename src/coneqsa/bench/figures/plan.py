@@ -1,4 +1,5 @@
-"""The floor-plan panel: the plan, fog over floor never seen, the trajectory coloured by question,
+"""The floor-plan panel: the plan, fog over floor never seen, the trajectory coloured by question (a
+team's: each robot's in its own colour, its steps dotted in the colour of the question they served),
 step targets, frontiers, remembered objects, and where each question was answered."""
 
 from __future__ import annotations
@@ -14,12 +15,12 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from coneqsa.bench.figures.scene import BLANK_VIEW_M, CELL_M, SceneContext
-from coneqsa.bench.figures.style import question_color
+from coneqsa.bench.figures.style import question_color, robot_color
 from coneqsa.protocol import ScenarioFinished
 from coneqsa.timeline import EpisodeLog, QuestionTimeline
 from coneqsa.types import Pose
 
-__all__ = ["PlanArtists", "draw_plan", "fog_rgba", "frontiers_after", "plan_legend", "step_targets"]
+__all__ = ["PlanArtists", "draw_plan", "fog_rgba", "frontiers_after", "plan_legend", "step_targets", "trail"]
 
 
 @dataclass
@@ -57,10 +58,9 @@ def draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], ma
     fog = ax.imshow(fog_rgba(masks[n], ctx.spec is None), extent=extent, origin="lower", interpolation="nearest",
                     zorder=9.5)
     xy = np.array([[p.x, p.y] for p in poses])
-    segs = np.stack([xy[:-1], xy[1:]], axis=1) if len(xy) > 1 else np.zeros((0, 2, 2))
-    trail = LineCollection(segs[:n], colors=[question_color(ep, s.qid) for s in ep.steps[:n]], linewidths=2.2,
-                           zorder=12, capstyle="round")
-    ax.add_collection(trail)
+    segs, colors = trail(ep, poses, n)
+    path = LineCollection(list(segs), colors=colors, linewidths=2.2, zorder=12, capstyle="round")
+    ax.add_collection(path)
     if upto is None and len(xy) > 1:
         ax.scatter(xy[1:, 0], xy[1:, 1], s=6, c=[question_color(ep, s.qid) for s in ep.steps], zorder=12.5,
                    linewidths=0)
@@ -75,9 +75,12 @@ def draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], ma
         if objs.size:
             ax.scatter(objs[:, 0], objs[:, 1], marker="D", s=10, c="#7b2cbf", edgecolors="white", linewidths=0.4,
                        zorder=11.4, alpha=0.9)
-    ax.plot([xy[0, 0]], [xy[0, 1]], marker="s", color="black", markersize=6, zorder=14)
-    ax.annotate("start", (xy[0, 0], xy[0, 1]), xytext=(-6, -9), textcoords="offset points", fontsize=6.5,
-                ha="right", zorder=14, bbox={"boxstyle": "round,pad=0.1", "fc": "white", "alpha": 0.8, "lw": 0})
+    starts = [(p[0], p[1]) for p in ep.team] if ep.team else [(xy[0, 0], xy[0, 1])]
+    for r, (sx, sy) in enumerate(starts):
+        ax.plot([sx], [sy], marker="s", color=robot_color(r) if ep.team else "black", markersize=6, zorder=14)
+        ax.annotate(f"start r{r}" if ep.team else "start", (sx, sy), xytext=(-6, -9), textcoords="offset points",
+                    fontsize=6.5, ha="right", zorder=14,
+                    bbox={"boxstyle": "round,pad=0.1", "fc": "white", "alpha": 0.8, "lw": 0})
     here = Line2D([xy[n, 0]], [xy[n, 1]], marker="o", color="black", markerfacecolor="white", markersize=7,
                   markeredgewidth=1.6, zorder=15)
     ax.add_line(here)
@@ -87,7 +90,25 @@ def draw_plan(ax: Axes, ep: EpisodeLog, ctx: SceneContext, poses: list[Pose], ma
     ax.add_line(heading)
     if upto is None:
         _mark_answers(ax, ep, xy)
-    return PlanArtists(trail, targets, frontiers, fog, here, heading)
+    return PlanArtists(path, targets, frontiers, fog, here, heading)
+
+
+def trail(ep: EpisodeLog, poses: list[Pose], n: int) -> tuple[np.ndarray, list[str]]:
+    """The segments of the first ``n`` steps (an (n, 2, 2) array) and their colours: from the pose before
+    each step to the one after, coloured by the question it served; a team's from the same robot's
+    previous pose, coloured by robot."""
+    if not ep.team:
+        xy = np.array([[p.x, p.y] for p in poses[:n + 1]], dtype=float).reshape(-1, 2)
+        segs = np.stack([xy[:-1], xy[1:]], axis=1) if len(xy) > 1 else np.zeros((0, 2, 2))
+        return segs, [question_color(ep, s.qid) for s in ep.steps[:n]]
+    last = {r: (p[0], p[1]) for r, p in enumerate(ep.team)}
+    segs, colors = [], []
+    for s in ep.steps[:n]:
+        here = (s.pose[0], s.pose[1])
+        segs.append([last.get(s.robot, here), here])
+        last[s.robot] = here
+        colors.append(robot_color(s.robot))
+    return np.array(segs, dtype=float).reshape(-1, 2, 2), colors
 
 
 def step_targets(ep: EpisodeLog, n: int) -> tuple[np.ndarray, list[str]]:
@@ -148,8 +169,13 @@ def _mark_answers(ax: Axes, ep: EpisodeLog, xy: np.ndarray) -> None:
 
 
 def plan_legend(ax: Axes, ep: EpisodeLog, has_scene: bool) -> None:
-    handles = [Line2D([], [], color=question_color(ep, q.qid), linewidth=2.2, label=f"steps for {q.label}")
-               for q in ep.questions if q.steps]
+    if ep.team:
+        handles = [Line2D([], [], color=robot_color(r), linewidth=2.2, label=f"robot {r}") for r in range(ep.robots)]
+        handles += [Line2D([], [], marker="o", linestyle="none", markersize=4, color=question_color(ep, q.qid),
+                           label=f"step for {q.label}") for q in ep.questions if q.steps]
+    else:
+        handles = [Line2D([], [], color=question_color(ep, q.qid), linewidth=2.2, label=f"steps for {q.label}")
+                   for q in ep.questions if q.steps]
     handles += [
         Line2D([], [], marker="x", linestyle="none", color="#444444", label="step target"),
         Line2D([], [], marker="^", linestyle="none", color="#2ca02c", markeredgecolor="black",

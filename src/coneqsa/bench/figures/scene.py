@@ -29,6 +29,7 @@ __all__ = [
     "CELL_M",
     "SceneContext",
     "display_grid",
+    "episode_masks",
     "episode_poses",
     "explored_mask",
     "find_scene",
@@ -90,10 +91,19 @@ def scene_context(ds: Dataset, scenario: str, base_dir: str | Path | None = None
 
 # ------------------------------------------------------------------------------------------ geometry
 def episode_poses(ep: EpisodeLog, ctx: SceneContext) -> list[Pose]:
-    """The start pose (when known) followed by the pose after each step."""
+    """The start pose (when known; a team's first robot's) followed by the pose after each step (of
+    whichever robot took it)."""
     poses = [Pose(*s.pose) for s in ep.steps]
-    start = ctx.init_pose or (poses[0] if poses else Pose(0.0, 0.0))
+    start = Pose(*ep.team[0]) if ep.team else ctx.init_pose or (poses[0] if poses else Pose(0.0, 0.0))
     return [start, *poses]
+
+
+def episode_masks(spec: SceneSpec | None, ep: EpisodeLog, poses: Sequence[Pose], origin: tuple[float, float],
+                  shape: tuple[int, int]) -> np.ndarray:
+    """``explored_mask`` of ``poses`` (``episode_poses``), a team's other start views included: mask ``k``
+    is what was seen once ``k`` steps were taken."""
+    others = [Pose(*p) for p in ep.team[1:]]
+    return explored_mask(spec, [*others, *poses], origin, shape)[len(others):]
 
 
 def display_grid(ep: EpisodeLog, ctx: SceneContext, poses: Sequence[Pose]) -> tuple[float, float, int, int]:

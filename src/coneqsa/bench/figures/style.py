@@ -1,4 +1,5 @@
-"""Colours shared by the episode figures: one per question (by arrival), and the urgency scale."""
+"""Colours shared by the episode figures: one per question (by arrival), one per robot of a team, and the
+urgency scale."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from matplotlib.colors import Colormap, LinearSegmentedColormap
 
 from coneqsa.timeline import EpisodeLog
 
-__all__ = ["QUESTION_COLORS", "URGENCY_CMAP", "question_color"]
+__all__ = ["QUESTION_COLORS", "ROBOT_COLORS", "URGENCY_CMAP", "question_color", "robot_color"]
 
 #: One colour per question (in order of arrival), strong enough to read over the pastel room fills.
 #: Neither red nor green, which the timeline keeps for wrong and right answers.
@@ -15,6 +16,17 @@ QUESTION_COLORS: tuple[str, ...] = ("#1f5fbf", "#ff7f0e", "#8e44ad", "#00897b", 
 #: Annotated urgency 0 -> 1: pale yellow (low) to dark red (high).
 URGENCY_CMAP: Colormap = LinearSegmentedColormap.from_list("urgency", ["#fff1a8", "#fdae61", "#d7301f",
                                                                         "#67000d"])
+
+
+#: One colour per robot of a team (its trajectory, its runs on the timeline): dark and distinct from the
+#: question colours' blues and from the frontiers' green.
+ROBOT_COLORS: tuple[str, ...] = ("#222222", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#a6761d", "#1b9e77",
+                                 "#e6ab02")
+
+
+def robot_color(robot: int) -> str:
+    """The colour of a team's robot ``robot`` in every panel, cycling."""
+    return ROBOT_COLORS[robot % len(ROBOT_COLORS)]
 
 
 def question_color(ep: EpisodeLog, qid: str) -> str:

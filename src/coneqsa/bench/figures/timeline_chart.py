@@ -1,5 +1,6 @@
 """The timeline panel: one row per question with its arrival, waits (who got the steps, and why),
-exploration runs coloured by annotated urgency, preemptions and the answer."""
+exploration runs coloured by annotated urgency (a team's: one lane per robot, outlined in the robot's
+colour and labelled with it), preemptions and the answer."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from coneqsa.bench.figures.style import URGENCY_CMAP, question_color
+from coneqsa.bench.figures.style import URGENCY_CMAP, question_color, robot_color
 from coneqsa.protocol import Enqueued, Selected
 from coneqsa.timeline import EpisodeLog, QuestionTimeline, Wait
 
@@ -61,13 +62,28 @@ def _timeline_row(ax: Axes, ep: EpisodeLog, q: QuestionTimeline, row: int, norm:
             ax.text((w.t0 + w.t1) / 2 if wide else w.t0, y + 0.2, label, fontsize=6.3,
                     color="#a00000" if w.after_preemption_by else "#333333", ha="center" if wide else "left",
                     va="top", zorder=7)
-    for a, b in q.runs:
+    if ep.team:
+        _robot_runs(ax, ep, q, y, norm, span)
+    for a, b in () if ep.team else q.runs:
         ax.add_patch(Rectangle((a, y - 0.2), b - a, 0.4, facecolor=URGENCY_CMAP(norm(q.urgency)), edgecolor=color,
                                linewidth=1.4, zorder=4))
     for t, _ in q.preemptions:
         ax.plot([t, t], [y - 0.3, y + 0.3], color="#c00000", linewidth=2.6, solid_capstyle="butt", zorder=8)
     if q.t_answer is not None:
         _answer_mark(ax, q, y, color)
+
+
+def _robot_runs(ax: Axes, ep: EpisodeLog, q: QuestionTimeline, y: float, norm: Normalize, span: float) -> None:
+    """A team's runs for ``q``: one lane per robot inside the row, outlined in the robot's colour, ``r<k>`` at
+    the start of each run wide enough to hold it."""
+    lane = 0.4 / ep.robots
+    for r, a, b in q.robot_runs:
+        top = y - 0.2 + r * lane
+        ax.add_patch(Rectangle((a, top), b - a, lane, facecolor=URGENCY_CMAP(norm(q.urgency)),
+                               edgecolor=robot_color(r), linewidth=1.4, zorder=4))
+        if b - a > 0.03 * span:
+            ax.text(a + 0.004 * span, top + lane / 2, f"r{r}", fontsize=5.5, color=robot_color(r), va="center",
+                    ha="left", fontweight="bold", zorder=5)
 
 
 def _wait_label(ep: EpisodeLog, q: QuestionTimeline, w: Wait) -> str:
@@ -119,8 +135,10 @@ def _answer_mark(ax: Axes, q: QuestionTimeline, y: float, color: str) -> None:
                 va="center", color=mark_color, fontweight="bold", zorder=9)
 
 
-def timeline_legend(ax: Axes, fig: Figure) -> None:
-    handles = [
+def timeline_legend(ax: Axes, fig: Figure, ep: EpisodeLog | None = None) -> None:
+    robots = [Patch(facecolor="white", edgecolor=robot_color(r), linewidth=1.4, label=f"robot {r}")
+              for r in range(ep.robots)] if ep is not None and ep.team else []
+    handles = [*robots,
         Line2D([], [], marker="v", linestyle="none", color="black", label="arrives"),
         Patch(facecolor="#f2f2f2", edgecolor="#9a9a9a", hatch="////", label="waits in the pool"),
         Patch(facecolor=URGENCY_CMAP(0.5), edgecolor="#444444", label="explored for (fill: urgency)"),
@@ -131,7 +149,8 @@ def timeline_legend(ax: Axes, fig: Figure) -> None:
         Line2D([], [], marker="*", linestyle="none", color="#1a9641", markeredgecolor="black", markersize=10,
                label="direct answer"),
     ]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.075), ncol=7, fontsize=6.5,
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.075), ncol=7 if not robots else 6,
+              fontsize=6.5,
               frameon=False, columnspacing=0.9, handletextpad=0.3)
     from matplotlib.cm import ScalarMappable
 
