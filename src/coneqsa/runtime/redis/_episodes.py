@@ -13,7 +13,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from coneqsa.config.models import ConeqsaConfig
-from coneqsa.dataset.schema import Scenario
+from coneqsa.dataset.schema import MAX_ROBOTS, Scenario
 from coneqsa.errors import Problem
 from coneqsa.methods import MethodError, MethodSpec, ResolvedMethod, resolve
 from coneqsa.modules.answering import AnsweringModule
@@ -27,21 +27,31 @@ from coneqsa.modules.planner import Planner
 from coneqsa.modules.question_pool import QuestionPoolModule
 from coneqsa.modules.stopping import StoppingModule
 from coneqsa.protocol.blobs import BlobStore
-from coneqsa.runtime.assembly import build_module
+from coneqsa.protocol.messages import body_name
+from coneqsa.runtime.assembly import build_module, module_roles
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit, episode
 
-__all__ = ["ROLES", "EpisodeConfig", "build_role", "episode_id", "subscriptions"]
+__all__ = ["ALL_ROLES", "ROLES", "EpisodeConfig", "build_role", "episode_id", "run_roles", "subscriptions"]
 
 #: Module classes by role, in delivery order (``runtime.assembly.MODULE_ROLES``; a test keeps them equal).
 ROLES: dict[str, type[Module]] = {c.name: c for c in (
     GroupMemoryModule, Generator, Body, ParserModule, FinishingModule, QuestionPoolModule, Planner,
     StoppingModule, AnsweringModule)}
+#: Every role a service may serve: ``ROLES`` and the bodies of a team's other robots (``body1``, ...), a
+#: service each, so that a robot's body runs on a machine of its own.
+ALL_ROLES: dict[str, type[Module]] = {**ROLES, **{body_name(r): Body for r in range(1, MAX_ROBOTS)}}
 
 
-def subscriptions() -> list[tuple[str, tuple]]:
-    """The kernel's subscription table for a Redis run: (role, message types), in delivery order."""
-    return [(name, cls.subscribes) for name, cls in ROLES.items()]
+def run_roles(robots: int = 1) -> tuple[str, ...]:
+    """The roles an episode of a team of ``robots`` needs, in delivery order (``runtime.assembly.module_roles``)."""
+    return module_roles(robots)
+
+
+def subscriptions(robots: int = 1) -> list[tuple[str, tuple]]:
+    """The kernel's subscription table for a Redis run of a team of ``robots``: (role, message types), in
+    delivery order."""
+    return [(name, ALL_ROLES[name].subscribes) for name in run_roles(robots)]
 
 
 def episode_id(scenario: str, method: str) -> str:
@@ -90,11 +100,12 @@ class _EpisodeToolkit(Toolkit):
     def __init__(self, shared: Toolkit, env: Any) -> None:  # no super().__init__: nothing to rebuild
         vars(self).update(vars(shared))  # every memo, model client and table the process holds
         self.env = env
+        self._robot_envs = {}  # a team robot's body: a twin of this episode's environment, not the process's
 
 
 def build_role(role: str, config: EpisodeConfig, toolkit: Toolkit, blobs: BlobStore) -> tuple[Module, CallCounter]:
     """The ``role`` module of the episode, built as ``run_scenario`` builds it and nothing else (a method
     this process cannot build fails, naming why), and the counter of its model calls."""
-    kit = _EpisodeToolkit(toolkit, toolkit.stack.environment()) if role == "body" else toolkit
+    kit = _EpisodeToolkit(toolkit, toolkit.stack.environment()) if role.startswith("body") else toolkit
     ep = episode(config.scenario, config.resolved(), kit, seed=config.seed, blobs=blobs)
     return build_module(role, ep), ep.calls

@@ -37,7 +37,8 @@ _Prefix = Annotated[str, typer.Option(help="Key prefix of the deployment.")]
 
 def serve(
     role: Annotated[str, typer.Argument(help="A module role (memory, generator, body, parser, finishing, pool, "
-                                        "planner, stopping, answering) or 'all' (one process each).")],
+                                        "planner, stopping, answering; body1, body2, ... for a team's other "
+                                        "robots) or 'all' (one process each).")],
     redis: _Redis,
     prefix: Annotated[str, typer.Option(help="Key prefix of the deployment (coordinators must use the same).")]
     = "coneqsa",
@@ -46,20 +47,23 @@ def serve(
     max_failures: Annotated[int, typer.Option(min=1, help="Dead-letter a message whose handler failed this "
                                               "often.")] = 3,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Log every replay and failure.")] = False,
+    robots: Annotated[int, typer.Option("--robots", min=1, max=8, help="With 'all': the largest team the services "
+                                        "serve (a body service per robot: body, body1, ...).")] = 1,
 ) -> None:
     """Run module roles as services over Redis Streams (lockstep coordinators: `coneqsa bench --runtime redis`)."""
     from coneqsa.runtime.redis._client import connect, redact
-    from coneqsa.runtime.redis._episodes import ROLES
+    from coneqsa.runtime.redis._episodes import ALL_ROLES, run_roles
     from coneqsa.runtime.redis._errors import BrokerError
     from coneqsa.runtime.redis._keys import Keys
 
-    if role != "all" and role not in ROLES:
-        raise BrokerError(f"unknown role {role!r}; known: all, {', '.join(ROLES)}")
+    if role != "all" and role not in ALL_ROLES:
+        raise BrokerError(f"unknown role {role!r}; known: all, {', '.join(run_roles())}, and body1 to "
+                          f"body{len(ALL_ROLES) - len(run_roles())} for a team's other robots")
     keys = Keys(prefix)
     client = connect(redis)
     extra = ["--claim-idle-ms", str(claim_idle_ms), "--max-failures", str(max_failures), "--prefix", prefix]
     if role == "all":
-        _supervise(list(ROLES), redis, [*extra, *(["--verbose"] if verbose else [])])
+        _supervise(list(run_roles(robots)), redis, [*extra, *(["--verbose"] if verbose else [])])
         return
     from coneqsa.runtime.redis.service import Service, ServiceConfig
 

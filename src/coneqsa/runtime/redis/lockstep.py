@@ -25,15 +25,15 @@ from typing import Any
 from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import resolve_scene
 from coneqsa.dataset.schema import Scenario
-from coneqsa.errors import MessageError
-from coneqsa.methods import MethodLike, resolve
+from coneqsa.errors import MessageError, Problem
+from coneqsa.methods import MethodError, MethodLike, resolve
 from coneqsa.perception.config import AnnotatorConfig
 from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart
 from coneqsa.runtime.embedded import EpisodeResult
 from coneqsa.runtime.kernel import Kernel
 from coneqsa.runtime.redis._client import translate
-from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, episode_id, subscriptions
+from coneqsa.runtime.redis._episodes import EpisodeConfig, episode_id, run_roles, subscriptions
 from coneqsa.runtime.redis._errors import PLUGIN_FAILED, BrokerUnreachableError, DeliveryError, PluginFailed
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis._wire import Lane, decode_outbox, entries, wire
@@ -213,16 +213,21 @@ def run_episode(client: Any, keys: Keys, run: str, scenario: Scenario, method: M
     if perception is not None:
         AnnotatorConfig.profile(perception)  # an unknown profile fails here, listing the known ones
         resolved = resolved.with_perception(perception)
+    if resolved.separate_robots:
+        raise MethodError(f"{resolved.name} on the services", [Problem(
+            f"method {resolved.name}", "allocation.use", "independent robots share nothing, so they run embedded "
+            "(`coneqsa bench` without --runtime redis); a team that shares memory runs on the services")])
     config = EpisodeConfig.of(resolved, _inline(scenario, base_dir), seed, settings)
     episode = episode_id(scenario.id, resolved.name)
+    roles = run_roles(resolved.robots)
     run_keys = [keys.episode(run, episode), keys.reply(run, episode), keys.calls(run, episode),
-                *(keys.log(run, episode, r) for r in ROLES)]
-    ensure_groups(client, keys, url)
+                *(keys.log(run, episode, r) for r in roles)]
+    ensure_groups(client, keys, url, roles)
     with translate(url, "writing the episode config"):
         client.set(keys.episode(run, episode), config.model_dump_json(), ex=ttl_s)
     transport = RedisTransport(client, keys, run, episode, timeout_s=timeout_s, url=url, log=log)
     try:
-        events = Kernel(episode, subscriptions(), transport).run(
+        events = Kernel(episode, subscriptions(resolved.robots), transport).run(
             EpisodeStart(scenario=scenario.id, max_steps=scenario.max_steps))
         with translate(url, "reading the model calls"):
             calls = {k.decode(): int(v) for k, v in client.hgetall(keys.calls(run, episode)).items()}

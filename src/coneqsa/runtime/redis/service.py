@@ -32,7 +32,7 @@ from coneqsa.protocol.codec import decode
 from coneqsa.runtime.calls import CallCounter
 from coneqsa.runtime.embedded import Toolkit
 from coneqsa.runtime.redis._client import redact, translate
-from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, build_role
+from coneqsa.runtime.redis._episodes import ALL_ROLES, ROLES, EpisodeConfig, build_role
 from coneqsa.runtime.redis._errors import PLUGIN_FAILED, BrokerError
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis._wire import Lane, entries, outbox_json
@@ -103,7 +103,7 @@ def ensure_groups(client: Any, keys: Keys, url: str = "", roles: tuple[str, ...]
     """Create each role's consumer group on each stream it reads (from the stream's end), if missing."""
     with translate(url, "creating consumer groups"):
         for role in roles:
-            for kind in ROLES[role].subscribes:
+            for kind in ALL_ROLES[role].subscribes:
                 try:
                     client.xgroup_create(keys.role_stream(kind, role), role, id="$", mkstream=True)
                 except Exception as exc:  # BUSYGROUP: it exists already
@@ -117,8 +117,9 @@ class Service:
     def __init__(self, role: str, client: Any, keys: Keys, *, config: ServiceConfig = ServiceConfig(),
                  toolkit: Toolkit | None = None, consumer: str | None = None, url: str = "",
                  log: Callable[[str], None] | None = None) -> None:
-        if role not in ROLES:
-            raise BrokerError(f"unknown role {role!r}; known: {', '.join(ROLES)}")
+        if role not in ALL_ROLES:
+            raise BrokerError(f"unknown role {role!r}; known: {', '.join(ROLES)}, and body1 to "
+                              f"body{len(ALL_ROLES) - len(ROLES)} for a team's other robots")
         self.role, self.client, self.keys, self.config, self._url = role, client, keys, config, url
         self.consumer = consumer or f"{role}-{socket.gethostname()}-{os.getpid()}"
         self.toolkit = toolkit or Toolkit()
@@ -126,7 +127,7 @@ class Service:
         self._inbox: deque[tuple[str, bytes, dict]] = deque()
         self._toolkits: dict[str, Toolkit] = {}
         self._block = config.block_ms
-        self.streams = [keys.role_stream(k, role) for k in ROLES[role].subscribes]
+        self.streams = [keys.role_stream(k, role) for k in ALL_ROLES[role].subscribes]
         self._lane = Lane(client)
         self._episodes: OrderedDict[tuple[str, str], _Instance] = OrderedDict()
         self._log = log or (lambda _line: None)

@@ -1,0 +1,140 @@
+"""A team on the services (issue 21): one Body service per robot, lockstep equal to embedded, a killed body.
+
+`coneqsa serve all --robots 2` starts a service per role and one body per robot (``body``, ``body1``);
+the lockstep coordinator runs a team of two as the embedded runtime does, byte for byte, and a robot's
+body killed with -9 mid-episode is restarted, replays its log, and the episode ends equal: no question
+lost, none answered twice.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
+    pytest.importorskip("redis", reason="the redis extra is not installed")
+
+from coneqsa.dataset.generator import generate_dataset
+from coneqsa.methods import MethodError, resolve
+from coneqsa.protocol.codec import to_line
+from coneqsa.runtime.embedded import Toolkit, run_scenario
+from coneqsa.runtime.redis import Keys, connect
+from coneqsa.runtime.redis._episodes import run_roles, subscriptions
+from coneqsa.runtime.redis.lockstep import new_run, run_episode
+from coneqsa.runtime.redis.testing import LocalRedis
+
+pytestmark = pytest.mark.slow  # Redis services in subprocesses
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory, redis_server_binary):
+    srv = LocalRedis(tmp_path_factory.mktemp("redis-team"), appendonly=True).start()
+    yield srv
+    srv.stop()
+
+
+class Services:
+    """``coneqsa serve all --robots 2`` as a child process; knows the pid of each role from its output."""
+
+    def __init__(self, url: str, log: Path) -> None:
+        self.log = log
+        env = {**os.environ, "CONEQSA_REDIS": url}
+        self.proc = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "serve", "all", "--robots", "2",
+                                      "--claim-idle-ms", "600", "--verbose"],
+                                     env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))
+
+    def pid(self, role: str) -> int:
+        found = re.findall(rf"^{role}: serving on .* as {role}-.*-(\d+)$", self.log.read_text(), re.M)
+        return int(found[-1]) if found else -1
+
+    def wait_serving(self, role: str, not_pid: int = -1, timeout_s: float = 60.0) -> int:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            p = self.pid(role)
+            if p not in (-1, not_pid):
+                return p
+            time.sleep(0.1)
+        raise AssertionError(f"{role} did not start; log:\n{self.log.read_text()}")
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+@pytest.fixture(scope="module")
+def services(server, tmp_path_factory):
+    svc = Services(server.url, tmp_path_factory.mktemp("serve-team") / "serve.log")
+    for role in run_roles(2):
+        svc.wait_serving(role)
+    yield svc
+    svc.stop()
+
+
+@pytest.fixture(scope="module")
+def client(server):
+    return connect(server.url)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return generate_dataset("test", 2, 0).scenarios[1]
+
+
+@pytest.fixture(scope="module")
+def embedded(scenario):
+    return [to_line(e) for e in run_scenario(scenario, resolve("coneqsa").with_robots(2), toolkit=Toolkit()).events]
+
+
+def test_a_team_has_a_body_service_per_robot():
+    assert run_roles(2) == ("memory", "generator", "body", "body1", "parser", "finishing", "pool", "planner",
+                            "stopping", "answering")
+    assert [r for r, _ in subscriptions(3)][2:5] == ["body", "body1", "body2"]
+
+
+def test_independent_robots_are_refused_on_the_services_naming_the_field(client, scenario):
+    with pytest.raises(MethodError, match=r"allocation\.use"):
+        run_episode(client, Keys("coneqsa"), "r0", scenario, resolve("team-independent").with_robots(2))
+
+
+def test_lockstep_of_a_team_of_two_equals_the_embedded_runtime_byte_for_byte(services, client, scenario, embedded):
+    keys = Keys("coneqsa")
+    r = run_episode(client, keys, new_run(client, keys), scenario, resolve("coneqsa").with_robots(2), timeout_s=90)
+    assert [to_line(e) for e in r.events] == embedded
+    assert {e.robot for e in r.events if e.type == "step_taken"} == {0, 1}
+
+
+def test_kill_9_of_one_robots_body_mid_episode_then_restart_completes_equal(services, client, scenario, embedded):
+    keys = Keys("coneqsa")
+    run = new_run(client, keys)
+    episode = f"{scenario.id}/coneqsa"
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.update(r=run_episode(
+        client, keys, run, scenario, resolve("coneqsa").with_robots(2), timeout_s=90)))
+    th.start()
+    log_key = keys.log(run, episode, "body1")
+    deadline = time.monotonic() + 60
+    while client.xlen(log_key) < 4 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    victim = services.pid("body1")
+    os.kill(victim, signal.SIGKILL)
+    assert th.is_alive(), "the episode ended before the kill: not mid-episode"
+    services.wait_serving("body1", not_pid=victim)  # `serve all` restarts it
+    th.join(timeout=150)
+    assert "r" in out, "the episode did not complete after the restart"
+    lines = [to_line(e) for e in out["r"].events]
+    assert lines == embedded
+    answered = [e.qid for e in out["r"].events if e.type == "answered"]
+    assert sorted(answered) == sorted(q.id for q in scenario.questions)  # none lost, none answered twice
+    replays = re.findall(rf"^body1: replayed (\d+) input\(s\) of \S*:run:{run}:log:", services.log.read_text(), re.M)
+    assert replays and int(replays[0]) >= 4  # the new body rebuilt its robot's state from its log
