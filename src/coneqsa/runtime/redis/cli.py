@@ -123,6 +123,8 @@ def live(
                                                 "models.")] = None,
     method: Annotated[str, typer.Option("--method", "-m", help="The method the agent runs: a name (see `coneqsa "
                                         "methods`) or a method file (*.toml).")] = "coneqsa",
+    robots: Annotated[int, typer.Option("--robots", min=1, max=8, help="Robots exploring the house as a team "
+                                        "(with --services: `coneqsa serve all --robots N` at least).")] = 1,
 ) -> None:
     """Explore a built-in house on the wall clock, answering questions sent with `coneqsa ask` (one agent per
     prefix; questions it took in and did not answer are answered by the next one)."""
@@ -131,7 +133,7 @@ def live(
     from coneqsa.runtime.redis._keys import Keys
     from coneqsa.runtime.redis.live import run_live
 
-    chosen = resolve(method)  # before connecting: an unknown method or a bad file is one line
+    chosen = resolve(method).with_robots(robots)  # before connecting: a bad method or team is one line
     cfg = None
     if config is not None:  # checked before connecting: a bad file is one line, and no Redis is touched
         from coneqsa.reasoning.openai.backends import read_config

@@ -23,13 +23,22 @@ from typing import Any
 from coneqsa.dataset.schema import DUMMY_CHOICE, InitPose, Question, Scenario
 from coneqsa.methods import MethodLike, ResolvedMethod, resolve
 from coneqsa.protocol.envelope import Message
-from coneqsa.protocol.messages import Answered, EpisodeDrained, EpisodeStart, QuestionAsked, QuestionParsed, StepTaken
+from coneqsa.protocol.messages import (
+    Answered,
+    EpisodeDrained,
+    EpisodeStart,
+    Preempted,
+    QuestionAsked,
+    QuestionParsed,
+    Selected,
+    StepTaken,
+)
 from coneqsa.reasoning.understanding import Understanding
-from coneqsa.runtime.assembly import MODULE_ROLES, build_module
+from coneqsa.runtime.assembly import build_module, module_roles
 from coneqsa.runtime.embedded import Toolkit, episode
 from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
 from coneqsa.runtime.redis._client import translate
-from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, subscriptions
+from coneqsa.runtime.redis._episodes import EpisodeConfig, run_roles, subscriptions
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis.live_clients import EVENT_TYPES
 from coneqsa.runtime.redis.live_intake import AskIntake
@@ -112,7 +121,7 @@ def _in_process(sc: Scenario, method: ResolvedMethod, seed: int,
                 config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
     """The episode's modules in this process (the generator aside: people ask the questions)."""
     ep = episode(sc, method, Toolkit(config), seed=seed)
-    modules = [build_module(role, ep) for role in MODULE_ROLES if role != "generator"]
+    modules = [build_module(role, ep) for role in module_roles(method.robots) if role != "generator"]
     return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
 
 
@@ -122,26 +131,31 @@ def _on_services(client: Any, keys: Keys, sc: Scenario, method: ResolvedMethod, 
     its config in Redis, the kernel's transport over the streams; and the run's keys, to delete at the end."""
     run = new_run(client, keys, url)
     episode = EpisodeConfig.of(method, sc, seed, config)
-    ensure_groups(client, keys, url)
+    roles = run_roles(method.robots)
+    ensure_groups(client, keys, url, roles)
     with translate(url, "writing the live episode config"):
         client.set(keys.episode(run, episode.episode), episode.model_dump_json(), ex=ttl_s)
     run_keys = [keys.episode(run, episode.episode), keys.reply(run, episode.episode),
-                keys.calls(run, episode.episode), *(keys.log(run, episode.episode, r) for r in ROLES)]
-    subs = [(r, kinds) for r, kinds in subscriptions() if r != "generator"]
+                keys.calls(run, episode.episode), *(keys.log(run, episode.episode, r) for r in roles)]
+    subs = [(r, kinds) for r, kinds in subscriptions(method.robots) if r != "generator"]
     return RedisTransport(client, keys, run, episode.episode, url=url), subs, run_keys
 
 
 def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: MethodLike = "coneqsa",
              duration_s: float | None = None, url: str = "", say: Callable[[str], None] = print,
              stop: Callable[[], bool] = lambda: False, services: bool = False,
-             ttl_s: int = 24 * 3600, config: Any = None, lease_s: float = 5.0) -> list[Message]:
+             ttl_s: int = 24 * 3600, config: Any = None, lease_s: float = 5.0,
+             robots: int | None = None) -> list[Message]:
     """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions; the
     modules run in this process, or with ``services`` on `coneqsa serve all` (same prefix). ``config`` (a
     ``ConeqsaConfig``) puts reasoning roles on models, as in ``run`` and ``bench``. ``method``: a name, a
     method file or a spec (resolved first: a bad one fails before anything starts). Questions a previous
     agent of the prefix took in and did not answer are taken in first; those still open when this one
-    stops stay for the next (``live_intake``)."""
+    stops stay for the next (``live_intake``). ``robots``: the team exploring the house (None: the method's;
+    a team's events say which robot took which question)."""
     resolved = resolve(method)
+    if robots is not None:
+        resolved = resolved.with_robots(robots)
     intake = AskIntake(client, keys, url=url, say=say, lease_s=lease_s)
     intake.start()  # before the (slow) modules: a second agent on the prefix is refused at once
     try:
@@ -165,18 +179,26 @@ def _explore(client: Any, keys: Keys, intake: AskIntake, *, seed: int, speed: fl
         transport, subs = _in_process(sc, method, seed, config)
     understanding = Understanding()
     steps: Counter[str] = Counter()
+    explorers: dict[str, set[int]] = {}
+    team = method.robots > 1
 
     def publish(msg: Message) -> None:
-        """An event, with what people need beside the message: notes, steps, a question taken over."""
+        """An event, with what people need beside the message: notes, steps, a question taken over, and a
+        team's robot (who took the question, who stepped, who explored for an answered one)."""
         if msg.type not in EVENT_TYPES:
             return
         extra: dict[str, str] = {}
+        if team and isinstance(msg, Selected | Preempted | StepTaken):
+            extra["robot"] = str(msg.robot)
         if isinstance(msg, QuestionParsed) and (notes := understanding.notes(msg)):
             extra["notes"] = json.dumps(list(notes))
         elif isinstance(msg, StepTaken):
             steps[msg.qid] += 1
+            explorers.setdefault(msg.qid, set()).add(msg.robot)
         elif isinstance(msg, Answered):
             extra["steps"] = str(steps.pop(msg.qid, 0))
+            if team:
+                extra["robots"] = ",".join(map(str, sorted(explorers.pop(msg.qid, set()))))
         elif isinstance(msg, QuestionAsked) and msg.qid in intake.recovered:
             extra["recovered"] = "1"
         intake.publish(msg, extra)

@@ -49,6 +49,8 @@ class Event:
     ``notes``: on a ``question_parsed``, what the agent did not understand of the question. ``steps``: on
     an ``answered``, the steps the agent explored for it. ``recovered``: on a ``question_asked``, taken
     over from an agent that stopped or died. ``rejected``: the reasons a question (``qid``) was refused.
+    A team's: ``robot`` on a ``selected``, ``preempted`` or ``step_taken``, the robot it is about;
+    ``robots`` on an ``answered``, the robots that explored for it.
     """
 
     eid: str
@@ -58,6 +60,8 @@ class Event:
     recovered: bool = False
     rejected: str | None = None
     qid: str = ""
+    robot: int | None = None
+    robots: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +76,7 @@ class Reply:
     steps: int | None
     budget_spent: bool
     notes: tuple[str, ...] = ()
+    robots: tuple[int, ...] | None = None  # a team's: the robots that explored for it
 
 
 def _text(raw: bytes, field: str) -> str:
@@ -97,11 +102,14 @@ def read_event(eid: bytes, fields: dict[bytes, bytes]) -> Event | str:
         if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
             return "field 'notes' is not a JSON list of strings"
         steps = int(_text(fields[b"steps"], "steps")) if b"steps" in fields else None
+        robot = int(_text(fields[b"robot"], "robot")) if b"robot" in fields else None
+        robots = (tuple(int(r) for r in _text(fields[b"robots"], "robots").split(",") if r)
+                  if b"robots" in fields else None)
     except MessageError as exc:
         return f"not a message of the protocol: {exc.problems[0] if exc.problems else exc}"
     except ValueError as exc:  # UTF-8, JSON, an int
         return str(exc).splitlines()[0][:200]
-    return Event(sid, msg, tuple(notes), steps, fields.get(b"recovered") == b"1")
+    return Event(sid, msg, tuple(notes), steps, fields.get(b"recovered") == b"1", robot=robot, robots=robots)
 
 
 def _events(client: Any, key: str, cursor: bytes, report: Report, block_ms: int = 500):
@@ -152,7 +160,7 @@ def ask(client: Any, keys: Keys, text: str, choices: Sequence[str], *, user: str
                     case Answered(qid=q) as a if q == qid:
                         i = "ABCD".index(a.answer)
                         return Reply(qid, a.answer, choices[i] if i < len(choices) else "(none of the choices)",
-                                     a.confidence, a.direct, ev.steps, a.budget_spent, notes)
+                                     a.confidence, a.direct, ev.steps, a.budget_spent, notes, ev.robots)
     raise DeliveryError(f"no answer to {qid} in {timeout_s:g} s (is `coneqsa live` running on this prefix?)")
 
 
@@ -166,8 +174,15 @@ def reply_lines(r: Reply) -> list[str]:
         how = "answered after exploring"
     if r.budget_spent:
         how += " (the step budget ran out first)"
+    if r.robots:
+        how += f", by robot{'s' if len(r.robots) > 1 else ''} {_robots(r.robots)}"
     return [f"{r.letter}: {r.choice}", f"  confidence {r.confidence:.2f}, {how}",
             *(f"  warning: {n}" for n in r.notes)]
+
+
+def _robots(robots: Sequence[int]) -> str:
+    names = [str(r) for r in robots]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + f" and {names[-1]}"
 
 
 def describe(ev: Event) -> list[str]:
@@ -175,6 +190,7 @@ def describe(ev: Event) -> list[str]:
     if ev.rejected is not None:
         return [f"refused    {ev.qid}: {ev.rejected}"]
     t = f"{ev.msg.t:7.1f}s" if ev.msg is not None else ""
+    by = f"  robot {ev.robot}" if ev.robot is not None else ""
     match ev.msg:
         case QuestionAsked() as m:
             return [f"{t}  arrived    {m.qid}  {m.text!r}" + (f"  (from {m.user})" if m.user else "")
@@ -186,15 +202,17 @@ def describe(ev: Event) -> list[str]:
             return [f"{t}  queued     {m.qid}  priority {m.priority:.3f} ({m.status})"]
         case Selected() as m:
             pri = ", ".join(f"{q}={p:.3f}" for q, p in m.priorities.items())
-            return [f"{t}  selected   {m.qid}  priorities: {pri}"]
+            return [f"{t}  selected   {m.qid}{by}  priorities: {pri}"]
         case Preempted() as m:
-            return [f"{t}  preempted  {m.qid}  by {m.by}"]
+            return [f"{t}  preempted  {m.qid}  by {m.by}{by}"]
         case StepTaken() as m:
-            return [f"{t}  step       {m.qid}  {m.step} at ({m.pose[0]:.1f}, {m.pose[1]:.1f})"]
+            return [f"{t}  step       {m.qid}  {m.step} at ({m.pose[0]:.1f}, {m.pose[1]:.1f}){by}"]
         case DirectlyAnswered() as m:
             return [f"{t}  from memory {m.qid}  confidence {m.confidence:.2f}"]
         case Answered() as m:
             how = "from memory" if m.direct else (f"after {ev.steps} step(s)" if ev.steps else "after exploring")
+            if ev.robots:
+                how += f" by robot{'s' if len(ev.robots) > 1 else ''} {_robots(ev.robots)}"
             return [f"{t}  answered   {m.qid}  {m.answer}  confidence {m.confidence:.2f}, {how}"]
     return []
 
