@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import pytest
 
 from coneqsa.dataset.schema import DUMMY_CHOICE, InitPose, Question, Scenario
-from coneqsa.errors import ConEQsAError, DatasetError, ImplementationError
+from coneqsa.errors import ConEQsAError, DatasetError, ImplementationError, MessageError
 from coneqsa.methods import MethodError, resolve
 from coneqsa.metrics import question_results
 from coneqsa.modules.allocation import (
@@ -259,3 +261,121 @@ def test_a_team_needs_the_built_in_simulator():
     kit.env = OneAgent()  # type: ignore[assignment]
     with pytest.raises(ConEQsAError, match=r"agent\.robots"):
         run_scenario(_scenario(), resolve("coneqsa").with_robots(2), toolkit=kit)
+
+
+# ---------------------------------------------------------------------------------------------- metrics
+def _team_log(team: bool, late: bool = False) -> list:
+    """Two robots, two questions at 0 s: both robots step for a at 10 s and 20 s (a answered at 20 s), b waits
+    until robot 1 steps for it at 30 s. With ``late``, robot 1's step for a ends at 30 s, after a's answer."""
+    from coneqsa.protocol import Answered, QuestionArrived, ScenarioStarted, StepTaken, TeamStarted
+
+    ev: list = [ScenarioStarted(t=0.0, scenario="s", method="m", max_steps=10, step_seconds=10.0, n_questions=2)]
+    if team:
+        ev.append(TeamStarted(t=0.0, robots=((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)), source="derived",
+                              allocation="assignment"))
+    for q, u in (("a", 0.5), ("b", 1.0)):
+        ev.append(QuestionArrived(t=0.0, qid=q, text=q, choices=YES_NO, answer="A", urgency=u, category="state",
+                                  max_steps=10))
+    n = 0
+
+    def step(t: float, qid: str, robot: int) -> None:
+        nonlocal n
+        n += 1
+        ev.append(StepTaken(t=t, qid=qid, step=n, pose=(0.0, 0.0, 0.0), robot=robot))
+
+    step(10.0, "a", 0)
+    step(10.0, "a", 1)
+    step(20.0, "a", 0)
+    if not late:
+        step(20.0, "a", 1)
+    ev.append(Answered(t=20.0, qid="a", answer="A"))
+    if late:
+        step(30.0, "a", 1)  # under way since 20 s: robot 1 started it before the answer
+    step(30.0, "b", 0)
+    ev.append(Answered(t=30.0, qid="b", answer="A"))
+    return ev
+
+
+def test_a_teams_steps_at_one_moment_count_once_in_nuwl_exact():
+    """b waits through the moments 10, 20 and 30 s: three steps of the clock (1/10 each), not the five steps
+    the robots took; a waits through 10 and 20 s. NS counts every robot's step."""
+    by = {r.qid: r for r in question_results(_team_log(team=True))}
+    assert by["b"].nuwl_exact_term == pytest.approx(1.0 * 3 / 10)
+    assert by["a"].nuwl_exact_term == pytest.approx(0.5 * 2 / 10)
+    assert by["a"].used_steps == 4 and by["a"].ns == pytest.approx(0.4)
+    single = {r.qid: r for r in question_results([e for e in _team_log(team=True) if e.type != "team_started"])}
+    assert single["b"].nuwl_exact_term == pytest.approx(1.0 * 5 / 10)  # a single agent's reading counts steps
+
+
+def test_a_step_under_way_when_its_question_is_answered_counts_in_a_team_log_only():
+    by = {r.qid: r for r in question_results(_team_log(team=True, late=True))}
+    assert by["a"].used_steps == 4
+    with pytest.raises(MessageError, match="after it was answered"):
+        question_results([e for e in _team_log(team=True, late=True) if e.type != "team_started"])
+
+
+# ------------------------------------------------------------------------------------ bad input, one line
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "coneqsa.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def _one_line(r: subprocess.CompletedProcess[str], *words: str) -> None:
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode != 0 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert all(w in lines[0] for w in words), lines[0]
+
+
+@pytest.mark.parametrize("text", ["0", "-1", "9", "1000", "two", "2,2"])
+def test_agents_out_of_range_or_malformed_are_refused_with_the_limit(text):
+    from coneqsa.bench.checks import ArgumentError
+    from coneqsa.bench.team import parse_agents
+
+    with pytest.raises(ArgumentError, match=r"--agents"):
+        parse_agents(text)
+    assert parse_agents("1,2,3") == (1, 2, 3)
+    with pytest.raises(ArgumentError, match="one team size"):
+        parse_agents("1,2", many=False)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("agents", ["0", "-1", "9", "1000"])
+def test_a_team_size_out_of_range_is_one_line_with_the_limit(agents, tmp_path):
+    _one_line(_cli("bench", f"--agents={agents}", "--out", str(tmp_path / "o")), "--agents", "1 to 8")
+
+
+@pytest.mark.slow
+def test_too_few_init_poses_for_the_team_is_one_line_naming_the_field(tmp_path):
+    from coneqsa.dataset.io import save_dataset
+    from coneqsa.dataset.schema import Dataset
+
+    ds = Dataset(name="team", split="test", scenarios=(_scenario(init_poses=(InitPose(x=1.5, y=1.0),)),))
+    save_dataset(ds, tmp_path / "ds.json")
+    r = _cli("run", "--dataset", str(tmp_path / "ds.json"), "--method", "coneqsa", "--agents", "2", "--out",
+             str(tmp_path / "o"))
+    assert r.returncode != 0 and "init_poses" in r.stderr and "needs 2" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_an_init_pose_off_the_free_space_is_named_by_validate(tmp_path):
+    from coneqsa.dataset.io import save_dataset
+    from coneqsa.dataset.schema import Dataset
+
+    off = (InitPose(x=1.5, y=1.0), InitPose(x=30.0, y=1.0))
+    save_dataset(Dataset(name="team", split="test", scenarios=(_scenario(init_poses=off),)), tmp_path / "ds.json")
+    r = _cli("validate", str(tmp_path / "ds.json"))
+    assert r.returncode == 1 and "init_poses[1]" in r.stderr + r.stdout and "not navigable" in r.stderr + r.stdout
+
+
+def test_the_parser_waits_for_a_step_only_while_every_robot_moves(kit):
+    from coneqsa.modules.parser import ParserModule, RuleDependencies
+    from coneqsa.protocol.messages import Moving, QuestionAsked
+    from coneqsa.runtime.calls import CallCounter
+
+    mod = ParserModule(CallCounter().parser(kit.parser, RuleDependencies()), robots=2)
+    mod.handle(Moving(t=0.0, until=10.0, robot=0, id="e#1"))
+    out = mod.handle(QuestionAsked(t=5.0, qid="q1", text="Is the stove on?", choices=YES_NO, id="e#2"))
+    assert [m.type for m in out] == ["question_parsed"]  # robot 1 stands: taken in at once
+    mod.handle(Moving(t=5.0, until=15.0, robot=1, id="e#3"))
+    out = mod.handle(QuestionAsked(t=7.0, qid="q2", text="Is the sofa red?", choices=YES_NO, id="e#4"))
+    assert [(m.type, m.t) for m in out] == [("intake_released", 10.0)]  # when the first robot stands again
