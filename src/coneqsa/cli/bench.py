@@ -332,7 +332,7 @@ def bench(
     vocabulary: Annotated[Path | None, VOCABULARY] = None,
     agents: Annotated[str, typer.Option("--agents", help="Robots in the team, 1 to 8, or several sizes (1,2,3): each "
                       "size is a bench of its own under --out/agents-N, then the team table compares each with one "
-                      "robot (default methods: coneqsa, team-nearest, team-independent).")] = "1",
+                      "robot. With a team, 'all' methods means coneqsa, team-nearest, team-independent.")] = "1",
 ) -> None:
     """Reproduce the paper's Tables I and II (plus the oracle bound) with 95% bootstrap intervals."""
     from coneqsa.bench.checks import workers_for
@@ -349,11 +349,15 @@ def bench(
         from coneqsa.bench.outdir import OutputFolder
         from coneqsa.methods import TEAM
 
-        if len(sizes) > 1 and methods == "all" and not method_file:
+        if max(sizes) > 1 and methods == "all" and not method_file:  # a team: the team's baselines
             names = _methods(",".join(TEAM), None)
         else:
             names = _methods(methods if methods != "all" or not method_file else None, method_file)
         teams = {n: _teamed(names, n) for n in sizes}  # a method that cannot be a team fails here
+        alone = sorted({m.name for ms in teams.values() for m in ms if m.separate_robots})
+        if runtime == "redis" and alone:
+            raise ArgumentError(f"--runtime redis: {', '.join(alone)} (robots that share nothing) runs embedded; "
+                                "leave it out of --methods or run without --runtime redis")
         if paired_base is not None and paired_base not in [m.name for m in names]:
             raise ArgumentError(f"--paired-base {paired_base!r}: not among the methods of this run "
                                 f"({', '.join(m.name for m in names)}); add it to --methods")
