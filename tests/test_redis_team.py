@@ -22,7 +22,7 @@ import pytest
 if os.environ.get("CONEQSA_REQUIRE_REDIS") != "1":
     pytest.importorskip("redis", reason="the redis extra is not installed")
 
-from coneqsa.dataset.generator import generate_dataset
+from coneqsa.dataset.schema import DUMMY_CHOICE, InitPose, Question, Scenario
 from coneqsa.methods import MethodError, resolve
 from coneqsa.protocol.codec import to_line
 from coneqsa.runtime.embedded import Toolkit, run_scenario
@@ -30,6 +30,7 @@ from coneqsa.runtime.redis import Keys, connect
 from coneqsa.runtime.redis._episodes import run_roles, subscriptions
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
 from coneqsa.runtime.redis.testing import LocalRedis
+from coneqsa.sim.examples import kitchen_house
 
 pytestmark = pytest.mark.slow  # Redis services in subprocesses
 
@@ -87,8 +88,16 @@ def client(server):
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return generate_dataset("test", 2, 0).scenarios[1]
+def scenario() -> Scenario:
+    """The hand-drawn kitchen house (no generated block to build) with three questions, two of them at once."""
+    yes_no = ("Yes", "No", DUMMY_CHOICE, DUMMY_CHOICE)
+    qs = (Question(id="q1", text="Is the stove on in the kitchen?", choices=yes_no, answer="A", urgency=0.9,
+                   arrival_s=0.0, category="state"),
+          Question(id="q2", text="Is there a toilet in the bathroom?", choices=yes_no, answer="A", urgency=0.4,
+                   arrival_s=0.0, category="existence"),
+          Question(id="q3", text="Is there a bed in the bedroom?", choices=yes_no, answer="A", urgency=0.5,
+                   arrival_s=120.0, category="existence"))
+    return Scenario(id="house", scene=kitchen_house(), max_steps=20, init_pose=InitPose(x=1.5, y=1.0), questions=qs)
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +133,7 @@ def test_kill_9_of_one_robots_body_mid_episode_then_restart_completes_equal(serv
     th.start()
     log_key = keys.log(run, episode, "body1")
     deadline = time.monotonic() + 60
-    while client.xlen(log_key) < 4 and time.monotonic() < deadline:
+    while client.xlen(log_key) < 3 and time.monotonic() < deadline:
         time.sleep(0.005)
     victim = services.pid("body1")
     os.kill(victim, signal.SIGKILL)
@@ -137,4 +146,4 @@ def test_kill_9_of_one_robots_body_mid_episode_then_restart_completes_equal(serv
     answered = [e.qid for e in out["r"].events if e.type == "answered"]
     assert sorted(answered) == sorted(q.id for q in scenario.questions)  # none lost, none answered twice
     replays = re.findall(rf"^body1: replayed (\d+) input\(s\) of \S*:run:{run}:log:", services.log.read_text(), re.M)
-    assert replays and int(replays[0]) >= 4  # the new body rebuilt its robot's state from its log
+    assert replays and int(replays[0]) >= 3  # the new body rebuilt its robot's state from its log
