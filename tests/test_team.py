@@ -246,6 +246,14 @@ def test_independent_robots_serve_their_round_robin_share_alone(teams):
     assert r.events[0].type == "scenario_started" and r.events[0].n_questions == 5
 
 
+def test_independent_robots_beyond_the_questions_stand(kit):
+    sc = _scenario()
+    sc = sc.model_copy(update={"questions": sc.questions[:2]})
+    r = run_scenario(sc, resolve("team-independent").with_robots(4), toolkit=kit)
+    assert len(question_results(list(r.events))) == 2
+    assert {e.robot for e in r.events if e.type == "step_taken"} <= {0, 1}
+
+
 def test_init_poses_place_the_team(kit):
     given = (InitPose(x=1.5, y=1.0), InitPose(x=8.0, y=1.0))
     r = run_scenario(_scenario(init_poses=given), resolve("coneqsa").with_robots(2), toolkit=kit)

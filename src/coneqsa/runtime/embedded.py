@@ -104,7 +104,8 @@ def _independent(ep: Episode, seed: int, annotator_factory: AnnotatorFactory | N
     dealt = round_robin([q.arrival_s for q in sc.questions], ep.robots)
     logs, calls = [], CallCounter()
     for r, idx in enumerate(dealt):
-        if not idx:
+        if not idx:  # more robots than questions: this one stands
+            logs.append([])
             continue
         p = team.poses[r]
         part = sc.model_copy(update={"questions": tuple(sc.questions[i] for i in idx), "init_pose": InitPose(
