@@ -13,9 +13,9 @@ import typer
 
 from coneqsa.cli.console import err, say
 
-__all__ = ["CONFIG", "ENV", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES", "PERCEPTION",
-           "RESUME", "SPLITS", "VOCABULARY", "EnvKind", "Format", "Perception", "Protocol", "check_split",
-           "read_config", "with_environment", "workers"]
+__all__ = ["AGENTS", "CONFIG", "ENV", "FIGURE_SUFFIXES", "FORCE", "FORMAT", "MAX_FALLBACK_RATE", "MAX_SCENES",
+           "PERCEPTION", "RESUME", "SPLITS", "VOCABULARY", "EnvKind", "Format", "Perception", "Protocol",
+           "check_split", "read_config", "with_environment", "workers"]
 
 #: The generator's splits (``coneqsa.dataset.generator.SPLITS``; a test keeps the two equal).
 SPLITS: tuple[str, ...] = ("test", "val", "train")
@@ -62,6 +62,8 @@ ENV = typer.Option("--env", show_default=False,
                    "(habitat-sim: built-in scenes exported for it, with the built-in camera; HM3D scenes need "
                    "--config).")
 FORMAT = typer.Option("--format", help="How to print the scores: a table for people, or for scripts.")
+AGENTS = typer.Option("--agents", help="Robots in the team, 1 to 8: all share one Group Memory and Question Pool "
+                      "and step on one clock (the method's allocation assigns them questions).")
 CONFIG = typer.Option("--config", help="coneqsa.toml: which reasoning roles run on models.")
 MAX_FALLBACK_RATE = typer.Option("--max-fallback-rate", min=0.0, max=1.0, show_default=False,
                                  help="With --config: exit 1 (the outputs written) when more than this share of the "

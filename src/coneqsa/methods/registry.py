@@ -50,6 +50,10 @@ BUILTIN: Final[dict[str, dict[str, str]]] = {
     "stopping": {"confidence": "coneqsa.modules.stopping:ConfidenceStop"},
     "answering": {"best": "coneqsa.modules.answering:BestChoice"},
     "memory": {"group-memory": "coneqsa.modules.group_memory:GroupMemoryModule"},
+    "allocation": {"assignment": "coneqsa.modules.allocation:AssignmentAllocation",
+                   "nearest": "coneqsa.modules.allocation:NearestAllocation",
+                   "independent": "coneqsa.modules.allocation:IndependentAllocation",
+                   "oracle": "coneqsa.runtime.oracle_allocation:OracleAllocation"},
 }
 #: Settings of a role's host module that its section holds beside the implementation's own parameters.
 HOSTS: Final[dict[str, str]] = {"planner": "coneqsa.modules.planner:PlannerConfig"}
@@ -282,7 +286,31 @@ class ResolvedMethod:
         return ResolvedMethod(self.spec.renamed(name, description), self.parts, self.hosts)
 
     def same_agent(self, other: ResolvedMethod) -> bool:
-        return self.spec.same_agent(other.spec) and self.identities() == other.identities()
+        mine, theirs = self.identities(), other.identities()
+        if self.spec.agent.robots == other.spec.agent.robots == 1:  # a single robot never asks its allocation
+            mine.pop("allocation", None)
+            theirs.pop("allocation", None)
+        return self.spec.same_agent(other.spec) and mine == theirs
+
+    @property
+    def robots(self) -> int:
+        return self.spec.agent.robots
+
+    @property
+    def separate_robots(self) -> bool:
+        """Whether a team's robots share nothing (the ``independent`` allocation): each runs alone."""
+        return self.robots > 1 and bool(getattr(self.parts["allocation"][0].obj, "separate", False))
+
+    def with_robots(self, robots: int) -> ResolvedMethod:
+        """This method run by a team of ``robots`` (its allocation and every other part kept); a team this
+        method cannot be is a ``MethodError`` naming the field."""
+        if robots == self.robots:
+            return self
+        out = ResolvedMethod(self.spec.with_robots(robots), self.parts, self.hosts)
+        problems = _team_problems(out, f"method {self.name}")
+        if problems:
+            raise MethodError(f"{self.name} cannot run as a team of {robots}", problems)
+        return out
 
     def identities(self) -> dict[str, str]:
         return {r: i.identity for r, (i, _) in self.parts.items()}
@@ -306,6 +334,16 @@ def _fit(impl: Implementation) -> None:
         if not issubclass(impl.obj, GroupMemoryModule) or impl.reads_ground_truth:
             raise ImplementationError(f"{impl.label}: a memory must subclass "
                                       "coneqsa.modules.group_memory.GroupMemoryModule and not read ground truth")
+
+
+def _team_problems(method: ResolvedMethod, where: str) -> list[Problem]:
+    """What keeps ``method`` from running as its team: robots that share a memory cannot clear it for each
+    question (Explore-EQA's ``shared_memory = false``), unless they share nothing."""
+    planner = method.hosts.get("planner")
+    if method.robots > 1 and planner is not None and not planner.shared_memory and not method.separate_robots:
+        return [Problem(where, "planner.shared_memory", "false clears the one Group Memory a team's robots share; "
+                        "run one robot, or allocation 'independent' (robots that share nothing)")]
+    return []
 
 
 @functools.cache
@@ -353,9 +391,9 @@ class Registry:
     @functools.cache
     def installed(cls) -> Registry:
         """The registry of this process: the package and the plugins installed in its environment."""
-        from coneqsa.methods.builtin import builtin_methods
+        from coneqsa.methods.builtin import known_methods
 
-        return cls(builtin_methods=builtin_methods)
+        return cls(builtin_methods=known_methods)
 
     # ------------------------------------------------------------------------ implementations
     def names(self, role: str) -> tuple[str, ...]:
@@ -412,9 +450,12 @@ class Registry:
                 problems.append(Problem(where, f"{role}.use", str(exc)))
             except MethodError as exc:
                 problems.extend(exc.problems)
+        if not problems:
+            resolved = ResolvedMethod(spec.model_copy(update=normal), parts, hosts)
+            problems = _team_problems(resolved, where)
         if problems:
             raise MethodError(f"invalid method {spec.name}", problems)
-        return ResolvedMethod(spec.model_copy(update=normal), parts, hosts)
+        return resolved
 
     # ----------------------------------------------------------------------------------- methods
     def methods(self) -> dict[str, MethodSpec]:

@@ -28,12 +28,14 @@ from coneqsa.protocol.messages import (
     Answered,
     EpisodeDrained,
     EvidenceProvided,
+    Preempted,
     QuestionAsked,
     QuestionParsed,
+    Selected,
     StepTaken,
 )
 from coneqsa.reasoning.understanding import Understanding
-from coneqsa.runtime.assembly import MODULE_ROLES, build_module
+from coneqsa.runtime.assembly import build_module, module_roles
 from coneqsa.runtime.embedded import Toolkit, episode
 from coneqsa.runtime.kernel import InProcessTransport, Kernel, Transport
 from coneqsa.runtime.live_events import EVENT_TYPES, LiveEvent
@@ -114,7 +116,7 @@ def in_process(sc: Scenario, method: ResolvedMethod, seed: int,
                config: Any = None) -> tuple[Transport, list[tuple[str, tuple]]]:
     """The episode's modules in this process (the generator aside: people ask the questions)."""
     ep = episode(sc, method, Toolkit(config), seed=seed)
-    modules = [build_module(role, ep) for role in MODULE_ROLES if role != "generator"]
+    modules = [build_module(role, ep) for role in module_roles(method.robots) if role != "generator"]
     return InProcessTransport({x.name: x for x in modules}), [(x.name, x.subscribes) for x in modules]
 
 
@@ -143,10 +145,13 @@ def evidence_lines(parsed: QuestionParsed | None, snap: EvidenceSnapshot, limit:
 class EventNotes:
     """What people see beside a live event, from the messages the kernel delivers (``observe`` each one):
     ``notes`` on a parsed question, ``steps`` and ``evidence`` on an answer, as strings (the events stream's
-    fields). A pure function of the messages seen; it never reaches a module."""
+    fields), and a team's ``robot`` (on a selection, preemption or step) and ``robots`` (on an answer: who
+    explored for it). A pure function of the messages seen; it never reaches a module."""
 
-    def __init__(self, understanding: Understanding | None = None) -> None:
+    def __init__(self, understanding: Understanding | None = None, *, team: bool = False) -> None:
         self._understanding = understanding or Understanding()
+        self._team = team
+        self._explorers: dict[str, set[int]] = {}
         self._steps: Counter[str] = Counter()
         self._parsed: dict[str, QuestionParsed] = {}
         self._evidence: dict[str, tuple[str, ...]] = {}
@@ -162,14 +167,20 @@ class EventNotes:
         if msg.type not in EVENT_TYPES:
             return None
         extra: dict[str, Any] = {}
+        if self._team and isinstance(msg, Selected | Preempted | StepTaken):
+            extra["robot"] = msg.robot
         if isinstance(msg, QuestionParsed):
             self._parsed[msg.qid] = msg
             if notes := self._understanding.notes(msg):
                 extra["notes"] = tuple(notes)
         elif isinstance(msg, StepTaken):
             self._steps[msg.qid] += 1
+            self._explorers.setdefault(msg.qid, set()).add(msg.robot)
         elif isinstance(msg, Answered):
             extra["steps"] = self._steps.pop(msg.qid, 0)
+            explorers = self._explorers.pop(msg.qid, set())
+            if self._team:
+                extra["robots"] = tuple(sorted(explorers))
             extra["evidence"] = self._evidence.pop(msg.qid, ())
             self._parsed.pop(msg.qid, None)
         return extra

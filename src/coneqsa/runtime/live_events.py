@@ -24,7 +24,9 @@ class LiveEvent:
     on a ``question_parsed``, what the agent did not understand of the question. ``steps`` and ``evidence``:
     on an ``answered``, the steps the agent explored for it and what it read the answer from (lines for
     people). ``recovered``: on a ``question_asked``, taken over from an agent that stopped or died.
-    ``rejected``: the reasons a question (``qid``) was refused.
+    ``rejected``: the reasons a question (``qid``) was refused. A team's: ``robot`` on a ``selected``,
+    ``preempted`` or ``step_taken``, the robot it is about; ``robots`` on an ``answered``, the robots that
+    explored for it.
     """
 
     eid: str
@@ -35,3 +37,5 @@ class LiveEvent:
     rejected: str | None = None
     qid: str = ""
     evidence: tuple[str, ...] = ()
+    robot: int | None = None
+    robots: tuple[int, ...] | None = None

@@ -22,7 +22,7 @@ from coneqsa.protocol.envelope import Message
 from coneqsa.protocol.messages import EpisodeStart, QuestionAsked
 from coneqsa.runtime.live import EventNotes, LiveKernel, WallClock, in_process, live_scenario
 from coneqsa.runtime.redis._client import translate
-from coneqsa.runtime.redis._episodes import ROLES, EpisodeConfig, subscriptions
+from coneqsa.runtime.redis._episodes import EpisodeConfig, run_roles, subscriptions
 from coneqsa.runtime.redis._keys import Keys
 from coneqsa.runtime.redis.live_intake import AskIntake
 from coneqsa.runtime.redis.lockstep import RedisTransport, new_run
@@ -49,26 +49,31 @@ def _on_services(client: Any, keys: Keys, sc: Scenario, method: ResolvedMethod, 
     its config in Redis, the kernel's transport over the streams; and the run's keys, to delete at the end."""
     run = new_run(client, keys, url)
     episode = EpisodeConfig.of(method, sc, seed, config)
-    ensure_groups(client, keys, url)
+    roles = run_roles(method.robots)
+    ensure_groups(client, keys, url, roles)
     with translate(url, "writing the live episode config"):
         client.set(keys.episode(run, episode.episode), episode.model_dump_json(), ex=ttl_s)
     run_keys = [keys.episode(run, episode.episode), keys.reply(run, episode.episode),
-                keys.calls(run, episode.episode), *(keys.log(run, episode.episode, r) for r in ROLES)]
-    subs = [(r, kinds) for r, kinds in subscriptions() if r != "generator"]
+                keys.calls(run, episode.episode), *(keys.log(run, episode.episode, r) for r in roles)]
+    subs = [(r, kinds) for r, kinds in subscriptions(method.robots) if r != "generator"]
     return RedisTransport(client, keys, run, episode.episode, url=url), subs, run_keys
 
 
 def run_live(client: Any, keys: Keys, *, seed: int = 0, speed: float = 10.0, method: MethodLike = "coneqsa",
              duration_s: float | None = None, url: str = "", say: Callable[[str], None] = print,
              stop: Callable[[], bool] = lambda: False, services: bool = False,
-             ttl_s: int = 24 * 3600, config: Any = None, lease_s: float = 5.0) -> list[Message]:
+             ttl_s: int = 24 * 3600, config: Any = None, lease_s: float = 5.0,
+             robots: int | None = None) -> list[Message]:
     """Explore scene ``seed`` until ``duration_s`` (wall) or ``stop()``, answering asked questions; the
     modules run in this process, or with ``services`` on `coneqsa serve all` (same prefix). ``config`` (a
     ``ConeqsaConfig``) puts reasoning roles on models, as in ``run`` and ``bench``. ``method``: a name, a
     method file or a spec (resolved first: a bad one fails before anything starts). Questions a previous
     agent of the prefix took in and did not answer are taken in first; those still open when this one
-    stops stay for the next (``live_intake``)."""
+    stops stay for the next (``live_intake``). ``robots``: the team exploring the house (None: the method's;
+    a team's events say which robot took which question)."""
     resolved = resolve(method)
+    if robots is not None:
+        resolved = resolved.with_robots(robots)
     intake = AskIntake(client, keys, url=url, say=say, lease_s=lease_s)
     intake.start()  # before the (slow) modules: a second agent on the prefix is refused at once
     try:
@@ -90,10 +95,11 @@ def _explore(client: Any, keys: Keys, intake: AskIntake, *, seed: int, speed: fl
         transport, subs, run_keys = _on_services(client, keys, sc, method, seed, url, ttl_s, config)
     else:
         transport, subs = in_process(sc, method, seed, config)
-    extras = EventNotes()
+    extras = EventNotes(team=method.robots > 1)
 
     def publish(msg: Message) -> None:
-        """An event, with what people need beside the message: notes, steps, evidence, a question taken over."""
+        """An event, with what people need beside the message: notes, steps, evidence, a question taken over,
+        and a team's robots (who took the question, who stepped, who explored for an answered one)."""
         got = extras.observe(msg)
         if got is None:
             return
@@ -104,6 +110,10 @@ def _explore(client: Any, keys: Keys, intake: AskIntake, *, seed: int, speed: fl
             fields["steps"] = str(got["steps"])
         if got.get("evidence"):
             fields["evidence"] = json.dumps(list(got["evidence"]))
+        if "robot" in got:
+            fields["robot"] = str(got["robot"])
+        if "robots" in got:
+            fields["robots"] = ",".join(map(str, got["robots"]))
         if isinstance(msg, QuestionAsked) and msg.qid in intake.recovered:
             fields["recovered"] = "1"
         intake.publish(msg, fields)

@@ -40,7 +40,7 @@ __all__ = ["EVENT_TYPES", "Event", "Reply", "ask", "describe", "read_event", "re
 Report = Callable[[str], None]
 
 
-#: One readable entry of the events stream (``runtime.live.LiveEvent``).
+#: One readable entry of the events stream (``runtime.live_events.LiveEvent``).
 Event = LiveEvent
 
 
@@ -56,6 +56,7 @@ class Reply:
     steps: int | None
     budget_spent: bool
     notes: tuple[str, ...] = ()
+    robots: tuple[int, ...] | None = None  # a team's: the robots that explored for it
 
 
 def _text(raw: bytes, field: str) -> str:
@@ -84,11 +85,15 @@ def read_event(eid: bytes, fields: dict[bytes, bytes]) -> Event | str:
                 return f"field {name!r} is not a JSON list of strings"
             lines[name] = tuple(got)
         steps = int(_text(fields[b"steps"], "steps")) if b"steps" in fields else None
+        robot = int(_text(fields[b"robot"], "robot")) if b"robot" in fields else None
+        robots = (tuple(int(r) for r in _text(fields[b"robots"], "robots").split(",") if r)
+                  if b"robots" in fields else None)
     except MessageError as exc:
         return f"not a message of the protocol: {exc.problems[0] if exc.problems else exc}"
     except ValueError as exc:  # UTF-8, JSON, an int
         return str(exc).splitlines()[0][:200]
-    return Event(sid, msg, lines["notes"], steps, fields.get(b"recovered") == b"1", evidence=lines["evidence"])
+    return Event(sid, msg, lines["notes"], steps, fields.get(b"recovered") == b"1", evidence=lines["evidence"],
+                 robot=robot, robots=robots)
 
 
 def read_events(client: Any, key: str, cursor: bytes, report: Report, block_ms: int = 500):
@@ -150,7 +155,7 @@ def ask(client: Any, keys: Keys, text: str, choices: Sequence[str], *, user: str
                     case Answered(qid=q) as a if q == qid:
                         i = "ABCD".index(a.answer)
                         return Reply(qid, a.answer, choices[i] if i < len(choices) else "(none of the choices)",
-                                     a.confidence, a.direct, ev.steps, a.budget_spent, notes)
+                                     a.confidence, a.direct, ev.steps, a.budget_spent, notes, ev.robots)
     raise DeliveryError(f"no answer to {qid} in {timeout_s:g} s (is `coneqsa live` running on this prefix?)")
 
 
@@ -164,8 +169,15 @@ def reply_lines(r: Reply) -> list[str]:
         how = "answered after exploring"
     if r.budget_spent:
         how += " (the step budget ran out first)"
+    if r.robots:
+        how += f", by robot{'s' if len(r.robots) > 1 else ''} {_robots(r.robots)}"
     return [f"{r.letter}: {r.choice}", f"  confidence {r.confidence:.2f}, {how}",
             *(f"  warning: {n}" for n in r.notes)]
+
+
+def _robots(robots: Sequence[int]) -> str:
+    names = [str(r) for r in robots]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + f" and {names[-1]}"
 
 
 def describe(ev: Event) -> list[str]:
@@ -173,6 +185,7 @@ def describe(ev: Event) -> list[str]:
     if ev.rejected is not None:
         return [f"refused    {ev.qid}: {ev.rejected}"]
     t = f"{ev.msg.t:7.1f}s" if ev.msg is not None else ""
+    by = f"  robot {ev.robot}" if ev.robot is not None else ""
     match ev.msg:
         case QuestionAsked() as m:
             return [f"{t}  arrived    {m.qid}  {m.text!r}" + (f"  (from {m.user})" if m.user else "")
@@ -184,15 +197,17 @@ def describe(ev: Event) -> list[str]:
             return [f"{t}  queued     {m.qid}  priority {m.priority:.3f} ({m.status})"]
         case Selected() as m:
             pri = ", ".join(f"{q}={p:.3f}" for q, p in m.priorities.items())
-            return [f"{t}  selected   {m.qid}  priorities: {pri}"]
+            return [f"{t}  selected   {m.qid}{by}  priorities: {pri}"]
         case Preempted() as m:
-            return [f"{t}  preempted  {m.qid}  by {m.by}"]
+            return [f"{t}  preempted  {m.qid}  by {m.by}{by}"]
         case StepTaken() as m:
-            return [f"{t}  step       {m.qid}  {m.step} at ({m.pose[0]:.1f}, {m.pose[1]:.1f})"]
+            return [f"{t}  step       {m.qid}  {m.step} at ({m.pose[0]:.1f}, {m.pose[1]:.1f}){by}"]
         case DirectlyAnswered() as m:
             return [f"{t}  from memory {m.qid}  confidence {m.confidence:.2f}"]
         case Answered() as m:
             how = "from memory" if m.direct else (f"after {ev.steps} step(s)" if ev.steps else "after exploring")
+            if ev.robots:
+                how += f" by robot{'s' if len(ev.robots) > 1 else ''} {_robots(ev.robots)}"
             return [f"{t}  answered   {m.qid}  {m.answer}  confidence {m.confidence:.2f}, {how}"]
     return []
 
