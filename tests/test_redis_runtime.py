@@ -81,10 +81,12 @@ class Services:
 @pytest.fixture(scope="module")
 def services(server, tmp_path_factory):
     svc = Services(server.url, "coneqsa", tmp_path_factory.mktemp("serve") / "serve.log")
-    for role in ROLES:
-        svc.wait_serving(role)
-    yield svc
-    svc.stop()
+    try:  # stopped also when a role never starts: an orphaned supervisor would restart its children forever
+        for role in ROLES:
+            svc.wait_serving(role)
+        yield svc
+    finally:
+        svc.stop()
 
 
 @pytest.fixture(scope="module")

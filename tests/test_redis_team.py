@@ -76,10 +76,12 @@ class Services:
 @pytest.fixture(scope="module")
 def services(server, tmp_path_factory):
     svc = Services(server.url, tmp_path_factory.mktemp("serve-team") / "serve.log")
-    for role in run_roles(2):
-        svc.wait_serving(role)
-    yield svc
-    svc.stop()
+    try:  # stopped also when a role never starts (no orphaned supervisor)
+        for role in run_roles(2):
+            svc.wait_serving(role)
+        yield svc
+    finally:
+        svc.stop()
 
 
 @pytest.fixture(scope="module")
