@@ -11,11 +11,8 @@ from __future__ import annotations
 import os
 import re
 import signal
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import pytest
 
@@ -29,7 +26,7 @@ from coneqsa.runtime.embedded import Toolkit, run_scenario
 from coneqsa.runtime.redis import Keys, connect
 from coneqsa.runtime.redis._episodes import run_roles, subscriptions
 from coneqsa.runtime.redis.lockstep import new_run, run_episode
-from coneqsa.runtime.redis.testing import LocalRedis
+from coneqsa.runtime.redis.testing import LocalRedis, ServeAll
 from coneqsa.sim.examples import kitchen_house
 
 pytestmark = pytest.mark.slow  # Redis services in subprocesses
@@ -42,40 +39,9 @@ def server(tmp_path_factory, redis_server_binary):
     srv.stop()
 
 
-class Services:
-    """``coneqsa serve all --robots 2`` as a child process; knows the pid of each role from its output."""
-
-    def __init__(self, url: str, log: Path) -> None:
-        self.log = log
-        env = {**os.environ, "CONEQSA_REDIS": url}
-        self.proc = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "serve", "all", "--robots", "2",
-                                      "--claim-idle-ms", "600", "--verbose"],
-                                     env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))
-
-    def pid(self, role: str) -> int:
-        found = re.findall(rf"^{role}: serving on .* as {role}-.*-(\d+)$", self.log.read_text(), re.M)
-        return int(found[-1]) if found else -1
-
-    def wait_serving(self, role: str, not_pid: int = -1, timeout_s: float = 60.0) -> int:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            p = self.pid(role)
-            if p not in (-1, not_pid):
-                return p
-            time.sleep(0.1)
-        raise AssertionError(f"{role} did not start; log:\n{self.log.read_text()}")
-
-    def stop(self) -> None:
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-
-
 @pytest.fixture(scope="module")
 def services(server, tmp_path_factory):
-    svc = Services(server.url, tmp_path_factory.mktemp("serve-team") / "serve.log")
+    svc = ServeAll(server.url, tmp_path_factory.mktemp("serve-team") / "serve.log", "--robots", "2")
     try:  # stopped also when a role never starts (no orphaned supervisor)
         for role in run_roles(2):
             svc.wait_serving(role)

@@ -1,4 +1,5 @@
-"""A throw-away ``redis-server`` on a free loopback port, for tests and benchmarks (no fake Redis).
+"""A throw-away ``redis-server`` on a free loopback port, for tests and benchmarks (no fake Redis), and
+``coneqsa serve all`` run as a child process against it (``ServeAll``).
 
 ``LocalRedis.start()`` needs the ``redis-server`` binary (Debian: ``apt-get install redis-server``);
 ``find_redis_server()`` says whether it is there. The server keeps its files in ``workdir``, so a
@@ -9,14 +10,18 @@ listens on TLS only and its URL is ``rediss://`` with the test CA in the query.
 
 from __future__ import annotations
 
+import os
+import re
 import shutil
+import signal
 import socket
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["LocalRedis", "find_redis_server", "free_port", "make_tls_files"]
+__all__ = ["LocalRedis", "ServeAll", "find_redis_server", "free_port", "make_tls_files"]
 
 
 def find_redis_server() -> str | None:
@@ -109,3 +114,36 @@ class LocalRedis:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
         self.proc = None
+
+
+class ServeAll:
+    """``coneqsa serve all ARGS`` as a child process on ``url``; knows the pid of each role from its log."""
+
+    def __init__(self, url: str, log: Path, *args: str) -> None:
+        self.log = log
+        env = {**os.environ, "CONEQSA_REDIS": url}
+        self.proc = subprocess.Popen([sys.executable, "-m", "coneqsa.cli", "serve", "all", *args,
+                                      "--claim-idle-ms", "600", "--verbose"],
+                                     env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))
+
+    def pid(self, role: str) -> int:
+        found = re.findall(rf"^{role}: serving on .* as {role}-.*-(\d+)$", self.log.read_text(), re.M)
+        return int(found[-1]) if found else -1
+
+    def wait_serving(self, role: str, not_pid: int = -1, timeout_s: float = 60.0) -> int:
+        """The pid of ``role``'s child once it serves (another than ``not_pid``); AssertionError with the
+        log when it does not within ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            p = self.pid(role)
+            if p not in (-1, not_pid):
+                return p
+            time.sleep(0.1)
+        raise AssertionError(f"{role} did not start; log:\n{self.log.read_text()}")
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
