@@ -61,9 +61,14 @@ def test_the_kitchen_next_to_the_start_is_searched_before_the_rest_of_the_house(
 
 def test_most_noise_streams_need_only_the_few_steps_the_kitchen_needs(stove_runs):
     """Once the named room is explored the agent stops (nothing elsewhere answers a question about the
-    kitchen), so the median stays near the few steps the kitchen needs; the old agent's was 19.5."""
+    kitchen): a run that never left the hall and the kitchen ends confident or with the kitchen explored,
+    never on the budget, and the median run takes at most half the budget (the old agent's took 19.5 of
+    its 25 steps). Since the map's room segments (docs/design.md §5a) the kitchen's own frontiers count
+    as the kitchen's, so "explored" takes a few more looks into its corners than it did."""
     steps = [n for n, _ in stove_runs.values()]
-    assert statistics.median(steps) <= 8, steps
+    assert statistics.median(steps) <= 25 / 2, steps
+    kitchen_only = [n for n, toured in stove_runs.values() if toured <= {"hall", "kitchen"}]
+    assert kitchen_only and max(kitchen_only) < 25, stove_runs
 
 
 def test_renaming_the_scenario_or_its_scene_changes_nothing():

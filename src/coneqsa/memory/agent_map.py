@@ -15,6 +15,7 @@ from scipy import ndimage
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.memo import BoundedMemo
 from coneqsa.memory.map_kernels import frontier_kernel, frontier_pieces, view_cells_kernel
+from coneqsa.memory.room_segments import SegmentParams, segment_labels, segment_rooms
 from coneqsa.types import Observation, Pose, SemanticRecord
 
 __all__ = ["AgentMap", "Frontier", "FrontierSet", "ViewCells"]
@@ -95,6 +96,7 @@ class AgentMap:
         room_label_radius_m: float = 4.0,
         room_label_scale_m: float = 0.75,
         frontier_split_m: float | None = 2.0,
+        segments: SegmentParams | None = None,
     ) -> None:
         problems = []
         if not resolution > 0:
@@ -117,6 +119,7 @@ class AgentMap:
         self.room_label_radius_m = float(room_label_radius_m)
         self.room_label_scale_m = float(room_label_scale_m)
         self.frontier_split_m = frontier_split_m
+        self.segments = segments if segments is not None else SegmentParams()
         self._fixed_origin = origin
         self._gain_disc = _disc(max(1, round(gain_radius_m / resolution)))
         self._seen_free = np.zeros(self.shape, dtype=bool)
@@ -148,6 +151,8 @@ class AgentMap:
         self._last_step: int | None = None
         self._room_votes: dict[str, np.ndarray] = {}
         self._room_cells: dict[str, np.ndarray] | None = None
+        self._spots: list[tuple[int, int, str]] = []  # the camera cell and room label of every labelled view
+        self._segments: tuple[tuple[slice, slice], np.ndarray, tuple[str, ...]] | None = None
         self._frontier_cache: FrontierSet | None = None
         # The memo keys of the views integrated since the reset (None once one had no key): the grids
         # and their box are the union of those views' cells, whatever the order or repetition.
@@ -243,6 +248,7 @@ class AgentMap:
         self._last_step = obs.step
         self._frontier_cache = None
         self._room_cells = None
+        self._segments = None
         self._room_masks = {}
         if room_label:
             self._vote_room(room_label, obs.pose, cells.votes)
@@ -316,7 +322,10 @@ class AgentMap:
         if votes is None:
             votes = self._room_votes[label] = np.zeros(self.shape, dtype=np.float32)
         votes.reshape(-1)[near] += w
+        ix, iy = self.world_to_cell(pose.x, pose.y)
+        self._spots.append((ix, iy, label))
         self._room_cells = None
+        self._segments = None
         self._room_masks = {}
 
     # ---------------------------------------------------------------------------------------- rooms
@@ -324,7 +333,9 @@ class AgentMap:
         return set(self._room_votes)
 
     def room_cells(self, label: str) -> np.ndarray:
-        """Free cells whose most-voted room is ``label`` (a tie counts for every tied label).
+        """Free cells of room ``label``: those of the segments (``room_segments``) whose views inside gave
+        ``label`` most often, and, outside every segment somebody stood in, those whose most-voted room is
+        ``label`` (a tie counts for every tied label).
 
         A vote is ``exp(-distance / room_label_scale_m)`` from each view labelled ``label`` that freed
         the cell within ``room_label_radius_m`` of the agent."""
@@ -334,21 +345,50 @@ class AgentMap:
             full[self._window(0)] = cells
         return full
 
+    def _segment_grid(self) -> tuple[tuple[slice, slice], np.ndarray, tuple[str, ...]] | None:
+        """The room segments of the explored box as a grid of indices into the sorted labels (-1: no
+        labelled segment), with the box and the labels; cached until the map changes."""
+        if self._segments is None and self._room_votes:
+            w = self._window(0)
+            if w is not None:
+                free = self.free_in(w[0].start, w[0].stop, w[1].start, w[1].stop)
+                seg, n = segment_rooms(free, self._seen_occ[w], self.resolution, self.segments)
+                spots = [(ix - w[0].start, iy - w[1].start, lab) for ix, iy, lab in self._spots]
+                labels = tuple(sorted(self._room_votes))
+                index = {lab: i for i, lab in enumerate(labels)}
+                named = segment_labels(seg, n, spots, self.segments.majority)[1:]
+                lut = np.array([-1] + [index[lab] if lab is not None else -1 for lab in named], dtype=np.int16)
+                grid = lut[seg]
+                grid.flags.writeable = False
+                self._segments = (w, grid, labels)
+        return self._segments
+
+    def room_grid(self) -> tuple[tuple[int, int], np.ndarray, tuple[str, ...]] | None:
+        """The labelled room segments for others to read: the grid cell of the explored box's corner, the
+        box's grid of indices into ``labels`` (-1: none; read-only) and the labels. None before any label."""
+        found = self._segment_grid()
+        if found is None:
+            return None
+        w, grid, labels = found
+        return (w[0].start, w[1].start), grid, labels
+
     def _room_cells_map(self) -> dict[str, np.ndarray]:
         """Every label's ``room_cells`` inside the explored box (``_window(0)``: votes fall on freed cells
         only, so there are none outside it); shared arrays, callers copy."""
         if self._room_cells is None:
             self._room_cells = {}
             w = self._window(0)
-            if self._room_votes and w is not None:
-                labels = sorted(self._room_votes)
+            found = self._segment_grid()
+            if self._room_votes and w is not None and found is not None:
+                _, grid, labels = found
                 best = self._room_votes[labels[0]][w].copy()
                 for k in labels[1:]:
                     np.maximum(best, self._room_votes[k][w], out=best)
                 free = self.free_in(w[0].start, w[0].stop, w[1].start, w[1].stop)
-                for k in labels:
+                unsegmented = grid < 0
+                for i, k in enumerate(labels):
                     v = self._room_votes[k][w]
-                    self._room_cells[k] = (v > 0) & (v >= best) & free
+                    self._room_cells[k] = free & ((grid == i) | (unsegmented & (v > 0) & (v >= best)))
         return self._room_cells
 
     def room_areas_m2(self) -> dict[str, float]:
@@ -384,19 +424,11 @@ class AgentMap:
         return not bool((ndimage.binary_dilation(cells, structure=_EIGHT) & self._frontier_mask()).any())
 
     def room_at(self, x: float, y: float) -> str | None:
-        """The most-voted room label of the cell holding (x, y), or None where no label was voted."""
-        ix, iy = self.world_to_cell(x, y)
-        if not self.in_bounds(ix, iy):
-            return None
-        best, best_label = 0.0, None
-        for k in sorted(self._room_votes):
-            v = float(self._room_votes[k][ix, iy])
-            if v > best:
-                best, best_label = v, k
-        return best_label
+        """The room of the cell holding (x, y): its labelled segment's, else its most-voted label, else None."""
+        return self.rooms_at(np.array([[x, y]], dtype=np.float64))[0]
 
     def rooms_at(self, points: np.ndarray) -> list[str | None]:
-        """``room_at`` for many (x, y) points at once (N x 2), with the same tie-breaking."""
+        """``room_at`` for many (x, y) points at once (N x 2)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if not self._room_votes or pts.size == 0:
             return [None] * len(pts)
@@ -411,6 +443,15 @@ class AgentMap:
             votes[k] = self._room_votes[lab][cx, cy]
         best = np.argmax(votes, axis=0)
         ok = inside & (votes.max(axis=0) > 0.0)
+        found = self._segment_grid()
+        if found is not None:
+            w, grid, _ = found
+            gx, gy = cx - w[0].start, cy - w[1].start
+            in_box = inside & (gx >= 0) & (gx < grid.shape[0]) & (gy >= 0) & (gy < grid.shape[1])
+            seg = np.full(len(pts), -1, dtype=np.int64)
+            seg[in_box] = grid[gx[in_box], gy[in_box]]
+            best = np.where(seg >= 0, seg, best)
+            ok = ok | (seg >= 0)
         return [labels[b] if o else None for b, o in zip(best.tolist(), ok.tolist(), strict=True)]
 
     # ------------------------------------------------------------------------------------ frontiers

@@ -8,7 +8,9 @@ from another spot, inside the room the question names when that room is mapped: 
 door can misplace or mislabel an object); when its room is mapped but small things in it need a
 closer look, it walks into the room. A question that names a room is done exploring once that room
 is mapped, seen from inside and has no frontier left (the rest of the house cannot answer it), so a
-missed or mislabelled object costs a room, not the whole budget. Everything here reads the agent's
+missed or mislabelled object costs a room, not the whole budget. Before an existence question about a
+named room is answered "No", the agent looks from close by at the things in that room the asked thing
+usually stands on (its own beliefs, ``reasoning/object_beliefs.py``). Everything here reads the agent's
 own map, the evidence snapshot and the agent's own look-alikes (``reasoning/commonsense.py``) only.
 """
 
@@ -23,6 +25,7 @@ import numpy as np
 from coneqsa.memory.agent_map import AgentMap
 from coneqsa.protocol.evidence import EvidenceSnapshot, FrontierView, QuestionView
 from coneqsa.reasoning.commonsense import shipped_lookalikes
+from coneqsa.reasoning.object_beliefs import shipped_object_beliefs
 from coneqsa.reasoning.port import FrontierCandidate, Reasoner
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.types import Pose
@@ -40,7 +43,9 @@ class ExplorationConfig:
     a question naming a room, a frontier inside another known room (not a hallway) opens mostly more of
     that room: its unexplored gain counts ``elsewhere_share`` as much; while that room is not mapped
     yet, distance counts ``search_distance_share`` as much (a large opening a few metres away is a
-    better bet for an unseen room than a sliver next to the agent)."""
+    better bet for an unseen room than a sliver next to the agent). Before saying a thing is absent from
+    a named room, the agent looks ``support_looks`` times from close by at each thing there it believes
+    the asked thing stands on with a chance of at least ``support_min``."""
 
     frontier_gain: float = 1.0
     frontier_relevance: float = 3.0
@@ -52,6 +57,8 @@ class ExplorationConfig:
     room_min_views: int = 3
     elsewhere_share: float = 0.25
     search_distance_share: float = 0.5
+    support_min: float = 0.5
+    support_looks: int = 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,8 +167,10 @@ class Explorer:
                   evidence: EvidenceSnapshot) -> ExplorationTarget | None:
         """Walk up to a remembered track of the question's object (or landmark) to see it closely, and
         look at it again from other spots (in the named room) until ``max_looks`` views are taken."""
+        if q.kind == "existence":
+            return self._approach_supports(q, pose, amap, evidence)
         wanted = _wanted_labels(q)
-        if not wanted or q.kind == "existence":
+        if not wanted:
             return None
         tracks = [t for t in evidence.tracks if t.label in wanted and t.confidence >= 0.3
                   and t.track_id not in self.approached]
@@ -174,14 +183,39 @@ class Explorer:
                 return target
         return None
 
+    def _approach_supports(self, q: QuestionView, pose: Pose, amap: AgentMap,
+                           evidence: EvidenceSnapshot) -> ExplorationTarget | None:
+        """For "is there an X in room R": walk up to the remembered things in R that X usually stands on
+        (the agent's own beliefs), since a small thing on a table is missed from across the room."""
+        if q.object is None or q.room is None:
+            return None
+        beliefs = shipped_object_beliefs()
+        if any(t.label == q.object and t.confidence >= 0.3 and room_matches(t.room, q.room) for t in evidence.tracks):
+            return None
+        cfg = self.config
+        tracks = [(beliefs.support(q.object, t.label), t) for t in evidence.tracks
+                  if t.confidence >= 0.3 and t.track_id not in self.approached and room_matches(t.room, q.room)]
+        tracks = [(p, t) for p, t in tracks if p >= cfg.support_min]
+        tracks.sort(key=lambda pt: (-pt[0], math.hypot(pt[1].position[0] - pose.x, pt[1].position[1] - pose.y),
+                                    pt[1].track_id))
+        inside = _room_mask(amap, q.room)
+        for _, track in tracks:
+            target = self._look(track.track_id, track.label, track.position, pose, amap, inside, evidence,
+                                cfg.support_looks)
+            if target is not None:
+                return target
+        return None
+
     def _look(self, tid: int, label: str, position: tuple[float, float, float], pose: Pose, amap: AgentMap,
-              inside: np.ndarray | None, evidence: EvidenceSnapshot) -> ExplorationTarget | None:
-        """The next spot to look at track ``tid`` from, or None once it has had its looks."""
+              inside: np.ndarray | None, evidence: EvidenceSnapshot,
+              max_looks: int | None = None) -> ExplorationTarget | None:
+        """The next spot to look at track ``tid`` from, or None once it has had its looks (``max_looks``,
+        the config's by default)."""
         ox, oy, _ = position
         if math.hypot(ox - pose.x, oy - pose.y) <= 1.8 and (pose.x, pose.y) not in self.spots:
             self.looks[tid] = self.looks.get(tid, 0) + 1  # a view from close by: one look
             self.spots.append((pose.x, pose.y))
-        if self.looks.get(tid, 0) >= self.config.max_looks:
+        if self.looks.get(tid, 0) >= (self.config.max_looks if max_looks is None else max_looks):
             self.approached.add(tid)
             return None
         spot = _look_spot(amap, ox, oy, pose, inside, self.spots)

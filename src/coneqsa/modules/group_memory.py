@@ -3,13 +3,16 @@
 It is written by observations, every robot's of a team (once each: a redelivered observation of a step
 already applied is ignored, so a track's confidence never grows from a duplicate), and it answers evidence requests with
 snapshots: the top-K items its retriever finds for each question, the object tracks, the views per
-room, and the latest map summary the Planner published.
+room, and the latest map summary the Planner published. A track's room is that of the Planner's room
+segment holding it, where the map has one there, else the room its views were taken in.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import ClassVar
+
+import numpy as np
 
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.modules.base import Module, Outbox
@@ -25,6 +28,7 @@ from coneqsa.protocol.messages import (
     RecordView,
     ScenarioFinished,
 )
+from coneqsa.protocol.room_grid import RoomGrid, room_at
 from coneqsa.types import Box, Detection, Pose, SemanticRecord
 
 __all__ = ["GroupMemoryConfig", "GroupMemoryModule", "record_from_view", "record_view"]
@@ -52,16 +56,18 @@ class GroupMemoryModule(Module):
         self.config = config
         self.memory = memory if memory is not None else GroupMemory()  # an empty one is falsy (len 0)
         self._map = MapSummary()
+        self._rooms: tuple[RoomGrid, np.ndarray] | None = None
         self._last: SemanticRecord | None = None
         self._last_ref: str | None = None
         self._applied: set[tuple[int, int]] = set()  # (robot, step) of every observation written
         self._version = 0
-        self._tracks: tuple[int, tuple[TrackView, ...], dict[str, int]] | None = None
+        self._tracks: tuple[tuple[int, RoomGrid | None], tuple[TrackView, ...], dict[str, int]] | None = None
         self._retrieved: dict[tuple[int, str], tuple] = {}
 
     def state(self) -> tuple:
         items = tuple((i.item_id, i.step, i.text, i.track_ids) for i in self.memory.items)
-        return (items, self.memory.track_views(), self._map, tuple(sorted(self._applied)), self._version)
+        rooms = None if self._rooms is None else self._rooms[0]
+        return (items, self.memory.track_views(), self._map, rooms, tuple(sorted(self._applied)), self._version)
 
     def on_observed(self, msg: Observed) -> Outbox:
         key = (msg.robot, msg.step)
@@ -77,6 +83,10 @@ class GroupMemoryModule(Module):
 
     def on_map_published(self, msg: MapPublished) -> Outbox:
         self._map = msg.summary
+        if msg.rooms is None:
+            self._rooms = None
+        elif self._rooms is None or self._rooms[0] != msg.rooms:
+            self._rooms = (msg.rooms, msg.rooms.decode())
         return []
 
     def on_memory_reset(self, msg: MemoryReset) -> Outbox:
@@ -112,10 +122,22 @@ class GroupMemoryModule(Module):
         return self._retrieved[key]
 
     def _track_cache(self) -> tuple[tuple[TrackView, ...], dict[str, int]]:
-        if self._tracks is None or self._tracks[0] != self._version:
-            self._tracks = (self._version, self.memory.track_views(self.config.track_floor),
+        key = (self._version, None if self._rooms is None else self._rooms[0])
+        if self._tracks is None or self._tracks[0] != key:
+            self._tracks = (key, self._placed(self.memory.track_views(self.config.track_floor)),
                             self.memory.views_per_room())
         return self._tracks[1], self._tracks[2]
+
+    def _placed(self, tracks: tuple[TrackView, ...]) -> tuple[TrackView, ...]:
+        """The tracks with the room of the map's segment holding them, where there is one."""
+        if self._rooms is None:
+            return tracks
+        grid, cells = self._rooms
+        out = []
+        for t in tracks:
+            room = room_at(grid, cells, t.position[0], t.position[1])
+            out.append(t if room is None or room == t.room else t.model_copy(update={"room": room}))
+        return tuple(out)
 
 
 def record_view(r: SemanticRecord) -> RecordView:

@@ -49,6 +49,7 @@ from coneqsa.protocol.messages import (
     Tick,
     body_name,
 )
+from coneqsa.protocol.room_grid import RoomGrid
 from coneqsa.reasoning.port import Reasoner
 from coneqsa.types import CameraIntrinsics, Observation, Pose
 
@@ -330,7 +331,7 @@ class Planner(Module):
         self._blocked.clear()
         if r.last_obs is not None:
             self._integrate(r.last_obs)
-        return [MemoryReset(t=t, qid=qid), MapPublished(t=t, summary=self._publish())]
+        return [MemoryReset(t=t, qid=qid), self._map_published(t)]
 
     # ---------------------------------------------------------------------------------- the steps
     def _plan(self, r: _Robot, t: float) -> Outbox:
@@ -390,7 +391,7 @@ class Planner(Module):
         self._integrate(msg)
         r.pose, r.last_obs = Pose(*msg.pose), msg
         if msg.step == 0 or r.mode is not _Mode.MOVING or r.current is None:
-            return [MapPublished(t=msg.t, summary=self._publish())]
+            return [self._map_published(msg.t)]
         qid, target = r.current, r.target
         assert target is not None and before is not None
         dead = r.explorer.reached_or_stuck(before, r.pose)
@@ -400,7 +401,8 @@ class Planner(Module):
         self._used[qid] = self._used.get(qid, 0) + 1
         self._steps += 1
         r.mode, r.target = _Mode.IDLE, None
-        summary = self._publish()
+        published = self._map_published(msg.t)
+        summary = published.summary
         p = r.pose
         frontiers = tuple((round(f.centroid[0], 2), round(f.centroid[1], 2)) for f in summary.frontiers
                           if f.gain_m2 >= r.explorer.min_gain_m2)
@@ -409,10 +411,10 @@ class Planner(Module):
                          robot=r.index)
         if qid in self._answered:  # answered while this robot was on its way: the step is spent, nothing to stop
             r.current = None
-            return [step, MapPublished(t=msg.t, summary=summary), *self._tick(msg.t)]
+            return [step, published, *self._tick(msg.t)]
         return [
             step,
-            MapPublished(t=msg.t, summary=summary),
+            published,
             StopRequested(t=msg.t, qid=qid, used_steps=self._used[qid], max_steps=self._max_steps),
             *self._tick(msg.t),
         ]
@@ -443,6 +445,19 @@ class Planner(Module):
             self._blocked.clear()
         self._blocked[xy] = (n, hit)
         return hit
+
+    def _map_published(self, t: float) -> MapPublished:
+        """The map summary after a step and the map's labelled room segments (for Group Memory to place
+        the objects it remembers)."""
+        summary = self._publish()
+        found = self.map.room_grid()
+        rooms = None
+        if found is not None:
+            (i0, j0), grid, labels = found
+            ox, oy = self.map.origin or (0.0, 0.0)
+            res = self.map.resolution
+            rooms = RoomGrid.encode((ox + i0 * res, oy + j0 * res), res, grid, labels)
+        return MapPublished(t=t, summary=summary, rooms=rooms)
 
     def _publish(self) -> MapSummary:
         """The map summary others may see: rooms seen, frontiers with the rooms around them, dead ends."""

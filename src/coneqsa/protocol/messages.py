@@ -15,6 +15,7 @@ from pydantic import BaseModel, Field
 from coneqsa.protocol.blobs import BlobRef
 from coneqsa.protocol.envelope import WIRE_CONFIG, Message, Phase
 from coneqsa.protocol.evidence import EvidenceSnapshot, MapSummary, QuestionView
+from coneqsa.protocol.room_grid import RoomGrid
 
 __all__ = [
     "Allocated", "AnswerRequested", "Answered", "Assignment", "DetectionView", "DirectlyAnswered", "Enqueued",
@@ -334,10 +335,12 @@ class EvidenceProvided(Message):
 
 
 class MapPublished(Message):
-    """Planner -> Group Memory: the map summary after a step, for the snapshots that follow."""
+    """Planner -> Group Memory: the map summary after a step, for the snapshots that follow, and the map's
+    labelled room segments (``rooms``), by which Group Memory places the objects it remembers."""
 
     type: Literal["map_published"] = "map_published"
     summary: MapSummary
+    rooms: RoomGrid | None = None
 
 
 class MoveCommand(Message):

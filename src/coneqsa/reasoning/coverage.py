@@ -35,17 +35,19 @@ _SPUR_SPREAD = 0.5
 @dataclass(frozen=True, slots=True)
 class Coverage:
     """What the agent did in a region: ``views`` taken in it, ``explored_m2`` of it mapped,
-    ``open_m2`` still opened by its frontiers, ``rooms`` its room labels seen."""
+    ``open_m2`` still opened by its frontiers, ``rooms`` its room labels seen; a room is believed to be
+    at least ``min_room_m2`` large (its mapped part may be a corner seen from its door)."""
 
     views: int
     explored_m2: float
     open_m2: float
     rooms: int
+    min_room_m2: float = 0.0
 
     @property
     def explored(self) -> float:
         """Share of the region seen (0 before any of it is mapped)."""
-        total = self.explored_m2 + self.open_m2
+        total = max(self.explored_m2 + self.open_m2, self.min_room_m2 * self.rooms)
         return self.explored_m2 / total if total > 0 else 0.0
 
     def distance_m(self, max_range_m: float) -> float:
@@ -54,8 +56,9 @@ class Coverage:
         return min(max(0.5 * math.sqrt(max(per_room, 1.0)) + 0.5, 1.0), max_range_m)
 
 
-def coverage(ev: EvidenceSnapshot, room: str | None) -> Coverage:
-    """The coverage of a named room (every label matching it) or, with None, of the whole house."""
+def coverage(ev: EvidenceSnapshot, room: str | None, min_room_m2: float = 0.0) -> Coverage:
+    """The coverage of a named room (every label matching it) or, with None, of the whole house
+    (``min_room_m2``: see ``Coverage``)."""
     def hit(label: str) -> bool:
         return room is None or room_matches(label, room)
 
@@ -68,7 +71,7 @@ def coverage(ev: EvidenceSnapshot, room: str | None) -> Coverage:
     else:
         open_m2 = sum(a for lab, a in ev.map.open_frontier_m2.items() if hit(lab))
     rooms = sum(1 for lab in ev.map.rooms_seen if hit(lab))
-    return Coverage(views, area, open_m2, max(rooms, 1))
+    return Coverage(views, area, open_m2, max(rooms, 1), min_room_m2)
 
 
 def _normal(x: float, mu: float, sd: float) -> float:

@@ -31,7 +31,14 @@ import numpy as np
 from coneqsa.dataset.schema import DUMMY_CHOICE, LETTERS
 from coneqsa.protocol.evidence import EvidenceSnapshot, QuestionView, TrackView
 from coneqsa.reasoning.commonsense import Commonsense
-from coneqsa.reasoning.coverage import coverage, evidence_ratio, existence_posterior, posterior, undetected_share
+from coneqsa.reasoning.coverage import (
+    Coverage,
+    coverage,
+    evidence_ratio,
+    existence_posterior,
+    posterior,
+    undetected_share,
+)
 from coneqsa.reasoning.lexicon import lexicon
 from coneqsa.reasoning.object_beliefs import ObjectBeliefs
 from coneqsa.reasoning.perception_model import PerceptionModel
@@ -62,13 +69,17 @@ class ReasonerConfig:
     Two factors the datasheet does not give, chosen on the validation split (``benchmarks/existence.py``
     prints the reliability they give): ``count_merge_reliability``, the chance the object map's merge
     rule turned the real instances into exactly as many tracks, and ``room_reliability``, the chance a
-    real track's voted room is the object's room (views through doors, mislabelled views). And
+    real track's room is the object's room (a mislabelled view, an object by a door). And
+    ``min_room_m2``: a room is believed at least this large when the share of it seen is reckoned, so
+    a corner of it mapped from its door is not taken for all of it (6.5 m², the smallest habitable room
+    the International Residential Code allows, R304.1: 70 sq ft).
     ``prior_temperature``: existence priors enter with their logit scaled by it (1: as the commonsense
-    states them). With the MiniLM commonsense on the 266-category world, 0.15 and ``room_reliability``
-    0.8 were chosen on 60 validation scenes (among 0.8, 0.5, 0.3, 0.15 and 0.9, 0.8; by ECE, keeping
-    existence accuracy): a language model's room belief is weak evidence (r = 0.47 with the world's
-    priors), and held near full strength it answered too firmly from priors alone (direct answers right
-    76 % of the time at tau_direct 0.8, against 93 % now).
+    states them). With the MiniLM commonsense on the 266-category world, the map's room segments
+    (``memory/room_segments.py``) and the look at an asked thing's supports, 0.3 and ``room_reliability``
+    0.9 were chosen on 60 validation scenes (among 0.5, 0.3, 0.15 and 0.95, 0.9, 0.8; by ECE, keeping
+    existence accuracy: 0.15 left "No" answers right 78 % of the time at a mean confidence of 0.65, 0.5
+    lost 5 points of existence accuracy): a language model's room belief is weak evidence (r = 0.47 with
+    the world's priors), and held near full strength it answered too firmly from priors alone.
     """
 
     min_track_conf: float = 0.6
@@ -80,8 +91,9 @@ class ReasonerConfig:
     small_object_m: float = 0.35
     min_room_views: int = 2
     count_merge_reliability: float = 0.5
-    room_reliability: float = 0.8
-    prior_temperature: float = 0.15
+    room_reliability: float = 0.9
+    prior_temperature: float = 0.3
+    min_room_m2: float = 6.5
 
 
 class _Choices:
@@ -322,16 +334,16 @@ class SymbolicReasoner(FreeCalls):
         known = self.commonsense.knows(obj)
         if room is not None:
             prior = self._tempered(self.commonsense.room_prior(obj, room)) if known else 0.5
-            return existence_posterior(prior, coverage(ev, room), self._in_room(tracks, room), self.perception,
+            return existence_posterior(prior, self._coverage(ev, room), self._in_room(tracks, room), self.perception,
                                        size, self._share(obj, room))
         if not known:
-            return existence_posterior(0.5, coverage(ev, None), tracks, self.perception, size, 0.02)
+            return existence_posterior(0.5, self._coverage(ev, None), tracks, self.perception, size, 0.02)
         labels = sorted(set(ev.map.rooms_seen) | set(ev.views_per_room) | {t.room for t in tracks if t.room})
         parts = []  # (prior of the room, evidence ratio of the room)
         for lab in labels:
             in_room = [t for t in tracks if t.room == lab]
-            parts.append((self.commonsense.room_prior(obj, lab),
-                          evidence_ratio(coverage(ev, lab), in_room, self.perception, size, self._share(obj, lab))))
+            ratio = evidence_ratio(self._coverage(ev, lab), in_room, self.perception, size, self._share(obj, lab))
+            parts.append((self.commonsense.room_prior(obj, lab), ratio))
         if not self._area_explored(None, ev):
             for rtype in _USUAL_ROOMS:
                 if not any(room_matches(lab, rtype) for lab in labels):
@@ -346,6 +358,11 @@ class SymbolicReasoner(FreeCalls):
             return 1.0
         ratio = sum(p * r for p, r in parts) / mass if mass > 0 else 1.0
         return posterior(self._tempered(1.0 - absent), ratio)
+
+    def _coverage(self, ev: EvidenceSnapshot, room: str | None) -> Coverage:
+        """The region's coverage as evidence of absence: a room counts as at least ``min_room_m2`` large
+        (a seen track's own spot was looked at, so ``track_probability`` and counts use the plain one)."""
+        return coverage(ev, room, self.config.min_room_m2)
 
     def _tempered(self, p: float) -> float:
         """The commonsense prior with its logit scaled by ``prior_temperature``: the agent's belief was
