@@ -38,6 +38,19 @@ def test_a_doorway_splits_two_rooms_and_each_room_is_one_segment() -> None:
     assert n >= 2 and set(np.unique(seg[_two_rooms(9)])) <= set(range(1, n + 1))
 
 
+def test_the_compiled_labelling_numbers_components_as_scipy_does() -> None:
+    from scipy import ndimage
+
+    from coneqsa.memory.room_segments import _label4
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        mask = rng.random((int(rng.integers(1, 50)), int(rng.integers(1, 50)))) < rng.uniform(0.2, 0.8)
+        ours, n = _label4(mask)
+        theirs, m = ndimage.label(mask, structure=ndimage.generate_binary_structure(2, 1))
+        assert n == m and np.array_equal(ours, theirs)
+
+
 def test_an_opening_wider_than_a_doorway_joins_the_rooms() -> None:
     seg, _ = segment_rooms(_two_rooms(25), np.zeros((81, 40), dtype=bool), RES)  # 2.5 m open plan
     assert seg[5, 5] == seg[75, 35] > 0

@@ -18,12 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
 __all__ = ["SegmentParams", "segment_labels", "segment_rooms"]
-
-_CROSS = ndimage.generate_binary_structure(2, 1)
-
 
 @dataclass(frozen=True, slots=True)
 class SegmentParams:
@@ -47,7 +43,7 @@ def segment_rooms(free: np.ndarray, occupied: np.ndarray, resolution: float,
         return np.zeros(free.shape, dtype=np.int32), 0
     clearance = _clearance(free) * resolution
     core = clearance > params.door_half_m
-    seg, n = ndimage.label(core, structure=_CROSS)
+    seg, n = _label4(core)
     if n:
         sizes = np.bincount(seg.ravel(), minlength=n + 1) * resolution * resolution
         keep = sizes >= params.min_core_m2
@@ -57,7 +53,7 @@ def segment_rooms(free: np.ndarray, occupied: np.ndarray, resolution: float,
         seg, n = remap[seg], int(keep.sum())
     seg = seg.astype(np.int32, copy=False)
     _grow(seg, free, math.ceil(2 * params.door_half_m / resolution) + 1)  # a room's corners too
-    rest, m = ndimage.label(free & (seg == 0), structure=_CROSS)
+    rest, m = _label4(free & (seg == 0))
     if m:
         seg = np.where(rest > 0, rest + n, seg).astype(np.int32)
         n += m
@@ -86,6 +82,35 @@ def _chamfer(free: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
                 d[i, j] = min(d[i, j], d[i + 1, j] + 1.0, d[i, j + 1] + 1.0, d[i + 1, j + 1] + diag,
                               d[i + 1, j - 1] + diag)
     return d
+
+
+@njit(cache=True)
+def _label4(mask: np.ndarray) -> tuple[np.ndarray, int]:  # pragma: no cover - compiled
+    """The 4-connected components of ``mask`` numbered 1..n in the raster order of their first cell
+    (as ``scipy.ndimage.label`` numbers them), and n."""
+    nx, ny = mask.shape
+    out = np.zeros((nx, ny), dtype=np.int32)
+    qx = np.empty(nx * ny, dtype=np.int64)
+    qy = np.empty(nx * ny, dtype=np.int64)
+    n = 0
+    for i0 in range(nx):
+        for j0 in range(ny):
+            if not mask[i0, j0] or out[i0, j0]:
+                continue
+            n += 1
+            out[i0, j0] = n
+            qx[0], qy[0] = i0, j0
+            head, tail = 0, 1
+            while head < tail:
+                i, j = qx[head], qy[head]
+                head += 1
+                for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                    a, b = i + di, j + dj
+                    if 0 <= a < nx and 0 <= b < ny and mask[a, b] and not out[a, b]:
+                        out[a, b] = n
+                        qx[tail], qy[tail] = a, b
+                        tail += 1
+    return out, n
 
 
 @njit(cache=True)

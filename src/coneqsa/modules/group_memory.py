@@ -28,7 +28,7 @@ from coneqsa.protocol.messages import (
     RecordView,
     ScenarioFinished,
 )
-from coneqsa.protocol.room_grid import RoomGrid, room_at
+from coneqsa.protocol.room_grid import RoomGrid, rooms_at
 from coneqsa.types import Box, Detection, Pose, SemanticRecord
 
 __all__ = ["GroupMemoryConfig", "GroupMemoryModule", "record_from_view", "record_view"]
@@ -57,6 +57,7 @@ class GroupMemoryModule(Module):
         self.memory = memory if memory is not None else GroupMemory()  # an empty one is falsy (len 0)
         self._map = MapSummary()
         self._rooms: tuple[RoomGrid, np.ndarray] | None = None
+        self._refiled: dict[int, tuple[TrackView, str, TrackView]] = {}
         self._last: SemanticRecord | None = None
         self._last_ref: str | None = None
         self._applied: set[tuple[int, int]] = set()  # (robot, step) of every observation written
@@ -91,6 +92,7 @@ class GroupMemoryModule(Module):
 
     def on_memory_reset(self, msg: MemoryReset) -> Outbox:
         self.memory.reset()
+        self._refiled.clear()
         if self._last is not None:
             self.memory.add(self._last, ref=self._last_ref)
         self._version += 1
@@ -129,14 +131,21 @@ class GroupMemoryModule(Module):
         return self._tracks[1], self._tracks[2]
 
     def _placed(self, tracks: tuple[TrackView, ...]) -> tuple[TrackView, ...]:
-        """The tracks with the room of the map's segment holding them, where there is one."""
-        if self._rooms is None:
+        """The tracks with the room of the map's segment holding them, where there is one (a re-filed
+        view is made once per track view and room: most tracks keep both from step to step)."""
+        if self._rooms is None or not tracks:
             return tracks
         grid, cells = self._rooms
+        rooms = rooms_at(grid, cells, np.array([t.position[:2] for t in tracks], dtype=np.float64))
         out = []
-        for t in tracks:
-            room = room_at(grid, cells, t.position[0], t.position[1])
-            out.append(t if room is None or room == t.room else t.model_copy(update={"room": room}))
+        for t, room in zip(tracks, rooms, strict=True):
+            if room is None or room == t.room:
+                out.append(t)
+                continue
+            hit = self._refiled.get(t.track_id)
+            if hit is None or hit[0] is not t or hit[1] != room:
+                hit = self._refiled[t.track_id] = (t, room, t.model_copy(update={"room": room}))
+            out.append(hit[2])
         return tuple(out)
 
 
