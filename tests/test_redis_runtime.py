@@ -49,13 +49,9 @@ def server(tmp_path_factory, redis_server_binary):
 
 @pytest.fixture(scope="module")
 def services(server, tmp_path_factory):
-    svc = ServeAll(server.url, tmp_path_factory.mktemp("serve") / "serve.log", "--prefix", "coneqsa")
-    try:  # stopped also when a role never starts: an orphaned supervisor would restart its children forever
-        for role in ROLES:
-            svc.wait_serving(role)
+    with ServeAll.serving(server.url, tmp_path_factory.mktemp("serve") / "serve.log", ROLES,
+                          "--prefix", "coneqsa") as svc:
         yield svc
-    finally:
-        svc.stop()
 
 
 @pytest.fixture(scope="module")

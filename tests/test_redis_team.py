@@ -41,13 +41,9 @@ def server(tmp_path_factory, redis_server_binary):
 
 @pytest.fixture(scope="module")
 def services(server, tmp_path_factory):
-    svc = ServeAll(server.url, tmp_path_factory.mktemp("serve-team") / "serve.log", "--robots", "2")
-    try:  # stopped also when a role never starts (no orphaned supervisor)
-        for role in run_roles(2):
-            svc.wait_serving(role)
+    with ServeAll.serving(server.url, tmp_path_factory.mktemp("serve-team") / "serve.log", run_roles(2),
+                          "--robots", "2") as svc:
         yield svc
-    finally:
-        svc.stop()
 
 
 @pytest.fixture(scope="module")

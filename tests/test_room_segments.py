@@ -74,7 +74,7 @@ def test_a_segment_takes_the_label_most_views_inside_it_gave() -> None:
     labels = segment_labels(seg, n, spots, majority=0.5)
     assert labels[seg[5, 5]] == "kitchen"
     assert labels[seg[60, 20]] == "hallway"  # a tie goes to the label first in sorted order
-    assert segment_labels(seg, n, [(5, 5, "kitchen")])[seg[60, 20]] is None  # nobody stood there
+    assert segment_labels(seg, n, [(5, 5, "kitchen")], SegmentParams().majority)[seg[60, 20]] is None  # nobody
     strict = segment_labels(seg, n, spots, majority=0.7)
     assert strict[seg[5, 5]] is None and strict[seg[60, 20]] is None  # 2 of 3 and 1 of 2 are not 70 %
 

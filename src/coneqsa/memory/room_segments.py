@@ -142,7 +142,7 @@ def _grow(seg: np.ndarray, allowed: np.ndarray, steps: int) -> None:  # pragma: 
 
 
 def segment_labels(seg: np.ndarray, n: int, spots: Sequence[tuple[int, int, str]],
-                   majority: float = 2 / 3) -> list[str | None]:
+                   majority: float) -> list[str | None]:
     """The room label of each segment (index 0 unused): the label given most often by the views whose
     camera cell ``(ix, iy)`` lies in it (ties: the label first in sorted order), when at least ``majority``
     of them gave it; None where nobody stood or no label has that majority."""

@@ -18,6 +18,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -140,6 +142,19 @@ class ServeAll:
                 return p
             time.sleep(0.1)
         raise AssertionError(f"{role} did not start; log:\n{self.log.read_text()}")
+
+    @classmethod
+    @contextmanager
+    def serving(cls, url: str, log: Path, roles: Iterable[str], *args: str) -> Iterator[ServeAll]:
+        """Started and serving every one of ``roles``; stopped on leaving, also when a role never starts
+        (an orphaned supervisor would restart its children forever)."""
+        svc = cls(url, log, *args)
+        try:
+            for role in roles:
+                svc.wait_serving(role)
+            yield svc
+        finally:
+            svc.stop()
 
     def stop(self) -> None:
         self.proc.send_signal(signal.SIGTERM)
