@@ -90,13 +90,17 @@ class AgentSettings(BaseModel):
     """What every module of the agent shares: the perception profile (``run``: the run's, set by
     ``--perception``; ``none``: an annotator that sees nothing), whether the reasoner knows where things
     usually are (``commonsense``: true, its own shipped belief; false, nothing; ``"world"``, the world's
-    catalog priors, which makes the method a bound), the body's step (clock cost and reach), and how many
-    robots the team has (``robots``, 1 to ``MAX_ROBOTS``; ``--agents`` sets it for a run)."""
+    catalog priors, which makes the method a bound), whether its confidences go through the curves fitted
+    on validation episodes for that perception and commonsense (``recalibration``;
+    ``reasoning/recalibration.py``; a setting without fitted curves keeps its posteriors), the body's step
+    (clock cost and reach), and how many robots the team has (``robots``, 1 to ``MAX_ROBOTS``;
+    ``--agents`` sets it for a run)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
 
     perception: Perception = "run"
     commonsense: bool | Literal["world"] = True
+    recalibration: bool = True
     step_seconds: float = BodyConfig().step_seconds
     max_step_m: float = BodyConfig().max_step_m
     robots: int = 1

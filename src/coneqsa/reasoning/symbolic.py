@@ -43,6 +43,7 @@ from coneqsa.reasoning.lexicon import lexicon
 from coneqsa.reasoning.object_beliefs import ObjectBeliefs
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Assessment, AssessRequest, ExplorationAdvice, FreeCalls, FrontierCandidate
+from coneqsa.reasoning.recalibration import Recalibration
 from coneqsa.rooms import room_matches, room_type_of
 from coneqsa.text import number_value
 
@@ -139,8 +140,11 @@ class SymbolicReasoner(FreeCalls):
     """The offline reasoner over evidence snapshots; see the module docstring."""
 
     def __init__(self, config: ReasonerConfig | None = None, commonsense: Commonsense | None = None,
-                 perception: PerceptionModel | None = None, objects: ObjectBeliefs | None = None) -> None:
+                 perception: PerceptionModel | None = None, objects: ObjectBeliefs | None = None,
+                 recalibration: Recalibration | None = None) -> None:
         self.config = config or ReasonerConfig()
+        # The held-out curves of this setting (``reasoning/recalibration.py``); none: the posteriors as stated.
+        self.recalibration = recalibration if recalibration is not None else Recalibration.identity()
         self.commonsense = commonsense if commonsense is not None else Commonsense.default()
         self.perception = perception if perception is not None else PerceptionModel.for_profile("realistic")
         self.objects = objects if objects is not None else ObjectBeliefs.default()
@@ -221,6 +225,7 @@ class SymbolicReasoner(FreeCalls):
         if i is None:  # nothing to go by: a uniform guess among the real choices, as likely right as that
             i, conf = ch.first(), 1.0 / max(len(ch.valid), 1)
         conf = float(min(max(conf, 0.0), 1.0))
+        conf = self.recalibration(kind, conf)
         if q.object is None:
             conf, why = _ungrounded(conf, why, len(ch.valid))
         return Assessment(LETTERS[i], conf, why, _scores(len(ch.raw), i, conf, alternatives))

@@ -20,6 +20,7 @@ from coneqsa.dataset.schema import Scenario
 from coneqsa.errors import DatasetError, Problem, UnknownNameError
 from coneqsa.memory.group_memory import GroupMemory
 from coneqsa.methods import ResolvedMethod
+from coneqsa.methods.spec import AgentSettings
 from coneqsa.modules.answering import AnsweringModule
 from coneqsa.modules.base import Module
 from coneqsa.modules.body import Body, BodyConfig
@@ -36,6 +37,7 @@ from coneqsa.reasoning.commonsense import Commonsense
 from coneqsa.reasoning.parsing import Parser
 from coneqsa.reasoning.perception_model import PerceptionModel
 from coneqsa.reasoning.port import Reasoner
+from coneqsa.reasoning.recalibration import Recalibration
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.runtime.calls import CallCounter, CountingReasoner
 from coneqsa.runtime.oracle import GroundTruth
@@ -110,18 +112,30 @@ class Episode:
         when they say ``run``): what the reasoner may know of its sensor's errors."""
         return PerceptionModel.for_profile(self.method.agent.perception_profile(self.profile))
 
+    def recalibration(self) -> Recalibration:
+        return recalibration_for(self.method.agent, self.profile)
+
     def reasoned(self, make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
         """The module ``make`` builds around ``role``'s reasoner: symbolic, or (config) a model's."""
         kit, calls = self.toolkit, self.calls
         setting = self.method.agent.commonsense
         commonsense = (kit.world_commonsense() if setting == "world" else kit.commonsense if setting
                        else Commonsense.flat())
-        symbolic = SymbolicReasoner(commonsense=commonsense, perception=self.perception_model())
+        symbolic = SymbolicReasoner(commonsense=commonsense, perception=self.perception_model(),
+                                    recalibration=self.recalibration())
         models = kit.models
         if models is None or not models.uses_model(role):
             return make(CountingReasoner(symbolic, calls, name))
         return models.logged(lambda sink: make(CountingReasoner(models.reasoner(role, sink, self.blobs, symbolic),
                                                                 calls, name)), calls)
+
+
+def recalibration_for(agent: AgentSettings, run_profile: str) -> Recalibration:
+    """The held-out curves for the agent's perception profile and commonsense (identity when the method
+    turns them off or none were fitted for that setting)."""
+    if not agent.recalibration:
+        return Recalibration.identity()
+    return Recalibration.shipped(agent.perception_profile(run_profile), agent.commonsense)
 
 
 def module_roles(robots: int = 1) -> tuple[str, ...]:
