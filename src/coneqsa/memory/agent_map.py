@@ -328,6 +328,12 @@ class AgentMap:
         self._segments = None
         self._room_masks = {}
 
+    def view_cells(self) -> np.ndarray:
+        """The map cells the camera stood on for every labelled view so far, as a (k, 2) array."""
+        if not self._spots:
+            return np.zeros((0, 2), dtype=np.int64)
+        return np.array([(ix, iy) for ix, iy, _ in self._spots], dtype=np.int64)
+
     # ---------------------------------------------------------------------------------------- rooms
     def rooms_seen(self) -> set[str]:
         return set(self._room_votes)

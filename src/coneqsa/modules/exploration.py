@@ -45,7 +45,11 @@ class ExplorationConfig:
     yet, distance counts ``search_distance_share`` as much (a large opening a few metres away is a
     better bet for an unseen room than a sliver next to the agent). Before saying a thing is absent from
     a named room, the agent looks ``support_looks`` times from close by at each thing there it believes
-    the asked thing stands on with a chance of at least ``support_min``."""
+    the asked thing stands on with a chance of at least ``support_min``. When such a room (for an
+    existence or counting question) is mapped with no frontier left, the agent sweeps it: for up to
+    ``sweep_steps`` steps it walks into the part of the room farther than ``sweep_radius_m`` from every
+    view taken so far (while at least ``sweep_min_m2`` of it is), since a small thing is seen only from
+    nearby and a mapped room is not a room looked at (0 steps: no sweep)."""
 
     frontier_gain: float = 1.0
     frontier_relevance: float = 3.0
@@ -59,6 +63,9 @@ class ExplorationConfig:
     search_distance_share: float = 0.5
     support_min: float = 0.5
     support_looks: int = 1
+    sweep_steps: int = 4
+    sweep_radius_m: float = 1.2
+    sweep_min_m2: float = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,11 +129,12 @@ class Explorer:
         self.committed: tuple[str, tuple[float, float]] | None = None
         self.looks: dict[int, int] = {}
         self.spots: list[tuple[float, float]] = []
+        self.sweeps = 0
         self.done_reason = ""
 
     def state(self) -> tuple:
         return (tuple(sorted(self.approached)), self.last_target, self.committed,
-                tuple(sorted(self.looks.items())), tuple(self.spots), self.done_reason)
+                tuple(sorted(self.looks.items())), tuple(self.spots), self.sweeps, self.done_reason)
 
     def reached_or_stuck(self, before: Pose, after: Pose) -> tuple[float, float] | None:
         """The last target, once reached or when a step towards it did not move the agent: a dead end.
@@ -149,7 +157,9 @@ class Explorer:
         self.done_reason = ""
         target = self._approach(q, pose, amap, frontiers, evidence)
         if target is None and self._room_done(q, frontiers, evidence):
-            self.done_reason = f"the {q.room} is explored: no frontier left in it"
+            target = self._sweep(q, pose, amap, evidence)
+            if target is None:
+                self.done_reason = f"the {q.room} is explored: no frontier left in it"
         elif target is None:
             target = self._frontier_or_room(q, pose, amap, frontiers, evidence, reasoner)
             if target is None:
@@ -236,6 +246,33 @@ class Explorer:
             return False
         open_ = significant(frontiers, self.config.frontier_min_gain_m2)
         return not any(room_matches(lab, room) for f in open_ for lab in (f.room, *f.probe_rooms) if lab)
+
+    def _sweep(self, q: QuestionView, pose: Pose, amap: AgentMap,
+               evidence: EvidenceSnapshot) -> ExplorationTarget | None:
+        """The next spot of a sweep of the question's mapped room (``ExplorationConfig``): the free cell of
+        the room's part farther than ``sweep_radius_m`` from every view that lies nearest that part's
+        centre, or None once the sweep is done or that part is under ``sweep_min_m2``."""
+        cfg = self.config
+        if q.kind not in ("existence", "counting") or self.sweeps >= cfg.sweep_steps or cfg.sweep_radius_m <= 0:
+            return None
+        inside = _room_mask(amap, q.room)
+        views = amap.view_cells()
+        if inside is None or views.size == 0:
+            return None
+        gx, gy = np.nonzero(inside)
+        reach = (cfg.sweep_radius_m / amap.resolution) ** 2
+        far = np.ones(gx.size, dtype=bool)
+        for vx, vy in views:  # views number in the tens to hundreds; room cells in the thousands
+            far &= (gx - vx) ** 2 + (gy - vy) ** 2 > reach
+        if np.count_nonzero(far) * amap.resolution ** 2 < cfg.sweep_min_m2:
+            return None
+        fx, fy = gx[far], gy[far]
+        k = int(np.argmin((fx - fx.mean()) ** 2 + (fy - fy.mean()) ** 2))
+        x, y = amap.cell_to_world(int(fx[k]), int(fy[k]))
+        if _blocked((x, y), evidence):
+            return None
+        self.sweeps += 1
+        return ExplorationTarget(Pose(x, y, math.atan2(y - pose.y, x - pose.x)), f"sweep {q.room}")
 
     # ----------------------------------------------------------------------------------- frontiers
     def _frontier_or_room(self, q: QuestionView, pose: Pose, amap: AgentMap, frontiers: tuple[FrontierView, ...],

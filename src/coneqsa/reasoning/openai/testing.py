@@ -25,6 +25,7 @@ from coneqsa.reasoning.openai.render import assess_snapshots, data_block, unpack
 from coneqsa.reasoning.openai.schemas import load_prompt
 from coneqsa.reasoning.parsing import ParsedQuestion, Parser
 from coneqsa.reasoning.port import AssessRequest, FrontierCandidate
+from coneqsa.reasoning.recalibration import Recalibration
 from coneqsa.reasoning.symbolic import SymbolicReasoner
 from coneqsa.reasoning.urgency import UrgencyClassifier
 from coneqsa.reasoning.vocabulary import split_inline_choices
@@ -74,7 +75,8 @@ def _parsed(d: dict[str, Any]) -> tuple[str, ParsedQuestion]:
 
 class _Symbolic:
     def __init__(self) -> None:
-        self.reasoner = SymbolicReasoner()
+        # coneqsa's own reasoner on the realistic sheet, with that setting's fitted curves.
+        self.reasoner = SymbolicReasoner(recalibration=Recalibration.shipped("realistic", True))
         self.urgency = UrgencyClassifier.from_examples()
         self.parser = Parser(self.urgency)
 
