@@ -25,7 +25,7 @@ from coneqsa.reasoning.dependencies import infer_dependencies
 from coneqsa.reasoning.openai.backends import REASONING_ROLES, ModelBackends
 from coneqsa.reasoning.openai.breaker import CIRCUIT_OPEN
 from coneqsa.reasoning.openai.caller import CallSink
-from coneqsa.reasoning.openai.testing import completion, symbolic_completion
+from coneqsa.reasoning.openai.testing import completion, server_reasoner, symbolic_completion
 from coneqsa.reasoning.parsing import Parser
 from coneqsa.reasoning.port import Assessment
 from coneqsa.reasoning.symbolic import SymbolicReasoner
@@ -171,7 +171,7 @@ def test_one_stop_recheck_request_assesses_the_explored_and_the_waiting_question
     sink = CallSink()
     reqs = sample_requests()
     stop, pre = _stop_reasoner(httpserver.url_for("/v1"), sink).assess_with_recheck(reqs[0], reqs[1:])
-    want = SymbolicReasoner().assess(reqs)
+    want = server_reasoner().assess(reqs)
     assert [(a.letter, a.confidence) for a in [stop, *pre]] == [(a.letter, a.confidence) for a in want]
     (record,) = sink.drain()
     assert record["role"] == "stop_recheck" and record["items"] == len(reqs) and record["fallback"] is None

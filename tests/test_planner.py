@@ -37,7 +37,7 @@ def test_a_new_question_forgets_the_navigation_state():
     e.last_target, e.committed = (1.0, 1.0), ("q1", (1.0, 1.0))
     e.approached.add(3)
     e.reset()
-    assert e.state() == ((), None, None, (), (), "")
+    assert e.state() == ((), None, None, (), (), 0, "")
 
 
 def test_look_around_turns_in_place():

@@ -27,7 +27,12 @@ from coneqsa.reasoning.checker import check_reasoner  # noqa: E402
 from coneqsa.reasoning.openai.backends import REASONING_ROLES, ModelBackends  # noqa: E402
 from coneqsa.reasoning.openai.caller import CallSink  # noqa: E402
 from coneqsa.reasoning.openai.render import data_block  # noqa: E402
-from coneqsa.reasoning.openai.testing import completion, request_text, symbolic_completion  # noqa: E402
+from coneqsa.reasoning.openai.testing import (  # noqa: E402
+    completion,
+    request_text,
+    server_reasoner,
+    symbolic_completion,
+)
 from coneqsa.runtime.embedded import Toolkit, run_scenario  # noqa: E402
 
 PATH = "/v1/chat/completions"
@@ -272,7 +277,6 @@ def test_a_split_batch_goes_out_concurrently_and_logs_in_input_order():
     from coneqsa.reasoning.checker import sample_requests
     from coneqsa.reasoning.openai.reasoner import OpenAIReasoner
     from coneqsa.reasoning.openai.testing import SymbolicServer
-    from coneqsa.reasoning.symbolic import SymbolicReasoner
 
     reqs = sample_requests()
     with SymbolicServer() as url:
@@ -281,7 +285,7 @@ def test_a_split_batch_goes_out_concurrently_and_logs_in_input_order():
         base = models.reasoner("answering", sink)
         split = OpenAIReasoner(base.caller, sink, max_batch=2)
         got = split.assess(reqs)
-    want = SymbolicReasoner().assess(reqs)
+    want = server_reasoner().assess(reqs)
     assert [(a.letter, a.confidence) for a in got] == [(a.letter, a.confidence) for a in want]
     records = sink.drain()
     assert [r["items"] for r in records] == [2, 2, 2]

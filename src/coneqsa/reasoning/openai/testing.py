@@ -31,7 +31,7 @@ from coneqsa.reasoning.urgency import UrgencyClassifier
 from coneqsa.reasoning.vocabulary import split_inline_choices
 
 __all__ = ["GARBAGE", "SymbolicServer", "completion", "garbage_completion", "request_role", "request_text",
-           "symbolic_completion"]
+           "server_reasoner", "symbolic_completion"]
 
 _ROLES = ("finishing", "stopping", "answering", "frontier_relevance", "parse", "urgency", "dependencies", "captions",
           "understand", "stop_recheck")
@@ -73,10 +73,15 @@ def _parsed(d: dict[str, Any]) -> tuple[str, ParsedQuestion]:
                                     unknown=d["unknown"], negated=d["negated"])
 
 
+def server_reasoner() -> SymbolicReasoner:
+    """The reasoner the test servers answer with: coneqsa's own on the realistic sheet, with that setting's
+    fitted curves (what an embedded coneqsa episode runs), so a delegating model equals the embedded bench."""
+    return SymbolicReasoner(recalibration=Recalibration.shipped("realistic", True))
+
+
 class _Symbolic:
     def __init__(self) -> None:
-        # coneqsa's own reasoner on the realistic sheet, with that setting's fitted curves.
-        self.reasoner = SymbolicReasoner(recalibration=Recalibration.shipped("realistic", True))
+        self.reasoner = server_reasoner()
         self.urgency = UrgencyClassifier.from_examples()
         self.parser = Parser(self.urgency)
 
