@@ -19,7 +19,6 @@ profile, a model's reasoner, a bare ``SymbolicReasoner()``) keeps its posteriors
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -126,12 +125,6 @@ class Recalibration:
         """The recalibrated chance of ``p`` (a question of ``kind``)."""
         curve = self.maps.get(kind)
         return p if curve is None else curve(p)
-
-    @property
-    def digest(self) -> str:
-        """A short digest of the curves (the manifest records which were in use)."""
-        body = json.dumps({k: [m.slope, m.intercept] for k, m in sorted(self.maps.items())})
-        return hashlib.sha256(body.encode()).hexdigest()[:16]
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], where: str, source: str = "") -> Recalibration:
