@@ -261,9 +261,8 @@ class Explorer:
             return None
         gx, gy = np.nonzero(inside)
         reach = (cfg.sweep_radius_m / amap.resolution) ** 2
-        far = np.ones(gx.size, dtype=bool)
-        for vx, vy in views:  # views number in the tens to hundreds; room cells in the thousands
-            far &= (gx - vx) ** 2 + (gy - vy) ** 2 > reach
+        d2 = (gx[:, None] - views[None, :, 0]) ** 2 + (gy[:, None] - views[None, :, 1]) ** 2
+        far = d2.min(axis=1) > reach  # room cells (thousands) by views (tens to hundreds)
         if np.count_nonzero(far) * amap.resolution ** 2 < cfg.sweep_min_m2:
             return None
         fx, fy = gx[far], gy[far]

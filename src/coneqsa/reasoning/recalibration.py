@@ -28,6 +28,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+from scipy import optimize, special
 
 from coneqsa.errors import Problem, ValidationError
 
@@ -40,18 +41,6 @@ KINDS = ("existence", "counting", "state", "color", "location", "relation")
 _EPS = 1e-4
 #: The least slope a fitted curve may have.
 SLOPE_MIN = 0.05
-
-
-def _logit(p: float) -> float:
-    p = min(max(p, _EPS), 1.0 - _EPS)
-    return math.log(p / (1.0 - p))
-
-
-def _sigmoid(x: float) -> float:
-    if x >= 0:
-        return 1.0 / (1.0 + math.exp(-x))
-    e = math.exp(x)
-    return e / (1.0 + e)
 
 
 def setting_key(profile: str, commonsense: bool | str) -> str:
@@ -73,40 +62,29 @@ class PlattMap:
     def __call__(self, p: float) -> float:
         if self.slope == 1.0 and self.intercept == 0.0:
             return p
-        return _sigmoid(self.slope * _logit(p) + self.intercept)
+        return float(special.expit(self.slope * special.logit(min(max(p, _EPS), 1.0 - _EPS)) + self.intercept))
 
 
 def fit_platt(confidences: Sequence[float], outcomes: Sequence[bool], ridge: float = 0.5) -> PlattMap:
     """The curve of maximum likelihood for ``outcomes`` (whether each answer was right) given
     ``confidences``, with a Gaussian pull of weight ``ridge`` towards the identity (slope 1, intercept 0)
     so a kind with few answers stays near its posteriors, and a slope of at least ``SLOPE_MIN`` (a curve
-    never reverses the order of confidences). Newton's method on a convex objective."""
+    never reverses the order of confidences): a bounded convex problem, solved by L-BFGS-B."""
     if len(confidences) != len(outcomes):
         raise ValueError("confidences and outcomes differ in length")
-    x = np.array([_logit(float(p)) for p in confidences], dtype=np.float64)
+    x = special.logit(np.clip(np.asarray(confidences, dtype=np.float64), _EPS, 1.0 - _EPS))
     y = np.asarray(outcomes, dtype=np.float64)
-    slope, intercept = _newton(x, y, ridge, free_slope=True, start=(1.0, 0.0))
-    if slope < SLOPE_MIN:
-        slope, intercept = _newton(x, y, ridge, free_slope=False, start=(SLOPE_MIN, intercept))
-    return PlattMap(slope, intercept, len(y))
-
-
-def _newton(x: np.ndarray, y: np.ndarray, ridge: float, *, free_slope: bool,
-            start: tuple[float, float]) -> tuple[float, float]:
-    """Minimise the penalised log loss over (slope, intercept), or over the intercept alone."""
-    w = np.array(start, dtype=np.float64)
     prior = np.array([1.0, 0.0])
-    design = np.stack([x, np.ones_like(x)], axis=1)
-    free = [0, 1] if free_slope else [1]
-    for _ in range(100):
-        p = 1.0 / (1.0 + np.exp(-(design @ w)))
-        grad = (design.T @ (p - y) + ridge * (w - prior))[free]
-        hess = ((design * (p * (1 - p))[:, None]).T @ design + ridge * np.eye(2))[np.ix_(free, free)]
-        step = np.linalg.solve(hess, grad)
-        w[free] -= step
-        if float(np.max(np.abs(step))) < 1e-10:
-            break
-    return float(w[0]), float(w[1])
+
+    def loss(w: np.ndarray) -> tuple[float, np.ndarray]:
+        z = w[0] * x + w[1]
+        r = special.expit(z) - y
+        value = np.sum(np.logaddexp(0.0, z) - y * z) + 0.5 * ridge * np.sum((w - prior) ** 2)
+        return float(value), np.array([r @ x, r.sum()]) + ridge * (w - prior)
+
+    fit = optimize.minimize(loss, prior, jac=True, method="L-BFGS-B", bounds=[(SLOPE_MIN, None), (None, None)],
+                            options={"gtol": 1e-10, "ftol": 1e-15, "maxiter": 500})
+    return PlattMap(float(fit.x[0]), float(fit.x[1]), len(y))
 
 
 @dataclass(frozen=True, slots=True)

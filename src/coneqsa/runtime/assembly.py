@@ -112,9 +112,6 @@ class Episode:
         when they say ``run``): what the reasoner may know of its sensor's errors."""
         return PerceptionModel.for_profile(self.method.agent.perception_profile(self.profile))
 
-    def recalibration(self) -> Recalibration:
-        return recalibration_for(self.method.agent, self.profile)
-
     def reasoned(self, make: Callable[[Reasoner], Module], role: str, name: str) -> Module:
         """The module ``make`` builds around ``role``'s reasoner: symbolic, or (config) a model's."""
         kit, calls = self.toolkit, self.calls
@@ -122,7 +119,7 @@ class Episode:
         commonsense = (kit.world_commonsense() if setting == "world" else kit.commonsense if setting
                        else Commonsense.flat())
         symbolic = SymbolicReasoner(commonsense=commonsense, perception=self.perception_model(),
-                                    recalibration=self.recalibration())
+                                    recalibration=recalibration_for(self.method.agent, self.profile))
         models = kit.models
         if models is None or not models.uses_model(role):
             return make(CountingReasoner(symbolic, calls, name))
