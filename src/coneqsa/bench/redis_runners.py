@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import json
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -18,6 +17,7 @@ from coneqsa.config.models import ConeqsaConfig
 from coneqsa.dataset.io import dump_dataset, with_inline_scenes
 from coneqsa.dataset.schema import Dataset
 from coneqsa.errors import MessageError
+from coneqsa.logline import log_line
 from coneqsa.methods import MethodLike, resolve
 from coneqsa.protocol.codec import decode
 from coneqsa.runtime.redis import BrokerError, DeliveryError, Keys, connect
@@ -39,10 +39,6 @@ Runner = Callable[..., BenchRun]
 #: How long the bench waits without seeing any worker before it gives up (a live worker renews its alive
 #: key every second or so).
 NO_WORKER_S = 30.0
-
-
-def _warn(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
 
 
 def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120.0) -> Runner:
@@ -69,7 +65,7 @@ def lockstep_runner(url: str, *, prefix: str = "coneqsa", timeout_s: float = 120
             sc = dataset.scenarios[i]
             try:
                 r = run_episode(client, keys, run, sc, configs[name], seed=seed, base_dir=base_dir,
-                                timeout_s=timeout_s, url=url, settings=config, log=_warn)
+                                timeout_s=timeout_s, url=url, settings=config, log=log_line)
             except PluginFailed as exc:  # a plugin raised in a service: this episode fails, the others go on
                 return Episode(name, i, sc.id, (), 0, 0.0, {}, (), failure=str(exc))
             return Episode(name, i, sc.id, r.events, r.steps, r.wall_s, r.model_calls)
@@ -174,7 +170,7 @@ def _result(fields: dict[bytes, bytes], dataset: Dataset, names: Sequence[str]) 
 
 def _unreadable(client, keys: Keys, stream: str, eid: bytes, fields: dict[bytes, bytes], reason: str, url: str) -> None:
     """Dead-letter an entry of a run's stream that cannot be read, and say so on stderr."""
-    _warn(f"bench: skipped entry {eid.decode(errors='replace')} of {stream}: {reason}")
+    log_line(f"bench: skipped entry {eid.decode(errors='replace')} of {stream}: {reason}")
     payload = b" ".join(k + b"=" + v[:256] for k, v in fields.items())[:1024]
     with translate(url, "dead-lettering a result"):
         client.xadd(keys.dead, {"role": "bench", "stream": stream, "entry": eid, "reason": reason[:2000],

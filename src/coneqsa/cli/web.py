@@ -3,18 +3,14 @@
 from __future__ import annotations
 
 import contextlib
-import sys
 from typing import Annotated
 
 import typer
 
 from coneqsa.errors import ConEQsAError
+from coneqsa.logline import log_line
 
 __all__ = ["console"]
-
-
-def _say(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
 
 
 def console(
@@ -54,7 +50,7 @@ def console(
     if redis is not None:
         from coneqsa.console.redis_source import RedisAgent
 
-        agent = RedisAgent(redis, prefix=prefix, report=_say)
+        agent = RedisAgent(redis, prefix=prefix, report=log_line)
         where = f"the live agent on {agent.where}"
         source = agent
     else:
@@ -65,13 +61,13 @@ def console(
         where = f"built-in house {0 if house is None else house} explored by {chosen.name} in this process"
     server = ConsoleServer(source, access, host=host, port=port)
     if not is_loopback(host):
-        _say(f"console: warning: listening on {host}, not loopback: anyone who can reach it can watch"
+        log_line(f"console: warning: listening on {host}, not loopback: anyone who can reach it can watch"
              + ("" if private else " (use --private to need the token for that too)"))
 
     def started(s: ConsoleServer) -> None:
-        _say(f"console: {where}")
-        _say(f"console: open {link(host, s.port, access)}  (asking needs the token after #token=)")
+        log_line(f"console: {where}")
+        log_line(f"console: open {link(host, s.port, access)}  (asking needs the token after #token=)")
 
     with contextlib.suppress(KeyboardInterrupt):
         server.run(duration, on_start=started)
-    _say("console: stopped")
+    log_line("console: stopped")

@@ -19,13 +19,11 @@ from typing import Annotated
 
 import typer
 
+from coneqsa.logline import log_line
+
 __all__ = ["ask", "live", "serve", "watch", "worker"]
 
 _ENV = "CONEQSA_REDIS"
-
-
-def _say(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
 
 
 # Help text is rich markup: square brackets would be read as tags, so the URL's optional parts are in words.
@@ -69,12 +67,12 @@ def serve(
 
     config = ServiceConfig(claim_idle_ms=claim_idle_ms, max_failures=max_failures)
     service = Service(role, client, keys, config=config, url=redis,
-                      log=_say if verbose else (lambda line: _say(line) if "dead-lettered" in line else None))
+                      log=log_line if verbose else (lambda line: log_line(line) if "dead-lettered" in line else None))
     signal.signal(signal.SIGTERM, lambda *_: service.stop())
-    _say(f"{role}: serving on {redact(redis)} prefix {prefix!r} as {service.consumer}")
+    log_line(f"{role}: serving on {redact(redis)} prefix {prefix!r} as {service.consumer}")
     with contextlib.suppress(KeyboardInterrupt):
         service.serve()
-    _say(f"{role}: stopped after {service.handled} message(s), {service.dead_lettered} dead-lettered")
+    log_line(f"{role}: stopped after {service.handled} message(s), {service.dead_lettered} dead-lettered")
 
 
 def _supervise(roles: list[str], url: str, extra: list[str]) -> None:
@@ -92,12 +90,12 @@ def _supervise(roles: list[str], url: str, extra: list[str]) -> None:
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
     children = {r: start(r) for r in roles}
-    _say(f"all: {len(children)} services started: " + ", ".join(f"{r}={p.pid}" for r, p in children.items()))
+    log_line(f"all: {len(children)} services started: " + ", ".join(f"{r}={p.pid}" for r, p in children.items()))
     while not stopping:
         time.sleep(0.2)
         for r, p in list(children.items()):
             if p.poll() is not None and not stopping:
-                _say(f"all: {r} (pid {p.pid}) exited with {p.returncode}; restarting")
+                log_line(f"all: {r} (pid {p.pid}) exited with {p.returncode}; restarting")
                 time.sleep(1.0)
                 children[r] = start(r)
     for p in children.values():
@@ -143,10 +141,10 @@ def live(
     stopping = {"now": False}
     signal.signal(signal.SIGTERM, lambda *_: stopping.update(now=True))
     signal.signal(signal.SIGINT, lambda *_: stopping.update(now=True))
-    log = run_live(client, Keys(prefix), seed=scene, speed=speed, duration_s=duration, url=redis, say=_say,
+    log = run_live(client, Keys(prefix), seed=scene, speed=speed, duration_s=duration, url=redis, say=log_line,
                    stop=lambda: stopping["now"], services=services, config=cfg, method=chosen)
     answered = sum(1 for e in log if e.type == "answered")
-    _say(f"live: stopped; {answered} question(s) answered")
+    log_line(f"live: stopped; {answered} question(s) answered")
 
 
 def ask(
@@ -168,7 +166,7 @@ def ask(
     opts = [c.strip() for c in choices.split(",")]
     check_question(text, opts, user)  # before connecting: a bad question is refused at once
     reply = ask_question(connect(redis), Keys(prefix), text, opts, user=user, timeout_s=timeout, url=redis,
-                         report=_say)
+                         report=log_line)
     for line in reply_lines(reply):
         print(line, flush=True)
 
@@ -186,7 +184,7 @@ def watch(
 
     with contextlib.suppress(KeyboardInterrupt):
         watch_events(connect(redis), Keys(prefix), say=lambda line: print(line, flush=True), timeout_s=timeout,
-                     url=redis, steps=steps, report=_say)
+                     url=redis, steps=steps, report=log_line)
 
 
 def worker(
@@ -200,9 +198,9 @@ def worker(
     from coneqsa.runtime.redis._keys import Keys
     from coneqsa.runtime.redis.workers import Worker
 
-    w = Worker(connect(redis), Keys(prefix), claim_idle_ms=claim_idle_ms, url=redis, log=_say)
+    w = Worker(connect(redis), Keys(prefix), claim_idle_ms=claim_idle_ms, url=redis, log=log_line)
     signal.signal(signal.SIGTERM, lambda *_: setattr(w, "stopped", True))
-    _say(f"worker: serving on {redact(redis)} prefix {prefix!r} as {w.name}")
+    log_line(f"worker: serving on {redact(redis)} prefix {prefix!r} as {w.name}")
     with contextlib.suppress(KeyboardInterrupt):
         w.serve()
-    _say(f"worker: stopped after {w.done} episode(s)")
+    log_line(f"worker: stopped after {w.done} episode(s)")
