@@ -13,7 +13,7 @@ SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "coneqsa"
 
 #: Layer of each top-level module or package of ``coneqsa``; an import may only go to the same or a lower layer.
 LAYERS: dict[str, int] = {
-    "errors": 0, "types": 0, "catalog": 0, "rooms": 0, "text": 0, "levels": 0, "protocol": 0, "memo": 0,
+    "errors": 0, "types": 0, "catalog": 0, "rooms": 0, "text": 0, "levels": 0, "protocol": 0, "memo": 0, "logline": 0,
     "sim": 1, "dataset": 1, "metrics": 1, "metrics_calibration": 1, "timeline": 1, "reference_protocol": 1,
     "memory": 2, "reasoning": 2, "perception": 2, "envs": 2, "config": 2,
     "modules": 3,
