@@ -10,6 +10,11 @@ calibration error on the fitting episodes before and after (in sample; ``benchma
 ``benchmarks/calibration.py`` measure the test split).
 
     python scripts/fit_recalibration.py [--scenes 200] [--seeds 0,1,2] [--workers 2] [--keep DIR]
+    python scripts/fit_recalibration.py --method NAME_OR_FILE [--out FILE.toml]   # a method's own curves
+
+With ``--method`` it fits that one method (a plugin's, a method file) the same way and writes it as a
+method file carrying its curves (``[agent.recalibration]``), named ``<name>-calibrated``: a method whose
+planner or stopping differs from coneqsa's answers on other evidence, so the shipped curves need not fit it.
 
 Re-run when the reasoner, the perception profile or the world changes (the fitted curves describe this
 reasoner on these houses; `readme_figures.py --check` then tells the README's figures moved).
@@ -26,6 +31,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from coneqsa.bench.outdir import code_version
+from coneqsa.methods import AgentSettings, MethodSpec, method, resolve
 from coneqsa.metrics import results_from_log_file
 from coneqsa.metrics_calibration import ScoredAnswer, answer_confidences, expected_calibration_error
 from coneqsa.protocol.log import read_log
@@ -41,20 +47,14 @@ def _cli(*args: str) -> None:
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
 
 
-def _method_file(name: str, folder: Path) -> Path:
-    """``name``'s method file with its curves off, named ``<name>-raw``."""
-    out = subprocess.run([sys.executable, "-c", "import sys; from coneqsa.cli import main; sys.exit(main())",
-                          "methods", "show", name, "--toml"], check=True, capture_output=True, text=True).stdout
-    lines = []
-    for line in out.splitlines():
-        if line.startswith("name = "):
-            line = f'name = "{name}-raw"'
-        elif line.startswith("recalibration = "):
-            line = "recalibration = false"
-        lines.append(line)
-    path = folder / f"{name}-raw.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+def _raw_method_file(spec: MethodSpec, folder: Path) -> tuple[Path, str]:
+    """``spec``'s method file with its curves off, named ``<name>-raw``, and that name."""
+    spec = resolve(spec).spec  # every parameter written out, as `coneqsa methods show --toml` prints it
+    agent = AgentSettings.model_validate({**spec.agent.model_dump(), "recalibration": False})
+    raw = spec.renamed(f"{spec.name}-raw").model_copy(update={"agent": agent})
+    path = folder / f"{raw.name}.toml"
+    path.write_text(raw.to_toml())
+    return path, raw.name
 
 
 def _samples(bench: Path, method: str) -> dict[str, list[tuple[float, bool]]]:
@@ -76,49 +76,66 @@ def _ece(pairs: list[tuple[float, bool]]) -> float:
     return float("nan") if value is None else value
 
 
+def fit_method(spec: MethodSpec, work: Path, seeds: list[int], scenes: int, workers: int) -> dict[str, dict]:
+    """One curve per parsed kind for ``spec``, fitted on its raw answers on the validation splits."""
+    method_file, raw_name = _raw_method_file(spec, work)
+    samples: dict[str, list[tuple[float, bool]]] = defaultdict(list)
+    for seed in seeds:
+        dataset = work / f"val-{scenes}-seed{seed}.json"
+        if not dataset.exists():
+            _cli("generate", "--split", "val", "--scenes", str(scenes), "--seed", str(seed), "--out", str(dataset))
+        bench = work / f"{spec.name}-val-seed{seed}"
+        _cli("bench", "--dataset", str(dataset), "--methods", str(method_file), "--workers", str(workers),
+             "--out", str(bench), "--resume")
+        for kind, rows in _samples(bench, raw_name).items():
+            samples[kind].extend(rows)
+    table = {}
+    before, after = [], []
+    for kind, rows in sorted(samples.items()):
+        curve = fit_platt([c for c, _ in rows], [ok for _, ok in rows])
+        table[kind] = {"slope": round(curve.slope, 6), "intercept": round(curve.intercept, 6), "n": curve.n}
+        before += rows
+        after += [(curve(c), ok) for c, ok in rows]
+        print(f"{spec.name:<22} {kind:<10} n={curve.n:5d} slope {curve.slope:6.3f} intercept {curve.intercept:+.3f}  "
+              f"ECE {_ece(rows):.3f} -> {_ece(after[-len(rows):]):.3f}")
+    print(f"{spec.name:<22} all grounded answers n={len(after)}: ECE {_ece(before):.3f} -> {_ece(after):.3f} "
+          "(in sample)")
+    return table
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=200, help="validation scenes per seed")
     ap.add_argument("--seeds", default="0,1,2", help="validation seeds (comma-separated)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--keep", type=Path, default=None, help="keep the datasets and benches in this folder")
-    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--method", default=None,
+                    help="fit this method (a name, a plugin's, or a method file) instead of the shipped settings, "
+                         "and write it with its own curves as the method file --out (default <name>-calibrated.toml)")
+    ap.add_argument("--out", type=Path, default=None, help=f"where to write (default: the package's {DATA_FILE})")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     work = args.keep or Path(tempfile.mkdtemp(prefix="recalibration-"))
     work.mkdir(parents=True, exist_ok=True)
-    settings: dict[str, dict[str, dict[str, float | int]]] = {}
-    for name, (profile, commonsense) in FITTED.items():
-        method_file = _method_file(name, work)
-        samples: dict[str, list[tuple[float, bool]]] = defaultdict(list)
-        for seed in seeds:
-            dataset = work / f"val-{args.scenes}-seed{seed}.json"
-            if not dataset.exists():
-                _cli("generate", "--split", "val", "--scenes", str(args.scenes), "--seed", str(seed),
-                     "--out", str(dataset))
-            bench = work / f"{name}-val-seed{seed}"
-            _cli("bench", "--dataset", str(dataset), "--methods", str(method_file), "--workers", str(args.workers),
-                 "--out", str(bench), "--resume")
-            for kind, rows in _samples(bench, f"{name}-raw").items():
-                samples[kind].extend(rows)
-        table = {}
-        before, after = [], []
-        for kind, rows in sorted(samples.items()):
-            curve = fit_platt([c for c, _ in rows], [ok for _, ok in rows])
-            table[kind] = {"slope": round(curve.slope, 6), "intercept": round(curve.intercept, 6), "n": curve.n}
-            raw, fitted = rows, [(curve(c), ok) for c, ok in rows]
-            before += raw
-            after += fitted
-            print(f"{name:<22} {kind:<10} n={curve.n:5d} slope {curve.slope:6.3f} intercept {curve.intercept:+.3f}  "
-                  f"ECE {_ece(raw):.3f} -> {_ece(fitted):.3f}")
-        print(f"{name:<22} all grounded answers n={len(after)}: ECE {_ece(before):.3f} -> {_ece(after):.3f} "
-              "(in sample)")
-        settings[setting_key(profile, commonsense)] = table
+    if args.method is not None:
+        spec = method(args.method)
+        table = fit_method(spec, work, seeds, args.scenes, args.workers)
+        agent = AgentSettings.model_validate({**spec.agent.model_dump(), "recalibration": table})
+        where = f"its own curves fitted on val seeds {args.seeds} x {args.scenes} scenes (fit_recalibration.py)"
+        out = spec.renamed(f"{spec.name}-calibrated", f"{spec.description}; {where}"[:500])
+        out = out.model_copy(update={"agent": agent})
+        path = args.out or Path(f"{out.name}.toml")
+        path.write_text(out.to_toml())
+        print(f"wrote {path}: method {out.name}")
+        return 0
+    settings = {setting_key(profile, commonsense): fit_method(method(name), work, seeds, args.scenes, args.workers)
+                for name, (profile, commonsense) in FITTED.items()}
     body = {"fitted_on": {"split": "val", "seeds": seeds, "scenes": args.scenes, "methods": sorted(FITTED),
                           "code_version": code_version(), "script": "scripts/fit_recalibration.py"},
             "settings": settings}
-    args.out.write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {args.out}")
+    out = args.out or OUT
+    out.write_text(json.dumps(body, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {out}")
     return 0
 
 

@@ -131,3 +131,64 @@ def test_methods_use_the_curves_of_their_own_setting():
     assert curves("coneqsa", recalibration=False).maps == {}
     assert curves("coneqsa-world-priors").maps == Recalibration.shipped("realistic", "world").maps != {}
     assert curves("blind").maps == {}  # perception "none": nothing fitted
+
+
+_OWN = """name = "own-curves"
+[agent.recalibration]
+counting = {slope = 0.4, intercept = 0.1, n = 50}
+"""
+
+
+def test_a_method_file_can_carry_its_own_curves_and_they_are_part_of_the_method():
+    from coneqsa.bench.outdir import method_digest
+    from coneqsa.methods import MethodSpec, method, resolve
+    from coneqsa.runtime.assembly import recalibration_for
+
+    own = MethodSpec.from_toml(_OWN, "own-curves.toml")
+    curves = recalibration_for(own.agent, "realistic")
+    assert dict(curves.maps) == {"counting": PlattMap(0.4, 0.1, 50)}
+    assert curves("location", 0.9) == 0.9  # a kind it does not list keeps its posterior
+    assert MethodSpec.from_toml(own.to_toml(), "again.toml") == own
+    plain = method("coneqsa").renamed("own-curves")
+    assert not resolve(own).same_agent(resolve(plain))
+    assert method_digest(resolve(own)) != method_digest(resolve(plain))
+
+
+@pytest.mark.parametrize(("body", "says"), [
+    ("counting = {slope = 0, intercept = 0.1}", "agent.recalibration: counting.slope: must be a finite number > 0"),
+    ("colour = {slope = 1.0, intercept = 0.0}", "agent.recalibration: colour: unknown question kind"),
+    ("counting = {slope = true, intercept = 0.0}", "agent.recalibration: counting.slope: must be a finite number"),
+    ("counting = {slope = 1.0}", "agent.recalibration: counting.intercept: must be a finite number"),
+    ("counting = 3", "agent.recalibration: counting: must be a table with slope and intercept"),
+])
+def test_a_bad_curve_in_a_method_file_is_one_line_naming_the_file_and_the_field(body, says):
+    from coneqsa.methods import MethodError, MethodSpec
+
+    with pytest.raises(MethodError) as err:
+        MethodSpec.from_toml(f'name = "x"\n[agent.recalibration]\n{body}\n', "x.toml")
+    assert str(err.value).count("\n") == 0 and str(err.value).startswith("error: x.toml: ")
+    assert says in str(err.value)
+
+
+@pytest.mark.slow
+def test_a_method_carrying_the_shipped_curves_answers_exactly_as_coneqsa():
+    """The table reaches the reasoner: written out inline, the shipped curves give coneqsa's episode."""
+    from coneqsa.bench.runner import run_episodes
+    from coneqsa.dataset.generator import generate_dataset
+    from coneqsa.methods import MethodSpec, method
+
+    shipped = {k: {"slope": c.slope, "intercept": c.intercept, "n": c.n}
+               for k, c in Recalibration.shipped("realistic", True).maps.items()}
+    base = method("coneqsa")
+
+    def variant(name: str, curves: bool | dict) -> MethodSpec:
+        return base.renamed(name).model_copy(update={"agent": base.agent.model_copy(update={"recalibration": curves})})
+
+    run = run_episodes(generate_dataset("test", 1, 0), [base, variant("inline", shipped), variant("off", False)])
+
+    def answers(name: str) -> list[tuple]:
+        return [(e.qid, e.answer, e.confidence, e.t) for ep in run.by_method(name) for e in ep.events
+                if e.type == "answered"]
+
+    assert answers("coneqsa") == answers("inline") != []
+    assert answers("off") != answers("coneqsa")  # the curves change confidences, so the test can tell

@@ -52,6 +52,8 @@ def show(
     if m.bound:
         console.print("  a bound: it reads ground truth (reported apart, never as a method)", markup=False)
     agent = m.spec.agent.model_dump()
+    if isinstance(agent["recalibration"], dict):  # the method's own curves: which kinds, not every number
+        agent["recalibration"] = f"own curves ({', '.join(agent['recalibration'])}; --toml prints them)"
     console.print("  agent: " + ", ".join(f"{k}={v}" for k, v in agent.items()), markup=False, soft_wrap=True)
     for role in ROLES:
         comp = m.spec.component(role)

@@ -37,6 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from coneqsa.dataset.schema import MAX_ROBOTS
 from coneqsa.errors import Problem, ValidationError
 from coneqsa.modules.body import BodyConfig
+from coneqsa.reasoning.recalibration import Recalibration
 
 __all__ = ["DEFAULTS", "MAX_ROBOTS", "NAME_PATTERN", "ROLES", "AgentSettings", "Component", "MethodError", "MethodSpec",
            "pydantic_problems"]
@@ -91,8 +92,10 @@ class AgentSettings(BaseModel):
     ``--perception``; ``none``: an annotator that sees nothing), whether the reasoner knows where things
     usually are (``commonsense``: true, its own shipped belief; false, nothing; ``"world"``, the world's
     catalog priors, which makes the method a bound), whether its confidences go through the curves fitted
-    on validation episodes for that perception and commonsense (``recalibration``;
-    ``reasoning/recalibration.py``; a setting without fitted curves keeps its posteriors), the body's step
+    on validation episodes for that perception and commonsense (``recalibration``: true, the shipped curves
+    of the setting, which keeps its posteriors where none were fitted; false, none; or a table of the
+    method's own curves by question kind, ``{kind = {slope, intercept, n}}``, as
+    ``scripts/fit_recalibration.py --method`` writes them; ``reasoning/recalibration.py``), the body's step
     (clock cost and reach), and how many robots the team has (``robots``, 1 to ``MAX_ROBOTS``;
     ``--agents`` sets it for a run)."""
 
@@ -100,7 +103,7 @@ class AgentSettings(BaseModel):
 
     perception: Perception = "run"
     commonsense: bool | Literal["world"] = True
-    recalibration: bool = True
+    recalibration: bool | dict[str, dict[str, float | int]] = True
     step_seconds: float = BodyConfig().step_seconds
     max_step_m: float = BodyConfig().max_step_m
     robots: int = 1
@@ -109,6 +112,19 @@ class AgentSettings(BaseModel):
     @classmethod
     def _positive(cls, v: float) -> float:
         return _finite_positive(v)
+
+    @pydantic.field_validator("recalibration", mode="plain")
+    @classmethod
+    def _curves(cls, v: Any) -> bool | dict[str, dict[str, float | int]]:
+        if isinstance(v, bool):
+            return v
+        if not isinstance(v, dict):
+            raise ValueError("must be true, false or a table of curves by question kind")
+        try:
+            curves = Recalibration.from_table(v, "recalibration")
+        except ValidationError as exc:
+            raise ValueError("; ".join(f"{p.field}: {p.reason}" for p in exc.problems)) from None
+        return {kind: {"slope": c.slope, "intercept": c.intercept, "n": c.n} for kind, c in sorted(curves.maps.items())}
 
     @pydantic.field_validator("robots")
     @classmethod

@@ -87,6 +87,10 @@ def fit_platt(confidences: Sequence[float], outcomes: Sequence[bool], ridge: flo
     return PlattMap(float(fit.x[0]), float(fit.x[1]), len(y))
 
 
+def _number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
 @dataclass(frozen=True, slots=True)
 class Recalibration:
     """The curves of one setting, by question kind (a kind without one keeps its posterior), and where
@@ -117,11 +121,11 @@ class Recalibration:
                 continue
             slope, intercept, n = row.get("slope"), row.get("intercept"), row.get("n", 0)
             before = len(problems)
-            if not (isinstance(slope, int | float) and math.isfinite(slope) and slope > 0):
+            if not (_number(slope) and math.isfinite(slope) and slope > 0):
                 problems.append(Problem(where, f"{kind}.slope", f"must be a finite number > 0, got {slope!r:.40}"))
-            if not (isinstance(intercept, int | float) and math.isfinite(intercept)):
+            if not (_number(intercept) and math.isfinite(intercept)):
                 problems.append(Problem(where, f"{kind}.intercept", f"must be a finite number, got {intercept!r:.40}"))
-            if not (isinstance(n, int) and n >= 0):
+            if not (isinstance(n, int) and not isinstance(n, bool) and n >= 0):
                 problems.append(Problem(where, f"{kind}.n", f"must be a count >= 0, got {n!r:.40}"))
             if len(problems) == before:
                 maps[kind] = PlattMap(float(slope), float(intercept), int(n))

@@ -128,8 +128,10 @@ class Episode:
 
 
 def recalibration_for(agent: AgentSettings, run_profile: str) -> Recalibration:
-    """The held-out curves for the agent's perception profile and commonsense (identity when the method
-    turns them off or none were fitted for that setting)."""
+    """The method's own curves when it lists them, else the held-out curves for the agent's perception
+    profile and commonsense (identity when the method turns them off or none were fitted for that setting)."""
+    if isinstance(agent.recalibration, dict):
+        return Recalibration.from_table(agent.recalibration, "agent.recalibration", "the method's own curves")
     if not agent.recalibration:
         return Recalibration.identity()
     return Recalibration.shipped(agent.perception_profile(run_profile), agent.commonsense)
