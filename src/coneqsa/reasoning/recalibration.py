@@ -13,7 +13,9 @@ The curves are data: ``scripts/fit_recalibration.py`` fits them by maximum likel
 answers on generated validation splits only (never test), one set per perception profile and
 commonsense source, and writes ``data/recalibration.json``. A setting without a fitted set (another
 profile, a model's reasoner, a bare ``SymbolicReasoner()``) keeps its posteriors as they are
-(``Recalibration.identity()``); docs/design.md §8c says why this is not reading the test houses.
+(``Recalibration.identity()``); docs/design.md §8c says why this is not reading the test houses. A
+method may instead carry curves of its own in its spec (``[agent.recalibration]``, the same table by
+kind, which ``scripts/fit_recalibration.py --method`` fits).
 """
 
 from __future__ import annotations
