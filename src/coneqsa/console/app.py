@@ -173,13 +173,17 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
     async def lifespan(_app: Starlette) -> AsyncIterator[dict[str, Any]]:
         if manage:
             source.start()
+        drawing = None
         if feed.house.seed is not None:  # drawn while the first page loads
-            threading.Thread(target=plans.of, args=(feed.house.seed,), name="console-plan", daemon=True).start()
+            drawing = threading.Thread(target=plans.of, args=(feed.house.seed,), name="console-plan", daemon=True)
+            drawing.start()
         try:
             yield {}
         finally:
             if manage:
                 source.stop()
+            if drawing is not None:  # a process leaving while it draws in compiled code aborts (SIGABRT)
+                drawing.join(timeout=30)
 
     routes = [
         Route("/", page), Route("/api/info", info), Route("/api/state", state), Route("/api/events", events),
