@@ -94,10 +94,11 @@ def fit_method(spec: MethodSpec, work: Path, seeds: list[int], scenes: int, work
     for kind, rows in sorted(samples.items()):
         curve = fit_platt([c for c, _ in rows], [ok for _, ok in rows])
         table[kind] = {"slope": round(curve.slope, 6), "intercept": round(curve.intercept, 6), "n": curve.n}
+        fitted = [(curve(c), ok) for c, ok in rows]
         before += rows
-        after += [(curve(c), ok) for c, ok in rows]
+        after += fitted
         print(f"{spec.name:<22} {kind:<10} n={curve.n:5d} slope {curve.slope:6.3f} intercept {curve.intercept:+.3f}  "
-              f"ECE {_ece(rows):.3f} -> {_ece(after[-len(rows):]):.3f}")
+              f"ECE {_ece(rows):.3f} -> {_ece(fitted):.3f}")
     print(f"{spec.name:<22} all grounded answers n={len(after)}: ECE {_ece(before):.3f} -> {_ece(after):.3f} "
           "(in sample)")
     return table

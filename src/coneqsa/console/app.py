@@ -182,7 +182,7 @@ def console_app(source: Source, access: Access, *, hosts: Sequence[str] = ("127.
         finally:
             if manage:
                 source.stop()
-            if drawing is not None:  # a process leaving while it draws in compiled code aborts (SIGABRT)
+            if drawing is not None:  # a process that left while this thread still drew aborted (SIGABRT, rc -6)
                 drawing.join(timeout=30)
 
     routes = [

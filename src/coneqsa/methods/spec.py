@@ -2,8 +2,8 @@
 
 A ``MethodSpec`` is plain data (names and numbers): it reads from and writes to a TOML file, travels on
 the wire to Redis services and workers, and is what a bench's resume key digests. Nothing here imports
-an implementation (only the body's defaults); ``methods/registry.py`` resolves the names and validates
-the parameters. A method
+an implementation (only the body's defaults, and the curves' own check for ``[agent.recalibration]``);
+``methods/registry.py`` resolves the names and validates the parameters. A method
 file looks like::
 
     name = "my-method"
